@@ -1,0 +1,41 @@
+# repro: every target builds .venv itself when needed, so a fresh clone needs nothing else.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+RUNS    ?= 300
+WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
+CADENCE ?= 60
+PROFILE ?= paper
+
+.DEFAULT_GOAL := help
+.PHONY: help venv test lint bench table1 sweep clean
+
+help: ## list the targets
+	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP) ## create .venv and install the package with its dev extra
+
+test: $(STAMP) ## run the test suite
+	$(BIN)/python -m pytest
+
+lint: $(STAMP) ## ruff check
+	$(BIN)/ruff check repro tests benchmarks
+
+bench: $(STAMP) ## run the benchmarks (physics, training, one full run)
+	$(BIN)/python -m benchmarks
+
+table1: $(STAMP) ## the paper's Table 1 (RUNS=300 WORKERS=nproc CADENCE=60 PROFILE=paper)
+	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE)
+
+sweep: $(STAMP) ## cadence sensitivity (RUNS=300 WORKERS=nproc)
+	$(BIN)/repro sweep cadence --values 15,30,60,120,240 --runs $(RUNS) --workers $(WORKERS) --profile $(PROFILE)
+
+clean: ## remove .venv and caches (never runs/)
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis *.egg-info

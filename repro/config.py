@@ -1,0 +1,282 @@
+"""Every parameter of an experiment, as frozen dataclasses loaded from a TOML profile.
+
+A profile (``repro/profiles/<name>.toml``) names every field; each line says in a comment where
+its value comes from. A profile may start from another with ``extends = "paper"`` and then
+override single fields. Unknown keys, missing keys, wrong types and out-of-range values raise
+:class:`ConfigError` naming the key. A loaded :class:`Config` has one canonical JSON form and its
+sha256, which the outputs record as provenance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+PROFILE_DIR = resources.files("repro") / "profiles"
+
+
+class ConfigError(ValueError):
+    """A profile or an override is malformed; the message names the key."""
+
+
+def _spec(*, lo: float | None = None, hi: float | None = None, choices: tuple = (),
+          length: int | None = None) -> Any:
+    """A required dataclass field with its allowed range, choices or list length."""
+    return field(metadata={"lo": lo, "hi": hi, "choices": choices, "length": length})
+
+
+@dataclass(frozen=True)
+class PhysicsConfig:
+    """The PyBullet world, the robot, its sensors and its controller (paper 3.2)."""
+
+    steps: int = _spec(lo=2)
+    middle_step: int = _spec(lo=0)
+    dt: float = _spec(lo=1e-4, hi=1.0)
+    gravity: float = _spec(lo=-100.0, hi=0.0)
+    solver_iterations: int = _spec(lo=1, hi=1000)
+    friction: float = _spec(lo=0.0)
+    body_size: tuple[float, ...] = _spec(length=3)
+    body_mass: float = _spec(lo=1e-6)
+    leg_radius: float = _spec(lo=1e-3)
+    leg_length: float = _spec(lo=1e-3)
+    leg_mass: float = _spec(lo=1e-6)
+    motor_force: float = _spec(lo=0.0)
+    motor_range_deg: float = _spec(lo=0.0, hi=180.0)
+    position_gain: float = _spec(lo=0.0, hi=1.0)
+    light_position: tuple[float, ...] = _spec(length=3)
+    light_size: float = _spec(lo=0.0)
+    light_scale: str = _spec(choices=("unit", "signed"))
+    light_range: float = _spec(lo=1e-3)
+    start_xy: tuple[float, ...] = _spec(length=2)
+    goal_xy: tuple[float, ...] = _spec(length=2)
+    barrier_y: float = _spec()
+    barrier_width: float = _spec(lo=0.0)
+    barrier_height: float = _spec(lo=0.0)
+    barrier_thickness: float = _spec(lo=1e-3)
+
+
+@dataclass(frozen=True)
+class FitnessConfig:
+    """Unscaled fitness fu, equation (2), and how selection uses it (paper 3.3.1)."""
+
+    divisor: float = _spec(lo=1e-9)
+    raw_decimals: int = _spec(lo=-1, hi=15)
+
+
+@dataclass(frozen=True)
+class EvolutionConfig:
+    """Age-Fitness Pareto Optimization (paper 3.3.1)."""
+
+    population: int = _spec(lo=2)
+    init_range: float = _spec(lo=0.0)
+    mutation_scale: float = _spec(lo=0.0)
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """The 12-12-1 user models and their training (paper 3.3.3)."""
+
+    hidden: int = _spec(lo=1)
+    learning_rate: float = _spec(lo=0.0)
+    momentum: float = _spec(lo=0.0, hi=1.0)
+    init_range: float = _spec(lo=0.0)
+    sweep_factor: float = _spec(lo=0.0)
+    sweep_rule: str = _spec(choices=("paper", "code"))
+    min_sweeps: int = _spec(lo=1)
+    diagonal: str = _spec(choices=("skip", "half"))
+    error_failed: float = _spec()
+    error_one_table: float = _spec()
+    error_two_tables: float = _spec()
+
+
+@dataclass(frozen=True)
+class ScoreConfig:
+    """The coordinated score sigma (paper 3.3.4)."""
+
+    initial: float = _spec(lo=0.0, hi=1.0)
+
+
+@dataclass(frozen=True)
+class ClientConfig:
+    """The surrogate users' clients (paper 3.4, 3.4.1)."""
+
+    cadence_s: float = _spec(lo=1e-3)
+    second_client_delay_s: float = _spec(lo=0.0)
+    stop_on_barrier: bool = _spec()
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One run of the server and how it is judged (paper 3.4.1)."""
+
+    duration_s: float = _spec(lo=1e-3)
+    success_window: int = _spec(lo=1)
+    success_rule: str = _spec(choices=("any_step", "final_each_generation"))
+
+
+@dataclass(frozen=True)
+class CostConfig:
+    """Virtual seconds charged for the server's work; calibrated by ``repro calibrate``."""
+
+    evaluation_s: float = _spec(lo=0.0)
+    update_s: float = _spec(lo=0.0)
+    forward_s: float = _spec(lo=0.0)
+    generation_s: float = _spec(lo=0.0)
+    calibration: str = _spec()
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole profile: one frozen value per parameter of the experiment."""
+
+    name: str = _spec()
+    physics: PhysicsConfig = _spec()
+    fitness: FitnessConfig = _spec()
+    evolution: EvolutionConfig = _spec()
+    models: ModelConfig = _spec()
+    score: ScoreConfig = _spec()
+    clients: ClientConfig = _spec()
+    run: RunConfig = _spec()
+    cost: CostConfig = _spec()
+
+    def to_json(self) -> str:
+        """The canonical JSON form: sorted keys, no whitespace."""
+        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+
+    def sha256(self) -> str:
+        """The sha256 of :meth:`to_json`."""
+        return hashlib.sha256(self.to_json().encode()).hexdigest()
+
+    def replace(self, **overrides: Any) -> Config:
+        """A copy with dotted-key overrides, e.g. ``replace(**{"clients.cadence_s": 30})``."""
+        data = dataclasses.asdict(self)
+        for key, value in overrides.items():
+            section, _, name = key.rpartition(".")
+            target = data.get(section) if section else data
+            if not isinstance(target, dict) or name not in target:
+                raise ConfigError(f"unknown config key {key!r}")
+            target[name] = value
+        return from_dict(data)
+
+
+def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
+    """Coerce and range-check one TOML value for field ``f``."""
+    hint = typing.get_type_hints(cls)[f.name]
+    meta = f.metadata
+    if typing.get_origin(hint) is tuple:
+        if not isinstance(value, list | tuple) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in value
+        ):
+            raise ConfigError(f"{key} must be a list of numbers, got {value!r}")
+        if meta["length"] is not None and len(value) != meta["length"]:
+            raise ConfigError(f"{key} must have {meta['length']} numbers, got {len(value)}")
+        return tuple(float(v) for v in value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} must be true or false, got {value!r}")
+        return value
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} must be a string, got {value!r}")
+        if meta["choices"] and value not in meta["choices"]:
+            raise ConfigError(f"{key} must be one of {', '.join(meta['choices'])}; got {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{key} must be a number, got {value!r}")
+    if hint is int:
+        if value != int(value):
+            raise ConfigError(f"{key} must be a whole number, got {value!r}")
+        value = int(value)
+    else:
+        value = float(value)
+    if meta["lo"] is not None and value < meta["lo"]:
+        raise ConfigError(f"{key} must be >= {meta['lo']}, got {value!r}")
+    if meta["hi"] is not None and value > meta["hi"]:
+        raise ConfigError(f"{key} must be <= {meta['hi']}, got {value!r}")
+    return value
+
+
+def _build(cls: type, data: Any, prefix: str) -> Any:
+    """Build dataclass ``cls`` from a mapping, naming any bad key by its dotted path."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{prefix or 'profile'} must be a table")
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in names:
+            raise ConfigError(f"unknown config key {prefix + key!r}")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        key = prefix + f.name
+        if f.name not in data:
+            raise ConfigError(f"missing config key {key!r}")
+        hint = typing.get_type_hints(cls)[f.name]
+        if dataclasses.is_dataclass(hint):
+            kwargs[f.name] = _build(hint, data[f.name], key + ".")
+        else:
+            kwargs[f.name] = _check_value(cls, f, data[f.name], key)
+    return cls(**kwargs)
+
+
+def from_dict(data: dict) -> Config:
+    """Build and validate a :class:`Config` from plain data (as in its JSON form)."""
+    config = _build(Config, data, "")
+    _check_consistency(config)
+    return config
+
+
+def _check_consistency(config: Config) -> None:
+    """Checks that span several fields."""
+    p = config.physics
+    if p.middle_step >= p.steps:
+        raise ConfigError(f"physics.middle_step must be < physics.steps ({p.steps})")
+
+
+def _merge(base: dict, override: dict) -> dict:
+    """Recursively overlay ``override`` onto ``base``."""
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
+    """The raw table of a profile, with ``extends`` resolved."""
+    path = Path(source) if str(source).endswith(".toml") else None
+    if path is None:
+        if not str(source).isidentifier():
+            raise ConfigError(f"unknown profile {source!r}")
+        resource = PROFILE_DIR / f"{source}.toml"
+        if not resource.is_file():
+            known = sorted(p.name[:-5] for p in PROFILE_DIR.iterdir() if p.name.endswith(".toml"))
+            raise ConfigError(f"unknown profile {source!r} (known: {', '.join(known)})")
+        text = resource.read_text()
+    else:
+        if not path.is_file():
+            raise ConfigError(f"profile file {str(path)!r} does not exist")
+        text = path.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ConfigError(f"profile {str(source)!r} is not valid TOML: {err}") from None
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    if parent in seen:
+        raise ConfigError(f"profile {str(source)!r} extends itself through {parent!r}")
+    return _merge(_read_profile(parent, (*seen, str(source))), data)
+
+
+def load_profile(source: str | Path = "paper") -> Config:
+    """Load a profile by name (``"paper"``) or by the path of a ``.toml`` file."""
+    return from_dict(_read_profile(source))
+

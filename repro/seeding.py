@@ -1,0 +1,27 @@
+"""Seeding in one place: one SeedSequence per run, child streams by name."""
+
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+
+CONDITIONS = ("single", "allied", "opposing")
+STREAMS = ("evolution", "models", "server")
+
+
+def run_seed(*, profile: str, condition: str, cadence_s: float, index: int) -> np.random.SeedSequence:
+    """The SeedSequence of run ``index`` of (profile, condition, cadence): rebuildable alone."""
+    if condition not in CONDITIONS:
+        raise ValueError(f"unknown condition {condition!r} (known: {', '.join(CONDITIONS)})")
+    if index < 0:
+        raise ValueError(f"run index must be >= 0, got {index}")
+    words = [zlib.crc32(profile.encode()), CONDITIONS.index(condition),
+             round(cadence_s * 1000), index]
+    return np.random.SeedSequence(words)
+
+
+def streams(seed: np.random.SeedSequence) -> dict[str, np.random.Generator]:
+    """Independent named Generators spawned from a run's SeedSequence, always in one order."""
+    return {name: np.random.Generator(np.random.PCG64(child))
+            for name, child in zip(STREAMS, seed.spawn(len(STREAMS)), strict=True)}
