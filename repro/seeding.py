@@ -22,6 +22,9 @@ def run_seed(*, profile: str, condition: str, cadence_s: float, index: int) -> n
 
 
 def streams(seed: np.random.SeedSequence) -> dict[str, np.random.Generator]:
-    """Independent named Generators spawned from a run's SeedSequence, always in one order."""
-    return {name: np.random.Generator(np.random.PCG64(child))
-            for name, child in zip(STREAMS, seed.spawn(len(STREAMS)), strict=True)}
+    """Independent named Generators derived from a run's SeedSequence (calling twice: the same)."""
+    return {
+        name: np.random.Generator(np.random.PCG64(
+            np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, i))))
+        for i, name in enumerate(STREAMS)
+    }
