@@ -1,0 +1,303 @@
+"""``repro``: the one command-line entry point (``python -m repro`` too).
+
+Bad input (an unknown profile or condition, a bad value, a missing or corrupt run) gets one
+line on stderr and exit status 2, never a traceback; nothing already written is replaced
+without ``--force``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from repro import seeding
+from repro.config import Config, ConfigError, from_dict, load_profile
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Input the user can fix; shown as one line, exit status 2."""
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _index(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text}")
+    return value
+
+
+def _config(args: argparse.Namespace) -> Config:
+    """The profile with the command line's overrides."""
+    config = load_profile(args.profile)
+    overrides = {}
+    if getattr(args, "cadence", None) is not None:
+        overrides["clients.cadence_s"] = args.cadence
+    if getattr(args, "duration", None) is not None:
+        overrides["run.duration_s"] = args.duration
+    return config.replace(**overrides) if overrides else config
+
+
+def _print_summary(summary: dict, cpu_s: float | None) -> None:
+    for key, value in summary.items():
+        print(f"{key:>24}: {value}")
+    if cpu_s is not None:
+        print(f"{'cpu_s':>24}: {cpu_s:.1f}")
+
+
+# -- run, replay --------------------------------------------------------------------------------
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run one (condition, seed), write its directory, print its summary."""
+    from repro import store
+    from repro.events import simulate
+
+    config = _config(args)
+    path = store.run_dir(args.root, profile=config.name, cadence_s=config.clients.cadence_s,
+                         condition=args.condition, index=args.seed)
+    if store.is_complete(path) and not args.force:
+        raise UsageError(f"{path} exists already (use --force to replace it)")
+    print(f"running {args.condition} seed {args.seed} ({config.run.duration_s:g} virtual s) "
+          f"-> {path}", file=sys.stderr)
+    tables, provenance, timing = simulate(config, condition=args.condition, index=args.seed)
+    store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
+    _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Re-run a run directory from its recorded config and seed; compare every table."""
+    from repro import store
+    from repro.events import simulate
+
+    stored = store.read_run(args.run_dir)
+    provenance = store.read_provenance(args.run_dir)
+    try:
+        config = from_dict(json.loads(provenance["config"]))
+        condition, index = provenance["condition"], int(provenance["index"])
+    except (KeyError, ValueError) as err:
+        raise UsageError(f"{args.run_dir}: provenance is incomplete or malformed ({err})") from None
+    tables, replayed, _ = simulate(config, condition=condition, index=index)
+    differ = [name for name, table in tables.items()
+              if not table.equals(stored[name].replace_schema_metadata(None))]
+    if replayed["versions"] != provenance.get("versions"):
+        print(f"note: package versions differ: recorded {provenance.get('versions')}, "
+              f"now {replayed['versions']}", file=sys.stderr)
+    if differ:
+        print(f"differs: {', '.join(differ)}")
+        return 1
+    print("identical")
+    return 0
+
+
+# -- plots --------------------------------------------------------------------------------------
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """Figure 5 and the top view of a run, or a top view of given controllers."""
+    import numpy as np
+
+    from repro import physics
+
+    if args.target == "behavior":
+        config = load_profile(args.profile)
+        if not args.weights:
+            raise UsageError("plot behavior needs --weights FILE.npy (one or more)")
+        weights, labels = [], []
+        for file in args.weights:
+            try:
+                w = np.load(file)
+            except (OSError, ValueError) as err:
+                raise UsageError(f"cannot read {file}: {err}") from None
+            weights.append(np.atleast_2d(w))
+            labels += [Path(file).stem] * len(weights[-1])
+        behaviors = physics.evaluate_many(np.vstack(weights), config.physics)
+        out = Path(args.out or "behavior.png")
+        physics.plot_topview(behaviors=behaviors, labels=labels, physics=config.physics,
+                             path=out)
+        print(out)
+        return 0
+    from repro import store
+    from repro.stats import figure5
+
+    run_dir = Path(args.target)
+    tables = store.read_run(run_dir)
+    provenance = store.read_provenance(run_dir)
+    config = from_dict(json.loads(provenance["config"]))
+    out = Path(args.out or run_dir / "figure5.png")
+    figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
+                 title=f"{provenance['condition']} seed {provenance['index']}")
+    best = figure5.distinct_best(tables["generations"], count=6)
+    behaviors = physics.evaluate_many(np.array([w for _, _, w in best]), config.physics)
+    top = out.with_name(out.stem + "-topview.png")
+    physics.plot_topview(behaviors=behaviors, labels=[f"gen {g} (t={t:.0f} s)" for g, t, _ in best],
+                         physics=config.physics, path=top)
+    print(out)
+    print(top)
+    return 0
+
+
+# -- batches ------------------------------------------------------------------------------------
+
+def cmd_table1(args: argparse.Namespace) -> int:
+    """Run every missing (condition, seed) of Table 1, then compute and write the table."""
+    from repro import jobs
+    from repro.stats import table1
+
+    config = _config(args)
+    tasks = jobs.plan(root=args.root, config=config, conditions=seeding.CONDITIONS,
+                      runs=args.runs)
+    jobs.run_tasks(tasks, root=args.root, config=config, workers=args.workers,
+                   dask_address=args.dask, force=args.force)
+    print(table1.write(root=args.root, config=config, runs=args.runs))
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Table 1's three conditions at each cadence, then the sweep's table and plot."""
+    from repro import jobs
+    from repro.stats import sweep
+
+    base = _config(args)
+    configs = [base.replace(**{"clients.cadence_s": c}) for c in args.values]
+    for config in configs:
+        tasks = jobs.plan(root=args.root, config=config, conditions=seeding.CONDITIONS,
+                          runs=args.runs)
+        jobs.run_tasks(tasks, root=args.root, config=config, workers=args.workers,
+                       dask_address=args.dask, force=args.force)
+    print(sweep.write(root=args.root, configs=configs, runs=args.runs))
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """Fit the cost model to the paper's generations per run (single 312, allied 259)."""
+    from repro.events import calibrate
+
+    config = _config(args)
+    print(calibrate.calibrate(config, runs=args.runs, workers=args.workers,
+                              rounds=args.rounds))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run the benchmarks of a source checkout (``make bench``)."""
+    try:
+        from benchmarks.__main__ import main as bench_main
+    except ImportError:
+        raise UsageError("the benchmarks live in the source checkout: run `make bench` there")\
+            from None
+    bench_main(args.names)
+    return 0
+
+
+# -- the parser ---------------------------------------------------------------------------------
+
+def _values(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")\
+            from None
+    if not values or any(not v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"cadences must be numbers > 0, got {text!r}")
+    return values
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``repro`` argument parser with one sub-command per job."""
+    parser = argparse.ArgumentParser(prog="repro", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name: str, func, help_: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.set_defaults(func=func)
+        return p
+
+    def common(p: argparse.ArgumentParser, *, cadence: bool = True) -> None:
+        p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
+        p.add_argument("--root", type=Path, default=Path("runs"), help="output root (runs)")
+        if cadence:
+            p.add_argument("--cadence", type=_positive, help="seconds between answers (60)")
+
+    def batch(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--runs", type=_count, default=300, help="runs per condition (300)")
+        p.add_argument("--workers", type=_count, default=None,
+                       help="local worker processes (one per core)")
+        p.add_argument("--dask", metavar="ADDRESS",
+                       help="a Dask scheduler tcp://host:port or scheduler file")
+        p.add_argument("--force", action="store_true", help="recompute complete runs")
+
+    p = add("run", cmd_run, "run one condition and seed, write its directory")
+    p.add_argument("--condition", required=True, choices=seeding.CONDITIONS)
+    p.add_argument("--seed", type=_index, required=True, help="run index (0, 1, ...)")
+    p.add_argument("--duration", type=_positive, help="virtual seconds (profile: 1800)")
+    p.add_argument("--force", action="store_true", help="replace an existing run")
+    common(p)
+
+    p = add("replay", cmd_replay, "re-run a run directory and compare it with what is stored")
+    p.add_argument("run_dir", type=Path)
+
+    p = add("plot", cmd_plot, "Figure 5 of a run directory, or `behavior` of given weights")
+    p.add_argument("target", help="a run directory, or the word `behavior`")
+    p.add_argument("--weights", nargs="+", help="with `behavior`: .npy files of 44 weights")
+    p.add_argument("--out", help="the PNG to write")
+    p.add_argument("--profile", default="paper", help="with `behavior`: the profile (paper)")
+
+    p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table")
+    common(p)
+    batch(p)
+
+    p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences")
+    p.add_argument("parameter", choices=["cadence"])
+    p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
+    common(p, cadence=False)
+    batch(p)
+
+    p = add("calibrate", cmd_calibrate, "fit the cost model to the paper's generation counts")
+    common(p)
+    p.add_argument("--runs", type=_count, default=4, help="runs per condition per round (4)")
+    p.add_argument("--rounds", type=_count, default=2, help="fixed-point rounds (2)")
+    p.add_argument("--workers", type=_count, default=None, help="worker processes")
+
+    p = add("bench", cmd_bench, "run the benchmarks (from a source checkout)")
+    p.add_argument("names", nargs="*", help="benchmark modules (all)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
+    from repro.store import StoreError
+
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (UsageError, ConfigError, StoreError) as err:
+        print(f"repro: error: {err}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("repro: interrupted; complete runs are kept, rerun to resume", file=sys.stderr)
+        return 130

@@ -1,0 +1,93 @@
+"""Fit the cost model's two main constants to the paper's generations per run.
+
+Single-user runs must average 312 generations in 1800 s and allied runs 259 (paper, Table 1);
+opposing runs (248) are then a prediction. Per run, virtual time is spent on evaluations
+(about the same number per generation whatever the constants), on training (a number of sample
+updates fixed mostly by how many answers arrive, i.e. by the cadence), on scoring and on
+bookkeeping. So for a condition c with G_c generations,
+
+    G_c * (e * evals_per_gen_c + f * forwards_per_gen_c + g) + u * updates_c = duration,
+
+which is linear in (e, u), the seconds per evaluation and per sample update; scoring (f) and
+bookkeeping (g) keep the profile's values. Solve it for the targets, rerun with the solution,
+repeat: each round's runs are real runs with the previous round's constants.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from repro.config import Config
+from repro.events.run import simulate
+
+TARGETS = {"single": 312.0, "allied": 259.0}
+FIRST_INDEX = 9000  # calibration runs use their own seeds, apart from Table 1's 0..299
+
+
+def _one(args: tuple[Config, str, int]) -> dict[str, float]:
+    """The per-run counts the fit needs."""
+    config, condition, index = args
+    tables, _, _ = simulate(config, condition=condition, index=index)
+    gens = tables["generations"]
+    models = tables["models"]
+    times = np.asarray(gens.column("time_s"))
+    first_trained = {}
+    for name, t in zip(models.column("model").to_pylist(), models.column("time_s").to_pylist(),
+                       strict=True):
+        first_trained.setdefault(name, t)
+    scored = sum(int((times >= t).sum()) for t in first_trained.values())
+    size = config.evolution.population
+    return {"generations": gens.num_rows,
+            "evaluations": float(np.sum(gens.column("evaluations"))),
+            "updates": float(np.sum(models.column("updates"))),
+            "forwards": float(scored * size * size)}
+
+
+def _measure(config: Config, runs: int, workers: int | None) -> dict[str, dict[str, float]]:
+    """Mean counts per condition over ``runs`` runs."""
+    tasks = [(config, c, FIRST_INDEX + i) for c in TARGETS for i in range(runs)]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        results = list(pool.map(_one, tasks))
+    means = {}
+    for c in TARGETS:
+        rows = [r for (_, cond, _), r in zip(tasks, results, strict=True) if cond == c]
+        means[c] = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+    return means
+
+
+def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float, float]:
+    """The (evaluation_s, update_s) that give the target generation counts."""
+    cost = config.cost
+    a, b = [], []
+    for c, target in TARGETS.items():
+        m = means[c]
+        per_gen = m["evaluations"] / m["generations"]
+        forwards_per_gen = m["forwards"] / m["generations"]
+        a.append([target * per_gen, m["updates"]])
+        b.append(config.run.duration_s
+                 - target * (cost.forward_s * forwards_per_gen + cost.generation_s))
+    e, u = np.linalg.solve(np.array(a), np.array(b))
+    if e <= 0 or u < 0:
+        raise ValueError(f"no positive cost model fits the targets (e={e:.4g}, u={u:.4g})")
+    return float(e), float(u)
+
+
+def calibrate(config: Config, *, runs: int, workers: int | None, rounds: int) -> str:
+    """Fixed-point rounds of measure-and-solve; returns the profile's new ``[cost]`` table."""
+    lines = []
+    for r in range(rounds):
+        means = _measure(config, runs, workers)
+        e, u = solve(means, config=config)
+        lines.append(f"# round {r + 1}: " + "; ".join(
+            f"{c} {m['generations']:.1f} gens" for c, m in means.items())
+            + f" with evaluation_s={config.cost.evaluation_s:.6g}, "
+              f"update_s={config.cost.update_s:.6g}")
+        config = config.replace(**{"cost.evaluation_s": e, "cost.update_s": u})
+    note = (f"repro calibrate --runs {runs} --rounds {rounds}: seeds {FIRST_INDEX}.."
+            f"{FIRST_INDEX + runs - 1}; last round: " + lines[-1].split(": ", 1)[1])
+    return "\n".join([*lines, "[cost]", f"evaluation_s = {e:.6g}", f"update_s = {u:.6g}",
+                      f"forward_s = {config.cost.forward_s:.6g}",
+                      f"generation_s = {config.cost.generation_s:.6g}",
+                      f'calibration = "{note}"'])

@@ -1,0 +1,54 @@
+"""The run's logs: rows gathered during the simulation, turned into typed Arrow tables."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import pyarrow as pa
+
+SCHEMAS = {
+    "generations": pa.schema([
+        ("generation", pa.int64()), ("time_s", pa.float64()), ("best_id", pa.int64()),
+        ("best_fu", pa.float64()), ("best_sigma", pa.float64()),
+        ("best_fitness", pa.float64()), ("best_age", pa.int64()), ("best_max_y", pa.float64()),
+        ("rule", pa.string()), ("above_barrier", pa.int64()), ("ended_above", pa.int64()),
+        ("front_size", pa.int64()), ("evaluations", pa.int64()),
+        ("best_weights", pa.list_(pa.float64())),
+    ]),
+    "preferences": pa.schema([
+        ("time_s", pa.float64()), ("user", pa.int64()), ("new_id", pa.int64()),
+        ("against_id", pa.int64()), ("winner_id", pa.int64()), ("inferred", pa.int64()),
+        ("new_x_middle", pa.float64()), ("new_max_y", pa.float64()),
+        ("against_x_middle", pa.float64()), ("against_max_y", pa.float64()),
+    ]),
+    "models": pa.schema([
+        ("time_s", pa.float64()), ("model", pa.string()), ("controllers", pa.int64()),
+        ("entries", pa.int64()), ("sweeps", pa.int64()), ("updates", pa.int64()),
+        ("success", pa.bool_()), ("error", pa.float64()),
+    ]),
+    "summary": pa.schema([
+        ("profile", pa.string()), ("condition", pa.string()), ("cadence_s", pa.float64()),
+        ("index", pa.int64()), ("success", pa.bool_()), ("generations", pa.int64()),
+        ("generations_collective", pa.int64()), ("side", pa.string()),
+        ("evaluations", pa.int64()), ("preferences", pa.int64()),
+    ]),
+}
+
+
+@dataclass
+class Recorder:
+    """Rows of the four logs, appended as the run goes; :meth:`tables` types them once."""
+
+    rows: dict[str, list[dict]] = field(default_factory=lambda: {name: [] for name in SCHEMAS})
+
+    def add(self, table: str, **row: object) -> None:
+        """Append one row to ``table``; its keys must be the table's columns."""
+        columns = SCHEMAS[table].names
+        if sorted(row) != sorted(columns):
+            raise KeyError(f"{table} row has {sorted(row)}, expected {sorted(columns)}")
+        self.rows[table].append(row)
+
+    def tables(self) -> dict[str, pa.Table]:
+        """Every log as an Arrow table with its fixed schema."""
+        return {name: pa.Table.from_pylist(self.rows[name], schema=schema)
+                for name, schema in SCHEMAS.items()}

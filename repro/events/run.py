@@ -1,0 +1,106 @@
+"""One run of the experiment as a pure function of (config, condition, run index)."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import simpy
+
+from repro import seeding
+from repro.algo.surrogates import Surrogate
+from repro.config import Config
+from repro.events.clients import client
+from repro.events.costs import CostModel, to_us
+from repro.events.records import SCHEMAS, Recorder
+from repro.events.server import Server
+
+STRATEGIES = {
+    "single": ("rightmost",),
+    "allied": ("rightmost", "rightmost"),
+    "opposing": ("rightmost", "leftmost"),
+}
+PACKAGES = ("repro", "numpy", "scipy", "pybullet", "simpy", "numba", "pyarrow")
+
+
+def simulate(config: Config, *, condition: str, index: int,
+             ) -> tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]:
+    """Run the server and its clients for ``config.run.duration_s`` virtual seconds.
+
+    Returns the four logs (generations, preferences, models, summary), the provenance to
+    store with them, and the real CPU seconds spent (which vary and are kept apart).
+    """
+    seed = seeding.run_seed(profile=config.name, condition=condition,
+                            cadence_s=config.clients.cadence_s, index=index)
+    cpu_start = time.process_time()
+    env = simpy.Environment()
+    strategies = STRATEGIES[condition]
+    inboxes = [simpy.Store(env) for _ in strategies]
+    answers = simpy.Store(env)
+    recorder = Recorder()
+    end_us = to_us(config.run.duration_s)
+    server = Server(env, config=config, n_users=len(strategies), inboxes=inboxes,
+                    answers=answers, costs=CostModel(config.cost), rngs=seeding.streams(seed),
+                    recorder=recorder, end_us=end_us)
+    for user, strategy in enumerate(strategies):
+        env.process(client(env, surrogate=Surrogate(strategy), inbox=inboxes[user],
+                           outbox=answers, start_us=to_us(user * config.clients.second_client_delay_s),
+                           cadence_us=to_us(config.clients.cadence_s),
+                           barrier_y=config.physics.barrier_y,
+                           stop_on_barrier=config.clients.stop_on_barrier))
+    env.process(server.run())
+    env.run(until=end_us)
+    tables = recorder.tables()
+    tables["summary"] = _summary(config, condition, index, tables, server)
+    provenance = _provenance(config, condition, index, seed)
+    return tables, provenance, {"cpu_s": time.process_time() - cpu_start}
+
+
+def _success(config: Config, generations: pa.Table) -> bool:
+    """Whether the run won by the profile's rule over its last generations (paper 3.4.1)."""
+    window = config.run.success_window
+    column = "above_barrier" if config.run.success_rule == "any_step" else "ended_above"
+    counts = np.asarray(generations.column(column))[-window:]
+    if config.run.success_rule == "any_step":
+        return bool(counts.size and (counts > 0).any())
+    return bool(counts.size == window and (counts > 0).all())
+
+
+def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Table],
+             server: Server) -> pa.Table:
+    generations = tables["generations"]
+    first = server.first_past_barrier
+    side = first.side(config.physics.barrier_y) if first is not None else "none"
+    rules = generations.column("rule").to_pylist()
+    row = dict(profile=config.name, condition=condition, cadence_s=config.clients.cadence_s,
+               index=index, success=_success(config, generations),
+               generations=generations.num_rows, generations_collective=rules.count("coll"),
+               side=side, evaluations=int(np.sum(generations.column("evaluations"))),
+               preferences=tables["preferences"].num_rows)
+    return pa.Table.from_pylist([row], schema=SCHEMAS["summary"])
+
+
+def _git_commit() -> str:
+    """The commit of the code that ran, or ``unknown`` outside a git checkout."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
+                             capture_output=True, text=True, timeout=10, check=True)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip()
+
+
+def _provenance(config: Config, condition: str, index: int,
+                seed: np.random.SeedSequence) -> dict[str, str]:
+    versions = {name: importlib.metadata.version(name) for name in PACKAGES}
+    return {
+        "config": config.to_json(), "config_sha256": config.sha256(),
+        "condition": condition, "index": str(index),
+        "seed": ",".join(str(w) for w in seed.entropy),
+        "versions": ",".join(f"{k}={v}" for k, v in versions.items()),
+        "git_commit": _git_commit(),
+    }

@@ -1,0 +1,228 @@
+"""The server: AFPO, preference gathering and user modelling as one SimPy process (paper 3.3)."""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+import simpy
+
+from repro import physics
+from repro.algo import afpo, fitness, models, preferences, score
+from repro.behavior import Behavior
+from repro.config import Config
+from repro.events.clients import Answer, Query
+from repro.events.costs import CostModel
+from repro.events.records import Recorder
+
+
+class Server:
+    """The server's state and its process :meth:`run`.
+
+    Each generation, in the paper's order: breed, evaluate the controllers not yet evaluated
+    (their cost in virtual time), read the answers that have arrived (in order of arrival, ties
+    by user), store them and send each user her next pair, retrain the models of a user whose
+    insertion completed (training blocks the server), recompute sigma, log a row. Answers
+    that reach the server at the same instant as its check are read in that check.
+    """
+
+    def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
+                 inboxes: list[simpy.Store], answers: simpy.Store, costs: CostModel,
+                 rngs: dict[str, np.random.Generator], recorder: Recorder, end_us: int) -> None:
+        self.env = env
+        self.config = config
+        self.inboxes = inboxes
+        self.answers = answers
+        self.costs = costs
+        self.rngs = rngs
+        self.log = recorder
+        self.end_us = end_us
+        self.goal_light = physics.goal_light(config.physics)
+        size = config.evolution.population
+        self.population = afpo.random_population(
+            size=size, init_range=config.evolution.init_range, rng=rngs["evolution"], first_id=0)
+        self.next_id = size
+        self.evaluated: dict[int, tuple[Behavior, float]] = {}
+        self.shown: dict[int, Behavior] = {}
+        self.tables = [preferences.UserTable() for _ in range(n_users)]
+        self.waiting = [False] * n_users
+        self.trained: dict[str, models.TrainResult] = {}
+        self.sigma = np.full(size, config.score.initial)
+        self.rule = "none"
+        self.generation = 0
+        self.first_past_barrier: Behavior | None = None
+
+    # -- the process ------------------------------------------------------------------------
+
+    def run(self) -> Generator:
+        """The server's life: first generation, first pairs, one wait, then evolve forever."""
+        if not (yield from self._evaluate()):
+            return
+        self._log_generation()
+        self._send_first_pairs()
+        first = yield self.answers.get()
+        yield from self._take_answers([first])
+        while True:
+            self.population, self.next_id = afpo.next_generation(
+                self.population, fitness=self._fitness(), rng=self.rngs["evolution"],
+                config=self.config.evolution, next_id=self.next_id)
+            self.generation += 1
+            if not (yield from self._evaluate()):
+                return
+            yield self.env.timeout(0)  # answers arriving at this very instant count now
+            arrived, self.answers.items = list(self.answers.items), []
+            yield from self._take_answers(arrived)
+            self._offer_newcomers()
+            yield from self._rescore()
+            self._log_generation()
+
+    # -- evolution --------------------------------------------------------------------------
+
+    def _evaluate(self) -> Generator:
+        """Simulate the population's new controllers; False if that would pass the end."""
+        ids = self.population.ids
+        new = [k for k, cid in enumerate(ids) if int(cid) not in self.evaluated]
+        cost = self.costs.evaluations(len(new)) + self.costs.generation()
+        if self.env.now + cost > self.end_us:
+            return False
+        self.evaluated = {int(c): self.evaluated[int(c)] for c in ids if int(c) in self.evaluated}
+        for k, behavior in zip(new, physics.evaluate_many(self.population.weights[new],
+                                                          self.config.physics), strict=True):
+            fu = fitness.unscaled_fitness(behavior.light, self.goal_light,
+                                          config=self.config.fitness)
+            self.evaluated[int(ids[k])] = (behavior, fu)
+            if self.first_past_barrier is None and behavior.reached(self._barrier_y):
+                self.first_past_barrier = behavior
+        self.new_count = len(new)
+        yield self.env.timeout(cost)
+        return True
+
+    @property
+    def _barrier_y(self) -> float:
+        return self.config.physics.barrier_y
+
+    def _behaviors(self) -> list[Behavior]:
+        return [self.evaluated[int(c)][0] for c in self.population.ids]
+
+    def _fitness(self) -> np.ndarray:
+        fu = np.array([self.evaluated[int(c)][1] for c in self.population.ids])
+        return fitness.scaled_fitness(fu, self.sigma)
+
+    def _ranked_ids(self, mask: np.ndarray | None = None) -> list[int]:
+        """Population ids by fitness, best first (ties: the newer id first)."""
+        f = self._fitness()
+        ids = self.population.ids
+        order = np.lexsort((-ids, -f))
+        return [int(ids[k]) for k in order if mask is None or mask[k]]
+
+    # -- preferences ------------------------------------------------------------------------
+
+    def _send(self, user: int, new_id: int, against_id: int) -> None:
+        self.inboxes[user].put(Query(user=user, new_id=new_id, against_id=against_id,
+                                     new=self.shown[new_id], against=self.shown[against_id]))
+
+    def _start(self, user: int, new_id: int) -> None:
+        """Show ``new_id`` to ``user``: add it to her archive and ask the first question."""
+        self.shown[new_id] = self.evaluated[new_id][0]
+        against = self.tables[user].start_insertion(new_id, self.shown[new_id].features)
+        if against is not None:
+            self._send(user, new_id, against)
+
+    def _send_first_pairs(self) -> None:
+        front = afpo.pareto_front(fitness=self._fitness(), ages=self.population.ages,
+                                  ids=self.population.ids)
+        pairs = preferences.first_pairs(ranked_front_ids=self._ranked_ids(front),
+                                        ranked_population_ids=self._ranked_ids(),
+                                        n_users=len(self.tables))
+        for user, (a, b) in enumerate(pairs):
+            self._start(user, a)
+            self._start(user, b)
+        for user in range(len(pairs), len(self.tables)):
+            self.waiting[user] = True
+
+    def _seen(self) -> set[int]:
+        return set(self.shown)
+
+    def _offer_newcomers(self) -> None:
+        """Give each user whose insertion is done the fittest controller nobody has seen."""
+        for user, waiting in enumerate(self.waiting):
+            if not waiting:
+                continue
+            newcomer = preferences.pick_newcomer(ranked_population_ids=self._ranked_ids(),
+                                                 seen=self._seen())
+            if newcomer is not None:
+                self.waiting[user] = False
+                self._start(user, newcomer)
+
+    def _take_answers(self, arrived: list[Answer]) -> Generator:
+        """Store each answer, ask the next question, retrain where an insertion completed."""
+        for answer in sorted(arrived, key=lambda a: (a.time_us, a.query.user)):
+            q = answer.query
+            table = self.tables[q.user]
+            known = table.known_entries()
+            next_against = table.record(new_won=answer.new_won)
+            self.log.add(
+                "preferences", time_s=answer.time_us / 1e6, user=q.user, new_id=q.new_id,
+                against_id=q.against_id, winner_id=q.new_id if answer.new_won else q.against_id,
+                inferred=table.known_entries() - known - 2,
+                new_x_middle=q.new.x_middle, new_max_y=q.new.max_y,
+                against_x_middle=q.against.x_middle, against_max_y=q.against.max_y)
+            if next_against is not None:
+                self._send(q.user, q.new_id, next_against)
+                continue
+            self.waiting[q.user] = True
+            self._offer_newcomers()
+            yield from self._train(q.user)
+
+    # -- user models ------------------------------------------------------------------------
+
+    def _train(self, user: int) -> Generator:
+        """Retrain ``user``'s model and, with two users, the collective one (blocking)."""
+        jobs = {f"u{user}": [self.tables[user].complete()]}
+        if len(self.tables) == 2:
+            jobs["coll"] = [t.complete() for t in self.tables]
+        cost = 0
+        for name, tables in jobs.items():
+            tables = [t for t in tables if len(t[0]) >= 2]
+            if not tables:
+                continue
+            result = models.train_model(tables=tables, config=self.config.models,
+                                        rng=self.rngs["models"])
+            self.trained[name] = result
+            cost += self.costs.training(result.updates)
+            self.log.add("models", time_s=self.env.now / 1e6, model=name,
+                         controllers=result.n_controllers, entries=result.n_entries,
+                         sweeps=result.sweeps, updates=result.updates,
+                         success=result.success, error=result.error)
+        yield self.env.timeout(cost)
+
+    def _rescore(self) -> Generator:
+        """Recompute sigma over the population from the models there are (paper 3.3.4)."""
+        features = np.array([b.features for b in self._behaviors()])
+        size = len(features)
+        names = ("u0", "u1", "coll")
+        scores = {n: score.model_scores(self.trained[n].params, features) if n in self.trained
+                  else None for n in names}
+        errors = {n: self.trained[n].error if n in self.trained else None for n in names}
+        self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
+                                                 initial=self.config.score.initial, size=size)
+        yield self.env.timeout(self.costs.scoring(len(self.trained) * size * size))
+
+    # -- logging ----------------------------------------------------------------------------
+
+    def _log_generation(self) -> None:
+        f = self._fitness()
+        pop = self.population
+        front = afpo.pareto_front(fitness=f, ages=pop.ages, ids=pop.ids)
+        best = self._ranked_ids()[0]
+        k = int(np.flatnonzero(pop.ids == best)[0])
+        behaviors = self._behaviors()
+        behavior, fu = self.evaluated[best]
+        self.log.add(
+            "generations", generation=self.generation, time_s=self.env.now / 1e6, best_id=best,
+            best_fu=fu, best_sigma=float(self.sigma[k]), best_fitness=float(f[k]),
+            best_age=int(pop.ages[k]), best_max_y=behavior.max_y, rule=self.rule,
+            above_barrier=sum(b.reached(self._barrier_y) for b in behaviors),
+            ended_above=sum(bool(b.xy[-1, 1] >= self._barrier_y) for b in behaviors),
+            front_size=int(front.sum()), evaluations=self.new_count,
+            best_weights=pop.weights[k].tolist())

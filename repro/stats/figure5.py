@@ -1,0 +1,57 @@
+"""The paper's Figure 5 for one run: the best controller's fu, age and sigma over time."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pyarrow as pa  # noqa: E402
+
+RULES = ("none", "u0", "u1", "indiv", "coll")
+PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
+
+
+def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> None:
+    """Five stacked panels against virtual time, as in the paper's Figure 5."""
+    t = np.asarray(generations.column("time_s"))
+    rules = generations.column("rule").to_pylist()
+    none_above = np.asarray(generations.column("above_barrier")) == 0
+    fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True,
+                             gridspec_kw={"height_ratios": [3, 2, 2, 1.5, 1]})
+    axes[0].plot(t, generations.column("best_fu"), lw=1)
+    axes[0].axhline(PLATEAU, color="red", ls=":", lw=1)
+    axes[0].set_ylabel("fu")
+    axes[1].plot(t, generations.column("best_age"), lw=1)
+    axes[1].set_ylabel("age")
+    axes[2].plot(t, generations.column("best_sigma"), lw=1)
+    axes[2].set_ylabel("sigma")
+    axes[3].step(t, [RULES.index(r) for r in rules], where="post", lw=1)
+    axes[3].set_yticks(range(len(RULES)), RULES)
+    axes[3].set_ylabel("model")
+    axes[4].step(t, none_above.astype(int), where="post", lw=1)
+    axes[4].set_yticks([0, 1], ["false", "true"])
+    axes[4].set_ylabel(f"none past\ny={barrier_y:g}")
+    axes[4].set_xlabel("virtual time (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, metadata={"Software": None})
+    plt.close(fig)
+
+
+def distinct_best(generations: pa.Table, *, count: int) -> list[tuple[int, float, list[float]]]:
+    """Up to ``count`` of the run's distinct best controllers, spread over its course.
+
+    Returns (generation, time, weights) of each, the last generation's best always included.
+    """
+    ids = np.asarray(generations.column("best_id"))
+    firsts = [k for k in range(len(ids)) if k == 0 or ids[k] != ids[k - 1]]
+    picks = sorted({firsts[round(i)] for i in np.linspace(0, len(firsts) - 1, count)}
+                   | {len(ids) - 1})[-count:]
+    gen = generations.column("generation").to_pylist()
+    time = generations.column("time_s").to_pylist()
+    weights = generations.column("best_weights").to_pylist()
+    return [(gen[k], time[k], weights[k]) for k in picks]
