@@ -1,0 +1,69 @@
+import json
+import re
+from importlib import resources
+
+import pytest
+
+from repro.config import Config, ConfigError, from_dict, load_profile
+
+
+def test_paper_profile_loads_and_has_canonical_json():
+    config = load_profile("paper")
+    assert isinstance(config, Config)
+    assert config.physics.steps == 1000 and config.evolution.population == 30
+    assert from_dict(json.loads(config.to_json())) == config
+    assert config.sha256() == load_profile("paper").sha256()
+    assert len(config.sha256()) == 64
+
+
+def test_every_profile_line_names_its_source():
+    text = (resources.files("repro") / "profiles" / "paper.toml").read_text()
+    for line in text.splitlines():
+        if re.match(r"^\s*[a-z_]+\s*=", line):
+            assert re.search(r"#\s*(paper|code|ours|placeholder|calibrated)", line), line
+
+
+def _write(tmp_path, text):
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    return path
+
+
+def test_extends_overrides_one_field(tmp_path):
+    path = _write(tmp_path, 'extends = "paper"\nname = "x"\n[clients]\ncadence_s = 30.0\n')
+    config = load_profile(path)
+    assert config.clients.cadence_s == 30.0 and config.name == "x"
+    assert config.physics == load_profile("paper").physics
+    assert config.sha256() != load_profile("paper").sha256()
+
+
+@pytest.mark.parametrize("text, message", [
+    ('extends = "paper"\n[clients]\ncadense_s = 3\n', "unknown config key 'clients.cadense_s'"),
+    ('extends = "paper"\n[clients]\ncadence_s = -1\n', "clients.cadence_s must be >="),
+    ('extends = "paper"\n[clients]\ncadence_s = "x"\n', "clients.cadence_s must be a number"),
+    ('extends = "paper"\n[evolution]\npopulation = 2.5\n', "evolution.population must be a whole"),
+    ('extends = "paper"\n[physics]\nlight_scale = "big"\n', "physics.light_scale must be one of"),
+    ('extends = "paper"\n[physics]\nstart_xy = [1.0]\n', "physics.start_xy must have 2"),
+    ('extends = "paper"\n[physics]\nmiddle_step = 5000\n', "physics.middle_step must be <"),
+    ('extends = "paper"\n[clients]\nstop_on_barrier = 1\n', "must be true or false"),
+    ('name = "x"\n', "missing config key 'physics'"),
+    ('extends = "nope"\n', "unknown profile 'nope'"),
+    ('this is not toml', "not valid TOML"),
+])
+def test_bad_profiles_name_the_key(tmp_path, text, message):
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_profile(_write(tmp_path, text))
+
+
+def test_replace_checks_keys_and_values():
+    config = load_profile()
+    assert config.replace(**{"run.duration_s": 60.0}).run.duration_s == 60.0
+    with pytest.raises(ConfigError, match="unknown config key 'run.nope'"):
+        config.replace(**{"run.nope": 1})
+    with pytest.raises(ConfigError, match="run.duration_s must be >="):
+        config.replace(**{"run.duration_s": 0.0})
+
+
+def test_unknown_profile_name_lists_the_known():
+    with pytest.raises(ConfigError, match=r"unknown profile 'x' \(known: .*paper"):
+        load_profile("x")
