@@ -22,6 +22,13 @@ class UsageError(Exception):
     """Input the user can fix; shown as one line, exit status 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (with a pointer to ``--help``)."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _positive(text: str) -> float:
     try:
         value = float(text)
@@ -229,8 +236,9 @@ def _values(text: str) -> list[float]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``repro`` argument parser with one sub-command per job."""
-    parser = argparse.ArgumentParser(prog="repro", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = _Parser(prog="repro", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                               parser_class=_Parser)
 
     def add(name: str, func, help_: str) -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_, description=help_)

@@ -1,0 +1,143 @@
+"""One run as a pure function of (config, seed): determinism, the logs, the CLI's errors."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from repro import store
+from repro.cli import main
+from repro.config import load_profile
+from repro.events import simulate
+
+QUICK = Path(__file__).parent / "data" / "quick.toml"
+FILES = ("generations", "preferences", "models", "summary")
+
+
+@pytest.fixture(scope="module")
+def config():
+    return load_profile(QUICK)
+
+
+@pytest.fixture(scope="module")
+def allied(config, tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
+                 "--seed", "3"]) == 0
+    return store.run_dir(root, profile="quick", cadence_s=config.clients.cadence_s,
+                         condition="allied", index=3)
+
+
+def _bytes(path):
+    return {name: (path / f"{name}.parquet").read_bytes() for name in FILES}
+
+
+def test_same_run_in_another_process_gives_the_same_bytes(allied, tmp_path):
+    subprocess.run([sys.executable, "-m", "repro", "run", "--profile", str(QUICK), "--root",
+                    str(tmp_path), "--condition", "allied", "--seed", "3"], check=True,
+                   capture_output=True)
+    again = next(tmp_path.glob("quick/*/allied/seed=0003"))
+    assert _bytes(again) == _bytes(allied)
+
+
+def test_same_run_in_one_process_gives_the_same_tables(config, allied):
+    tables, provenance, _ = simulate(config, condition="allied", index=3)
+    stored = store.read_run(allied)
+    for name in FILES:
+        assert tables[name].equals(stored[name].replace_schema_metadata(None)), name
+    assert provenance["config_sha256"] == config.sha256()
+
+
+def test_replay_says_identical(allied, capsys):
+    assert main(["replay", str(allied)]) == 0
+    assert capsys.readouterr().out.strip() == "identical"
+
+
+def test_replay_notices_a_changed_table(allied, tmp_path, capsys):
+    copy = tmp_path / "seed=0003"
+    shutil.copytree(allied, copy)
+    table = pq.read_table(copy / "generations.parquet")
+    pq.write_table(table.slice(0, table.num_rows - 1), copy / "generations.parquet")
+    assert main(["replay", str(copy)]) == 1
+    assert "generations" in capsys.readouterr().out
+
+
+def test_a_different_seed_differs(config, allied):
+    tables, _, _ = simulate(config, condition="allied", index=4)
+    stored = store.read_run(allied)
+    assert not tables["generations"].equals(stored["generations"].replace_schema_metadata(None))
+
+
+def test_the_logs_are_consistent(config, allied):
+    t = store.read_run(allied)
+    gens, prefs, models = (t[n].to_pydict() for n in ("generations", "preferences", "models"))
+    times = np.array(gens["time_s"])
+    assert (np.diff(times) > 0).all() and times[-1] <= config.run.duration_s
+    assert gens["generation"] == list(range(len(times)))
+    assert gens["evaluations"][0] == config.evolution.population
+    assert all(1 <= e < config.evolution.population for e in gens["evaluations"][1:])
+    assert set(gens["rule"]) <= {"none", "u0", "u1", "coll", "indiv"}
+    # each user answers at most once per cadence; the first answer is the only wait
+    for user in (0, 1):
+        answered = np.array([s for s, u in zip(prefs["time_s"], prefs["user"]) if u == user])
+        assert (np.diff(answered) >= config.clients.cadence_s - 1e-9).all()
+    assert prefs["time_s"][0] <= times[1]
+    # the rightmost surrogates always chose the larger x at the middle step
+    for new, against, x_new, x_against, winner in zip(
+            prefs["new_id"], prefs["against_id"], prefs["new_x_middle"],
+            prefs["against_x_middle"], prefs["winner_id"]):
+        assert winner == (new if x_new >= x_against else against)
+    assert set(models["model"]) <= {"u0", "u1", "coll"}
+    summary = t["summary"].to_pylist()[0]
+    assert summary["generations"] == len(times)
+    assert summary["generations_collective"] == gens["rule"].count("coll")
+    assert summary["preferences"] == len(prefs["time_s"])
+
+
+def test_single_user_runs_use_one_model_only(config):
+    tables, _, _ = simulate(config, condition="single", index=0)
+    rules = set(tables["generations"].column("rule").to_pylist())
+    assert rules <= {"none", "u0"} and "u0" in rules
+    assert set(tables["preferences"].column("user").to_pylist()) == {0}
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--condition", "duo", "--seed", "1"], "invalid choice"),
+    (["run", "--condition", "single", "--seed", "1", "--cadence", "0"], "must be > 0"),
+    (["run", "--condition", "single", "--seed", "-2"], "must be >= 0"),
+    (["run", "--condition", "single", "--seed", "1", "--profile", "nope"], "unknown profile"),
+    (["replay", "no/such/run"], "no/such/run"),
+])
+def _exit_code(argv):
+    try:
+        return main(argv)
+    except SystemExit as stop:  # argparse's own errors
+        return stop.code
+
+
+def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    assert _exit_code(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_an_existing_run_is_kept_without_force(allied, capsys):
+    before = _bytes(allied)
+    root = allied.parents[3]
+    assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
+                 "--seed", "3"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert _bytes(allied) == before
+
+
+def test_a_corrupt_run_is_one_line_and_exit_2(allied, tmp_path, capsys):
+    copy = tmp_path / "seed=0003"
+    shutil.copytree(allied, copy)
+    (copy / "models.parquet").write_bytes(b"not parquet")
+    assert main(["replay", str(copy)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "models.parquet" in err and len(err.splitlines()) == 1
