@@ -42,6 +42,8 @@ class PhysicsConfig:
     gravity: float = _spec(lo=-100.0, hi=0.0)
     solver_iterations: int = _spec(lo=1, hi=1000)
     friction: float = _spec(lo=0.0)
+    damping: float = _spec(lo=0.0)
+    touch_tolerance: float = _spec(lo=0.0)
     body_size: tuple[float, ...] = _spec(length=3)
     body_mass: float = _spec(lo=1e-6)
     leg_radius: float = _spec(lo=1e-3)

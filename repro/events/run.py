@@ -32,7 +32,8 @@ def simulate(config: Config, *, condition: str, index: int,
     """Run the server and its clients for ``config.run.duration_s`` virtual seconds.
 
     Returns the four logs (generations, preferences, models, summary), the provenance to
-    store with them, and the real CPU seconds spent (which vary and are kept apart).
+    store with them, and the real CPU seconds spent in all, in physics and in training (which
+    vary from run to run and are kept apart from the logs).
     """
     seed = seeding.run_seed(profile=config.name, condition=condition,
                             cadence_s=config.clients.cadence_s, index=index)
@@ -57,7 +58,7 @@ def simulate(config: Config, *, condition: str, index: int,
     tables = recorder.tables()
     tables["summary"] = _summary(config, condition, index, tables, server)
     provenance = _provenance(config, condition, index, seed)
-    return tables, provenance, {"cpu_s": time.process_time() - cpu_start}
+    return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
 
 
 def _success(config: Config, generations: pa.Table) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Generator
 
 import numpy as np
@@ -51,6 +52,7 @@ class Server:
         self.rule = "none"
         self.generation = 0
         self.first_past_barrier: Behavior | None = None
+        self.cpu_s = {"physics_s": 0.0, "training_s": 0.0}
 
     # -- the process ------------------------------------------------------------------------
 
@@ -86,8 +88,10 @@ class Server:
         if self.env.now + cost > self.end_us:
             return False
         self.evaluated = {int(c): self.evaluated[int(c)] for c in ids if int(c) in self.evaluated}
-        for k, behavior in zip(new, physics.evaluate_many(self.population.weights[new],
-                                                          self.config.physics), strict=True):
+        start = time.process_time()
+        behaviors = physics.evaluate_many(self.population.weights[new], self.config.physics)
+        self.cpu_s["physics_s"] += time.process_time() - start
+        for k, behavior in zip(new, behaviors, strict=True):
             fu = fitness.unscaled_fitness(behavior.light, self.goal_light,
                                           config=self.config.fitness)
             self.evaluated[int(ids[k])] = (behavior, fu)
@@ -186,8 +190,10 @@ class Server:
             tables = [t for t in tables if len(t[0]) >= 2]
             if not tables:
                 continue
+            start = time.process_time()
             result = models.train_model(tables=tables, config=self.config.models,
                                         rng=self.rngs["models"])
+            self.cpu_s["training_s"] += time.process_time() - start
             self.trained[name] = result
             cost += self.costs.training(result.updates)
             self.log.add("models", time_s=self.env.now / 1e6, model=name,
