@@ -10,7 +10,8 @@ CONDITIONS = ("single", "allied", "opposing")
 STREAMS = ("evolution", "models", "server")
 
 
-def run_seed(*, profile: str, condition: str, cadence_s: float, index: int) -> np.random.SeedSequence:
+def run_seed(*, profile: str, condition: str, cadence_s: float,
+             index: int) -> np.random.SeedSequence:
     """The SeedSequence of run ``index`` of (profile, condition, cadence): rebuildable alone."""
     if condition not in CONDITIONS:
         raise ValueError(f"unknown condition {condition!r} (known: {', '.join(CONDITIONS)})")

@@ -83,13 +83,13 @@ def test_the_logs_are_consistent(config, allied):
     assert set(gens["rule"]) <= {"none", "u0", "u1", "coll", "indiv"}
     # each user answers at most once per cadence; the first answer is the only wait
     for user in (0, 1):
-        answered = np.array([s for s, u in zip(prefs["time_s"], prefs["user"]) if u == user])
+        answered = np.array([s for s, u in zip(prefs["time_s"], prefs["user"], strict=True) if u == user])
         assert (np.diff(answered) >= config.clients.cadence_s - 1e-9).all()
     assert prefs["time_s"][0] <= times[1]
     # the rightmost surrogates always chose the larger x at the middle step
     for new, against, x_new, x_against, winner in zip(
             prefs["new_id"], prefs["against_id"], prefs["new_x_middle"],
-            prefs["against_x_middle"], prefs["winner_id"]):
+            prefs["against_x_middle"], prefs["winner_id"], strict=True):
         assert winner == (new if x_new >= x_against else against)
     assert set(models["model"]) <= {"u0", "u1", "coll"}
     summary = t["summary"].to_pylist()[0]
@@ -105,13 +105,6 @@ def test_single_user_runs_use_one_model_only(config):
     assert set(tables["preferences"].column("user").to_pylist()) == {0}
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["run", "--condition", "duo", "--seed", "1"], "invalid choice"),
-    (["run", "--condition", "single", "--seed", "1", "--cadence", "0"], "must be > 0"),
-    (["run", "--condition", "single", "--seed", "-2"], "must be >= 0"),
-    (["run", "--condition", "single", "--seed", "1", "--profile", "nope"], "unknown profile"),
-    (["replay", "no/such/run"], "no/such/run"),
-])
 def _exit_code(argv):
     try:
         return main(argv)
@@ -119,6 +112,13 @@ def _exit_code(argv):
         return stop.code
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--condition", "duo", "--seed", "1"], "invalid choice"),
+    (["run", "--condition", "single", "--seed", "1", "--cadence", "0"], "must be > 0"),
+    (["run", "--condition", "single", "--seed", "-2"], "must be >= 0"),
+    (["run", "--condition", "single", "--seed", "1", "--profile", "nope"], "unknown profile"),
+    (["replay", "no/such/run"], "no/such/run"),
+])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert _exit_code(argv) == 2
     err = capsys.readouterr().err.strip()

@@ -3,10 +3,12 @@
 Single-user runs must average 312 generations in 1800 s and allied runs 259 (paper, Table 1);
 opposing runs (248) are then a prediction. Per run, virtual time is spent on evaluations
 (about the same number per generation whatever the constants), on training (a number of sample
-updates fixed mostly by how many answers arrive, i.e. by the cadence), on scoring and on
-bookkeeping. So for a condition c with G_c generations,
+updates fixed mostly by how many answers arrive, i.e. by the cadence), on forward passes
+(scoring each generation, and the training's sign checks) and on bookkeeping. So for a
+condition c with G_c generations,
 
-    G_c * (e * evals_per_gen_c + f * forwards_per_gen_c + g) + u * updates_c = duration,
+    G_c * (e * evals_per_gen_c + f * scoring_per_gen_c + g) + u * updates_c + f * checks_c
+        = duration,
 
 which is linear in (e, u), the seconds per evaluation and per sample update; scoring (f) and
 bookkeeping (g) keep the profile's values. Solve it for the targets, rerun with the solution,
@@ -42,7 +44,8 @@ def _one(args: tuple[Config, str, int]) -> dict[str, float]:
     return {"generations": gens.num_rows,
             "evaluations": float(np.sum(gens.column("evaluations"))),
             "updates": float(np.sum(models.column("updates"))),
-            "forwards": float(scored * size * size)}
+            "scoring": float(scored * size * size),
+            "checks": float(np.sum(models.column("checks")))}
 
 
 def _measure(config: Config, runs: int, workers: int | None) -> dict[str, dict[str, float]]:
@@ -64,10 +67,10 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
     for c, target in TARGETS.items():
         m = means[c]
         per_gen = m["evaluations"] / m["generations"]
-        forwards_per_gen = m["forwards"] / m["generations"]
+        scoring_per_gen = m["scoring"] / m["generations"]
         a.append([target * per_gen, m["updates"]])
-        b.append(config.run.duration_s
-                 - target * (cost.forward_s * forwards_per_gen + cost.generation_s))
+        b.append(config.run.duration_s - cost.forward_s * m["checks"]
+                 - target * (cost.forward_s * scoring_per_gen + cost.generation_s))
     e, u = np.linalg.solve(np.array(a), np.array(b))
     if e <= 0 or u < 0:
         raise ValueError(f"no positive cost model fits the targets (e={e:.4g}, u={u:.4g})")

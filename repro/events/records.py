@@ -24,7 +24,7 @@ SCHEMAS = {
     "models": pa.schema([
         ("time_s", pa.float64()), ("model", pa.string()), ("controllers", pa.int64()),
         ("entries", pa.int64()), ("sweeps", pa.int64()), ("updates", pa.int64()),
-        ("success", pa.bool_()), ("error", pa.float64()),
+        ("checks", pa.int64()), ("success", pa.bool_()), ("error", pa.float64()),
     ]),
     "summary": pa.schema([
         ("profile", pa.string()), ("condition", pa.string()), ("cadence_s", pa.float64()),

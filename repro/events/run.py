@@ -49,7 +49,8 @@ def simulate(config: Config, *, condition: str, index: int,
                     recorder=recorder, end_us=end_us)
     for user, strategy in enumerate(strategies):
         env.process(client(env, surrogate=Surrogate(strategy), inbox=inboxes[user],
-                           outbox=answers, start_us=to_us(user * config.clients.second_client_delay_s),
+                           outbox=answers,
+                           start_us=to_us(user * config.clients.second_client_delay_s),
                            cadence_us=to_us(config.clients.cadence_s),
                            barrier_y=config.physics.barrier_y,
                            stop_on_barrier=config.clients.stop_on_barrier))

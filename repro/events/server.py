@@ -192,15 +192,23 @@ class Server:
                 continue
             start = time.process_time()
             result = models.train_model(tables=tables, config=self.config.models,
-                                        rng=self.rngs["models"])
+                                        rng=self.rngs["models"],
+                                        max_updates=self._updates_left(cost))
             self.cpu_s["training_s"] += time.process_time() - start
             self.trained[name] = result
-            cost += self.costs.training(result.updates)
+            cost += self.costs.training(result.updates) + self.costs.scoring(result.checks)
             self.log.add("models", time_s=self.env.now / 1e6, model=name,
                          controllers=result.n_controllers, entries=result.n_entries,
-                         sweeps=result.sweeps, updates=result.updates,
+                         sweeps=result.sweeps, updates=result.updates, checks=result.checks,
                          success=result.success, error=result.error)
         yield self.env.timeout(cost)
+
+    def _updates_left(self, spent_us: int) -> int | None:
+        """How many updates fit before the run ends: training past the end changes nothing."""
+        per_update = self.config.cost.update_s
+        if per_update == 0:
+            return None
+        return int((self.end_us - self.env.now - spent_us) / 1e6 / per_update) + 1
 
     def _rescore(self) -> Generator:
         """Recompute sigma over the population from the models there are (paper 3.3.4)."""
