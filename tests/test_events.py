@@ -83,7 +83,7 @@ def test_the_logs_are_consistent(config, allied):
     assert set(gens["rule"]) <= {"none", "u0", "u1", "coll", "indiv"}
     # each user answers at most once per cadence; the first answer is the only wait
     for user in (0, 1):
-        answered = np.array([s for s, u in zip(prefs["time_s"], prefs["user"], strict=True) if u == user])
+        answered = np.array(prefs["time_s"])[np.array(prefs["user"]) == user]
         assert (np.diff(answered) >= config.clients.cadence_s - 1e-9).all()
     assert prefs["time_s"][0] <= times[1]
     # the rightmost surrogates always chose the larger x at the middle step
