@@ -1,0 +1,86 @@
+"""Small, real, deterministic runs for testing the store, the statistics and the job machinery.
+
+The tables are synthetic but derived from the run's seed (repro.seeding), so the same task gives
+the same tables in any process, in any order.
+"""
+
+import os
+import time
+
+import numpy as np
+import pyarrow as pa
+
+from repro import seeding, store
+
+RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
+
+
+def summary(*, profile, condition, cadence_s, index, success, generations, collective=0,
+            side="none", evaluations=None, preferences=7):
+    return pa.Table.from_pylist([dict(
+        profile=profile, condition=condition, cadence_s=float(cadence_s), index=index,
+        success=success, generations=generations, generations_collective=collective, side=side,
+        evaluations=generations * 30 if evaluations is None else evaluations,
+        preferences=preferences)], schema=store.SUMMARY_SCHEMA)
+
+
+def provenance(config):
+    return {"config": config.to_json(), "config_sha256": config.sha256(), "seed": "1,2,3",
+            "versions": "test", "git_commit": "test"}
+
+
+def tables_for(*, profile, condition, cadence_s, index, **row):
+    """Four tables of one run; summary fields in ``row`` override the seeded ones."""
+    seed = seeding.run_seed(profile=profile, condition=condition, cadence_s=cadence_s,
+                            index=index)
+    rng = seeding.streams(seed)["evolution"]
+    n = int(rng.integers(200, 320))
+    success = bool(rng.random() < RATES[condition])
+    fields = dict(success=success, generations=n,
+                  collective=0 if condition == "single" else int(rng.integers(0, n)),
+                  side=str(rng.choice(["left", "right"])) if success else "none")
+    fields.update(row)
+    n = fields["generations"]
+    return {
+        "generations": pa.table({"generation": np.arange(n), "time_s": rng.random(n).cumsum(),
+                                 "best_fu": rng.random(n),
+                                 "rule": rng.choice(["u0", "coll"], n)}),
+        "preferences": pa.table({"time_s": rng.random(7), "user": rng.integers(0, 2, 7)}),
+        "models": pa.table({"model": ["u0"] * 3, "error": rng.random(3)}),
+        "summary": summary(profile=profile, condition=condition, cadence_s=cadence_s,
+                           index=index, **fields),
+    }
+
+
+def write(root, config, *, condition, index, **row):
+    """Write one synthetic run of ``config`` under ``root``; return its directory."""
+    path = store.run_dir(root, profile=config.name, cadence_s=config.clients.cadence_s,
+                         condition=condition, index=index)
+    tables = tables_for(profile=config.name, condition=condition,
+                        cadence_s=config.clients.cadence_s, index=index, **row)
+    store.write_run(path, tables, provenance=provenance(config), timing={"cpu_s": 2.0})
+    return path
+
+
+def compute(config, task):
+    """A deterministic task function for repro.jobs."""
+    tables = tables_for(profile=task.profile, condition=task.condition,
+                        cadence_s=task.cadence_s, index=task.index)
+    return tables, provenance(config), {"cpu_s": 1.5}
+
+
+def compute_failing_on_3(config, task):
+    if task.index == 3:
+        raise RuntimeError("synthetic failure")
+    return compute(config, task)
+
+
+def compute_dying_on_3(config, task):
+    if task.index == 3:
+        os._exit(9)  # like kill -9 of the worker
+    return compute(config, task)
+
+
+def compute_slow(config, task):
+    time.sleep(0.15)
+    return compute(config, task)

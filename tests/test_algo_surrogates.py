@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from repro.algo.surrogates import Surrogate
+from repro.behavior import Behavior
+
+
+def behavior(x_middle, max_y=0.0, steps=5):
+    xy = np.zeros((steps, 2))
+    xy[steps // 2, 0] = x_middle
+    xy[-1, 1] = max_y
+    return Behavior(sensors=np.zeros((steps, 11)), xy=xy, middle_step=steps // 2)
+
+
+def test_rightmost_and_leftmost():
+    left, right = behavior(-1.0), behavior(2.0)
+    assert Surrogate("rightmost").prefers_first(right, left)
+    assert not Surrogate("rightmost").prefers_first(left, right)
+    assert Surrogate("leftmost").prefers_first(left, right)
+    assert not Surrogate("leftmost").prefers_first(right, left)
+
+
+def test_only_the_middle_step_counts():
+    a = behavior(1.0)
+    xy = a.xy.copy()
+    xy[-1, 0] = 100.0  # far right at the end, not at the middle
+    b = Behavior(sensors=a.sensors, xy=xy, middle_step=a.middle_step)
+    c = behavior(1.5)
+    assert Surrogate("rightmost").prefers_first(c, b)
+
+
+@pytest.mark.parametrize("strategy", ["rightmost", "leftmost"])
+def test_ties_go_to_the_first(strategy):
+    a, b = behavior(0.5), behavior(0.5)
+    assert Surrogate(strategy).prefers_first(a, b) and Surrogate(strategy).prefers_first(b, a)
+
+
+def test_stop_rule():
+    surrogate = Surrogate("rightmost")
+    assert surrogate.stops(behavior(0.0, max_y=3.0), barrier_y=3.0)  # y >= Yb at some step
+    assert not surrogate.stops(behavior(0.0, max_y=2.99), barrier_y=3.0)
+
+
+def test_unknown_strategy():
+    with pytest.raises(ValueError, match="unknown surrogate strategy"):
+        Surrogate("upmost")

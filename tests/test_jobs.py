@@ -1,0 +1,170 @@
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import synthetic
+
+from repro import jobs, store
+from repro.config import load_profile
+from repro.seeding import CONDITIONS
+from repro.stats import write_table1
+
+CONFIG = load_profile("paper").replace(name="synthetic")
+RUNS = 6
+
+
+def _plan(root, runs=RUNS):
+    return jobs.plan(root=root, config=CONFIG, conditions=CONDITIONS, runs=runs)
+
+
+def _run(root, compute=synthetic.compute, workers=2, **kwargs):
+    return jobs.run_tasks(_plan(root), root=root, config=CONFIG, workers=workers,
+                          compute=compute, progress=False, **kwargs)
+
+
+def _outputs(root):
+    """Every Parquet file of the runs and the Table 1 files, by relative path."""
+    write_table1(root, profile="synthetic", cadence_s=60.0, out_dir=root)
+    files = sorted(Path(root).rglob("*.parquet")) + [
+        Path(root) / n for n in ("table1.md", "table1.csv", "table1.png")]
+    return {str(f.relative_to(root)): f.read_bytes() for f in files}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reference")
+    report = _run(root, workers=1)
+    assert report == jobs.JobReport(total=3 * RUNS, skipped=0, ran=3 * RUNS, redone=0)
+    return _outputs(root)
+
+
+def test_plan_lists_conditions_then_indices(tmp_path):
+    tasks = jobs.plan(root=tmp_path, config=CONFIG, conditions=["allied", "single"], runs=2)
+    assert [(t.condition, t.index) for t in tasks] == [
+        ("allied", 0), ("allied", 1), ("single", 0), ("single", 1)]
+    assert tasks[0] == jobs.Task("synthetic", 60.0, "allied", 0)
+    assert tasks[0].path(tmp_path) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
+    sweep = jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single"], runs=2,
+                            cadence_values=[30, 7.5, 30])
+    assert [(t.cadence_s, t.index) for t in sweep] == [(30.0, 0), (30.0, 1), (7.5, 0), (7.5, 1)]
+    assert jobs.task_config(CONFIG, sweep[2]).clients.cadence_s == 7.5
+    with pytest.raises(jobs.JobError, match="conditions must be among"):
+        jobs.plan(root=tmp_path, config=CONFIG, conditions=["both"], runs=2)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(jobs.JobError, match="not a directory"):
+        jobs.plan(root=tmp_path / "file", config=CONFIG, conditions=["single"], runs=2)
+
+
+def test_two_workers_give_the_bytes_of_one(tmp_path, reference, capsys):
+    assert _run(tmp_path).ran == 3 * RUNS
+    assert "no finished runs to estimate" in capsys.readouterr().err
+    assert _outputs(tmp_path) == reference
+    assert _run(tmp_path) == jobs.JobReport(total=18, skipped=18, ran=0, redone=0)
+    assert "already complete" in capsys.readouterr().err
+
+
+def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, reference,
+                                                                      capsys):
+    with pytest.raises(jobs.JobError, match=r"3 of 18 runs failed.*synthetic failure"):
+        _run(tmp_path, compute=synthetic.compute_failing_on_3)
+    assert len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
+    capsys.readouterr()
+    assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
+    assert "3 runs to do at 1.5 CPU-s each (mean of 15 done)" in capsys.readouterr().err
+    assert _outputs(tmp_path) == reference
+
+
+def test_a_dying_worker_breaks_the_batch_but_loses_nothing_written(tmp_path, reference):
+    with pytest.raises(jobs.JobError, match="runs failed"):
+        _run(tmp_path, compute=synthetic.compute_dying_on_3)
+    before = len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
+    assert before < 18
+    assert _run(tmp_path).ran == 18 - before
+    assert _outputs(tmp_path) == reference
+
+
+def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
+    script = (
+        "import sys; from repro import jobs; from repro.config import load_profile; "
+        "from repro.seeding import CONDITIONS; import synthetic\n"
+        "config = load_profile('paper').replace(name='synthetic')\n"
+        f"tasks = jobs.plan(root=sys.argv[1], config=config, conditions=CONDITIONS, runs={RUNS})\n"
+        "jobs.run_tasks(tasks, root=sys.argv[1], config=config, workers=2, progress=False, "
+        "compute=synthetic.compute_slow)\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], env=env,
+                            start_new_session=True, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30
+    while len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 4:
+        assert proc.poll() is None and time.monotonic() < deadline
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
+    assert 4 <= done < 18
+    # a writer killed mid-write leaves a hidden temp dir; it is ignored
+    leftover = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="opposing",
+                             index=5).parent / ".tmp-seed=0005-killed"
+    leftover.mkdir(parents=True, exist_ok=True)
+    (leftover / "summary.parquet").write_bytes(b"PAR1 half")
+    assert _run(tmp_path).ran == 18 - done
+    assert not leftover.exists()
+    assert _outputs(tmp_path) == reference
+
+
+def test_a_corrupt_run_is_redone(tmp_path, reference, capsys):
+    _run(tmp_path)
+    path = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="single",
+                         index=2)
+    (path / "preferences.parquet").write_bytes(b"garbage")
+    capsys.readouterr()
+    assert _run(tmp_path) == jobs.JobReport(total=18, skipped=17, ran=1, redone=1)
+    assert f"redoing a corrupt run: {path / 'preferences.parquet'}" in capsys.readouterr().err
+    assert _outputs(tmp_path) == reference
+
+
+def test_runs_of_another_config_are_kept_unless_forced(tmp_path, reference):
+    other = CONFIG.replace(**{"run.success_window": 7})
+    tasks = jobs.plan(root=tmp_path, config=other, conditions=["single"], runs=2)
+    jobs.run_tasks(tasks, root=tmp_path, config=other, workers=1, progress=False,
+                   compute=synthetic.compute)
+    with pytest.raises(jobs.JobError, match="2 complete runs were made with another config"):
+        _run(tmp_path)
+    assert _run(tmp_path, force=True).ran == 18
+    assert _outputs(tmp_path) == reference
+
+
+def test_dask_cluster_by_address_and_scheduler_file(tmp_path, reference):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        with pytest.raises(jobs.JobError, match="3 of 18 runs failed"):
+            _run(tmp_path, compute=synthetic.compute_failing_on_3,
+                 dask_address=cluster.scheduler_address)
+        with distributed.Client(cluster) as client:
+            client.write_scheduler_file(str(tmp_path / "scheduler.json"))
+        report = _run(tmp_path, dask_address=str(tmp_path / "scheduler.json"))
+    assert report == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
+    (tmp_path / "scheduler.json").unlink()
+    assert _outputs(tmp_path) == reference
+
+
+def test_a_second_writer_finding_the_run_complete_leaves_it(tmp_path):
+    task = _plan(tmp_path)[0]
+    kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=synthetic.compute)
+    assert jobs.execute(task, **kwargs) is True
+    before = (task.path(tmp_path) / "summary.parquet").stat().st_mtime_ns
+    assert jobs.execute(task, **kwargs) is False
+    assert (task.path(tmp_path) / "summary.parquet").stat().st_mtime_ns == before
+    assert store.read_timing(task.path(tmp_path))["cpu_s"] == 1.5
+
+
+def test_bad_executor_settings(tmp_path):
+    with pytest.raises(jobs.JobError, match="workers must be >= 1"):
+        _run(tmp_path, workers=0)
+    with pytest.raises(jobs.JobError, match="cannot reach the Dask scheduler"):
+        _run(tmp_path, dask_address=str(tmp_path / "no-such-scheduler.json"))

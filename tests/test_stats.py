@@ -1,0 +1,165 @@
+import csv
+import io
+import math
+import random
+
+import pytest
+import synthetic
+from scipy.stats import norm
+
+from repro import store
+from repro.config import load_profile
+from repro.stats import (
+    aggregate,
+    ttest,
+    ttest_from_stats,
+    wilson,
+    write_sweep,
+    write_table1,
+    ztest_larger,
+)
+from repro.stats.table1 import PAPER
+
+CONFIG = load_profile("paper").replace(name="synthetic")
+
+
+def test_the_papers_success_rate_tests_from_its_own_counts():
+    z, p = ztest_larger(86, 300, 53, 300)
+    assert z == pytest.approx(3.1932, abs=1e-4)
+    # 7.03e-4: "p <= 7e-4" at the paper's one significant figure
+    assert f"{p:.0e}" == "7e-04"
+    z, p = ztest_larger(53, 300, 25, 300)
+    assert z == pytest.approx(3.3990, abs=1e-4) and p <= 7e-4
+    assert ztest_larger(53, 300, 86, 300)[1] > 0.99  # one-tailed: the other direction
+
+
+def test_the_papers_other_tests_from_its_own_numbers():
+    _, p = ztest_larger(538610, 777250, 397220, 744647)
+    assert p < 1e-5
+    for other in ("allied", "opposing"):
+        a, b = PAPER["single"], PAPER[other]
+        _, p = ttest_from_stats(mean_a=a.generations_mean, std_a=a.generations_std, n_a=300,
+                                mean_b=b.generations_mean, std_b=b.generations_std, n_b=300)
+        assert p < 1e-4
+
+
+def test_tests_by_hand():
+    # pooled: p = 3/8, se = sqrt(p (1 - p) (1/4 + 1/4))
+    z, p = ztest_larger(2, 4, 1, 4)
+    assert z == pytest.approx(0.25 / math.sqrt(0.375 * 0.625 * 0.5))
+    assert p == pytest.approx(norm.sf(z))
+    low, high = wilson(1, 4)
+    assert (low, high) == pytest.approx((0.04559, 0.69936), abs=1e-5)
+    t, p = ttest([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
+    assert t == pytest.approx(-3 / math.sqrt(2 / 3)) and p == pytest.approx(0.021312, abs=1e-6)
+    assert all(math.isnan(v) for v in (*ztest_larger(0, 0, 1, 2), *wilson(0, 0),
+                                       *ztest_larger(0, 5, 0, 5), *ttest([1.0], [2.0])))
+
+
+HAND = [  # condition, index, success, generations, collective, side
+    ("single", 0, True, 300, 0, "right"), ("single", 1, False, 310, 0, "none"),
+    ("single", 2, False, 320, 0, "none"), ("single", 3, False, 330, 0, "none"),
+    ("allied", 0, True, 250, 200, "right"), ("allied", 1, True, 260, 100, "right"),
+    ("allied", 2, False, 270, 0, "none"), ("allied", 3, False, 220, 50, "none"),
+    ("opposing", 0, True, 240, 120, "left"), ("opposing", 1, True, 250, 100, "right"),
+    ("opposing", 2, False, 260, 10, "left"), ("opposing", 3, False, 250, 20, "none"),
+]
+
+
+def _write_hand(root, order):
+    for i in order:
+        condition, index, success, gens, coll, side = HAND[i]
+        synthetic.write(root, CONFIG, condition=condition, index=index, success=success,
+                        generations=gens, collective=coll, side=side)
+
+
+def _csv(root):
+    text = (store.cadence_dir(root, profile="synthetic", cadence_s=60.0) / "table1.csv")
+    return {(r["quantity"], r["condition"]): r for r in csv.DictReader(io.StringIO(
+        text.read_text()))}
+
+
+def test_table1_by_hand(tmp_path):
+    _write_hand(tmp_path, range(len(HAND)))
+    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+    rows = _csv(tmp_path)
+    single = rows["wins", "single"], rows["generations_mean", "single"]
+    assert [r["ours"] for r in single] == ["1", "315"]
+    assert [r["paper"] for r in single] == ["53", "312"]
+    assert float(rows["generations_std", "single"]["ours"]) == pytest.approx(
+        math.sqrt(500 / 3), rel=1e-5)
+    assert float(rows["rate_ci_low", "single"]["ours"]) == pytest.approx(0.04559, abs=1e-5)
+    assert rows["generations_collective", "allied"]["ours"] == "350"
+    assert rows["generations_total", "allied"]["ours"] == "1000"
+    assert float(rows["allied_gt_single_p", ""]["ours"]) == pytest.approx(
+        norm.sf(0.25 / math.sqrt(0.375 * 0.625 * 0.5)), rel=1e-5)
+    assert float(rows["allied_gt_single_p", ""]["paper_computed"]) == pytest.approx(
+        7.03427e-4, rel=1e-5)
+    assert rows["allied_gt_single_p", ""]["paper"] == "p <= 7e-4"
+    # collective share allied 350/1000 vs opposing 250/1000
+    share_p = ztest_larger(350, 1000, 250, 1000)[1]
+    assert float(rows["collective_allied_gt_opposing_p", ""]["ours"]) == pytest.approx(
+        share_p, rel=1e-5)
+    # opposing wins by side: the one won on the left and the one on the right
+    assert [rows[f"wins_{s}", "opposing"]["ours"] for s in ("right", "left", "none")] == [
+        "1", "1", "0"]
+    assert "| single | ours | 1/4 | 0.25 [0.0456, 0.699] | 315 ± 12.9 | 0/1260 (0%) |" in text
+    assert "1 right, 1 left, 0 none (of 2)" in text
+    out = store.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0)
+    assert (out / "table1.md").read_text() == text
+    assert (out / "table1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
+    order = list(range(len(HAND)))
+    _write_hand(tmp_path / "a", order)
+    random.Random(1).shuffle(order)
+    _write_hand(tmp_path / "b", order)
+    outputs = []
+    for root in ("a", "b"):
+        write_table1(tmp_path / root, profile="synthetic", cadence_s=60.0, out_dir=tmp_path / root)
+        outputs.append({n: (tmp_path / root / n).read_bytes()
+                        for n in ("table1.md", "table1.csv", "table1.png")})
+    assert outputs[0] == outputs[1]
+
+
+def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
+    _write_hand(tmp_path, range(len(HAND)))
+    path = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="allied",
+                         index=2)
+    (path / "models.parquet").write_bytes(b"garbage")
+    with pytest.raises(store.StoreError, match="allied/seed=0002/models.parquet"):
+        write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+
+
+def test_table1_without_runs_is_an_error(tmp_path):
+    with pytest.raises(store.StoreError, match="no complete runs"):
+        write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+
+
+def test_a_partial_table_has_dashes_not_errors(tmp_path):
+    synthetic.write(tmp_path, CONFIG, condition="single", index=0)
+    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+    assert "| allied | ours | 0/0 | - | - | 0/0 - |" in text
+
+
+def test_sweep_over_cadences(tmp_path):
+    for cadence in (30.0, 60.0, 7.5):
+        config = CONFIG.replace(**{"clients.cadence_s": cadence})
+        for condition in ("single", "allied", "opposing"):
+            for index in range(3):
+                synthetic.write(tmp_path, config, condition=condition, index=index)
+    text = write_sweep(tmp_path, profile="synthetic")
+    out = tmp_path / "synthetic"
+    rows = list(csv.DictReader(io.StringIO((out / "sweep.csv").read_text())))
+    assert [(r["cadence_s"], r["condition"]) for r in rows][:4] == [
+        ("7.5", "single"), ("7.5", "allied"), ("7.5", "opposing"), ("30", "single")]
+    assert len(rows) == 9 and all(r["runs"] == "3" for r in rows)
+    expected = aggregate(store.load_summaries(tmp_path, profile="synthetic", cadence_s=30.0))
+    assert rows[3]["generations_mean"] == format(expected["single"].generations_mean, ".6g")
+    assert text.count("\n| ") == 10  # the header line and nine rows
+    png = (out / "sweep.png").read_bytes()
+    write_sweep(tmp_path, profile="synthetic", cadence_values=[60.0, 7.5, 30.0])
+    assert (out / "sweep.png").read_bytes() == png
+    with pytest.raises(store.StoreError, match="cadence 15 s"):
+        write_sweep(tmp_path, profile="synthetic", cadence_values=[15.0])
