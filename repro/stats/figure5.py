@@ -22,12 +22,12 @@ def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> 
     none_above = np.asarray(generations.column("above_barrier")) == 0
     fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True,
                              gridspec_kw={"height_ratios": [3, 2, 2, 1.5, 1]})
-    axes[0].plot(t, generations.column("best_fu"), lw=1)
+    axes[0].step(t, generations.column("best_fu"), where="post", lw=1)
     axes[0].axhline(PLATEAU, color="red", ls=":", lw=1)
     axes[0].set_ylabel("fu")
-    axes[1].plot(t, generations.column("best_age"), lw=1)
+    axes[1].step(t, generations.column("best_age"), where="post", lw=1)
     axes[1].set_ylabel("age")
-    axes[2].plot(t, generations.column("best_sigma"), lw=1)
+    axes[2].step(t, generations.column("best_sigma"), where="post", lw=1)
     axes[2].set_ylabel("sigma")
     axes[3].step(t, [RULES.index(r) for r in rules], where="post", lw=1)
     axes[3].set_yticks(range(len(RULES)), RULES)
