@@ -1,0 +1,302 @@
+"""User models: a 12-12-1 sigmoid network trained by online backprop on preference tables (3.3.3).
+
+The network maps a pair of controllers' features (5 light sensors and the compass at T/2, 6
+each: the first controller's then the second's) through 12 sigmoid hidden units to one sigmoid
+output, the predicted probability that the first controller is preferred. It is trained toward
+``target = (P[i, j] + 1) / 2`` for the pair (i, j).
+
+Training (paper 3.3.3, details from the original code's ``USER_MODEL`` and its ``CBackProp``):
+every weight and bias starts uniform in ``[-init_range, init_range]``; a sweep goes through
+each table in turn, rows then columns, and makes one online update per entry used (the
+diagonal is left out, or trained toward 0.5, per ``ModelConfig.diagonal``). An update is the
+code's: all deltas from the current weights, then every weight gets ``momentum * (its previous
+gradient step)`` and then its new gradient step ``learning_rate * delta * input``; the stored
+"previous step" is the gradient step alone. After each sweep the sign of ``prediction - 0.5`` is
+compared with every off-diagonal entry (a prediction of exactly 0.5 disagrees); training
+succeeds when all agree and fails at the sweep cap (:func:`sweep_cap`). The model error is
+``error_one_table`` or ``error_two_tables`` on success (by the number of tables used) and
+``error_failed`` on failure. Tables of fewer than 2 controllers have no entries and are left out.
+
+The sequential loop is compiled with numba (``engine="numba"``): the first call in a fresh
+environment compiles it (about 1-2 s), later processes load the on-disk cache. ``engine="numpy"``
+is the plain per-sample reference with the same arithmetic, equal to floating-point tolerance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from repro.config import ModelConfig
+
+N_FEATURES = 6
+N_INPUTS = 2 * N_FEATURES
+
+
+@dataclass(frozen=True, eq=False)
+class ModelParams:
+    """A user model's weights.
+
+    Attributes:
+        w1: (H, 13) hidden-layer weights; column 12 is the bias.
+        w2: (H + 1,) output weights; the last entry is the bias.
+
+    """
+
+    w1: np.ndarray
+    w2: np.ndarray
+
+    def __post_init__(self) -> None:
+        w1 = np.array(self.w1, dtype=np.float64)
+        w2 = np.array(self.w2, dtype=np.float64)
+        if w1.ndim != 2 or w1.shape[1] != N_INPUTS + 1 or w2.shape != (w1.shape[0] + 1,):
+            raise ValueError(f"ModelParams needs w1 (H, {N_INPUTS + 1}) and w2 (H + 1,), got "
+                             f"{w1.shape} and {w2.shape}")
+        if not (np.isfinite(w1).all() and np.isfinite(w2).all()):
+            raise ValueError("ModelParams hold NaN or infinite values")
+        for name, value in (("w1", w1), ("w2", w2)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def hidden(self) -> int:
+        """H, the number of hidden units."""
+        return int(self.w1.shape[0])
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """The outcome of one training.
+
+    Attributes:
+        params: the trained weights.
+        success: whether every checked prediction's sign agreed with its entry.
+        error: the model error (paper 3.3.3): failed, one table or two tables.
+        sweeps: sweeps performed.
+        updates: sample updates performed (``sweeps * n_entries``), charged as virtual time.
+        checks: forward passes of the sign checks as described (every off-diagonal entry,
+            every sweep); the implementation stops a check at its first disagreement, which
+            changes nothing else.
+        n_controllers: controllers in the tables used.
+        n_entries: entries trained on per sweep.
+        cap: the sweep cap.
+        truncated: True if ``max_updates`` stopped the training before success or the cap.
+
+    """
+
+    params: ModelParams
+    success: bool
+    error: float
+    sweeps: int
+    updates: int
+    checks: int
+    n_controllers: int
+    n_entries: int
+    cap: int
+    truncated: bool
+
+
+def init_params(*, hidden: int, init_range: float, rng: np.random.Generator) -> ModelParams:
+    """Fresh weights and biases, uniform in ``[-init_range, init_range]`` (w1 drawn first)."""
+    flat = rng.uniform(-init_range, init_range, size=hidden * (N_INPUTS + 1) + hidden + 1)
+    split = hidden * (N_INPUTS + 1)
+    return ModelParams(w1=flat[:split].reshape(hidden, N_INPUTS + 1), w2=flat[split:])
+
+
+def predict(params: ModelParams, x: np.ndarray) -> np.ndarray:
+    """Return the outputs for inputs ``x`` (..., 12): P(the first of the pair is preferred)."""
+    return _forward(params.w1, params.w2, x)
+
+
+def _forward(w1: np.ndarray, w2: np.ndarray, x: np.ndarray) -> np.ndarray:
+    h = _sigmoid(x @ w1[:, :N_INPUTS].T + w1[:, N_INPUTS])
+    return _sigmoid(h @ w2[:-1] + w2[-1])
+
+
+def _sigmoid(a: np.ndarray) -> np.ndarray:
+    with np.errstate(over="ignore"):
+        return 1.0 / (1.0 + np.exp(-a))
+
+
+def sweep_cap(sizes: Sequence[int], config: ModelConfig) -> int:
+    """Return the most sweeps a training may take, for tables of ``sizes`` controllers.
+
+    ``"paper"``: ``sweep_factor * (m / 2 - n)``, m the entries (n_k^2 summed), n the controllers;
+    ``"code"``: ``sweep_factor * sum n_k (n_k - 1) / 2`` (the code's factor was 1000). Rounded
+    down, and never below ``min_sweeps``.
+    """
+    if config.sweep_rule == "paper":
+        m = sum(k * k for k in sizes)
+        raw = config.sweep_factor * (m / 2 - sum(sizes))
+    else:
+        raw = config.sweep_factor * sum(k * (k - 1) for k in sizes) / 2
+    return max(config.min_sweeps, math.floor(raw))
+
+
+def _check_table(k: int, features: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    features = np.asarray(features, dtype=np.float64)
+    p = np.asarray(p)
+    n = features.shape[0] if features.ndim == 2 else -1
+    if features.shape != (n, N_FEATURES) or p.shape != (n, n):
+        raise ValueError(f"table {k}: features must be n x {N_FEATURES} and P n x n, got "
+                         f"{features.shape} and {p.shape}")
+    if not np.isfinite(features).all():
+        raise ValueError(f"table {k}: features hold NaN or infinite values")
+    off = ~np.eye(n, dtype=bool)
+    if (np.diag(p) != 0).any() or not np.isin(p[off], (-1, 1)).all():
+        raise ValueError(f"table {k}: P must be 0 on the diagonal and +-1 elsewhere (complete)")
+    if (p != -p.T).any():
+        raise ValueError(f"table {k}: P must be antisymmetric")
+    return features, p.astype(np.float64)
+
+
+def _samples(tables: list[tuple[np.ndarray, np.ndarray]], diagonal: str) -> tuple:
+    """Build the inputs (S, 13, bias last), the targets and the signs to check (0: none)."""
+    xs, targets, signs = [], [], []
+    for features, p in tables:
+        n = features.shape[0]
+        i, j = np.divmod(np.arange(n * n), n)  # row-major, the code's order
+        keep = (i != j) | (diagonal == "half")
+        i, j = i[keep], j[keep]
+        xs.append(np.hstack([features[i], features[j], np.ones((i.size, 1))]))
+        targets.append((p[i, j] + 1.0) / 2.0)
+        signs.append(p[i, j])
+    return np.vstack(xs), np.concatenate(targets), np.concatenate(signs)
+
+
+def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: ModelConfig,
+                rng: np.random.Generator, max_updates: int | None = None,
+                engine: str = "numba") -> TrainResult:
+    """Train a fresh user model on one table (individual) or two (collective), paper 3.3.3.
+
+    Args:
+        tables: (features (n, 6), P (n, n)) pairs, each complete (off-diagonal +-1,
+            antisymmetric); tables of fewer than 2 controllers are left out.
+        config: network size, learning rule, sweep cap and model errors.
+        rng: the models stream (initial weights only).
+        max_updates: optional budget of sample updates; training stops before a sweep that
+            would exceed it (``truncated``), e.g. when the run would end first.
+        engine: ``"numba"`` (compiled) or ``"numpy"`` (the plain per-sample reference).
+
+    Returns:
+        The trained model and how training went.
+
+    Raises:
+        ValueError: for malformed tables, no table of 2 or more controllers, or an unknown
+            engine.
+
+    """
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
+    checked = [_check_table(k, f, p) for k, (f, p) in enumerate(tables)]
+    used = [t for t in checked if t[0].shape[0] >= 2]
+    if not used:
+        raise ValueError("no table has 2 or more controllers: nothing to train on")
+    sizes = [t[0].shape[0] for t in used]
+    cap = sweep_cap(sizes, config)
+    x, target, sign = _samples(used, config.diagonal)
+    budget = np.iinfo(np.int64).max if max_updates is None else int(max_updates)
+    params = init_params(hidden=config.hidden, init_range=config.init_range, rng=rng)
+    w1, w2 = params.w1.copy(), params.w2.copy()
+    sweeps, success = ENGINES[engine](x, target, sign, w1, w2, config.learning_rate,
+                                      config.momentum, cap, budget)
+    n_entries = int(target.size)
+    n_checked = int(np.count_nonzero(sign))
+    if success:
+        error = config.error_one_table if len(used) == 1 else config.error_two_tables
+    else:
+        error = config.error_failed
+    return TrainResult(
+        params=ModelParams(w1=w1, w2=w2), success=bool(success), error=float(error),
+        sweeps=int(sweeps), updates=int(sweeps) * n_entries, checks=int(sweeps) * n_checked,
+        n_controllers=sum(sizes), n_entries=n_entries, cap=cap,
+        truncated=not success and sweeps < cap)
+
+
+@numba.njit(cache=True)
+def _train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
+    """Run the compiled loop, updating w1, w2 in place; return (sweeps, success)."""
+    n_samples, n_in = x.shape  # n_in includes the bias column
+    hidden = w1.shape[0]
+    pw1 = np.zeros_like(w1)
+    pw2 = np.zeros_like(w2)
+    h = np.empty(hidden)
+    dh = np.empty(hidden)
+    sweeps = 0
+    while sweeps < cap and (sweeps + 1) * n_samples <= budget:
+        for s in range(n_samples):
+            o = w2[hidden]
+            for k in range(hidden):
+                a = 0.0
+                for d in range(n_in):
+                    a += w1[k, d] * x[s, d]
+                h[k] = 1.0 / (1.0 + math.exp(-a))
+                o += w2[k] * h[k]
+            o = 1.0 / (1.0 + math.exp(-o))
+            do = o * (1.0 - o) * (target[s] - o)
+            for k in range(hidden):
+                dh[k] = h[k] * (1.0 - h[k]) * do * w2[k]
+            for k in range(hidden):
+                for d in range(n_in):
+                    g = lr * dh[k] * x[s, d]
+                    w1[k, d] = (w1[k, d] + momentum * pw1[k, d]) + g
+                    pw1[k, d] = g
+                g = lr * do * h[k]
+                w2[k] = (w2[k] + momentum * pw2[k]) + g
+                pw2[k] = g
+            g = lr * do
+            w2[hidden] = (w2[hidden] + momentum * pw2[hidden]) + g
+            pw2[hidden] = g
+        sweeps += 1
+        agree = True
+        for s in range(n_samples):
+            if sign[s] == 0.0:
+                continue
+            o = w2[hidden]
+            for k in range(hidden):
+                a = 0.0
+                for d in range(n_in):
+                    a += w1[k, d] * x[s, d]
+                o += w2[k] * (1.0 / (1.0 + math.exp(-a)))
+            o = 1.0 / (1.0 + math.exp(-o))
+            if not (o - 0.5) * sign[s] > 0.0:
+                agree = False
+                break
+        if agree:
+            return sweeps, True
+    return sweeps, False
+
+
+def _train_numpy(x, target, sign, w1, w2, lr, momentum, cap, budget):
+    """Run the plain per-sample reference of :func:`_train_numba`: same arithmetic, numpy."""
+    n_samples = x.shape[0]
+    hidden = w1.shape[0]
+    pw1 = np.zeros_like(w1)
+    pw2 = np.zeros_like(w2)
+    checked = sign != 0.0
+    sweeps = 0
+    while sweeps < cap and (sweeps + 1) * n_samples <= budget:
+        for s in range(n_samples):
+            h = _sigmoid(w1 @ x[s])
+            o = _sigmoid(w2[:hidden] @ h + w2[hidden])
+            do = o * (1.0 - o) * (target[s] - o)
+            dh = h * (1.0 - h) * do * w2[:hidden]
+            g1 = lr * np.outer(dh, x[s])
+            g2 = lr * do * np.append(h, 1.0)
+            w1 += momentum * pw1
+            w1 += g1
+            w2 += momentum * pw2
+            w2 += g2
+            pw1, pw2 = g1, g2
+        sweeps += 1
+        out = _forward(w1, w2, x[checked, :N_INPUTS])
+        if ((out - 0.5) * sign[checked] > 0.0).all():
+            return sweeps, True
+    return sweeps, False
+
+
+ENGINES = {"numba": _train_numba, "numpy": _train_numpy}

@@ -1,0 +1,99 @@
+"""The coordinated score sigma: each model's score over the population, then rules 1-3 (3.3.4).
+
+Index convention: a model's prediction table over the population is ``Q[j, i]`` = the
+predicted probability that controller j is preferred to controller i (the network fed j's
+features first), the convention of the preference tables. A model's score of controller j is
+``sigma_k(j) = mean_i Q[j, i]`` over all N controllers (i = j included, as the paper's sum over
+all 30): the mean predicted probability that j is preferred to the others. The paper's
+equation (4) sums a column; read literally with its P convention, that would make a high score
+mean "disliked", the opposite of the text around it.
+
+Coordination (paper 3.3.4, edge cases as in the code's ``TAUS::score``):
+
+- no model yet: ``initial`` (0.5) for every controller, rule ``"none"``;
+- one individual model (the other user has none yet): its score, ``"u0"`` or ``"u1"``, whether
+  or not a collective model exists (rule 1: it was trained on that one user's table only);
+- both individual models: the collective's score ``"coll"`` if ``eps_C < eps_0`` and
+  ``eps_C < eps_1`` (rule 2), otherwise ``max(sigma_0, sigma_1)``, ``"indiv"`` (rule 3);
+- a collective model alone (the server never makes one): its score, ``"coll"``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from repro.algo.models import N_FEATURES, ModelParams, predict
+
+MODELS = ("u0", "u1", "coll")
+
+
+def model_scores(params: ModelParams, features: np.ndarray) -> np.ndarray:
+    """One model's score of each controller of the population, vectorised over all N^2 pairs.
+
+    Args:
+        params: the model.
+        features: (N, 6) the population's user-model features.
+
+    Returns:
+        (N,) ``sigma_k(j) = mean_i P(j preferred to i)``, each in (0, 1).
+
+    Raises:
+        ValueError: if features are not N x 6 with N >= 1, or not finite.
+
+    """
+    features = np.asarray(features, dtype=np.float64)
+    if features.ndim != 2 or features.shape[1] != N_FEATURES or features.shape[0] == 0:
+        raise ValueError(f"features must be N x {N_FEATURES} with N >= 1, got {features.shape}")
+    if not np.isfinite(features).all():
+        raise ValueError("features hold NaN or infinite values")
+    n = features.shape[0]
+    pairs = np.concatenate([np.broadcast_to(features[:, None, :], (n, n, N_FEATURES)),
+                            np.broadcast_to(features[None, :, :], (n, n, N_FEATURES))], axis=2)
+    q = predict(params, pairs)  # Q[j, i], j first in the pair
+    return q.mean(axis=1)
+
+
+def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, float | None],
+               initial: float, size: int) -> tuple[np.ndarray, str]:
+    """Combine the models' scores into sigma; return it and the rule used (module docstring).
+
+    Args:
+        scores: model name (``"u0"``, ``"u1"``, ``"coll"``) to its (size,) scores, or None
+            (or absent) when the model does not exist yet.
+        errors: model name to its error, given for every model that has scores.
+        initial: sigma before any model exists (paper: 0.5).
+        size: N, the population size.
+
+    Returns:
+        (sigma (size,), rule), rule one of ``"none"``, ``"u0"``, ``"u1"``, ``"coll"``,
+        ``"indiv"``.
+
+    Raises:
+        ValueError: for an unknown model name, scores of the wrong shape or not finite, or a
+            model with scores but no error.
+
+    """
+    for name in (*scores, *errors):
+        if name not in MODELS:
+            raise ValueError(f"unknown model {name!r} (known: {', '.join(MODELS)})")
+    have: dict[str, np.ndarray] = {}
+    for name, value in scores.items():
+        if value is None:
+            continue
+        value = np.asarray(value, dtype=np.float64)
+        if value.shape != (size,) or not np.isfinite(value).all():
+            raise ValueError(f"scores[{name!r}] must be {size} finite numbers, got {value.shape}")
+        if errors.get(name) is None:
+            raise ValueError(f"model {name!r} has scores but no error")
+        have[name] = value
+    if "u0" in have and "u1" in have:
+        eps = {name: float(errors[name]) for name in have}
+        if "coll" in have and eps["coll"] < eps["u0"] and eps["coll"] < eps["u1"]:
+            return have["coll"].copy(), "coll"
+        return np.maximum(have["u0"], have["u1"]), "indiv"
+    for name in MODELS:
+        if name in have:
+            return have[name].copy(), name
+    return np.full(size, float(initial)), "none"

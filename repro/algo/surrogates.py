@@ -1,0 +1,43 @@
+"""Surrogate users: deterministic stand-ins for humans that prefer one side (paper 3.4).
+
+A ``"rightmost"`` user prefers the controller whose main body has the larger x at the middle
+step (t = T/2); a ``"leftmost"`` user the smaller. Ties (equal x) go to the first of the pair.
+Once shown a controller whose body reached ``y >= barrier_y`` at some step, a surrogate
+answers no more (:meth:`Surrogate.stops`); the client decides what stopping means.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from repro.behavior import Behavior
+
+STRATEGIES = ("rightmost", "leftmost")
+
+
+@dataclass(frozen=True)
+class Surrogate:
+    """A surrogate user with one fixed strategy.
+
+    Attributes:
+        strategy: ``"rightmost"`` or ``"leftmost"``.
+
+    """
+
+    strategy: str
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"unknown surrogate strategy {self.strategy!r} "
+                             f"(known: {', '.join(STRATEGIES)})")
+
+    def prefers_first(self, a: Behavior, b: Behavior) -> bool:
+        """Whether this user prefers ``a`` to ``b``, by x at the middle step; ties: ``a``."""
+        if self.strategy == "rightmost":
+            return a.x_middle >= b.x_middle
+        return a.x_middle <= b.x_middle
+
+    @staticmethod
+    def stops(shown: Behavior, barrier_y: float) -> bool:
+        """Whether being shown ``shown`` ends this user's answers: it reached y >= Yb."""
+        return shown.reached(barrier_y)

@@ -1,0 +1,17 @@
+"""The test problem's physics (paper 3.2): a PyBullet quadruped, a barrier and a light.
+
+- ``world``: the world of one evaluation (ground, barrier, light cube, robot), rebuilt each time;
+  one DIRECT connection per process.
+- ``kinematics``: the five parts' positions from the body's pose and the hinge angles.
+- ``sensors``: the 11 readings (light and touch per part, compass); :func:`goal_light`.
+- ``controller``: the 44-weight single-layer network and its weight layout.
+- ``simulation``: the closed loop; :func:`evaluate` and :func:`evaluate_many` return
+  :class:`repro.behavior.Behavior`, bitwise reproducible.
+- ``topview``: :func:`plot_topview`, a top-view PNG of trajectories.
+"""
+
+from repro.physics.sensors import goal_light
+from repro.physics.simulation import evaluate, evaluate_many
+from repro.physics.topview import plot_topview
+
+__all__ = ["evaluate", "evaluate_many", "goal_light", "plot_topview"]

@@ -1,0 +1,121 @@
+"""The robot's 11 sensor readings: light and touch of each of its 5 parts, and the compass.
+
+Order (the original code's): for parts 0-4 (the body, then legs 0-3, see ``world``) the light
+sensor then the touch sensor, so indices 0, 2, 4, 6, 8 are light and 1, 3, 5, 7, 9 touch;
+index 10 is the compass.
+
+- Light (paper 3.2): linear in the Euclidean distance ``d`` from the part's centre to the light
+  cube's centre: ``1 - d / light_range``, and 0 beyond ``light_range``, so in [0, 1]
+  (``light_scale = "unit"``). With ``light_scale = "signed"`` (the original code) the value is
+  mapped to ``2 v - 1``, in [-1, 1], and -1 beyond the range.
+- Touch (paper 3.2): +1 if the part touches anything that is not the robot (the ground, the
+  barrier or the light cube), else -1. A part touches when the engine holds a contact point
+  for it no more than ``touch_tolerance`` apart (the engine keeps points up to 0.02 apart that
+  do not touch). As in the original (collide, step, then read the sensors), the contacts are
+  those the collision detection of the step that led to the current pose found.
+- Compass (paper 3.2: "orientation relative to the Y axis, normalized to [0, 1]"):
+  ``0.5 + h / (2 pi)``, where ``h`` in [-pi, pi] is the heading of the body's forward axis on
+  the ground measured counterclockwise from the world +y axis (``kinematics.heading``). So
+  0.5 faces +y (as at the start and at the goal), 0.75 faces -x, 0.25 faces +x, and 0 or 1
+  face -y. (The original took the angle of the line between two parts from the +x axis in
+  [0, 2 pi); a heading from the body alone does not swing with the legs.)
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numba
+import numpy as np
+
+from repro.config import PhysicsConfig
+from repro.physics import kinematics, world
+
+N_SENSORS = 11
+# Indices into the parameter vector of :func:`parameters`.
+_LIGHT_X, _LIGHT_Y, _LIGHT_Z, _RANGE, _SIGNED, _DROP, MOTOR_RANGE = range(7)
+_HINGES = 7
+
+
+@functools.lru_cache(maxsize=16)
+def parameters(physics: PhysicsConfig) -> np.ndarray:
+    """The constants the per-step kernels need, packed as one read-only float64 vector.
+
+    Layout: light x, y, z; light range; 1.0 if the light scale is signed else 0.0; the distance
+    from a hinge to its leg's centre; the motors' range in radians; then the 4 hinges' (x, y).
+    """
+    hinges = [c for xy in world.hinge_offsets(physics) for c in xy]
+    params = np.array([*physics.light_position, physics.light_range,
+                       1.0 if physics.light_scale == "signed" else 0.0,
+                       physics.leg_length / 2.0, math.radians(physics.motor_range_deg), *hinges])
+    params.setflags(write=False)
+    return params
+
+
+@numba.njit(cache=True)
+def read(pose: np.ndarray, touching: int, params: np.ndarray, out: np.ndarray) -> None:
+    """Write the 11 sensor readings of a pose row into ``out``.
+
+    Args:
+        pose: the pose row of the current step (see ``kinematics``).
+        touching: a bit mask, bit ``k`` set when part ``k`` touches something.
+        params: the vector of :func:`parameters`.
+        out: (11,), receives the readings.
+    """
+    centres = np.empty((kinematics.N_PARTS, 3))
+    hinges = params[_HINGES:_HINGES + 8].reshape((4, 2))
+    kinematics.part_centres(pose, hinges, params[_DROP], centres)
+    light_range = params[_RANGE]
+    for part in range(kinematics.N_PARTS):
+        dx = centres[part, 0] - params[_LIGHT_X]
+        dy = centres[part, 1] - params[_LIGHT_Y]
+        dz = centres[part, 2] - params[_LIGHT_Z]
+        distance = math.sqrt(dx * dx + dy * dy + dz * dz)
+        value = 0.0 if distance > light_range else 1.0 - distance / light_range
+        if params[_SIGNED] != 0.0:
+            value = 2.0 * value - 1.0
+        out[2 * part] = value
+        out[2 * part + 1] = 1.0 if (touching >> part) & 1 else -1.0
+    out[10] = 0.5 + kinematics.heading(pose) / (2.0 * math.pi)
+
+
+def touch_mask(contacts: tuple, tolerance: float) -> int:
+    """The parts touching something, as a bit mask (bit ``k`` for part ``k``).
+
+    Args:
+        contacts: the engine's contact points of the robot (``getContactPoints(bodyA=robot)``).
+        tolerance: the largest contact distance that counts as touching.
+
+    Returns:
+        The mask: bit 0 the body, bits 1-4 legs 0-3.
+    """
+    mask = 0
+    for contact in contacts:
+        if contact[8] <= tolerance:  # contactDistance
+            mask |= 1 << (contact[3] + 1)  # linkIndexA: -1 is the body (part 0)
+    return mask
+
+
+def rest_pose(physics: PhysicsConfig, *, xy: tuple[float, float]) -> np.ndarray:
+    """The pose row of the robot standing at rest (level, facing +y, legs straight) at ``xy``."""
+    return np.array([xy[0], xy[1], world.body_height(physics), 0.0, 0.0, 0.0, 1.0,
+                     0.0, 0.0, 0.0, 0.0])
+
+
+def goal_light(physics: PhysicsConfig) -> np.ndarray:
+    """The 5 light readings of the robot placed at rest at the goal, ``goal_xy``.
+
+    Computed from the goal pose by the same kinematics and light formula as every step of an
+    evaluation (no simulation, like the original's non-physical copy of the robot); the tests
+    check it against a robot built at the goal in the engine.
+
+    Args:
+        physics: the world's parameters.
+
+    Returns:
+        (5,) float64: the light sensors of the body and legs 0-3.
+    """
+    out = np.empty(N_SENSORS)
+    read(rest_pose(physics, xy=physics.goal_xy), 0, parameters(physics), out)
+    return out[0:10:2].copy()

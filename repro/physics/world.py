@@ -1,0 +1,173 @@
+"""The PyBullet world of one evaluation: ground, barrier, light cube and the quadruped.
+
+Layout (world frame, z up; the robot starts at ``start_xy`` facing +y):
+
+- the ground is the plane z = 0;
+- the barrier is a static box ``barrier_width`` wide (along x, centred on x = 0),
+  ``barrier_thickness`` deep and ``barrier_height`` high, whose near face is the line
+  y = ``barrier_y``;
+- the light source is a static cube of side ``light_size`` centred at ``light_position`` (solid,
+  as in the original code; the light sensors measure the distance to its centre);
+- the robot is a multibody: its base is the body box (part 0) and its links 0-3 are the four legs
+  (parts 1-4), each hinged to a corner of the body about the body's x axis. Leg order:
+  front-left (-x, +y), front-right (+x, +y), back-right (+x, -y), back-left (-x, -y); motor j
+  drives leg j. A leg is a capsule of radius ``leg_radius`` whose cylinder is ``leg_length``
+  long, hanging straight down from its hinge at rest; the hinge (the link frame) sits at the
+  top end of the cylinder, in the body's mid-plane, so its centre is ``leg_length / 2`` below
+  the hinge and its lower cap just touches the ground when the robot stands at rest.
+
+Masses follow the original code: ODE's ``dMassSetBox`` / ``dMassSetSphere`` followed by
+``dMassAdjust(m, 1)`` gives every part the total mass set in the profile with the inertia of a
+box (body) or of a sphere of the leg's radius (legs). Self-collision is off (the original never
+collided robot parts with each other), the engine's default joint motors are disabled, and
+damping is set from the profile.
+
+One PyBullet connection (DIRECT mode) is opened lazily per process, and every evaluation calls
+:func:`build`, which gives a world in the same state as a new connection. The first call (and
+any call with a different config) resets the simulation and creates every body; later calls
+keep the three static bodies and only remove the robot and create it again, which skips the
+reset and saves about 1.5 ms of a 25 ms evaluation. Reusing a robot (resetting its state, or
+restoreState) changes trajectories (physics-notes); re-creating it does not: the engine keeps
+no state of a removed body, and the tests check that the result is bitwise the same as after a
+full reset, after any other evaluations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pybullet
+
+from repro.config import PhysicsConfig
+
+N_LEGS = 4
+JOINTS = (0, 1, 2, 3)
+# Corner signs (x, y) of legs 0-3: front-left, front-right, back-right, back-left.
+CORNERS = ((-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0))
+
+_client: int | None = None
+_statics: tuple[PhysicsConfig, World] | None = None  # the last build's config and ids
+
+
+def client() -> int:
+    """The process's PyBullet physics client (DIRECT mode), connected on first use."""
+    global _client
+    if _client is None or not pybullet.isConnected(_client):
+        _client = pybullet.connect(pybullet.DIRECT)
+    return _client
+
+
+@dataclass(frozen=True)
+class World:
+    """The body ids of a built world.
+
+    Attributes:
+        cid: the physics client id.
+        robot: the quadruped's multibody id.
+        ground: the ground plane's id.
+        barrier: the barrier's id.
+        light: the light cube's id.
+    """
+
+    cid: int
+    robot: int
+    ground: int
+    barrier: int
+    light: int
+
+
+def hinge_offsets(physics: PhysicsConfig) -> tuple[tuple[float, float], ...]:
+    """The (x, y) position of each leg's hinge in the body frame (the body's corners)."""
+    hx, hy = physics.body_size[0] / 2.0, physics.body_size[1] / 2.0
+    return tuple((sx * hx, sy * hy) for sx, sy in CORNERS)
+
+
+def body_height(physics: PhysicsConfig) -> float:
+    """The body's centre height at rest: leg cylinder plus the lower cap's radius."""
+    return physics.leg_length + physics.leg_radius
+
+
+def build(physics: PhysicsConfig, *, xy: tuple[float, float] | None = None,
+          reset: bool = False) -> World:
+    """A world with the robot at rest at ``xy``, in the state of a new connection.
+
+    Args:
+        physics: the world's parameters.
+        xy: where to place the body's centre; ``physics.start_xy`` when None.
+        reset: reset the whole simulation even when the static bodies could be kept.
+
+    Returns:
+        The ids of the bodies.
+    """
+    global _statics
+    cid = client()
+    if (not reset and _statics is not None and _statics[0] == physics and _statics[1].cid == cid
+            and pybullet.getNumBodies(physicsClientId=cid) == 4):
+        statics = _statics[1]
+        pybullet.removeBody(statics.robot, physicsClientId=cid)
+    else:
+        statics = _build_statics(physics, cid)
+    robot = _build_robot(physics, cid, physics.start_xy if xy is None else xy)
+    built = World(cid=cid, robot=robot, ground=statics.ground, barrier=statics.barrier,
+                  light=statics.light)
+    _statics = (physics, built)
+    return built
+
+
+def _build_statics(physics: PhysicsConfig, cid: int) -> World:
+    """Reset the simulation, set the engine's parameters and create the static bodies."""
+    pb = pybullet
+    pb.resetSimulation(physicsClientId=cid)
+    pb.setPhysicsEngineParameter(fixedTimeStep=physics.dt,
+                                 numSolverIterations=physics.solver_iterations, numSubSteps=0,
+                                 physicsClientId=cid)
+    pb.setGravity(0.0, 0.0, physics.gravity, physicsClientId=cid)
+    ground = pb.createMultiBody(0.0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid),
+                                physicsClientId=cid)
+    half = (physics.barrier_width / 2.0, physics.barrier_thickness / 2.0,
+            physics.barrier_height / 2.0)
+    barrier = pb.createMultiBody(
+        0.0, pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=cid),
+        basePosition=(0.0, physics.barrier_y + half[1], half[2]), physicsClientId=cid)
+    side = physics.light_size / 2.0
+    light = pb.createMultiBody(
+        0.0, pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(side, side, side),
+                                     physicsClientId=cid),
+        basePosition=physics.light_position, physicsClientId=cid)
+    for body in (ground, barrier, light):
+        pb.changeDynamics(body, -1, lateralFriction=physics.friction, physicsClientId=cid)
+    return World(cid=cid, robot=-1, ground=ground, barrier=barrier, light=light)
+
+
+def _build_robot(physics: PhysicsConfig, cid: int, xy: tuple[float, float]) -> int:
+    """Create the quadruped at rest with its body's centre above ``xy``; returns its id."""
+    pb = pybullet
+    half_body = tuple(s / 2.0 for s in physics.body_size)
+    body_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half_body, physicsClientId=cid)
+    centre = (0.0, 0.0, -physics.leg_length / 2.0)  # a leg's centre in its hinge frame
+    leg_shape = pb.createCollisionShape(pb.GEOM_CAPSULE, radius=physics.leg_radius,
+                                        height=physics.leg_length, collisionFramePosition=centre,
+                                        physicsClientId=cid)
+    robot = pb.createMultiBody(
+        physics.body_mass, body_shape, -1, (xy[0], xy[1], body_height(physics)),
+        (0.0, 0.0, 0.0, 1.0),
+        linkMasses=[physics.leg_mass] * N_LEGS,
+        linkCollisionShapeIndices=[leg_shape] * N_LEGS,
+        linkVisualShapeIndices=[-1] * N_LEGS,
+        linkPositions=[(hx, hy, 0.0) for hx, hy in hinge_offsets(physics)],
+        linkOrientations=[(0.0, 0.0, 0.0, 1.0)] * N_LEGS,
+        linkInertialFramePositions=[centre] * N_LEGS,
+        linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * N_LEGS,
+        linkParentIndices=[0] * N_LEGS,
+        linkJointTypes=[pb.JOINT_REVOLUTE] * N_LEGS,
+        linkJointAxis=[(1.0, 0.0, 0.0)] * N_LEGS,
+        physicsClientId=cid)
+    pb.changeDynamics(robot, -1, lateralFriction=physics.friction, linearDamping=physics.damping,
+                      angularDamping=physics.damping, physicsClientId=cid)
+    sphere_inertia = 0.4 * physics.leg_mass * physics.leg_radius ** 2  # code: dMassSetSphere
+    for joint in JOINTS:
+        pb.changeDynamics(robot, joint, lateralFriction=physics.friction,
+                          localInertiaDiagonal=(sphere_inertia,) * 3, physicsClientId=cid)
+    pb.setJointMotorControlArray(robot, JOINTS, pb.VELOCITY_CONTROL, forces=[0.0] * N_LEGS,
+                                 physicsClientId=cid)
+    return robot

@@ -1,0 +1,265 @@
+"""The PyBullet test problem: API contract, sensors, kinematics, determinism and deception."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pybullet
+import pytest
+
+from repro.behavior import LIGHT, TOUCH, Behavior
+from repro.config import load_profile
+from repro.physics import (
+    controller,
+    evaluate,
+    evaluate_many,
+    goal_light,
+    kinematics,
+    plot_topview,
+    sensors,
+    world,
+)
+
+DATA = Path(__file__).parent / "data"
+PAPER = load_profile("paper").physics
+SHORT = dataclasses.replace(PAPER, steps=200, middle_step=100)
+
+
+def random_weights(seed: int, k: int | None = None) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.0, 1.0, controller.N_WEIGHTS if k is None else (k, controller.N_WEIGHTS))
+
+
+def same(a: Behavior, b: Behavior) -> bool:
+    return (np.array_equal(a.sensors, b.sensors) and np.array_equal(a.xy, b.xy)
+            and a.middle_step == b.middle_step)
+
+
+def fu(behavior: Behavior, physics) -> float:
+    """Paper eq. (2), divisor 5, computed here so these tests do not depend on repro.algo."""
+    raw = np.abs(behavior.light - goal_light(physics)).sum() / (5 * behavior.steps)
+    return 1.0 / (1.0 + raw)
+
+
+# -- the API contract ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("bad", [np.zeros(43), np.zeros((11, 4)), np.zeros(45), [0.0] * 10])
+def test_evaluate_rejects_wrong_shapes(bad):
+    with pytest.raises(ValueError, match="44 weights"):
+        evaluate(bad, SHORT)
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_evaluate_rejects_non_finite_weights(value):
+    weights = np.zeros(44)
+    weights[7] = value
+    with pytest.raises(ValueError, match="finite"):
+        evaluate(weights, SHORT)
+
+
+def test_evaluate_many_rejects_wrong_shapes():
+    with pytest.raises(ValueError, match="k x 44"):
+        evaluate_many(np.zeros(44), SHORT)
+    with pytest.raises(ValueError, match="k x 44"):
+        evaluate_many(np.zeros((3, 43)), SHORT)
+
+
+def test_behavior_shapes_and_ranges():
+    behaviors = evaluate_many(random_weights(1, 4), PAPER)
+    assert len(behaviors) == 4
+    for b in behaviors:
+        assert b.sensors.shape == (PAPER.steps, 11) and b.xy.shape == (PAPER.steps, 2)
+        assert b.middle_step == PAPER.middle_step
+        assert ((b.light >= 0) & (b.light <= 1)).all()
+        assert set(np.unique(b.sensors[:, TOUCH])) <= {-1.0, 1.0}
+        assert ((b.sensors[:, 10] >= 0) & (b.sensors[:, 10] <= 1)).all()
+    # random controllers move: the paths differ from each other and from the start
+    assert len({round(b.xy[-1, 0], 6) for b in behaviors}) == 4
+    assert max(np.hypot(*b.xy[-1]) for b in behaviors) > 0.5
+
+
+def test_zero_weights_stand_still_on_four_legs():
+    b = evaluate(np.zeros(44), PAPER)
+    assert np.abs(b.xy - PAPER.start_xy).max() < 0.01
+    assert (b.sensors[:, 1] == -1).all()  # the body never touches
+    assert (b.sensors[:, [3, 5, 7, 9]] == 1).all()  # every leg always does
+    assert np.abs(b.sensors[:, 10] - 0.5).max() < 0.01  # still facing +y
+
+
+# -- sensors and kinematics ---------------------------------------------------------------------
+
+def test_part_centres_match_the_engine_forward_kinematics():
+    built = world.build(PAPER)
+    rng = np.random.default_rng(3)
+    params = sensors.parameters(PAPER)
+    hinges = params[7:15].reshape(4, 2)
+    centres = np.empty((5, 3))
+    checked = 0
+    for t in range(150):
+        pybullet.stepSimulation(built.cid)
+        if t % 15 == 0:
+            targets = rng.uniform(-0.8, 0.8, 4)
+            pybullet.setJointMotorControlArray(built.robot, world.JOINTS, pybullet.POSITION_CONTROL,
+                                               targetPositions=targets, forces=[1.5] * 4,
+                                               physicsClientId=built.cid)
+        position, orientation = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
+        angles = [s[0] for s in pybullet.getJointStates(built.robot, world.JOINTS, built.cid)]
+        kinematics.part_centres(np.array([*position, *orientation, *angles]), hinges,
+                                PAPER.leg_length / 2, centres)
+        links = pybullet.getLinkStates(built.robot, world.JOINTS, computeForwardKinematics=1,
+                                       physicsClientId=built.cid)
+        np.testing.assert_allclose(centres[1:], [link[0] for link in links], atol=1e-9)
+        checked += 1
+    assert checked == 150
+    # the legs really swung and the body really moved, so the check was not trivial
+    assert np.ptp(angles) > 0.1 or np.abs(orientation[:3]).max() > 0.01
+
+
+def test_goal_light_is_the_placed_robot_reading():
+    built = world.build(PAPER, xy=PAPER.goal_xy)
+    position, orientation = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
+    angles = [s[0] for s in pybullet.getJointStates(built.robot, world.JOINTS, built.cid)]
+    readings = np.empty(11)
+    sensors.read(np.array([*position, *orientation, *angles]), 0, sensors.parameters(PAPER),
+                 readings)
+    assert np.array_equal(readings[0:10:2], goal_light(PAPER))
+    # and by hand: the body's centre 1.1 above (0, 6), the light's at (0, 5, 0.25)
+    links = pybullet.getLinkStates(built.robot, world.JOINTS, computeForwardKinematics=1,
+                                   physicsClientId=built.cid)
+    centres = np.array([position] + [link[0] for link in links])
+    expected = 1 - np.linalg.norm(centres - PAPER.light_position, axis=1) / PAPER.light_range
+    np.testing.assert_allclose(goal_light(PAPER), expected, atol=1e-12)
+    assert goal_light(PAPER)[0] == pytest.approx(1 - math.hypot(1.0, 0.85) / 40, abs=1e-12)
+
+
+def test_signed_light_scale_is_twice_unit_minus_one():
+    signed = dataclasses.replace(SHORT, light_scale="signed")
+    # zero weights ignore the sensors, so both scales give the same trajectory
+    unit_b, signed_b = evaluate(np.zeros(44), SHORT), evaluate(np.zeros(44), signed)
+    assert np.array_equal(unit_b.xy, signed_b.xy)
+    assert np.array_equal(signed_b.light, 2 * unit_b.light - 1)
+    assert np.array_equal(goal_light(signed), 2 * goal_light(SHORT) - 1)
+
+
+def test_light_saturates_beyond_its_range():
+    near = dataclasses.replace(SHORT, light_range=2.0)
+    readings = np.empty(11)
+    sensors.read(sensors.rest_pose(near, xy=(0.0, -10.0)), 0, sensors.parameters(near), readings)
+    assert (readings[LIGHT] == 0).all()
+    signed = dataclasses.replace(near, light_scale="signed")
+    sensors.read(sensors.rest_pose(signed, xy=(0.0, -10.0)), 0, sensors.parameters(signed),
+                 readings)
+    assert (readings[LIGHT] == -1).all()
+
+
+@pytest.mark.parametrize(("yaw_deg", "compass"), [(0, 0.5), (90, 0.75), (-90, 0.25),
+                                                   (45, 0.625), (179, 0.5 + 179 / 360)])
+def test_compass_is_the_heading_from_the_y_axis(yaw_deg, compass):
+    pose = sensors.rest_pose(PAPER, xy=(0.0, 0.0))
+    pose[3:7] = pybullet.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
+    readings = np.empty(11)
+    sensors.read(pose, 0, sensors.parameters(PAPER), readings)
+    assert readings[10] == pytest.approx(compass, abs=1e-12)
+
+
+def test_touch_counts_the_barrier_and_the_ground():
+    # the body's front edge 5 cm into the barrier: the body touches only the barrier
+    built = world.build(PAPER, xy=(0.0, PAPER.barrier_y - PAPER.body_size[1] / 2 + 0.05))
+    pybullet.stepSimulation(built.cid)
+    contacts = pybullet.getContactPoints(bodyA=built.robot, physicsClientId=built.cid)
+    assert {c[2] for c in contacts if c[3] == -1} == {built.barrier}
+    assert sensors.touch_mask(contacts, PAPER.touch_tolerance) == 0b11111
+    # contacts farther apart than the tolerance do not count
+    assert sensors.touch_mask(contacts, -1.0) == 0
+
+
+def test_rows_are_the_pose_after_each_step():
+    """Replaying the evaluator's own hinge targets open loop gives its path bit for bit."""
+    weights = random_weights(5)
+    b = evaluate(weights, SHORT)
+    w = controller.as_matrix(weights)
+    built = world.build(SHORT)
+    for t in range(SHORT.steps):
+        pybullet.stepSimulation(built.cid)
+        position, _ = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
+        assert position[:2] == tuple(b.xy[t])
+        targets = controller.targets(w, b.sensors[t], math.radians(SHORT.motor_range_deg))
+        pybullet.setJointMotorControlArray(
+            built.robot, world.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
+            targetVelocities=[0.0] * 4, positionGains=[SHORT.position_gain] * 4,
+            velocityGains=[1.0] * 4, forces=[SHORT.motor_force] * 4, physicsClientId=built.cid)
+
+
+# -- determinism --------------------------------------------------------------------------------
+
+_CHILD = """
+import sys, numpy as np
+from repro.config import load_profile
+from repro.physics import evaluate_many
+weights = np.load(sys.argv[1])
+behaviors = evaluate_many(weights, load_profile("paper").physics)
+np.savez(sys.argv[2], *[b.sensors for b in behaviors], *[b.xy for b in behaviors])
+"""
+
+
+def test_same_in_a_fresh_process(tmp_path):
+    weights = random_weights(11, 2)
+    np.save(tmp_path / "w.npy", weights)
+    subprocess.run([sys.executable, "-c", _CHILD, str(tmp_path / "w.npy"), str(tmp_path / "o.npz")],
+                   check=True, capture_output=True)
+    child = np.load(tmp_path / "o.npz")
+    here = evaluate_many(weights, PAPER)
+    for k, b in enumerate(here):
+        assert np.array_equal(child[f"arr_{k}"], b.sensors)
+        assert np.array_equal(child[f"arr_{k + 2}"], b.xy)
+
+
+def test_same_after_other_evaluations_and_after_a_full_reset():
+    weights = random_weights(21)
+    first = evaluate(weights, PAPER)
+    others = [random_weights(22), np.zeros(44), *_deception_weights()]
+    evaluate_many(np.array(others), PAPER)
+    assert same(evaluate(weights, PAPER), first)
+    evaluate(weights, SHORT)  # another config: the next build resets the whole simulation
+    assert same(evaluate(weights, PAPER), first)
+    world.build(PAPER, reset=True)
+    assert same(evaluate(weights, PAPER), first)
+
+
+def test_evaluate_many_is_evaluate_one_at_a_time():
+    matrix = random_weights(31, 3)
+    many = evaluate_many(matrix, SHORT)
+    assert all(same(b, evaluate(w, SHORT)) for b, w in zip(many, matrix, strict=True))
+
+
+# -- deception ----------------------------------------------------------------------------------
+
+def _deception_weights() -> list[np.ndarray]:
+    return [np.load(DATA / "deception_wall.npy"), np.load(DATA / "deception_around.npy")]
+
+
+def test_the_barrier_is_a_fitness_trap_and_going_around_is_reachable():
+    """Controllers from ``python -m benchmarks.deception --save-data`` (fitness-only climb and
+    waypoint climb), replayed with the current physics."""
+    wall_w, around_w = _deception_weights()
+    wall, around = evaluate(wall_w, PAPER), evaluate(around_w, PAPER)
+    assert not wall.reached(PAPER.barrier_y)
+    assert wall.xy[-1, 1] > PAPER.barrier_y - 1.5  # it ends near the barrier ...
+    assert abs(wall.xy[-1, 0]) < PAPER.barrier_width / 2  # ... in front of it
+    assert around.reached(PAPER.barrier_y)
+    assert around.side(PAPER.barrier_y) in ("left", "right")
+    assert fu(wall, PAPER) > fu(around, PAPER)  # fitness prefers the trap
+
+
+def test_topview_writes_a_png(tmp_path):
+    behaviors = evaluate_many(np.vstack([np.zeros(44), random_weights(41)]), SHORT)
+    path = plot_topview(behaviors=behaviors, labels=["still", "random"], physics=SHORT,
+                        path=tmp_path / "sub" / "top.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="labels"):
+        plot_topview(behaviors=behaviors, labels=["one"], physics=SHORT, path=tmp_path / "x.png")
