@@ -10,6 +10,7 @@
 - ``topview``: :func:`plot_topview`, a top-view PNG of trajectories.
 """
 
+from repro.physics.engine import pybullet  # noqa: F401  (first: keeps stderr clean)
 from repro.physics.sensors import goal_light
 from repro.physics.simulation import evaluate, evaluate_many
 from repro.physics.topview import plot_topview
