@@ -20,6 +20,7 @@ from __future__ import annotations
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+from tqdm import tqdm
 
 from repro.config import Config
 from repro.events.run import simulate
@@ -48,11 +49,12 @@ def _one(args: tuple[Config, str, int]) -> dict[str, float]:
             "checks": float(np.sum(models.column("checks")))}
 
 
-def _measure(config: Config, runs: int, workers: int | None) -> dict[str, dict[str, float]]:
-    """Mean counts per condition over ``runs`` runs."""
+def _measure(config: Config, runs: int, workers: int | None,
+             label: str) -> dict[str, dict[str, float]]:
+    """Mean counts per condition over ``runs`` runs (a progress bar on stderr)."""
     tasks = [(config, c, FIRST_INDEX + i) for c in TARGETS for i in range(runs)]
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        results = list(pool.map(_one, tasks))
+        results = list(tqdm(pool.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
     means = {}
     for c in TARGETS:
         rows = [r for (_, cond, _), r in zip(tasks, results, strict=True) if cond == c]
@@ -81,7 +83,7 @@ def calibrate(config: Config, *, runs: int, workers: int | None, rounds: int) ->
     """Fixed-point rounds of measure-and-solve; returns the profile's new ``[cost]`` table."""
     lines = []
     for r in range(rounds):
-        means = _measure(config, runs, workers)
+        means = _measure(config, runs, workers, f"calibration round {r + 1}/{rounds}")
         e, u = solve(means, config=config)
         lines.append(f"# round {r + 1}: " + "; ".join(
             f"{c} {m['generations']:.1f} gens" for c, m in means.items())
