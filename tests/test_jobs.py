@@ -1,3 +1,4 @@
+import json
 import os
 import signal
 import subprocess
@@ -74,7 +75,8 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
     assert len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
-    assert "3 runs to do at 1.5 CPU-s each (mean of 15 done)" in capsys.readouterr().err
+    assert ("3 runs to do at 1.5 CPU-s each (mean of 15 done): ~00:04 of CPU time, ~00:02 on 2 "
+            "worker slots") in capsys.readouterr().err
     assert _outputs(tmp_path) == reference
 
 
@@ -145,8 +147,9 @@ def test_dask_cluster_by_address_and_scheduler_file(tmp_path, reference):
         with pytest.raises(jobs.JobError, match="3 of 18 runs failed"):
             _run(tmp_path, compute=synthetic.compute_failing_on_3,
                  dask_address=cluster.scheduler_address)
-        with distributed.Client(cluster) as client:
-            client.write_scheduler_file(str(tmp_path / "scheduler.json"))
+        # Client.write_scheduler_file fails on this distributed version (tuple keys in metrics)
+        (tmp_path / "scheduler.json").write_text(json.dumps(
+            {"address": cluster.scheduler_address}))
         report = _run(tmp_path, dask_address=str(tmp_path / "scheduler.json"))
     assert report == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
     (tmp_path / "scheduler.json").unlink()
@@ -166,5 +169,5 @@ def test_a_second_writer_finding_the_run_complete_leaves_it(tmp_path):
 def test_bad_executor_settings(tmp_path):
     with pytest.raises(jobs.JobError, match="workers must be >= 1"):
         _run(tmp_path, workers=0)
-    with pytest.raises(jobs.JobError, match="cannot reach the Dask scheduler"):
+    with pytest.raises(jobs.JobError, match="no Dask scheduler file"):
         _run(tmp_path, dask_address=str(tmp_path / "no-such-scheduler.json"))

@@ -198,3 +198,22 @@ def test_a_run_copied_to_another_place_is_foreign(tmp_path):
 def test_timing_is_plain_json(tmp_path):
     path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
     assert json.loads((path / "timing.json").read_text()) == {"cpu_s": 2.0}
+
+
+def test_a_writer_losing_the_race_leaves_the_winners_run(tmp_path, monkeypatch):
+    path = _path(tmp_path)
+    prov = synthetic.provenance(CONFIG)
+    store.write_run(path, _tables(0), provenance=prov, timing={})
+    before = _bytes(path)
+    calls = []
+    real = store.is_complete
+
+    def first_not_yet(p):  # as if the winner renamed its run in after our first check
+        calls.append(p)
+        return len(calls) > 1 and real(p)
+
+    monkeypatch.setattr(store, "is_complete", first_not_yet)
+    with pytest.raises(store.RunExistsError, match="another writer"):
+        store.write_run(path, _tables(1), provenance=prov, timing={})
+    assert _bytes(path) == before
+    assert [p.name for p in path.parent.iterdir()] == ["seed=0000"]

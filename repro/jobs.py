@@ -1,0 +1,278 @@
+"""The batch runner: (condition, index) tasks run on a local process pool or a Dask cluster.
+
+:func:`plan` lists the tasks of one cadence (:func:`plan_sweep` of several); :func:`run_tasks`
+skips the complete runs, estimates the CPU time from the ``timing.json`` of those already done,
+and runs the rest through one ``concurrent.futures.Executor`` interface: a spawn-based
+``ProcessPoolExecutor`` or ``distributed.Client.get_executor()``. Each task computes one run
+and writes its own directory with :func:`repro.store.write_run`, so a task is idempotent (a
+second writer finding the run complete leaves it), an interrupted batch (Ctrl-C, ``kill -9``)
+loses only the runs in flight, and running it again does only what is missing. A corrupt run
+directory counts as not done and is redone; a complete run made with another configuration
+stops the batch unless ``force`` is given.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+from tqdm import tqdm
+
+from repro import store
+from repro.config import Config
+from repro.seeding import CONDITIONS
+
+RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
+
+
+class JobError(RuntimeError):
+    """A batch cannot start or some of its runs failed; the message says which."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run to make: (profile, cadence, condition, run index)."""
+
+    profile: str
+    cadence_s: float
+    condition: str
+    index: int
+
+    def path(self, root: str | Path) -> Path:
+        """Return the run directory of this task under ``root``."""
+        return store.run_dir(root, profile=self.profile, cadence_s=self.cadence_s,
+                             condition=self.condition, index=self.index)
+
+
+@dataclass(frozen=True)
+class JobReport:
+    """What :func:`run_tasks` did.
+
+    Attributes:
+        total: tasks asked for.
+        skipped: tasks whose run was already complete.
+        ran: tasks computed and written now (including ``redone``).
+        redone: of those, runs whose directory was corrupt.
+
+    """
+
+    total: int
+    skipped: int
+    ran: int
+    redone: int
+
+
+def simulate_task(config: Config, task: Task) -> RunOutput:
+    """Compute one real run with :func:`repro.events.simulate` (the default task function)."""
+    from repro.events import simulate
+
+    return simulate(config, condition=task.condition, index=task.index)
+
+
+def task_config(config: Config, task: Task) -> Config:
+    """Return ``config`` at the task's cadence (the only field a task may change)."""
+    if task.profile != config.name:
+        raise JobError(f"task of profile {task.profile!r} given config {config.name!r}")
+    if task.cadence_s == config.clients.cadence_s:
+        return config
+    return config.replace(**{"clients.cadence_s": task.cadence_s})
+
+
+def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int) -> list[Task]:
+    """List the tasks of ``runs`` runs of each condition at the config's cadence.
+
+    Args:
+        root: the runs root; it must be a directory or not exist yet.
+        config: the configuration (its name is the profile, its cadence the cadence).
+        conditions: some of single, allied, opposing.
+        runs: runs per condition, indices ``0 .. runs - 1``.
+
+    Returns:
+        The tasks by condition (in the order given), then index.
+
+    Raises:
+        JobError: an unknown condition, a negative count or a root that is not a directory.
+
+    """
+    unknown = [c for c in conditions if c not in CONDITIONS]
+    if unknown or runs < 0:
+        raise JobError(f"conditions must be among {', '.join(CONDITIONS)} and runs >= 0; "
+                       f"got {', '.join(conditions)} and {runs}")
+    if Path(root).exists() and not Path(root).is_dir():
+        raise JobError(f"runs root {root} is not a directory")
+    return [Task(config.name, config.clients.cadence_s, c, i)
+            for c in dict.fromkeys(conditions) for i in range(runs)]
+
+
+def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int,
+               cadence_values: Iterable[float]) -> list[Task]:
+    """List the tasks of :func:`plan` at each cadence, each cadence its own directory."""
+    return [task for cadence_s in dict.fromkeys(float(c) for c in cadence_values)
+            for task in plan(root=root, config=config.replace(**{"clients.cadence_s": cadence_s}),
+                             conditions=conditions, runs=runs)]
+
+
+def execute(task: Task, *, root: str | Path, config: Config, force: bool,
+            compute: Callable[[Config, Task], RunOutput]) -> bool:
+    """Compute one task and write its run directory; runs in a worker.
+
+    Args:
+        task: the run to make.
+        root: the runs root.
+        config: the batch's configuration (adjusted to the task's cadence here).
+        force: replace a complete run.
+        compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+
+    Returns:
+        Whether this call wrote the run (False if it found it complete, e.g. a Dask retry).
+
+    """
+    path = task.path(root)
+    if not force and store.is_complete(path):
+        return False
+    wall, cpu = time.perf_counter(), time.process_time()
+    tables, provenance, timing = compute(task_config(config, task), task)
+    timing = {"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
+              **timing}
+    try:
+        store.write_run(path, tables, provenance=provenance, timing=timing, force=force)
+    except store.RunExistsError:
+        return False
+    return True
+
+
+def _say(message: str) -> None:
+    """Tell the user something on stderr, without breaking a progress bar."""
+    tqdm.write(message, file=sys.stderr)
+
+
+def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
+            force: bool) -> tuple[list[Task], list[Task], int]:
+    """Split tasks into (done, todo) and count the corrupt runs among todo."""
+    done, todo, corrupt, stale = [], [], 0, []
+    for task in tasks:
+        path = task.path(root)
+        if force or not path.exists():
+            todo.append(task)
+            continue
+        try:
+            store.read_run(path)
+        except store.StoreError as err:
+            _say(f"redoing a corrupt run: {err}")
+            todo.append(task)
+            corrupt += 1
+            continue
+        sha = store.read_provenance(path).get("config_sha256")
+        (done if sha == task_config(config, task).sha256() else stale).append(task)
+    if stale:
+        raise JobError(f"{len(stale)} complete runs were made with another configuration, "
+                       f"e.g. {stale[0].path(root)}; use force to replace them")
+    return done, todo, corrupt
+
+
+def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
+              slots: int) -> str:
+    """Estimate the CPU time of ``todo`` from the timing of ``done``, as one line."""
+    seconds = []
+    for task in done:
+        with contextlib.suppress(store.StoreError, KeyError, TypeError):
+            seconds.append(float(store.read_timing(task.path(root))["cpu_s"]))
+    if not seconds:
+        return (f"{len(todo)} runs to do; no finished runs to estimate their CPU time from, "
+                f"the progress bar's ETA will measure it")
+    per_run = sum(seconds) / len(seconds)
+    total = per_run * len(todo)
+    return (f"{len(todo)} runs to do at {per_run:.1f} CPU-s each (mean of {len(seconds)} done): "
+            f"~{tqdm.format_interval(total)} of CPU time, "
+            f"~{tqdm.format_interval(total / slots)} on {slots} worker slots")
+
+
+@contextlib.contextmanager
+def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Executor, int]]:
+    """Yield an executor and its number of worker slots: a local pool or a Dask cluster."""
+    if dask_address is None:
+        if workers < 1:
+            raise JobError(f"workers must be >= 1, got {workers}")
+        context = multiprocessing.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+            yield pool, workers
+        return
+    try:
+        from distributed import Client
+    except ImportError:
+        raise JobError("a Dask cluster needs the 'cluster' extra: "
+                       "pip install 'repro[cluster]'") from None
+    if "://" not in dask_address and not Path(dask_address).is_file():
+        raise JobError(f"no Dask scheduler file at {dask_address} (or give tcp://host:port)")
+    try:
+        client = (Client(dask_address, timeout=30) if "://" in dask_address
+                  else Client(scheduler_file=dask_address, timeout=30))
+    except (OSError, ValueError) as err:
+        raise JobError(f"cannot reach the Dask scheduler at {dask_address}: {err}") from None
+    with client:
+        slots = sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
+        with client.get_executor() as executor:
+            yield executor, max(slots, 1)
+
+
+def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
+              dask_address: str | None = None, force: bool = False, progress: bool = True,
+              compute: Callable[[Config, Task], RunOutput] = simulate_task) -> JobReport:
+    """Run the tasks whose run is not complete yet, in parallel, with a progress bar.
+
+    Args:
+        tasks: from :func:`plan` or :func:`plan_sweep`.
+        root: the runs root.
+        config: the configuration the tasks were planned with (any cadence).
+        workers: processes of the local pool (ignored with ``dask_address``).
+        dask_address: a Dask scheduler, ``tcp://host:port`` or the path of a scheduler file.
+        force: redo and replace complete runs too.
+        progress: show a tqdm progress bar with ETA on stderr.
+        compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+
+    Returns:
+        What was skipped and what was run.
+
+    Raises:
+        JobError: complete runs of another configuration are in the way (without ``force``),
+            the executor cannot start, or some runs failed (the others are kept).
+
+    """
+    done, todo, corrupt = _triage(tasks, root=root, config=config, force=force)
+    if not todo:
+        _say(f"all {len(tasks)} runs are already complete")
+        return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
+    failures: list[str] = []
+    ran = 0
+    with _executor(workers=workers, dask_address=dask_address) as (executor, slots):
+        _say(_estimate(done, todo, root=root, slots=slots))
+        where = Path(root).absolute()  # workers of a cluster need not share our cwd
+        futures = {executor.submit(execute, task, root=where, config=config, force=force,
+                                   compute=compute): task for task in todo}
+        try:
+            with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
+                      smoothing=0.05) as bar:
+                for future in cf.as_completed(futures):
+                    bar.update()
+                    try:
+                        ran += future.result()
+                    except Exception as err:  # reported below; the batch goes on
+                        reason = " ".join(str(err).split())
+                        failures.append(f"{futures[future].path(root)}: "
+                                        f"{type(err).__name__}: {reason}")
+        finally:
+            for future in futures:
+                future.cancel()
+    if failures:
+        for failure in failures:
+            _say(f"failed: {failure}")
+        raise JobError(f"{len(failures)} of {len(todo)} runs failed (rerun to retry them); "
+                       f"first: {failures[0]}")
+    return JobReport(total=len(tasks), skipped=len(tasks) - ran, ran=ran, redone=corrupt)

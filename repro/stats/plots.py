@@ -1,0 +1,24 @@
+"""Deterministic matplotlib figures: default style, no pyplot state, PNGs without a timestamp."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+from pathlib import Path
+
+import matplotlib.style
+from matplotlib.figure import Figure
+
+
+@contextlib.contextmanager
+def figure(*, width: float, height: float, ncols: int = 1) -> Iterator[tuple[Figure, list]]:
+    """Yield a new figure and its axes drawn in matplotlib's default style, whatever the rc."""
+    with matplotlib.style.context("default"):
+        fig = Figure(figsize=(width, height), layout="constrained")
+        yield fig, list(fig.subplots(1, ncols, squeeze=False)[0])
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Save ``fig`` as a PNG with fixed resolution and no software/time metadata."""
+    with matplotlib.style.context("default"):
+        fig.savefig(path, format="png", dpi=100, metadata={"Software": None})

@@ -1,0 +1,257 @@
+"""The paper's Table 1 and its tests, ours beside the paper's: Markdown, CSV and a PNG.
+
+Inputs are the summaries of the complete runs in ``<root>/<profile>/cadence=<s>/`` (read and
+checked whole by :func:`repro.store.load_summaries`); outputs are ``table1.md``,
+``table1.csv`` and ``table1.png``. Every number is computed from the runs sorted by condition
+and index, so the files do not depend on the order or the number of workers that made the runs.
+
+Tests, as in the paper's section 3.4.1: success rates by the one-tailed pooled two-proportion
+Z-test; generations per run by the standard (Student's, equal-variance, two-tailed) t-test;
+the collective model's share of all generations, allied > opposing, by the same one-tailed Z-test
+on the generation counts. The "paper's counts give" column applies the same tests to the
+paper's own Table 1 numbers.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from repro.seeding import CONDITIONS
+from repro.stats.conditions import ConditionStats, aggregate
+from repro.stats.plots import figure, save_png
+from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
+from repro.store import StoreError, cadence_dir, format_cadence, load_summaries
+
+
+@dataclass(frozen=True)
+class PaperRow:
+    """One row of the paper's Table 1 (generations as printed: mean and std)."""
+
+    wins: int
+    runs: int
+    rate: float
+    generations_mean: float
+    generations_std: float
+    generations_collective: int
+    generations_total: int
+
+
+PAPER = {
+    "single": PaperRow(53, 300, 0.177, 312.0, 13.0, 0, 937443),
+    "allied": PaperRow(86, 300, 0.287, 259.0, 28.0, 538610, 777250),
+    "opposing": PaperRow(25, 300, 0.083, 248.0, 20.0, 397220, 744647),
+}
+PAPER_SIDES = {"right": ">=10", "left": ">=9"}  # "at least 10 ... at least 9" of 25 wins
+
+
+@dataclass(frozen=True)
+class Test:
+    """One significance test of section 3.4.1: what the paper says and how it is computed."""
+
+    key: str
+    label: str
+    reported: str
+
+
+TESTS = (
+    Test("allied_gt_single", "success rate allied > single (one-tailed Z)", "p <= 7e-4"),
+    Test("single_gt_opposing", "success rate single > opposing (one-tailed Z)", "p <= 7e-4"),
+    Test("gens_single_allied", "generations single vs allied (two-tailed t)", "p < 1e-4"),
+    Test("gens_single_opposing", "generations single vs opposing (two-tailed t)", "p < 1e-4"),
+    Test("collective_allied_gt_opposing", "collective share allied > opposing (one-tailed Z)",
+         "p < 1e-5"),
+)
+
+
+def _paper_tests() -> dict[str, tuple[float, float]]:
+    """Apply the tests to the paper's own Table 1 counts and generation statistics."""
+    p = PAPER
+
+    def t(a: str, b: str) -> tuple[float, float]:
+        return ttest_from_stats(mean_a=p[a].generations_mean, std_a=p[a].generations_std,
+                                n_a=p[a].runs, mean_b=p[b].generations_mean,
+                                std_b=p[b].generations_std, n_b=p[b].runs)
+
+    return {
+        "allied_gt_single": ztest_larger(p["allied"].wins, 300, p["single"].wins, 300),
+        "single_gt_opposing": ztest_larger(p["single"].wins, 300, p["opposing"].wins, 300),
+        "gens_single_allied": t("single", "allied"),
+        "gens_single_opposing": t("single", "opposing"),
+        "collective_allied_gt_opposing": ztest_larger(
+            p["allied"].generations_collective, p["allied"].generations_total,
+            p["opposing"].generations_collective, p["opposing"].generations_total),
+    }
+
+
+def _our_tests(s: dict[str, ConditionStats]) -> dict[str, tuple[float, float]]:
+    """Apply the tests to our runs."""
+    return {
+        "allied_gt_single": ztest_larger(s["allied"].wins, s["allied"].runs,
+                                         s["single"].wins, s["single"].runs),
+        "single_gt_opposing": ztest_larger(s["single"].wins, s["single"].runs,
+                                           s["opposing"].wins, s["opposing"].runs),
+        "gens_single_allied": ttest(s["single"].generations, s["allied"].generations),
+        "gens_single_opposing": ttest(s["single"].generations, s["opposing"].generations),
+        "collective_allied_gt_opposing": ztest_larger(
+            s["allied"].generations_collective, s["allied"].generations_total,
+            s["opposing"].generations_collective, s["opposing"].generations_total),
+    }
+
+
+def fmt(value: float | int | None, spec: str = ".3g") -> str:
+    """Format a number for a table cell; NaN and None become an empty string."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return ""
+    if isinstance(value, int):
+        return str(value)
+    return format(value, spec)
+
+
+def _cell(template: str, *values: float) -> str:
+    """Fill a Markdown cell's template with numbers, or a dash if any is NaN."""
+    return "-" if any(math.isnan(v) for v in values) else template.format(*values)
+
+
+def _stat_p(stat_p: tuple[float, float]) -> str:
+    """Format a test's statistic and p-value for Markdown."""
+    return _cell("{:.3g}, p = {:.2e}", *stat_p)
+
+
+def _csv_rows(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict) -> list[list]:
+    """Every cell of the tables as (quantity, condition, paper, paper_computed, ours)."""
+    rows: list[list] = []
+    for c in CONDITIONS:
+        p, s = PAPER[c], stats[c]
+        paper_ci = wilson(p.wins, p.runs)
+        rows += [
+            ["wins", c, fmt(p.wins), "", fmt(s.wins)],
+            ["runs", c, fmt(p.runs), "", fmt(s.runs)],
+            ["rate", c, fmt(p.rate), fmt(p.wins / p.runs, ".6g"), fmt(s.rate, ".6g")],
+            ["rate_ci_low", c, "", fmt(paper_ci[0], ".6g"), fmt(s.ci[0], ".6g")],
+            ["rate_ci_high", c, "", fmt(paper_ci[1], ".6g"), fmt(s.ci[1], ".6g")],
+            ["generations_mean", c, fmt(p.generations_mean), "", fmt(s.generations_mean, ".6g")],
+            ["generations_std", c, fmt(p.generations_std), "", fmt(s.generations_std, ".6g")],
+            ["generations_collective", c, fmt(p.generations_collective), "",
+             fmt(s.generations_collective)],
+            ["generations_total", c, fmt(p.generations_total), "", fmt(s.generations_total)],
+            ["collective_share", c, "", fmt(p.generations_collective / p.generations_total,
+                                             ".6g"), fmt(s.collective_share, ".6g")],
+        ]
+    for test in TESTS:
+        for i, what in enumerate(("statistic", "p")):
+            rows.append([f"{test.key}_{what}", "", test.reported if what == "p" else "",
+                         fmt(paper_tests[test.key][i], ".6g"), fmt(ours[test.key][i], ".6g")])
+    for side in ("right", "left", "none"):
+        rows.append([f"wins_{side}", "opposing", PAPER_SIDES.get(side, ""), "",
+                     fmt(stats["opposing"].sides[side])])
+    return rows
+
+
+def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *,
+              profile: str, cadence_s: float) -> str:
+    """Table 1 and its tests as Markdown, the paper's line above ours for every condition."""
+    lines = [
+        f"# Table 1: profile `{profile}`, cadence {format_cadence(cadence_s)} s",
+        "",
+        "| condition | source | wins/runs | rate [95% Wilson] | generations/run, mean ± std "
+        "| collective/total generations |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in CONDITIONS:
+        p, s = PAPER[c], stats[c]
+        paper_ci = wilson(p.wins, p.runs)
+        lines.append(
+            f"| {c} | paper | {p.wins}/{p.runs} "
+            f"| {fmt(p.rate)} [{fmt(paper_ci[0])}, {fmt(paper_ci[1])}] "
+            f"| {fmt(p.generations_mean)} ± {fmt(p.generations_std)} "
+            f"| {p.generations_collective}/{p.generations_total} "
+            f"({p.generations_collective / p.generations_total:.0%}) |")
+        lines.append(
+            f"| {c} | ours | {s.wins}/{s.runs} "
+            f"| {_cell('{:.3g} [{:.3g}, {:.3g}]', s.rate, *s.ci)} "
+            f"| {_cell('{:.3g} ± {:.3g}', s.generations_mean, s.generations_std)} "
+            f"| {s.generations_collective}/{s.generations_total} "
+            f"{_cell('({:.0%})', s.collective_share)} |")
+    lines += [
+        "",
+        "| test | paper reports | paper's counts give | ours |",
+        "|---|---|---|---|",
+    ]
+    for test in TESTS:
+        lines.append(f"| {test.label} | {test.reported} | {_stat_p(paper_tests[test.key])} "
+                     f"| {_stat_p(ours[test.key])} |")
+    sides = stats["opposing"].sides
+    lines += [
+        f"| opposing wins by side | {PAPER_SIDES['right']} right, {PAPER_SIDES['left']} left "
+        f"(of {PAPER['opposing'].wins}) | - | {sides['right']} right, {sides['left']} left, "
+        f"{sides['none']} none (of {stats['opposing'].wins}) |",
+        "",
+        "Z: pooled two-proportion Z-test (statsmodels `proportions_ztest`); t: Student's "
+        "equal-variance t-test (scipy `ttest_ind`); intervals: Wilson score, 95%. The paper "
+        "states its p-values as bounds at one significant figure (7.03e-4 is its \"<= 7e-4\").",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str) -> None:
+    """Success rate with its Wilson interval per condition, the paper's beside ours."""
+    with figure(width=6.0, height=4.0) as (fig, (ax,)):
+        for offset, label, color, rows in (
+            (-0.12, "paper", "tab:gray", [(p.wins, p.runs) for p in PAPER.values()]),
+            (0.12, "ours", "tab:blue", [(stats[c].wins, stats[c].runs) for c in CONDITIONS]),
+        ):
+            xs = [i + offset for i in range(len(CONDITIONS))]
+            rates = [w / n if n else math.nan for w, n in rows]
+            cis = [wilson(w, n) for w, n in rows]
+            errors = [[r - lo for r, (lo, _) in zip(rates, cis, strict=True)],
+                      [hi - r for r, (_, hi) in zip(rates, cis, strict=True)]]
+            ax.errorbar(xs, rates, yerr=errors, fmt="o", color=color, capsize=4, label=label)
+        ax.set_xticks(range(len(CONDITIONS)), CONDITIONS)
+        ax.set_xlim(-0.5, len(CONDITIONS) - 0.5)
+        ax.set_ylim(bottom=0.0)
+        ax.set_ylabel("success rate (95% Wilson interval)")
+        ax.set_title(title)
+        ax.legend()
+        save_png(fig, path)
+
+
+def write_table1(root: str | Path, *, profile: str, cadence_s: float,
+                 out_dir: str | Path | None = None) -> str:
+    """Write ``table1.md``, ``table1.csv`` and ``table1.png`` from the runs of one cadence.
+
+    Args:
+        root: the runs root (e.g. ``runs``).
+        profile: the profile name.
+        cadence_s: the clients' cadence in seconds.
+        out_dir: where to write; by default ``<root>/<profile>/cadence=<s>/``.
+
+    Returns:
+        The Markdown text of ``table1.md``.
+
+    Raises:
+        StoreError: there are no runs, or a run is corrupt, foreign or of another config.
+
+    """
+    summaries = load_summaries(root, profile=profile, cadence_s=cadence_s)
+    source = cadence_dir(root, profile=profile, cadence_s=cadence_s)
+    if not summaries:
+        raise StoreError(f"no complete runs under {source}")
+    stats = aggregate(summaries)
+    paper_tests, ours = _paper_tests(), _our_tests(stats)
+    out = Path(out_dir) if out_dir is not None else source
+    out.mkdir(parents=True, exist_ok=True)
+    text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s)
+    (out / "table1.md").write_text(text)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["quantity", "condition", "paper", "paper_computed", "ours"])
+    writer.writerows(_csv_rows(stats, paper_tests, ours))
+    (out / "table1.csv").write_text(buffer.getvalue())
+    _plot(stats, out / "table1.png",
+          title=f"{profile}, cadence {format_cadence(cadence_s)} s")
+    return text
