@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -68,6 +69,11 @@ def _config(args: argparse.Namespace) -> Config:
     if getattr(args, "duration", None) is not None:
         overrides["run.duration_s"] = args.duration
     return config.replace(**overrides) if overrides else config
+
+
+def _workers(args: argparse.Namespace) -> int:
+    """``--workers``, or one per core."""
+    return args.workers or os.cpu_count() or 1
 
 
 def _print_summary(summary: dict, cpu_s: float | None) -> None:
@@ -173,30 +179,28 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
     from repro import jobs
-    from repro.stats import table1
+    from repro.stats import write_table1
 
     config = _config(args)
     tasks = jobs.plan(root=args.root, config=config, conditions=seeding.CONDITIONS,
                       runs=args.runs)
-    jobs.run_tasks(tasks, root=args.root, config=config, workers=args.workers,
+    jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
                    dask_address=args.dask, force=args.force)
-    print(table1.write(root=args.root, config=config, runs=args.runs))
+    print(write_table1(args.root, profile=config.name, cadence_s=config.clients.cadence_s))
     return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Table 1's three conditions at each cadence, then the sweep's table and plot."""
     from repro import jobs
-    from repro.stats import sweep
+    from repro.stats import write_sweep
 
-    base = _config(args)
-    configs = [base.replace(**{"clients.cadence_s": c}) for c in args.values]
-    for config in configs:
-        tasks = jobs.plan(root=args.root, config=config, conditions=seeding.CONDITIONS,
-                          runs=args.runs)
-        jobs.run_tasks(tasks, root=args.root, config=config, workers=args.workers,
-                       dask_address=args.dask, force=args.force)
-    print(sweep.write(root=args.root, configs=configs, runs=args.runs))
+    config = _config(args)
+    tasks = jobs.plan_sweep(root=args.root, config=config, conditions=seeding.CONDITIONS,
+                            runs=args.runs, cadence_values=args.values)
+    jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
+                   dask_address=args.dask, force=args.force)
+    print(write_sweep(args.root, profile=config.name, cadence_values=args.values))
     return 0
 
 
@@ -298,12 +302,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
+    from repro.jobs import JobError
     from repro.store import StoreError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (UsageError, ConfigError, StoreError) as err:
+    except (UsageError, ConfigError, StoreError, JobError) as err:
         print(f"repro: error: {err}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
