@@ -1,0 +1,40 @@
+"""`repro table1` over real (short) runs: resumable, and independent of the worker count."""
+
+from pathlib import Path
+
+from repro.cli import main
+
+QUICK = str(Path(__file__).parent / "data" / "quick.toml")
+FILES = ("generations", "preferences", "models", "summary")
+
+
+def _table1(root, workers):
+    return main(["table1", "--profile", QUICK, "--root", str(root), "--runs", "2",
+                 "--workers", str(workers)])
+
+
+def _snapshot(root):
+    """Every run file and table file under root, by relative path."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(Path(root).rglob("*"))
+            if p.is_file() and p.name != "timing.json"}
+
+
+def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
+    one, two = tmp_path / "one", tmp_path / "two"
+    assert _table1(one, 1) == 0
+    printed = capsys.readouterr().out
+    assert "| single | paper | 53/300" in printed and "| single | ours |" in printed
+    assert _table1(two, 2) == 0
+    first = _snapshot(one)
+    assert len([k for k in first if k.endswith("summary.parquet")]) == 6
+    assert first == _snapshot(two)
+    # a run lost (as if killed before it was written): the rerun does only that one
+    lost = next(Path(one).rglob("opposing/seed=0001"))
+    for file in lost.iterdir():
+        file.unlink()
+    lost.rmdir()
+    capsys.readouterr()
+    assert _table1(one, 2) == 0
+    err = capsys.readouterr().err
+    assert "1 run" in err or "1/1" in err
+    assert _snapshot(one) == first
