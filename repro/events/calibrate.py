@@ -10,9 +10,10 @@ condition c with G_c generations,
     G_c * (e * evals_per_gen_c + f * scoring_per_gen_c + g) + u * updates_c + f * checks_c
         = duration,
 
-which is linear in (e, u), the seconds per evaluation and per sample update; scoring (f) and
-bookkeeping (g) keep the profile's values. Solve it for the targets, rerun with the solution,
-repeat: each round's runs are real runs with the previous round's constants.
+which is linear in (e, u), the seconds per evaluation and per sample update, when a forward
+pass keeps the profile's ratio to an update (f = r u) and bookkeeping (g) its value. Solve it
+for the targets, rerun with the solution, repeat: each round's runs are real runs with the
+previous round's constants.
 """
 
 from __future__ import annotations
@@ -62,21 +63,22 @@ def _measure(config: Config, runs: int, workers: int | None,
     return means
 
 
-def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float, float]:
-    """The (evaluation_s, update_s) that give the target generation counts."""
+def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float, float, float]:
+    """The (evaluation_s, update_s, forward_s) that give the target generation counts."""
     cost = config.cost
+    ratio = cost.forward_s / cost.update_s
     a, b = [], []
     for c, target in TARGETS.items():
         m = means[c]
         per_gen = m["evaluations"] / m["generations"]
         scoring_per_gen = m["scoring"] / m["generations"]
-        a.append([target * per_gen, m["updates"]])
-        b.append(config.run.duration_s - cost.forward_s * m["checks"]
-                 - target * (cost.forward_s * scoring_per_gen + cost.generation_s))
+        forwards = m["checks"] + target * scoring_per_gen
+        a.append([target * per_gen, m["updates"] + ratio * forwards])
+        b.append(config.run.duration_s - target * cost.generation_s)
     e, u = np.linalg.solve(np.array(a), np.array(b))
-    if e <= 0 or u < 0:
+    if e <= 0 or u <= 0:
         raise ValueError(f"no positive cost model fits the targets (e={e:.4g}, u={u:.4g})")
-    return float(e), float(u)
+    return float(e), float(u), float(ratio * u)
 
 
 def calibrate(config: Config, *, runs: int, workers: int | None, rounds: int) -> str:
@@ -84,12 +86,13 @@ def calibrate(config: Config, *, runs: int, workers: int | None, rounds: int) ->
     lines = []
     for r in range(rounds):
         means = _measure(config, runs, workers, f"calibration round {r + 1}/{rounds}")
-        e, u = solve(means, config=config)
+        e, u, f = solve(means, config=config)
         lines.append(f"# round {r + 1}: " + "; ".join(
             f"{c} {m['generations']:.1f} gens" for c, m in means.items())
             + f" with evaluation_s={config.cost.evaluation_s:.6g}, "
               f"update_s={config.cost.update_s:.6g}")
-        config = config.replace(**{"cost.evaluation_s": e, "cost.update_s": u})
+        config = config.replace(**{"cost.evaluation_s": e, "cost.update_s": u,
+                                   "cost.forward_s": f})
     note = (f"repro calibrate --runs {runs} --rounds {rounds}: seeds {FIRST_INDEX}.."
             f"{FIRST_INDEX + runs - 1}; last round: " + lines[-1].split(": ", 1)[1])
     return "\n".join([*lines, "[cost]", f"evaluation_s = {e:.6g}", f"update_s = {u:.6g}",
