@@ -173,23 +173,42 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
         (done if sha == task_config(config, task).sha256() else stale).append(task)
     if stale:
         raise JobError(f"{len(stale)} complete runs were made with another configuration, "
-                       f"e.g. {stale[0].path(root)}; use force to replace them")
+                       f"e.g. {stale[0].path(root)}; use --force to replace them")
     return done, todo, corrupt
 
 
+def _probe(config: Config, evaluations: int = 4) -> float:
+    """A run's CPU seconds from a quick probe: physics time of the evaluations it can afford.
+
+    A run has room for at most duration / evaluation_s evaluations; training and the rest
+    come on top, so this is a rough, low estimate.
+    """
+    import numpy as np
+
+    from repro import physics
+
+    weights = np.random.default_rng(0).uniform(-1, 1, size=(evaluations, 44))
+    start = time.process_time()
+    physics.evaluate_many(weights, config.physics)
+    per_evaluation = (time.process_time() - start) / evaluations
+    return per_evaluation * config.run.duration_s / max(config.cost.evaluation_s, 1e-9)
+
+
 def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
-              slots: int) -> str:
-    """Estimate the CPU time of ``todo`` from the timing of ``done``, as one line."""
+              config: Config, slots: int) -> str:
+    """Estimate the CPU time of ``todo`` from the timing of ``done`` or a probe, as one line."""
     seconds = []
     for task in done:
         with contextlib.suppress(store.StoreError, KeyError, TypeError):
             seconds.append(float(store.read_timing(task.path(root))["cpu_s"]))
-    if not seconds:
-        return (f"{len(todo)} runs to do; no finished runs to estimate their CPU time from, "
-                f"the progress bar's ETA will measure it")
-    per_run = sum(seconds) / len(seconds)
+    if seconds:
+        per_run = sum(seconds) / len(seconds)
+        source = f"mean of {len(seconds)} done"
+    else:
+        per_run = _probe(config)
+        source = "physics probe, a low estimate"
     total = per_run * len(todo)
-    return (f"{len(todo)} runs to do at {per_run:.1f} CPU-s each (mean of {len(seconds)} done): "
+    return (f"{len(todo)} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
             f"~{tqdm.format_interval(total)} of CPU time, "
             f"~{tqdm.format_interval(total / slots)} on {slots} worker slots")
 
@@ -252,7 +271,7 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
     failures: list[str] = []
     ran = 0
     with _executor(workers=workers, dask_address=dask_address) as (executor, slots):
-        _say(_estimate(done, todo, root=root, slots=slots))
+        _say(_estimate(done, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
         futures = {executor.submit(execute, task, root=where, config=config, force=force,
                                    compute=compute): task for task in todo}

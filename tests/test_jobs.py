@@ -62,7 +62,7 @@ def test_plan_lists_conditions_then_indices(tmp_path):
 
 def test_two_workers_give_the_bytes_of_one(tmp_path, reference, capsys):
     assert _run(tmp_path).ran == 3 * RUNS
-    assert "no finished runs to estimate" in capsys.readouterr().err
+    assert "physics probe, a low estimate" in capsys.readouterr().err
     assert _outputs(tmp_path) == reference
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=18, ran=0, redone=0)
     assert "already complete" in capsys.readouterr().err
@@ -75,7 +75,7 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
     assert len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
-    assert ("3 runs to do at 1.5 CPU-s each (mean of 15 done): ~00:04 of CPU time, ~00:02 on 2 "
+    assert ("3 runs to do at ~1.5 CPU-s each (mean of 15 done): ~00:04 of CPU time, ~00:02 on 2 "
             "worker slots") in capsys.readouterr().err
     assert _outputs(tmp_path) == reference
 
