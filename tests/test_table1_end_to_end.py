@@ -38,3 +38,43 @@ def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "1 run" in err or "1/1" in err
     assert _snapshot(one) == first
+
+
+def _code(argv):
+    try:
+        return main(argv)
+    except SystemExit as stop:  # argparse's own errors
+        return stop.code
+
+
+def test_bad_batch_input_is_one_line_and_exit_2(capsys):
+    for argv in (["table1", "--runs", "0"], ["sweep", "cadence", "--values", "15,abc"],
+                 ["sweep", "cadence", "--values", "15,-3"]):
+        assert _code(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "error" in err
+
+
+def test_a_corrupt_run_is_redone_and_a_foreign_one_refused(tmp_path, capsys):
+    root = tmp_path / "runs"
+    argv = ["table1", "--profile", QUICK, "--root", str(root), "--runs", "1",
+            "--workers", "2"]
+    assert main(argv) == 0
+    before = _snapshot(root)
+    broken = next(root.rglob("allied/seed=0000/models.parquet"))
+    broken.write_bytes(b"garbage")
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert "redoing a corrupt run" in capsys.readouterr().err
+    assert _snapshot(root) == before
+    # a run of another configuration copied in among them is not counted
+    other = tmp_path / "elsewhere"
+    assert main(["run", "--profile", QUICK, "--root", str(other), "--condition", "single",
+                 "--seed", "5", "--duration", "40"]) == 0
+    source = next(other.rglob("seed=0005"))
+    target = next(root.rglob("single")) / "seed=0005"
+    source.rename(target)
+    capsys.readouterr()
+    assert main(argv) == 2
+    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
+    assert len(errors) == 1 and "seed=0005" in errors[0]
