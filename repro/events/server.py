@@ -51,6 +51,7 @@ class Server:
         self.sigma = np.full(size, config.score.initial)
         self.rule = "none"
         self.generation = 0
+        self.new_count = 0
         self.first_past_barrier: Behavior | None = None
         self.cpu_s = {"physics_s": 0.0, "training_s": 0.0}
 
@@ -144,16 +145,13 @@ class Server:
         for user in range(len(pairs), len(self.tables)):
             self.waiting[user] = True
 
-    def _seen(self) -> set[int]:
-        return set(self.shown)
-
     def _offer_newcomers(self) -> None:
         """Give each user whose insertion is done the fittest controller nobody has seen."""
         for user, waiting in enumerate(self.waiting):
             if not waiting:
                 continue
             newcomer = preferences.pick_newcomer(ranked_population_ids=self._ranked_ids(),
-                                                 seen=self._seen())
+                                                 seen=self.shown.keys())
             if newcomer is not None:
                 self.waiting[user] = False
                 self._start(user, newcomer)
