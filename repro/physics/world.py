@@ -26,10 +26,11 @@ One PyBullet connection (DIRECT mode) is opened lazily per process, and every ev
 :func:`build`, which gives a world in the same state as a new connection. The first call (and
 any call with a different config) resets the simulation and creates every body; later calls
 keep the three static bodies and only remove the robot and create it again, which skips the
-reset and saves about 1.5 ms of a 25 ms evaluation. Reusing a robot (resetting its state, or
-restoreState) changes trajectories (physics-notes); re-creating it does not: the engine keeps
-no state of a removed body, and the tests check that the result is bitwise the same as after a
-full reset, after any other evaluations.
+reset (about 1 ms; the rebuild then takes about 0.15 ms, the connection having no renderer,
+see :func:`client`). Reusing a robot (resetting its state, or restoreState) changes
+trajectories (physics-notes); re-creating it does not: the engine keeps no state of a removed
+body, and the tests check that the result is bitwise the same as after a full reset, after any
+other evaluations.
 """
 
 from __future__ import annotations
@@ -50,10 +51,18 @@ _statics: tuple[PhysicsConfig, World] | None = None  # the last build's config a
 
 
 def client() -> int:
-    """The process's PyBullet physics client (DIRECT mode), connected on first use."""
+    """The process's PyBullet physics client (DIRECT mode), connected on first use.
+
+    The connection's built-in renderer (TinyRenderer, only needed for camera images) is
+    unloaded: otherwise every new body gets a tessellated visual mesh, about 0.7 ms of each
+    rebuild. The physics does not use it, and the trajectories are bitwise the same without it.
+    """
     global _client
     if _client is None or not pybullet.isConnected(_client):
         _client = pybullet.connect(pybullet.DIRECT)
+        # loadPlugin returns the id of the already registered static plugin.
+        renderer = pybullet.loadPlugin("tinyRendererPlugin", physicsClientId=_client)
+        pybullet.unloadPlugin(renderer, physicsClientId=_client)
     return _client
 
 
