@@ -16,11 +16,17 @@ def test_paper_profile_loads_and_has_canonical_json():
     assert len(config.sha256()) == 64
 
 
-def test_every_profile_line_names_its_source():
-    text = (resources.files("repro") / "profiles" / "paper.toml").read_text()
+PROFILES = sorted(p.name[:-5] for p in (resources.files("repro") / "profiles").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+@pytest.mark.parametrize("name", PROFILES)
+def test_every_profile_loads_and_each_line_names_its_source(name):
+    assert load_profile(name).name == name
+    text = (resources.files("repro") / "profiles" / f"{name}.toml").read_text()
     for line in text.splitlines():
-        if re.match(r"^\s*[a-z_]+\s*=", line):
-            assert re.search(r"#\s*(paper|code|ours|placeholder|calibrated)", line), line
+        if re.match(r"^\s*[a-z_]+\s*=", line) and not line.startswith("extends"):
+            assert re.search(r"#\s*(paper|code|ours|calibrated)", line), line
 
 
 def _write(tmp_path, text):
