@@ -180,8 +180,8 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
 def _probe(config: Config, evaluations: int = 4) -> float:
     """A run's CPU seconds from a quick probe: physics time of the evaluations it can afford.
 
-    A run has room for at most duration / evaluation_s evaluations; training and the rest
-    come on top, so this is a rough, low estimate.
+    A run has room for at most duration / evaluation_s evaluations, and training takes some
+    of that room, so this is rough: measured runs took 60-80% of it.
     """
     import numpy as np
 
@@ -206,7 +206,7 @@ def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
         source = f"mean of {len(seconds)} done"
     else:
         per_run = _probe(config)
-        source = "physics probe, a low estimate"
+        source = "rough, from a physics probe"
     total = per_run * len(todo)
     return (f"{len(todo)} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
             f"~{tqdm.format_interval(total)} of CPU time, "

@@ -62,7 +62,7 @@ def test_plan_lists_conditions_then_indices(tmp_path):
 
 def test_two_workers_give_the_bytes_of_one(tmp_path, reference, capsys):
     assert _run(tmp_path).ran == 3 * RUNS
-    assert "physics probe, a low estimate" in capsys.readouterr().err
+    assert "rough, from a physics probe" in capsys.readouterr().err
     assert _outputs(tmp_path) == reference
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=18, ran=0, redone=0)
     assert "already complete" in capsys.readouterr().err
