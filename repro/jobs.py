@@ -180,8 +180,9 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
 def _probe(config: Config, evaluations: int = 4) -> float:
     """A run's CPU seconds from a quick probe: physics time of the evaluations it can afford.
 
-    A run has room for at most duration / evaluation_s evaluations, and training takes some
-    of that room, so this is rough: measured runs took 60-80% of it.
+    A run has room for at most duration / evaluation_s evaluations, less what training takes,
+    and training's real CPU time comes on top, so this is rough: measured paper-profile runs
+    took about 0.8x of it (single user) and 1.1x (two users).
     """
     import numpy as np
 
