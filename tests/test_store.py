@@ -122,8 +122,10 @@ def _corrupt_garbage(file):
 
 
 def _corrupt_flip(file):
+    column = pq.ParquetFile(file).metadata.row_group(0).column(0)
     data = bytearray(file.read_bytes())
-    data[len(data) // 3] ^= 0xFF  # inside a data page: caught by the page checksum
+    # the last byte of the first column chunk: inside a data page, caught by the page checksum
+    data[column.data_page_offset + column.total_compressed_size - 1] ^= 0xFF
     file.write_bytes(bytes(data))
 
 
