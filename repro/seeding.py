@@ -7,7 +7,7 @@ import zlib
 import numpy as np
 
 CONDITIONS = ("single", "allied", "opposing")
-STREAMS = ("evolution", "models", "server")
+STREAMS = ("evolution", "models")
 
 
 def run_seed(*, profile: str, condition: str, cadence_s: float,
