@@ -15,7 +15,7 @@ from repro.config import load_profile
 from repro.events import simulate
 
 QUICK = Path(__file__).parent / "data" / "quick.toml"
-FILES = ("generations", "preferences", "models", "summary")
+FILES = store.TABLES
 
 
 @pytest.fixture(scope="module")

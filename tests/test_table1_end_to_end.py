@@ -5,7 +5,6 @@ from pathlib import Path
 from repro.cli import main
 
 QUICK = str(Path(__file__).parent / "data" / "quick.toml")
-FILES = ("generations", "preferences", "models", "summary")
 
 
 def _table1(root, workers):

@@ -1,4 +1,4 @@
-"""The run's logs: rows gathered during the simulation, turned into typed Arrow tables."""
+"""The run's three logs: rows gathered during the simulation, turned into typed Arrow tables."""
 
 from __future__ import annotations
 
@@ -26,18 +26,12 @@ SCHEMAS = {
         ("entries", pa.int64()), ("sweeps", pa.int64()), ("updates", pa.int64()),
         ("checks", pa.int64()), ("success", pa.bool_()), ("error", pa.float64()),
     ]),
-    "summary": pa.schema([
-        ("profile", pa.string()), ("condition", pa.string()), ("cadence_s", pa.float64()),
-        ("index", pa.int64()), ("success", pa.bool_()), ("generations", pa.int64()),
-        ("generations_collective", pa.int64()), ("side", pa.string()),
-        ("evaluations", pa.int64()), ("preferences", pa.int64()),
-    ]),
 }
 
 
 @dataclass
 class Recorder:
-    """Rows of the four logs, appended as the run goes; :meth:`tables` types them once."""
+    """Rows of the three logs, appended as the run goes; :meth:`tables` types them once."""
 
     rows: dict[str, list[dict]] = field(default_factory=lambda: {name: [] for name in SCHEMAS})
 

@@ -11,12 +11,12 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
-from repro import seeding
+from repro import seeding, store
 from repro.algo.surrogates import Surrogate
 from repro.config import Config
 from repro.events.clients import client
 from repro.events.costs import CostModel, to_us
-from repro.events.records import SCHEMAS, Recorder
+from repro.events.records import Recorder
 from repro.events.server import Server
 
 STRATEGIES = {
@@ -65,11 +65,10 @@ def simulate(config: Config, *, condition: str, index: int,
 def _success(config: Config, generations: pa.Table) -> bool:
     """Whether the run won by the profile's rule over its last generations (paper 3.4.1)."""
     window = config.run.success_window
-    column = "above_barrier" if config.run.success_rule == "any_step" else "ended_above"
-    counts = np.asarray(generations.column(column))[-window:]
     if config.run.success_rule == "any_step":
-        return bool(counts.size and (counts > 0).any())
-    return bool(counts.size == window and (counts > 0).all())
+        return bool((np.asarray(generations.column("above_barrier"))[-window:] > 0).any())
+    ended = np.asarray(generations.column("ended_above"))[-window:]
+    return bool(ended.size == window and (ended > 0).all())
 
 
 def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Table],
@@ -83,7 +82,7 @@ def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Ta
                generations=generations.num_rows, generations_collective=rules.count("coll"),
                side=side, evaluations=int(np.sum(generations.column("evaluations"))),
                preferences=tables["preferences"].num_rows)
-    return pa.Table.from_pylist([row], schema=SCHEMAS["summary"])
+    return pa.Table.from_pylist([row], schema=store.SUMMARY_SCHEMA)
 
 
 def _git_commit() -> str:
