@@ -81,6 +81,18 @@ def _print_summary(summary: dict, cpu_s: float | None) -> None:
         print(f"{'cpu_s':>24}: {cpu_s:.1f}")
 
 
+def _recorded(run_dir: Path) -> tuple[dict[str, str], Config, str, int]:
+    """A run directory's provenance, and the config, condition and index it records."""
+    from repro import store
+
+    provenance = store.read_provenance(run_dir)
+    try:
+        config = from_dict(json.loads(provenance["config"]))
+        return provenance, config, provenance["condition"], int(provenance["index"])
+    except (KeyError, ValueError) as err:
+        raise UsageError(f"{run_dir}: provenance is incomplete or malformed ({err})") from None
+
+
 # -- run, replay --------------------------------------------------------------------------------
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -107,12 +119,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from repro.events import simulate
 
     stored = store.read_run(args.run_dir)
-    provenance = store.read_provenance(args.run_dir)
-    try:
-        config = from_dict(json.loads(provenance["config"]))
-        condition, index = provenance["condition"], int(provenance["index"])
-    except (KeyError, ValueError) as err:
-        raise UsageError(f"{args.run_dir}: provenance is incomplete or malformed ({err})") from None
+    provenance, config, condition, index = _recorded(args.run_dir)
     tables, replayed, _ = simulate(config, condition=condition, index=index)
     differ = [name for name, table in tables.items()
               if not table.equals(stored[name].replace_schema_metadata(None))]
@@ -157,11 +164,10 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     run_dir = Path(args.target)
     tables = store.read_run(run_dir)
-    provenance = store.read_provenance(run_dir)
-    config = from_dict(json.loads(provenance["config"]))
+    _, config, condition, index = _recorded(run_dir)
     out = Path(args.out or run_dir / "figure5.png")
     figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
-                 title=f"{provenance['condition']} seed {provenance['index']}")
+                 title=f"{condition} seed {index}")
     best = figure5.distinct_best(tables["generations"], count=6)
     behaviors = physics.evaluate_many(np.array([w for _, _, w in best]), config.physics)
     top = out.with_name(out.stem + "-topview.png")
