@@ -1,16 +1,19 @@
 """One evaluation of 1,000 steps: the project's evaluator against a naive loop and the floor.
 
-Three loops run on the same world (``repro.physics.world.build``), interleaved controller by
-controller so the shared machine's noise hits all three alike:
+Four loops run on the same world, interleaved controller by controller so the shared machine's
+noise hits all of them alike:
 
-1. the evaluator, ``repro.physics.evaluate``;
-2. a naive closed loop, as a first implementation would write it: one engine call per part per
+1. the evaluator, ``repro.physics.evaluate`` (compiled, through Bullet's C API);
+2. the same closed loop through pybullet's Python API, one call per read (the body's pose, the
+   hinge angles, the contacts) and the compiled sensors and network: what the C API saves;
+3. a naive closed loop, as a first implementation would write it: one engine call per part per
    step (``getBasePositionAndOrientation`` and ``getLinkState`` with forward kinematics per leg,
    ``getContactPoints`` per part, ``setJointMotorControl2`` per joint) and numpy for the sensors
    and the network;
-3. the physics floor: the evaluator's own hinge targets (recomputed from its sensor series)
-   replayed open loop, only ``stepSimulation`` and one motor command per step. It must end in
-   the evaluator's pose bit for bit, which checks that sensing does not disturb the physics.
+4. the physics floor: the evaluator's own hinge targets (recomputed from its sensor series)
+   replayed open loop through pybullet, only ``stepSimulation`` and, like the evaluator, a motor
+   command when the targets change. It must end in the evaluator's pose bit for bit, which
+   checks that sensing does not disturb the physics.
 
 Two sets of controllers: random (uniform weights in [-1, 1], they tumble and walk) and
 contact-heavy (all weights zero, standing still on four legs). Targets: evaluator at least 2.5x
@@ -27,13 +30,13 @@ import numpy as np
 import pybullet
 
 from repro.config import PhysicsConfig, load_profile
-from repro.physics import controller, world
+from repro.physics import controller, sensors, world
 from repro.physics.sensors import N_SENSORS
 from repro.physics.simulation import evaluate
 
 N_RANDOM = 20
 N_STANDING = 5
-LOOPS = ("evaluator", "naive", "floor")
+LOOPS = ("evaluator", "python", "naive", "floor")
 
 
 def naive(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
@@ -72,6 +75,32 @@ def naive(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
     return series
 
 
+def python_api(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
+    """The evaluator's loop with pybullet's Python calls; returns the T x 11 sensor series."""
+    built = world.build(physics)
+    robot, cid = built.robot, built.cid
+    w, params = controller.as_matrix(weights), sensors.parameters(physics)
+    motor_range = math.radians(physics.motor_range_deg)
+    joints, mode = world.JOINTS, pybullet.POSITION_CONTROL
+    zeros, gains = (0.0,) * 4, (physics.position_gain,) * 4
+    ones, forces = (1.0,) * 4, (physics.motor_force,) * 4
+    pose, series, sent = np.empty(11), np.empty((physics.steps, N_SENSORS)), None
+    for t in range(physics.steps):
+        pybullet.stepSimulation(cid)
+        position, orientation = pybullet.getBasePositionAndOrientation(robot, cid)
+        j0, j1, j2, j3 = pybullet.getJointStates(robot, joints, cid)
+        pose[:] = (*position, *orientation, j0[0], j1[0], j2[0], j3[0])
+        touching = sensors.touch_mask(pybullet.getContactPoints(robot, -1, -2, -2, cid),
+                                      physics.touch_tolerance)
+        sensors.read(pose, touching, params, series[t])
+        targets = controller.targets(w, series[t], motor_range)
+        if targets != sent:
+            pybullet.setJointMotorControlArray(robot, joints, mode, targets, zeros, forces, gains,
+                                               ones, cid)
+            sent = targets
+    return series
+
+
 def replay(commands: list[tuple[float, ...]], physics: PhysicsConfig) -> tuple[float, ...]:
     """The floor: replay hinge targets open loop; returns the body's final pose."""
     built = world.build(physics)
@@ -80,9 +109,12 @@ def replay(commands: list[tuple[float, ...]], physics: PhysicsConfig) -> tuple[f
     zeros, gains = (0.0,) * 4, (physics.position_gain,) * 4
     ones, forces = (1.0,) * 4, (physics.motor_force,) * 4
     step, motors = pybullet.stepSimulation, pybullet.setJointMotorControlArray
+    sent = None
     for targets in commands:
         step(cid)
-        motors(robot, joints, mode, targets, zeros, forces, gains, ones, cid)  # as the evaluator
+        if targets != sent:  # as the evaluator
+            motors(robot, joints, mode, targets, zeros, forces, gains, ones, cid)
+            sent = targets
     position, orientation = pybullet.getBasePositionAndOrientation(robot, physicsClientId=cid)
     return position + orientation
 
@@ -108,16 +140,19 @@ def main() -> None:
             "standing (zero weights)": [np.zeros(controller.N_WEIGHTS)] * N_STANDING}
     evaluate(sets["random"][0], physics)  # compile the numba kernels outside the timings
     naive(sets["random"][0], physics)
-    times = {name: {"evaluator": [], "naive": [], "floor": []} for name in sets}
-    builds, replay_mismatch = [], 0
+    times = {name: {loop: [] for loop in LOOPS} for name in sets}
+    builds, replay_mismatch, python_mismatch = [], 0, 0
     for name, controllers in sets.items():
         for k, weights in enumerate(controllers):
-            order = LOOPS[k % 3:] + LOOPS[:k % 3]  # rotate who goes first
+            order = LOOPS[k % 4:] + LOOPS[:k % 4]  # rotate who goes first
             behavior = evaluate(weights, physics)
             commands = commands_of(weights, behavior.sensors, physics)
             for loop in order:
                 if loop == "evaluator":
                     seconds, _ = timed(evaluate, weights, physics)
+                elif loop == "python":
+                    seconds, series = timed(python_api, weights, physics)
+                    python_mismatch += not np.array_equal(series, behavior.sensors)
                 elif loop == "naive":
                     seconds, _ = timed(naive, weights, physics)
                 else:
@@ -127,18 +162,20 @@ def main() -> None:
             builds.append(timed(world.build, physics)[0] * 1e3)
     print(f"{physics.steps} steps per evaluation, dt {physics.dt}, "
           f"{physics.solver_iterations} solver iterations; CPU milliseconds per evaluation "
-          f"(median), one process on one core; the three loops interleaved.\n")
-    print("| controllers | n | evaluator | naive | floor | naive / evaluator "
-          "| evaluator / floor |")
-    print("|---|---|---|---|---|---|---|")
+          f"(median), one process on one core; the four loops interleaved.\n")
+    print("| controllers | n | evaluator | Python API | naive | floor | naive / evaluator "
+          "| evaluator / floor | Python API / evaluator |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, loops in times.items():
         med = {loop: statistics.median(values) for loop, values in loops.items()}
         print(f"| {name} | {len(loops['evaluator'])} | {med['evaluator']:.1f} | "
-              f"{med['naive']:.1f} | {med['floor']:.1f} | {med['naive'] / med['evaluator']:.2f}x "
-              f"| {med['evaluator'] / med['floor']:.2f}x |")
+              f"{med['python']:.1f} | {med['naive']:.1f} | {med['floor']:.1f} | "
+              f"{med['naive'] / med['evaluator']:.2f}x | {med['evaluator'] / med['floor']:.2f}x "
+              f"| {med['python'] / med['evaluator']:.2f}x |")
     print(f"\nWorld rebuild (in every loop above): median {statistics.median(builds):.2f} ms. "
           f"Floor replays ending off the evaluator's final position: {replay_mismatch} "
-          f"(must be 0).")
+          f"(must be 0). Python API loops whose sensors differ from the evaluator's: "
+          f"{python_mismatch} (must be 0).")
     print("Targets: naive / evaluator >= 2.5x; evaluator / floor <= 1.5x; "
           "evaluator <= 25 ms.")
 

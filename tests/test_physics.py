@@ -15,6 +15,7 @@ import pytest
 from repro.behavior import LIGHT, TOUCH, Behavior
 from repro.config import load_profile
 from repro.physics import (
+    bullet,
     controller,
     evaluate,
     evaluate_many,
@@ -178,21 +179,36 @@ def test_touch_counts_the_barrier_and_the_ground():
     assert sensors.touch_mask(contacts, -1.0) == 0
 
 
-def test_rows_are_the_pose_after_each_step():
-    """Replaying the evaluator's own hinge targets open loop gives its path bit for bit."""
-    weights = random_weights(5)
-    b = evaluate(weights, SHORT)
+@pytest.mark.parametrize("controller_name", ["random", "wall", "around"])
+def test_each_step_is_pybullets_python_api_step(controller_name):
+    """The compiled loop (Bullet's C API) against pybullet's Python API in ``world.build``'s
+    world: replaying the evaluator's hinge targets open loop, every step's pose (the body's
+    position and quaternion, the hinge angles) and contacts are the same bit for bit, so row
+    ``t`` is the pose after ``t + 1`` steps and the sensors are those of that pose."""
+    wall, around = _deception_weights()
+    weights = {"random": random_weights(5), "wall": wall, "around": around}[controller_name]
+    b = evaluate(weights, PAPER)
     w = controller.as_matrix(weights)
-    built = world.build(SHORT)
-    for t in range(SHORT.steps):
+    params = sensors.parameters(PAPER)
+    built = world.build(PAPER)
+    readings, touched = np.empty(11), 0
+    for t in range(PAPER.steps):
         pybullet.stepSimulation(built.cid)
-        position, _ = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
-        assert position[:2] == tuple(b.xy[t])
-        targets = controller.targets(w, b.sensors[t], math.radians(SHORT.motor_range_deg))
+        position, orientation = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
+        angles = [s[0] for s in pybullet.getJointStates(built.robot, world.JOINTS, built.cid)]
+        touching = sensors.touch_mask(pybullet.getContactPoints(bodyA=built.robot,
+                                                                physicsClientId=built.cid),
+                                      PAPER.touch_tolerance)
+        touched |= touching
+        sensors.read(np.array([*position, *orientation, *angles]), touching, params, readings)
+        assert position[:2] == tuple(b.xy[t]), f"step {t}"
+        assert np.array_equal(readings, b.sensors[t]), f"step {t}"
+        targets = controller.targets(w, b.sensors[t], math.radians(PAPER.motor_range_deg))
         pybullet.setJointMotorControlArray(
             built.robot, world.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
-            targetVelocities=[0.0] * 4, positionGains=[SHORT.position_gain] * 4,
-            velocityGains=[1.0] * 4, forces=[SHORT.motor_force] * 4, physicsClientId=built.cid)
+            targetVelocities=[0.0] * 4, positionGains=[PAPER.position_gain] * 4,
+            velocityGains=[1.0] * 4, forces=[PAPER.motor_force] * 4, physicsClientId=built.cid)
+    assert touched & 0b11110  # the legs touched something: the contacts were compared
 
 
 # -- determinism --------------------------------------------------------------------------------
@@ -227,7 +243,7 @@ def test_same_after_other_evaluations_and_after_a_full_reset():
     assert same(evaluate(weights, PAPER), first)
     evaluate(weights, SHORT)  # another config: the next build resets the whole simulation
     assert same(evaluate(weights, PAPER), first)
-    world.build(PAPER, reset=True)
+    bullet.build(PAPER, reset=True)
     assert same(evaluate(weights, PAPER), first)
 
 

@@ -22,15 +22,19 @@ box (body) or of a sphere of the leg's radius (legs). Self-collision is off (the
 collided robot parts with each other), the engine's default joint motors are disabled, and
 damping is set from the profile.
 
-One PyBullet connection (DIRECT mode) is opened lazily per process, and every evaluation calls
-:func:`build`, which gives a world in the same state as a new connection. The first call (and
-any call with a different config) resets the simulation and creates every body; later calls
-keep the three static bodies and only remove the robot and create it again, which skips the
-reset (about 1 ms; the rebuild then takes about 0.15 ms, the connection having no renderer,
-see :func:`client`). Reusing a robot (resetting its state, or restoreState) changes
-trajectories (physics-notes); re-creating it does not: the engine keeps no state of a removed
-body, and the tests check that the result is bitwise the same as after a full reset, after any
-other evaluations.
+This module builds the world with pybullet's Python API, on pybullet's own DIRECT connection
+(opened lazily, one per process): it is the readable reference, used by the tests, the
+benchmarks and the plots. The evaluator builds the same world with the same engine commands
+through Bullet's C API (``bullet``), and the tests check the two step by step.
+
+:func:`build` gives a world in the same state as a new connection. The first call (and any
+call with a different config) resets the simulation and creates every body; later calls keep
+the three static bodies and only remove the robot and create it again, which skips the reset
+(about 1 ms; the rebuild then takes about 0.15 ms, the connection having no renderer, see
+:func:`client`). Reusing a robot (resetting its state, or restoreState) changes trajectories
+(physics-notes); re-creating it does not: the engine keeps no state of a removed body, and the
+tests check that the result is bitwise the same as after a full reset, after any other
+evaluations.
 """
 
 from __future__ import annotations
@@ -96,6 +100,25 @@ def body_height(physics: PhysicsConfig) -> float:
     return physics.leg_length + physics.leg_radius
 
 
+def boxes(physics: PhysicsConfig) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]:
+    """The static boxes' (half extents, centre): the barrier, then the light cube."""
+    half = (physics.barrier_width / 2.0, physics.barrier_thickness / 2.0,
+            physics.barrier_height / 2.0)
+    side = physics.light_size / 2.0
+    return ((half, (0.0, physics.barrier_y + half[1], half[2])),
+            ((side, side, side), tuple(physics.light_position)))
+
+
+def leg_centre(physics: PhysicsConfig) -> tuple[float, float, float]:
+    """A leg's centre (its capsule's and its centre of mass) in its hinge's frame."""
+    return (0.0, 0.0, -physics.leg_length / 2.0)
+
+
+def leg_inertia(physics: PhysicsConfig) -> float:
+    """A leg's principal moment of inertia: a sphere of the leg's radius (code: dMassSetSphere)."""
+    return 0.4 * physics.leg_mass * physics.leg_radius ** 2
+
+
 def build(physics: PhysicsConfig, *, xy: tuple[float, float] | None = None,
           reset: bool = False) -> World:
     """A world with the robot at rest at ``xy``, in the state of a new connection.
@@ -133,16 +156,11 @@ def _build_statics(physics: PhysicsConfig, cid: int) -> World:
     pb.setGravity(0.0, 0.0, physics.gravity, physicsClientId=cid)
     ground = pb.createMultiBody(0.0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=cid),
                                 physicsClientId=cid)
-    half = (physics.barrier_width / 2.0, physics.barrier_thickness / 2.0,
-            physics.barrier_height / 2.0)
-    barrier = pb.createMultiBody(
-        0.0, pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=cid),
-        basePosition=(0.0, physics.barrier_y + half[1], half[2]), physicsClientId=cid)
-    side = physics.light_size / 2.0
-    light = pb.createMultiBody(
-        0.0, pb.createCollisionShape(pb.GEOM_BOX, halfExtents=(side, side, side),
-                                     physicsClientId=cid),
-        basePosition=physics.light_position, physicsClientId=cid)
+    barrier, light = (
+        pb.createMultiBody(0.0, pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half,
+                                                        physicsClientId=cid),
+                           basePosition=centre, physicsClientId=cid)
+        for half, centre in boxes(physics))
     for body in (ground, barrier, light):
         pb.changeDynamics(body, -1, lateralFriction=physics.friction, physicsClientId=cid)
     return World(cid=cid, robot=-1, ground=ground, barrier=barrier, light=light)
@@ -153,7 +171,7 @@ def _build_robot(physics: PhysicsConfig, cid: int, xy: tuple[float, float]) -> i
     pb = pybullet
     half_body = tuple(s / 2.0 for s in physics.body_size)
     body_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half_body, physicsClientId=cid)
-    centre = (0.0, 0.0, -physics.leg_length / 2.0)  # a leg's centre in its hinge frame
+    centre = leg_centre(physics)
     leg_shape = pb.createCollisionShape(pb.GEOM_CAPSULE, radius=physics.leg_radius,
                                         height=physics.leg_length, collisionFramePosition=centre,
                                         physicsClientId=cid)
@@ -173,7 +191,7 @@ def _build_robot(physics: PhysicsConfig, cid: int, xy: tuple[float, float]) -> i
         physicsClientId=cid)
     pb.changeDynamics(robot, -1, lateralFriction=physics.friction, linearDamping=physics.damping,
                       angularDamping=physics.damping, physicsClientId=cid)
-    sphere_inertia = 0.4 * physics.leg_mass * physics.leg_radius ** 2  # code: dMassSetSphere
+    sphere_inertia = leg_inertia(physics)
     for joint in JOINTS:
         pb.changeDynamics(robot, joint, lateralFriction=physics.friction,
                           localInertiaDiagonal=(sphere_inertia,) * 3, physicsClientId=cid)

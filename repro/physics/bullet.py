@@ -1,0 +1,325 @@
+"""The closed loop without Python in it: Bullet's C client API, called from numba.
+
+pybullet's functions are thin wrappers around Bullet's C client API, the ``b3...`` functions
+that pybullet's extension module itself exports. A wrapper call costs 1-3 us of argument
+parsing and tuple building, and each step reads three things (the body's pose, the hinge
+angles, the contacts): about 6 us on top of the engine's 16-20 us step. This module binds the
+same C functions with ctypes, opens its own DIRECT connection, builds ``world``'s world with
+the commands pybullet's wrappers send (same calls, same order, same values), and runs a whole
+evaluation as one numba-compiled function. One state request gives the whole pose row: the
+engine's q vector of this robot is the body's position, its quaternion (x, y, z, w) and the
+four hinge angles, in the pose row's order.
+
+It is the same simulation bit for bit: the tests replay an evaluation's hinge targets through
+pybullet's Python API in ``world.build``'s world and find every step's pose equal.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+
+import numba
+import numpy as np
+
+from repro.config import PhysicsConfig
+from repro.physics import controller, kinematics, sensors, world
+from repro.physics.engine import pybullet
+
+# Status types of the C API (SharedMemoryPublic.h of pybullet 3.2.7, checked against the binary).
+_STATE_DONE, _STEP_DONE, _CONTACTS_DONE, _SHAPE_DONE, _BODY_DONE = 21, 26, 39, 80, 84
+_VELOCITY, _POSITION_PD = 0, 2  # joint control modes: pybullet's VELOCITY_ and POSITION_CONTROL
+_CONTACT_SIZE = 176  # sizeof(b3ContactPointData); linkIndexA is int 3, contactDistance double 12
+_JOINT_INFO_SIZE = 2272  # sizeof(b3JointInfo); m_qIndex is int 513, m_uIndex int 514
+MAX_CONTACTS = 64  # 5 parts x 3 bodies x 4 manifold points would be 60
+
+_LIB = ctypes.CDLL(pybullet.__file__)
+_P, _I, _D = ctypes.c_uint64, ctypes.c_int, ctypes.c_double  # every pointer passed as an address
+
+
+def _bind(name: str, restype, *argtypes) -> ctypes._CFuncPtr:
+    function = getattr(_LIB, name)
+    function.restype, function.argtypes = restype, list(argtypes)
+    return function
+
+
+_connect = _bind("b3ConnectPhysicsDirect", _P)
+_disconnect = _bind("b3DisconnectSharedMemory", None, _P)
+_submit = _bind("b3SubmitClientCommandAndWaitStatus", _P, _P, _P)
+_status = _bind("b3GetStatusType", _I, _P)
+_sync_bodies = _bind("b3InitSyncBodyInfoCommand", _P, _P)
+_sync_user_data = _bind("b3InitSyncUserDataCommand", _P, _P)
+_custom = _bind("b3CreateCustomCommand", _P, _P)
+_load_plugin = _bind("b3CustomCommandLoadPlugin", None, _P, ctypes.c_char_p)
+_unload_plugin = _bind("b3CustomCommandUnloadPlugin", None, _P, _I)
+_plugin_id = _bind("b3GetStatusPluginUniqueId", _I, _P)
+_reset = _bind("b3InitResetSimulationCommand", _P, _P)
+_reset_flags = _bind("b3InitResetSimulationSetFlags", _I, _P, _I)
+_params = _bind("b3InitPhysicsParamCommand", _P, _P)
+_set_iterations = _bind("b3PhysicsParamSetNumSolverIterations", _I, _P, _I)
+_set_substeps = _bind("b3PhysicsParamSetNumSubSteps", _I, _P, _I)
+_set_time_step = _bind("b3PhysicsParamSetTimeStep", _I, _P, _D)
+_set_gravity = _bind("b3PhysicsParamSetGravity", _I, _P, _D, _D, _D)
+_shape = _bind("b3CreateCollisionShapeCommandInit", _P, _P)
+_add_plane = _bind("b3CreateCollisionShapeAddPlane", _I, _P, _P, _D)
+_add_box = _bind("b3CreateCollisionShapeAddBox", _I, _P, _P)
+_add_capsule = _bind("b3CreateCollisionShapeAddCapsule", _I, _P, _D, _D)
+_shape_frame = _bind("b3CreateCollisionShapeSetChildTransform", None, _P, _I, _P, _P)
+_shape_id = _bind("b3GetStatusCollisionShapeUniqueId", _I, _P)
+_body = _bind("b3CreateMultiBodyCommandInit", _P, _P)
+_body_base = _bind("b3CreateMultiBodyBase", _I, _P, _D, _I, _I, _P, _P, _P, _P)
+_body_link = _bind("b3CreateMultiBodyLink", _I, _P, _D, _D, _D, _P, _P, _P, _P, _I, _I, _P)
+_body_id = _bind("b3GetStatusBodyIndex", _I, _P)
+_dynamics = _bind("b3InitChangeDynamicsInfo", _P, _P)
+_set_inertia = _bind("b3ChangeDynamicsInfoSetLocalInertiaDiagonal", _I, _P, _I, _I, _P)
+_set_friction = _bind("b3ChangeDynamicsInfoSetLateralFriction", _I, _P, _I, _I, _D)
+_set_linear_damping = _bind("b3ChangeDynamicsInfoSetLinearDamping", _I, _P, _I, _D)
+_set_angular_damping = _bind("b3ChangeDynamicsInfoSetAngularDamping", _I, _P, _I, _D)
+_remove = _bind("b3InitRemoveBodyCommand", _P, _P, _I)
+_num_bodies = _bind("b3GetNumBodies", _I, _P)
+_joint_info = _bind("b3GetJointInfo", _I, _P, _I, _I, _P)
+# Called from the compiled loop:
+_step = _bind("b3InitStepSimulationCommand", _P, _P)
+_request_state = _bind("b3RequestActualStateCommandInit", _P, _P, _I)
+_state = _bind("b3GetStatusActualState", _I, _P, _P, _P, _P, _P, _P, _P, _P)
+_request_contacts = _bind("b3InitRequestContactPointInformation", _P, _P)
+_filter_body_a = _bind("b3SetContactFilterBodyA", None, _P, _I)
+_contacts = _bind("b3GetContactPointInformation", None, _P, _P)
+_motors = _bind("b3JointControlCommandInit2", _P, _P, _I, _I)
+_set_position = _bind("b3JointControlSetDesiredPosition", _I, _P, _I, _D)
+_set_kp = _bind("b3JointControlSetKp", _I, _P, _I, _D)
+_set_velocity = _bind("b3JointControlSetDesiredVelocity", _I, _P, _I, _D)
+_set_kd = _bind("b3JointControlSetKd", _I, _P, _I, _D)
+_set_force = _bind("b3JointControlSetMaximumForce", _I, _P, _I, _D)
+_memcpy = ctypes.CDLL(None).memcpy
+_memcpy.restype, _memcpy.argtypes = _P, [_P, _P, ctypes.c_size_t]
+
+
+class _Handles:
+    """The process's connection and the ids of the last world built on it."""
+
+    client: int | None = None
+    statics: tuple[PhysicsConfig, tuple[int, ...]] | None = None  # config, static body ids
+
+
+def client() -> int:
+    """The process's own DIRECT connection, opened as ``pybullet.connect`` opens one.
+
+    As in ``world.client``, the renderer plugin is unloaded (it only costs time).
+    """
+    if _Handles.client is None:
+        handle = _connect()
+        _run(handle, _sync_bodies(handle))
+        _run(handle, _sync_user_data(handle))
+        command = _custom(handle)
+        _load_plugin(command, b"tinyRendererPlugin")
+        renderer = _plugin_id(_submit(handle, command))
+        command = _custom(handle)
+        _unload_plugin(command, renderer)
+        _submit(handle, command)
+        _Handles.client = handle
+        atexit.register(_disconnect, handle)
+    return _Handles.client
+
+
+def _run(handle: int, command: int, expected: int | None = None) -> int:
+    """Submit a command; returns the status handle, checking its type when ``expected``."""
+    status = _submit(handle, command)
+    if expected is not None and _status(status) != expected:
+        raise RuntimeError(f"Bullet's C API answered status {_status(status)}, "
+                           f"expected {expected}")
+    return status
+
+
+def _doubles(*values: float) -> np.ndarray:
+    """A C array of doubles (its address is ``.ctypes.data``)."""
+    return np.array(values, dtype=np.float64)
+
+
+def build(physics: PhysicsConfig, *,
+          reset: bool = False) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """``world.build(physics)``'s world on this module's connection.
+
+    Args:
+        physics: the world's parameters.
+        reset: reset the whole simulation even when the static bodies could be kept.
+
+    Returns:
+        The connection, the robot's body id, and the hinges' q and u indices (4,) int64.
+    """
+    handle = client()
+    if (not reset and _Handles.statics is not None and _Handles.statics[0] == physics
+            and _num_bodies(handle) == 4):
+        _run(handle, _remove(handle, _Handles.statics[1][-1]))
+    else:
+        _Handles.statics = (physics, _build_statics(handle, physics))
+    robot = _build_robot(handle, physics)
+    _Handles.statics = (physics, (*_Handles.statics[1][:3], robot))
+    q_index, u_index = _hinge_indices(handle, robot)
+    command = _motors(handle, robot, _VELOCITY)  # the engine's default motors off
+    for u in u_index.tolist():
+        _set_velocity(command, u, 0.0)
+        _set_kd(command, u, 1.0)
+        _set_force(command, u, 0.0)
+    _run(handle, command)
+    return handle, robot, q_index, u_index
+
+
+def _hinge_indices(handle: int, robot: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each hinge's index in the engine's q (positions) and u (velocities) vectors."""
+    info = np.zeros(_JOINT_INFO_SIZE // 4, dtype=np.int32)
+    q_index, u_index = np.empty(world.N_LEGS, np.int64), np.empty(world.N_LEGS, np.int64)
+    for joint in world.JOINTS:
+        if not _joint_info(handle, robot, joint, info.ctypes.data):
+            raise RuntimeError(f"the robot has no joint {joint}")
+        q_index[joint], u_index[joint] = info[513], info[514]
+    return q_index, u_index
+
+
+def _build_statics(handle: int, physics: PhysicsConfig) -> tuple[int, int, int]:
+    """Reset the simulation, set the engine's parameters, create ground, barrier and light."""
+    command = _reset(handle)
+    _reset_flags(command, 0)
+    _run(handle, command)
+    command = _params(handle)
+    _set_iterations(command, physics.solver_iterations)
+    _set_substeps(command, 0)
+    _set_time_step(command, physics.dt)
+    _run(handle, command)
+    command = _params(handle)
+    _set_gravity(command, 0.0, 0.0, physics.gravity)
+    _run(handle, command)
+    command = _shape(handle)
+    _add_plane(command, _doubles(0.0, 0.0, 1.0).ctypes.data, 0.0)
+    bodies = [_static_body(handle, _shape_of(handle, command), (0.0, 0.0, 0.0))]
+    for half, centre in world.boxes(physics):
+        command = _shape(handle)
+        _add_box(command, _doubles(*half).ctypes.data)
+        bodies.append(_static_body(handle, _shape_of(handle, command), centre))
+    for body in bodies:
+        command = _dynamics(handle)
+        _set_friction(command, body, -1, physics.friction)
+        _run(handle, command)
+    return tuple(bodies)
+
+
+def _shape_of(handle: int, command: int) -> int:
+    return _shape_id(_run(handle, command, _SHAPE_DONE))
+
+
+def _static_body(handle: int, shape: int, position: tuple[float, ...]) -> int:
+    """A massless body of one shape at ``position``."""
+    zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
+    command = _body(handle)
+    _body_base(command, 0.0, shape, -1, _doubles(*position).ctypes.data, identity.ctypes.data,
+               zero.ctypes.data, identity.ctypes.data)
+    return _body_id(_run(handle, command, _BODY_DONE))
+
+
+def _build_robot(handle: int, physics: PhysicsConfig) -> int:
+    """The quadruped at rest at ``start_xy``, as ``world._build_robot`` creates it."""
+    zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
+    command = _shape(handle)
+    _add_box(command, _doubles(*(s / 2.0 for s in physics.body_size)).ctypes.data)
+    body_shape = _shape_of(handle, command)
+    centre = _doubles(*world.leg_centre(physics))
+    command = _shape(handle)
+    _add_capsule(command, physics.leg_radius, physics.leg_length)
+    _shape_frame(command, 0, centre.ctypes.data, identity.ctypes.data)
+    leg_shape = _shape_of(handle, command)
+    command = _body(handle)
+    start = _doubles(*physics.start_xy, world.body_height(physics))
+    _body_base(command, physics.body_mass, body_shape, -1, start.ctypes.data,
+               identity.ctypes.data, zero.ctypes.data, identity.ctypes.data)
+    axis = _doubles(1.0, 0.0, 0.0)
+    for hx, hy in world.hinge_offsets(physics):
+        _body_link(command, physics.leg_mass, float(leg_shape), -1.0,
+                   _doubles(hx, hy, 0.0).ctypes.data, identity.ctypes.data, centre.ctypes.data,
+                   identity.ctypes.data, 0, pybullet.JOINT_REVOLUTE, axis.ctypes.data)
+    robot = _body_id(_run(handle, command, _BODY_DONE))
+    command = _dynamics(handle)
+    _set_friction(command, robot, -1, physics.friction)
+    _set_linear_damping(command, robot, physics.damping)
+    _set_angular_damping(command, robot, physics.damping)
+    _run(handle, command)
+    inertia = _doubles(*(world.leg_inertia(physics),) * 3)
+    for joint in world.JOINTS:
+        command = _dynamics(handle)
+        _set_inertia(command, robot, joint, inertia.ctypes.data)
+        _set_friction(command, robot, joint, physics.friction)
+        _run(handle, command)
+    return robot
+
+
+# Errors of the compiled loop (it returns one with the step it happened at).
+_FAILURES = {1: "stepping the simulation", 2: "reading the robot's state",
+             3: "reading the contact points", 4: f"more than {MAX_CONTACTS} contact points"}
+
+
+def simulate(w: np.ndarray, physics: PhysicsConfig, record: np.ndarray) -> None:
+    """Run the closed loop of ``simulation`` and fill ``record`` (T x 22: pose row, sensors).
+
+    Raises:
+        RuntimeError: if the engine refused a command (which names it and the step).
+    """
+    handle, robot, q_index, u_index = build(physics)
+    failure, step = _closed_loop(handle, robot, w, sensors.parameters(physics),
+                                 physics.touch_tolerance, physics.position_gain,
+                                 physics.motor_force, q_index, u_index, record)
+    if failure:
+        raise RuntimeError(f"Bullet's C API failed {_FAILURES[failure]} at step {step}")
+
+
+@numba.njit
+def _closed_loop(handle: int, robot: int, w: np.ndarray, params: np.ndarray, tolerance: float,
+                 position_gain: float, force: float, q_index: np.ndarray, u_index: np.ndarray,
+                 record: np.ndarray) -> tuple[int, int]:
+    """Each step: advance, read the pose row and the contacts, sense, command the hinges.
+
+    The hinge targets are sent, as pybullet's ``setJointMotorControlArray`` sends them, only
+    when they differ from the last ones sent (the motors keep their command). Returns
+    (0, steps), or a failure code of ``_FAILURES`` and the step.
+    """
+    q_address = np.zeros(1, dtype=np.uint64)  # receives the engine's pointer to its q vector
+    info = np.zeros(2, dtype=np.int64)  # b3ContactInformation: count, pointer to the points
+    points = np.empty(MAX_CONTACTS * _CONTACT_SIZE // 8)
+    point_ints = points.view(np.int32)
+    motor_range = params[sensors.MOTOR_RANGE]
+    row_bytes = record.shape[1] * 8
+    sent = np.full(world.N_LEGS, np.nan)
+    for t in range(record.shape[0]):
+        if _status(_submit(handle, _step(handle))) != _STEP_DONE:
+            return 1, t
+        status = _submit(handle, _request_state(handle, robot))
+        if _state(status, 0, 0, 0, 0, q_address.ctypes.data, 0, 0) != 1:
+            return 2, t
+        _memcpy(record.ctypes.data + t * row_bytes, q_address[0], kinematics.POSE_SIZE * 8)
+        command = _request_contacts(handle)
+        _filter_body_a(command, robot)
+        if _status(_submit(handle, command)) != _CONTACTS_DONE:
+            return 3, t
+        _contacts(handle, info.ctypes.data)
+        count = info[0] & 0xFFFFFFFF  # the int m_numContactPoints, then 4 bytes of padding
+        if count > MAX_CONTACTS:
+            return 4, t
+        _memcpy(points.ctypes.data, info[1], count * _CONTACT_SIZE)
+        touching = 0
+        for k in range(count):
+            if points[k * 22 + 12] <= tolerance:  # m_contactDistance
+                touching |= 1 << (point_ints[k * 44 + 3] + 1)  # m_linkIndexA; -1: the body
+        pose = record[t, :kinematics.POSE_SIZE]
+        readings = record[t, kinematics.POSE_SIZE:]
+        sensors.read(pose, touching, params, readings)
+        targets = controller.targets(w, readings, motor_range)
+        if (targets[0] != sent[0] or targets[1] != sent[1] or targets[2] != sent[2]
+                or targets[3] != sent[3]):
+            command = _motors(handle, robot, _POSITION_PD)
+            for j in range(world.N_LEGS):
+                _set_position(command, q_index[j], targets[j])
+                _set_kp(command, u_index[j], position_gain)
+                _set_velocity(command, u_index[j], 0.0)
+                _set_kd(command, u_index[j], 1.0)
+                _set_force(command, u_index[j], force)
+                sent[j] = targets[j]
+            _submit(handle, command)
+    return 0, record.shape[0]
