@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+from command_line import exit_code
 
 from repro import store
 from repro.cli import main
@@ -105,12 +106,6 @@ def test_single_user_runs_use_one_model_only(config):
     assert set(tables["preferences"].column("user").to_pylist()) == {0}
 
 
-def _exit_code(argv):
-    try:
-        return main(argv)
-    except SystemExit as stop:  # argparse's own errors
-        return stop.code
-
 
 @pytest.mark.parametrize("argv, message", [
     (["run", "--condition", "duo", "--seed", "1"], "invalid choice"),
@@ -120,7 +115,7 @@ def _exit_code(argv):
     (["replay", "no/such/run"], "no/such/run"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
-    assert _exit_code(argv) == 2
+    assert exit_code(argv) == 2
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
 

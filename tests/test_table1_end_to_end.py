@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+from command_line import exit_code
+
 from repro.cli import main
 
 QUICK = str(Path(__file__).parent / "data" / "quick.toml")
@@ -39,17 +41,11 @@ def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
     assert _snapshot(one) == first
 
 
-def _code(argv):
-    try:
-        return main(argv)
-    except SystemExit as stop:  # argparse's own errors
-        return stop.code
-
 
 def test_bad_batch_input_is_one_line_and_exit_2(capsys):
     for argv in (["table1", "--runs", "0"], ["sweep", "cadence", "--values", "15,abc"],
                  ["sweep", "cadence", "--values", "15,-3"]):
-        assert _code(argv) == 2
+        assert exit_code(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "error" in err
 

@@ -26,6 +26,13 @@ from repro.config import PhysicsConfig
 from repro.physics import controller, kinematics, sensors, world
 from repro.physics.engine import pybullet
 
+# The C API's protocol version (pybullet.getAPIVersion()) whose structs and constants are bound
+# here: that of pybullet 3.2.7, the pinned version.
+API_VERSION = 202010061
+if pybullet.getAPIVersion() != API_VERSION:
+    raise ImportError(f"repro.physics.bullet binds Bullet's C API version {API_VERSION} "
+                      f"(pybullet 3.2.7), but this pybullet has {pybullet.getAPIVersion()}")
+
 # Status types of the C API (SharedMemoryPublic.h of pybullet 3.2.7, checked against the binary).
 _STATE_DONE, _STEP_DONE, _CONTACTS_DONE, _SHAPE_DONE, _BODY_DONE = 21, 26, 39, 80, 84
 _VELOCITY, _POSITION_PD = 0, 2  # joint control modes: pybullet's VELOCITY_ and POSITION_CONTROL
@@ -302,7 +309,8 @@ def _closed_loop(handle: int, robot: int, w: np.ndarray, params: np.ndarray, tol
         count = info[0] & 0xFFFFFFFF  # the int m_numContactPoints, then 4 bytes of padding
         if count > MAX_CONTACTS:
             return 4, t
-        _memcpy(points.ctypes.data, info[1], count * _CONTACT_SIZE)
+        if count:
+            _memcpy(points.ctypes.data, info[1], count * _CONTACT_SIZE)
         touching = 0
         for k in range(count):
             if points[k * 22 + 12] <= tolerance:  # m_contactDistance

@@ -119,21 +119,19 @@ def leg_inertia(physics: PhysicsConfig) -> float:
     return 0.4 * physics.leg_mass * physics.leg_radius ** 2
 
 
-def build(physics: PhysicsConfig, *, xy: tuple[float, float] | None = None,
-          reset: bool = False) -> World:
+def build(physics: PhysicsConfig, *, xy: tuple[float, float] | None = None) -> World:
     """A world with the robot at rest at ``xy``, in the state of a new connection.
 
     Args:
         physics: the world's parameters.
         xy: where to place the body's centre; ``physics.start_xy`` when None.
-        reset: reset the whole simulation even when the static bodies could be kept.
 
     Returns:
         The ids of the bodies.
     """
     global _statics
     cid = client()
-    if (not reset and _statics is not None and _statics[0] == physics and _statics[1].cid == cid
+    if (_statics is not None and _statics[0] == physics and _statics[1].cid == cid
             and pybullet.getNumBodies(physicsClientId=cid) == 4):
         statics = _statics[1]
         pybullet.removeBody(statics.robot, physicsClientId=cid)
