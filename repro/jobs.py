@@ -237,7 +237,9 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
     except (OSError, ValueError) as err:
         raise JobError(f"cannot reach the Dask scheduler at {dask_address}: {err}") from None
     with client:
-        slots = sum(w["nthreads"] for w in client.scheduler_info()["workers"].values())
+        # A run holds the GIL nearly all the time, so a worker process is one slot whatever
+        # its threads (they stay correct: their evaluations take turns with the physics).
+        slots = len(client.scheduler_info()["workers"])
         with client.get_executor() as executor:
             yield executor, max(slots, 1)
 

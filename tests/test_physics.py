@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import math
 import subprocess
@@ -251,6 +252,21 @@ def test_evaluate_many_is_evaluate_one_at_a_time():
     matrix = random_weights(31, 3)
     many = evaluate_many(matrix, SHORT)
     assert all(same(b, evaluate(w, SHORT)) for b, w in zip(many, matrix, strict=True))
+
+
+def test_threads_evaluating_at_once_get_the_same_behaviors():
+    """Threads (e.g. of a Dask worker) take turns with the process's world: no mixed worlds."""
+    matrix = random_weights(51, 6)
+    alone = evaluate_many(matrix, SHORT)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as possible, even inside a build
+    try:
+        for _ in range(3):
+            with concurrent.futures.ThreadPoolExecutor(3) as pool:
+                together = list(pool.map(lambda w: evaluate(w, SHORT), matrix))
+            assert all(same(a, b) for a, b in zip(alone, together, strict=True))
+    finally:
+        sys.setswitchinterval(interval)
 
 
 # -- deception ----------------------------------------------------------------------------------

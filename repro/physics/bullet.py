@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import threading
 
 import numba
 import numpy as np
@@ -40,8 +41,10 @@ _CONTACT_SIZE = 176  # sizeof(b3ContactPointData); linkIndexA is int 3, contactD
 _JOINT_INFO_SIZE = 2272  # sizeof(b3JointInfo); m_qIndex is int 513, m_uIndex int 514
 MAX_CONTACTS = 64  # 5 parts x 3 bodies x 4 manifold points would be 60
 
-_LIB = ctypes.CDLL(pybullet.__file__)
-_P, _I, _D = ctypes.c_uint64, ctypes.c_int, ctypes.c_double  # every pointer passed as an address
+# PyDLL: the calls keep the GIL, as pybullet's own do, so Bullet never runs two at once.
+_LIB = ctypes.PyDLL(pybullet.__file__)
+_P, _I, _D = ctypes.c_uint64, ctypes.c_int, ctypes.c_double  # handles: passed as addresses
+_V = ctypes.POINTER(ctypes.c_double)  # a vector, passed as a ctypes array (alive for the call)
 
 
 def _bind(name: str, restype, *argtypes) -> ctypes._CFuncPtr:
@@ -68,23 +71,23 @@ _set_substeps = _bind("b3PhysicsParamSetNumSubSteps", _I, _P, _I)
 _set_time_step = _bind("b3PhysicsParamSetTimeStep", _I, _P, _D)
 _set_gravity = _bind("b3PhysicsParamSetGravity", _I, _P, _D, _D, _D)
 _shape = _bind("b3CreateCollisionShapeCommandInit", _P, _P)
-_add_plane = _bind("b3CreateCollisionShapeAddPlane", _I, _P, _P, _D)
-_add_box = _bind("b3CreateCollisionShapeAddBox", _I, _P, _P)
+_add_plane = _bind("b3CreateCollisionShapeAddPlane", _I, _P, _V, _D)
+_add_box = _bind("b3CreateCollisionShapeAddBox", _I, _P, _V)
 _add_capsule = _bind("b3CreateCollisionShapeAddCapsule", _I, _P, _D, _D)
-_shape_frame = _bind("b3CreateCollisionShapeSetChildTransform", None, _P, _I, _P, _P)
+_shape_frame = _bind("b3CreateCollisionShapeSetChildTransform", None, _P, _I, _V, _V)
 _shape_id = _bind("b3GetStatusCollisionShapeUniqueId", _I, _P)
 _body = _bind("b3CreateMultiBodyCommandInit", _P, _P)
-_body_base = _bind("b3CreateMultiBodyBase", _I, _P, _D, _I, _I, _P, _P, _P, _P)
-_body_link = _bind("b3CreateMultiBodyLink", _I, _P, _D, _D, _D, _P, _P, _P, _P, _I, _I, _P)
+_body_base = _bind("b3CreateMultiBodyBase", _I, _P, _D, _I, _I, _V, _V, _V, _V)
+_body_link = _bind("b3CreateMultiBodyLink", _I, _P, _D, _D, _D, _V, _V, _V, _V, _I, _I, _V)
 _body_id = _bind("b3GetStatusBodyIndex", _I, _P)
 _dynamics = _bind("b3InitChangeDynamicsInfo", _P, _P)
-_set_inertia = _bind("b3ChangeDynamicsInfoSetLocalInertiaDiagonal", _I, _P, _I, _I, _P)
+_set_inertia = _bind("b3ChangeDynamicsInfoSetLocalInertiaDiagonal", _I, _P, _I, _I, _V)
 _set_friction = _bind("b3ChangeDynamicsInfoSetLateralFriction", _I, _P, _I, _I, _D)
 _set_linear_damping = _bind("b3ChangeDynamicsInfoSetLinearDamping", _I, _P, _I, _D)
 _set_angular_damping = _bind("b3ChangeDynamicsInfoSetAngularDamping", _I, _P, _I, _D)
 _remove = _bind("b3InitRemoveBodyCommand", _P, _P, _I)
 _num_bodies = _bind("b3GetNumBodies", _I, _P)
-_joint_info = _bind("b3GetJointInfo", _I, _P, _I, _I, _P)
+_joint_info = _bind("b3GetJointInfo", _I, _P, _I, _I, ctypes.c_void_p)
 # Called from the compiled loop:
 _step = _bind("b3InitStepSimulationCommand", _P, _P)
 _request_state = _bind("b3RequestActualStateCommandInit", _P, _P, _I)
@@ -102,11 +105,9 @@ _memcpy = ctypes.CDLL(None).memcpy
 _memcpy.restype, _memcpy.argtypes = _P, [_P, _P, ctypes.c_size_t]
 
 
-class _Handles:
-    """The process's connection and the ids of the last world built on it."""
-
-    client: int | None = None
-    statics: tuple[PhysicsConfig, tuple[int, ...]] | None = None  # config, static body ids
+_client: int | None = None
+_statics: tuple[PhysicsConfig, tuple[int, ...]] | None = None  # config, ids of the last world
+_one_at_a_time = threading.Lock()  # threads (e.g. of a Dask worker) take turns with the world
 
 
 def client() -> int:
@@ -114,7 +115,8 @@ def client() -> int:
 
     As in ``world.client``, the renderer plugin is unloaded (it only costs time).
     """
-    if _Handles.client is None:
+    global _client
+    if _client is None:
         handle = _connect()
         _run(handle, _sync_bodies(handle))
         _run(handle, _sync_user_data(handle))
@@ -124,9 +126,9 @@ def client() -> int:
         command = _custom(handle)
         _unload_plugin(command, renderer)
         _submit(handle, command)
-        _Handles.client = handle
+        _client = handle
         atexit.register(_disconnect, handle)
-    return _Handles.client
+    return _client
 
 
 def _run(handle: int, command: int, expected: int | None = None) -> int:
@@ -138,9 +140,9 @@ def _run(handle: int, command: int, expected: int | None = None) -> int:
     return status
 
 
-def _doubles(*values: float) -> np.ndarray:
-    """A C array of doubles (its address is ``.ctypes.data``)."""
-    return np.array(values, dtype=np.float64)
+def _doubles(*values: float) -> ctypes.Array:
+    """A C array of doubles, for a vector argument."""
+    return (ctypes.c_double * len(values))(*values)
 
 
 def build(physics: PhysicsConfig, *,
@@ -154,14 +156,15 @@ def build(physics: PhysicsConfig, *,
     Returns:
         The connection, the robot's body id, and the hinges' q and u indices (4,) int64.
     """
+    global _statics
     handle = client()
-    if (not reset and _Handles.statics is not None and _Handles.statics[0] == physics
-            and _num_bodies(handle) == 4):
-        _run(handle, _remove(handle, _Handles.statics[1][-1]))
+    if not reset and _statics is not None and _statics[0] == physics and _num_bodies(handle) == 4:
+        _run(handle, _remove(handle, _statics[1][-1]))
+        bodies = _statics[1][:3]
     else:
-        _Handles.statics = (physics, _build_statics(handle, physics))
+        bodies = _build_statics(handle, physics)
     robot = _build_robot(handle, physics)
-    _Handles.statics = (physics, (*_Handles.statics[1][:3], robot))
+    _statics = (physics, (*bodies, robot))
     q_index, u_index = _hinge_indices(handle, robot)
     command = _motors(handle, robot, _VELOCITY)  # the engine's default motors off
     for u in u_index.tolist():
@@ -174,10 +177,10 @@ def build(physics: PhysicsConfig, *,
 
 def _hinge_indices(handle: int, robot: int) -> tuple[np.ndarray, np.ndarray]:
     """Each hinge's index in the engine's q (positions) and u (velocities) vectors."""
-    info = np.zeros(_JOINT_INFO_SIZE // 4, dtype=np.int32)
+    info = (ctypes.c_int32 * (_JOINT_INFO_SIZE // 4))()
     q_index, u_index = np.empty(world.N_LEGS, np.int64), np.empty(world.N_LEGS, np.int64)
     for joint in world.JOINTS:
-        if not _joint_info(handle, robot, joint, info.ctypes.data):
+        if not _joint_info(handle, robot, joint, info):
             raise RuntimeError(f"the robot has no joint {joint}")
         q_index[joint], u_index[joint] = info[513], info[514]
     return q_index, u_index
@@ -197,11 +200,11 @@ def _build_statics(handle: int, physics: PhysicsConfig) -> tuple[int, int, int]:
     _set_gravity(command, 0.0, 0.0, physics.gravity)
     _run(handle, command)
     command = _shape(handle)
-    _add_plane(command, _doubles(0.0, 0.0, 1.0).ctypes.data, 0.0)
+    _add_plane(command, _doubles(0.0, 0.0, 1.0), 0.0)
     bodies = [_static_body(handle, _shape_of(handle, command), (0.0, 0.0, 0.0))]
     for half, centre in world.boxes(physics):
         command = _shape(handle)
-        _add_box(command, _doubles(*half).ctypes.data)
+        _add_box(command, _doubles(*half))
         bodies.append(_static_body(handle, _shape_of(handle, command), centre))
     for body in bodies:
         command = _dynamics(handle)
@@ -218,8 +221,8 @@ def _static_body(handle: int, shape: int, position: tuple[float, ...]) -> int:
     """A massless body of one shape at ``position``."""
     zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
     command = _body(handle)
-    _body_base(command, 0.0, shape, -1, _doubles(*position).ctypes.data, identity.ctypes.data,
-               zero.ctypes.data, identity.ctypes.data)
+    _body_base(command, 0.0, shape, -1, _doubles(*position), identity,
+               zero, identity)
     return _body_id(_run(handle, command, _BODY_DONE))
 
 
@@ -227,22 +230,22 @@ def _build_robot(handle: int, physics: PhysicsConfig) -> int:
     """The quadruped at rest at ``start_xy``, as ``world._build_robot`` creates it."""
     zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
     command = _shape(handle)
-    _add_box(command, _doubles(*(s / 2.0 for s in physics.body_size)).ctypes.data)
+    _add_box(command, _doubles(*(s / 2.0 for s in physics.body_size)))
     body_shape = _shape_of(handle, command)
     centre = _doubles(*world.leg_centre(physics))
     command = _shape(handle)
     _add_capsule(command, physics.leg_radius, physics.leg_length)
-    _shape_frame(command, 0, centre.ctypes.data, identity.ctypes.data)
+    _shape_frame(command, 0, centre, identity)
     leg_shape = _shape_of(handle, command)
     command = _body(handle)
     start = _doubles(*physics.start_xy, world.body_height(physics))
-    _body_base(command, physics.body_mass, body_shape, -1, start.ctypes.data,
-               identity.ctypes.data, zero.ctypes.data, identity.ctypes.data)
+    _body_base(command, physics.body_mass, body_shape, -1, start,
+               identity, zero, identity)
     axis = _doubles(1.0, 0.0, 0.0)
     for hx, hy in world.hinge_offsets(physics):
         _body_link(command, physics.leg_mass, float(leg_shape), -1.0,
-                   _doubles(hx, hy, 0.0).ctypes.data, identity.ctypes.data, centre.ctypes.data,
-                   identity.ctypes.data, 0, pybullet.JOINT_REVOLUTE, axis.ctypes.data)
+                   _doubles(hx, hy, 0.0), identity, centre,
+                   identity, 0, pybullet.JOINT_REVOLUTE, axis)
     robot = _body_id(_run(handle, command, _BODY_DONE))
     command = _dynamics(handle)
     _set_friction(command, robot, -1, physics.friction)
@@ -252,7 +255,7 @@ def _build_robot(handle: int, physics: PhysicsConfig) -> int:
     inertia = _doubles(*(world.leg_inertia(physics),) * 3)
     for joint in world.JOINTS:
         command = _dynamics(handle)
-        _set_inertia(command, robot, joint, inertia.ctypes.data)
+        _set_inertia(command, robot, joint, inertia)
         _set_friction(command, robot, joint, physics.friction)
         _run(handle, command)
     return robot
@@ -269,10 +272,11 @@ def simulate(w: np.ndarray, physics: PhysicsConfig, record: np.ndarray) -> None:
     Raises:
         RuntimeError: if the engine refused a command (which names it and the step).
     """
-    handle, robot, q_index, u_index = build(physics)
-    failure, step = _closed_loop(handle, robot, w, sensors.parameters(physics),
-                                 physics.touch_tolerance, physics.position_gain,
-                                 physics.motor_force, q_index, u_index, record)
+    with _one_at_a_time:
+        handle, robot, q_index, u_index = build(physics)
+        failure, step = _closed_loop(handle, robot, w, sensors.parameters(physics),
+                                     physics.touch_tolerance, physics.position_gain,
+                                     physics.motor_force, q_index, u_index, record)
     if failure:
         raise RuntimeError(f"Bullet's C API failed {_FAILURES[failure]} at step {step}")
 
