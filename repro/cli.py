@@ -264,7 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--workers", type=_count, default=None,
                        help="local worker processes (one per core)")
         p.add_argument("--dask", metavar="ADDRESS",
-                       help="a Dask scheduler tcp://host:port or scheduler file")
+                       help="a Dask scheduler tcp://host:port or scheduler file (start "
+                            "its workers with --nthreads 1: one run per process and core)")
         p.add_argument("--force", action="store_true", help="recompute complete runs")
 
     p = add("run", cmd_run, "run one condition and seed, write its directory")
