@@ -1,7 +1,8 @@
 """The test problem's physics (paper 3.2): a PyBullet quadruped, a barrier and a light.
 
-- ``world``: the world of one evaluation (ground, barrier, light cube, robot), rebuilt each time;
-  one DIRECT connection per process.
+- ``world``: the world of one evaluation (ground, barrier, light cube, robot), rebuilt each time,
+  built with pybullet's Python API (the reference the tests compare against).
+- ``bullet``: the same world and the closed loop through Bullet's C API, compiled with numba.
 - ``kinematics``: the five parts' positions from the body's pose and the hinge angles.
 - ``sensors``: the 11 readings (light and touch per part, compass); :func:`goal_light`.
 - ``controller``: the 44-weight single-layer network and its weight layout.

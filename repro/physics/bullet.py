@@ -11,7 +11,8 @@ engine's q vector of this robot is the body's position, its quaternion (x, y, z,
 four hinge angles, in the pose row's order.
 
 It is the same simulation bit for bit: the tests replay an evaluation's hinge targets through
-pybullet's Python API in ``world.build``'s world and find every step's pose equal.
+pybullet's Python API in ``world.build``'s world and find every step's pose equal. Evaluations
+in one process take turns with its one world (a lock), so threads never mix their worlds.
 """
 
 from __future__ import annotations
@@ -221,8 +222,7 @@ def _static_body(handle: int, shape: int, position: tuple[float, ...]) -> int:
     """A massless body of one shape at ``position``."""
     zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
     command = _body(handle)
-    _body_base(command, 0.0, shape, -1, _doubles(*position), identity,
-               zero, identity)
+    _body_base(command, 0.0, shape, -1, _doubles(*position), identity, zero, identity)
     return _body_id(_run(handle, command, _BODY_DONE))
 
 
@@ -239,13 +239,11 @@ def _build_robot(handle: int, physics: PhysicsConfig) -> int:
     leg_shape = _shape_of(handle, command)
     command = _body(handle)
     start = _doubles(*physics.start_xy, world.body_height(physics))
-    _body_base(command, physics.body_mass, body_shape, -1, start,
-               identity, zero, identity)
+    _body_base(command, physics.body_mass, body_shape, -1, start, identity, zero, identity)
     axis = _doubles(1.0, 0.0, 0.0)
     for hx, hy in world.hinge_offsets(physics):
-        _body_link(command, physics.leg_mass, float(leg_shape), -1.0,
-                   _doubles(hx, hy, 0.0), identity, centre,
-                   identity, 0, pybullet.JOINT_REVOLUTE, axis)
+        _body_link(command, physics.leg_mass, float(leg_shape), -1.0, _doubles(hx, hy, 0.0),
+                   identity, centre, identity, 0, pybullet.JOINT_REVOLUTE, axis)
     robot = _body_id(_run(handle, command, _BODY_DONE))
     command = _dynamics(handle)
     _set_friction(command, robot, -1, physics.friction)
