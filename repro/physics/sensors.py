@@ -83,6 +83,9 @@ def read(pose: np.ndarray, touching: int, params: np.ndarray, out: np.ndarray) -
 def touch_mask(contacts: tuple, tolerance: float) -> int:
     """The parts touching something, as a bit mask (bit ``k`` for part ``k``).
 
+    The form for pybullet's Python API (the tests' and benchmarks' reference loops); the compiled
+    loop of ``bullet`` applies the same rule to the engine's contact structs.
+
     Args:
         contacts: the engine's contact points of the robot (``getContactPoints(bodyA=robot)``).
         tolerance: the largest contact distance that counts as touching.

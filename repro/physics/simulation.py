@@ -5,9 +5,9 @@ detection on the current pose, then integration to the next); the body's pose, t
 and the robot's contacts are read; the 11 sensors of the new pose are computed and recorded; the
 network turns them into 4 hinge targets, which are sent in one command and hold for the next
 step. Targets equal to the last ones sent are not sent again: the engine's motors keep their
-command, so the result is the same bit for bit (a robot standing still sends none). Row ``t`` of
-the series is the pose after ``t + 1`` steps. The motors are off during the first step, as in the
-original, whose first motor command came after its first step.
+command, so the result is the same bit for bit (a robot standing still sends only its first).
+Row ``t`` of the series is the pose after ``t + 1`` steps. The motors are off during the first
+step, as in the original, whose first motor command came after its first step.
 
 The hinges use position control with gain ``position_gain`` (0.5 = 10 x dt) and velocity gain 1
 at force ``motor_force``: the engine's motor then asks for the velocity
