@@ -184,6 +184,9 @@ def _hinge_indices(handle: int, robot: int) -> tuple[np.ndarray, np.ndarray]:
         if not _joint_info(handle, robot, joint, info):
             raise RuntimeError(f"the robot has no joint {joint}")
         q_index[joint], u_index[joint] = info[513], info[514]
+    if q_index.tolist() != list(range(7, kinematics.POSE_SIZE)):  # the loop copies q[0:11]
+        raise RuntimeError(f"the hinges' q indices are {q_index.tolist()}, not 7-10: the engine's "
+                           f"q vector is not the pose row")
     return q_index, u_index
 
 
