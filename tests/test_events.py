@@ -106,7 +106,6 @@ def test_single_user_runs_use_one_model_only(config):
     assert set(tables["preferences"].column("user").to_pylist()) == {0}
 
 
-
 @pytest.mark.parametrize("argv, message", [
     (["run", "--condition", "duo", "--seed", "1"], "invalid choice"),
     (["run", "--condition", "single", "--seed", "1", "--cadence", "0"], "must be > 0"),

@@ -41,7 +41,6 @@ def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
     assert _snapshot(one) == first
 
 
-
 def test_bad_batch_input_is_one_line_and_exit_2(capsys):
     for argv in (["table1", "--runs", "0"], ["sweep", "cadence", "--values", "15,abc"],
                  ["sweep", "cadence", "--values", "15,-3"]):

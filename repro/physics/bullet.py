@@ -36,7 +36,8 @@ if pybullet.getAPIVersion() != API_VERSION:
                       f"(pybullet 3.2.7), but this pybullet has {pybullet.getAPIVersion()}")
 
 # Status types of the C API (SharedMemoryPublic.h of pybullet 3.2.7, checked against the binary).
-_STATE_DONE, _STEP_DONE, _CONTACTS_DONE, _SHAPE_DONE, _BODY_DONE = 21, 26, 39, 80, 84
+# (A state request is checked by b3GetStatusActualState, which returns 1 only on success.)
+_STEP_DONE, _CONTACTS_DONE, _SHAPE_DONE, _BODY_DONE = 26, 39, 80, 84
 _VELOCITY, _POSITION_PD = 0, 2  # joint control modes: pybullet's VELOCITY_ and POSITION_CONTROL
 _CONTACT_SIZE = 176  # sizeof(b3ContactPointData); linkIndexA is int 3, contactDistance double 12
 _JOINT_INFO_SIZE = 2272  # sizeof(b3JointInfo); m_qIndex is int 513, m_uIndex int 514
