@@ -56,6 +56,8 @@ class PhysicsConfig:
     light_size: float = _spec(lo=0.0)
     light_scale: str = _spec(choices=("unit", "signed"))
     light_range: float = _spec(lo=1e-3)
+    compass: str = _spec(choices=("heading", "parts_1_2_x", "parts_4_3_x", "parts_4_1_y",
+                                  "parts_3_2_y"))
     start_xy: tuple[float, ...] = _spec(length=2)
     goal_xy: tuple[float, ...] = _spec(length=2)
     barrier_y: float = _spec()

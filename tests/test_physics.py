@@ -14,7 +14,7 @@ import pybullet
 import pytest
 
 from repro.behavior import LIGHT, TOUCH, Behavior
-from repro.config import load_profile
+from repro.config import PhysicsConfig, load_profile
 from repro.physics import (
     bullet,
     controller,
@@ -169,6 +169,66 @@ def test_compass_is_the_heading_from_the_y_axis(yaw_deg, compass):
     assert readings[10] == pytest.approx(compass, abs=1e-12)
 
 
+def test_compass_choices_are_the_configs():
+    choices = dataclasses.fields(PhysicsConfig)
+    compass = next(f for f in choices if f.name == "compass")
+    assert set(compass.metadata["choices"]) == set(sensors.COMPASS_PARTS)
+    assert PAPER.compass == "heading"
+
+
+@pytest.mark.parametrize(("compass", "yaw_deg", "value"), [
+    ("parts_1_2_x", 0, 0.0), ("parts_1_2_x", 10, 10 / 360), ("parts_1_2_x", -10, 350 / 360),
+    ("parts_4_3_x", 0, 0.0), ("parts_4_3_x", 90, 0.25), ("parts_4_3_x", 180, 0.5),
+    ("parts_4_1_y", 0, 0.25), ("parts_4_1_y", -30, 60 / 360), ("parts_4_1_y", 120, 210 / 360),
+    ("parts_3_2_y", 0, 0.25), ("parts_3_2_y", -90, 0.0), ("parts_3_2_y", 90, 0.5)])
+def test_original_compass_is_the_part_vector_angle_from_x(compass, yaw_deg, value):
+    physics = dataclasses.replace(PAPER, compass=compass)
+    pose = sensors.rest_pose(physics, xy=(2.0, -1.0))
+    pose[3:7] = pybullet.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
+    readings = np.empty(11)
+    sensors.read(pose, 0, sensors.parameters(physics), readings)
+    assert 0.0 <= readings[10] < 1.0
+    assert _circular(readings[10] - value) < 1e-12
+    heading = np.empty(11)
+    sensors.read(pose, 0, sensors.parameters(PAPER), heading)
+    assert np.array_equal(readings[:10], heading[:10])  # only the compass changes
+
+
+def _circular(difference: float) -> float:
+    """The distance of two compass values on the circle of circumference 1."""
+    return abs((difference + 0.5) % 1.0 - 0.5)
+
+
+@pytest.mark.parametrize("compass", [c for c in sensors.COMPASS_PARTS if c != "heading"])
+def test_original_compass_follows_the_engines_part_positions(compass):
+    """The compiled loop with an original compass, replayed through pybullet's Python API: each
+    step's compass is the angle from +x of the engine's own link positions (not our kinematics),
+    and the legs' swing moves it."""
+    physics = dataclasses.replace(SHORT, compass=compass)
+    a, b = sensors.COMPASS_PARTS[compass]
+    weights = random_weights(7)
+    behavior = evaluate(weights, physics)
+    assert not np.array_equal(behavior.xy, evaluate(weights, SHORT).xy)  # the input matters
+    w = controller.as_matrix(weights)
+    built = world.build(physics)
+    expected = np.empty(physics.steps)
+    for t in range(physics.steps):
+        pybullet.stepSimulation(built.cid)
+        links = pybullet.getLinkStates(built.robot, world.JOINTS, computeForwardKinematics=1,
+                                       physicsClientId=built.cid)
+        (xa, ya, _), (xb, yb, _) = links[a - 1][0], links[b - 1][0]
+        expected[t] = (math.atan2(yb - ya, xb - xa) / (2 * math.pi)) % 1.0
+        targets = controller.targets(w, behavior.sensors[t], math.radians(physics.motor_range_deg))
+        pybullet.setJointMotorControlArray(
+            built.robot, world.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
+            targetVelocities=[0.0] * 4, positionGains=[physics.position_gain] * 4,
+            velocityGains=[1.0] * 4, forces=[physics.motor_force] * 4, physicsClientId=built.cid)
+    got = behavior.sensors[:, 10]
+    assert ((got >= 0) & (got < 1)).all()
+    assert max(_circular(g - e) for g, e in zip(got, expected, strict=True)) < 1e-9
+    assert np.ptp(np.unwrap(got * 2 * math.pi)) > 0.1  # it really moved
+
+
 def test_touch_counts_the_barrier_and_the_ground():
     # the body's front edge 5 cm into the barrier: the body touches only the barrier
     built = world.build(PAPER, xy=(0.0, PAPER.barrier_y - PAPER.body_size[1] / 2 + 0.05))
@@ -216,7 +276,7 @@ def test_each_step_is_pybullets_python_api_step(controller_name):
 
 _CHILD = """
 import sys, numpy as np
-from repro.config import load_profile
+from repro.config import PhysicsConfig, load_profile
 from repro.physics import evaluate_many
 weights = np.load(sys.argv[1])
 behaviors = evaluate_many(weights, load_profile("paper").physics)

@@ -13,12 +13,22 @@ index 10 is the compass.
   for it no more than ``touch_tolerance`` apart (the engine keeps points up to 0.02 apart that
   do not touch). As in the original (collide, step, then read the sensors), the contacts are
   those the collision detection of the step that led to the current pose found.
-- Compass (paper 3.2: "orientation relative to the Y axis, normalized to [0, 1]"):
-  ``0.5 + h / (2 pi)``, where ``h`` in [-pi, pi] is the heading of the body's forward axis on
-  the ground measured counterclockwise from the world +y axis (``kinematics.heading``). So
-  0.5 faces +y (as at the start and at the goal), 0.75 faces -x, 0.25 faces +x, and 0 or 1
-  face -y. (The original took the angle of the line between two parts from the +x axis in
-  [0, 2 pi); a heading from the body alone does not swing with the legs.)
+- Compass, chosen by ``physics.compass``:
+
+  - ``"heading"`` (paper 3.2: "orientation relative to the Y axis, normalized to [0, 1]"):
+    ``0.5 + h / (2 pi)``, where ``h`` in [-pi, pi] is the heading of the body's forward axis on
+    the ground measured counterclockwise from the world +y axis (``kinematics.heading``). So
+    0.5 faces +y (as at the start and at the goal), 0.75 faces -x, 0.25 faces +x, and 0 or 1
+    face -y. It does not swing with the legs.
+  - ``"parts_A_B_x"`` / ``"parts_A_B_y"`` (the original code, ``ROBOT::Get_Compass_Sensor_Value``):
+    the angle of the vector from part A's centre to part B's centre on the ground (x, y only),
+    counterclockwise from the world +x axis and taken into [0, 2 pi), divided by 2 pi. The
+    original measured it from its part 0 to its part 2, two legs it calls the left and right
+    "elbows" (its part 1 is the body), in an order set by a missing robot file; A and B name
+    OUR parts (1-4: legs 0-3, see ``world``), and the suffix says where the vector points at
+    the start: ``_x`` along +x (the value sits on its wrap-around, 0 or 1: a little turn to the
+    left reads near 0, to the right near 1), ``_y`` along +y (0.25). The legs' swing moves it.
+    (The original used 3.14159 for pi, a difference of 1e-6 in the value; we use pi.)
 """
 
 from __future__ import annotations
@@ -36,6 +46,16 @@ N_SENSORS = 11
 # Indices into the parameter vector of :func:`parameters`.
 _LIGHT_X, _LIGHT_Y, _LIGHT_Z, _RANGE, _SIGNED, _DROP, MOTOR_RANGE = range(7)
 _HINGES = 7
+_COMPASS_FROM, _COMPASS_TO = 15, 16  # the compass's parts; -1 for the heading
+# The compass of each ``physics.compass`` choice: None for the heading, else the (from, to) parts
+# of the original's part vector (our numbering: 0 the body, 1-4 legs 0-3).
+COMPASS_PARTS: dict[str, tuple[int, int] | None] = {
+    "heading": None,
+    "parts_1_2_x": (1, 2),  # front-left -> front-right leg: +x at the start
+    "parts_4_3_x": (4, 3),  # back-left -> back-right leg: +x at the start
+    "parts_4_1_y": (4, 1),  # back-left -> front-left leg: +y at the start
+    "parts_3_2_y": (3, 2),  # back-right -> front-right leg: +y at the start
+}
 
 
 @functools.lru_cache(maxsize=16)
@@ -43,12 +63,15 @@ def parameters(physics: PhysicsConfig) -> np.ndarray:
     """The constants the per-step kernels need, packed as one read-only float64 vector.
 
     Layout: light x, y, z; light range; 1.0 if the light scale is signed else 0.0; the distance
-    from a hinge to its leg's centre; the motors' range in radians; then the 4 hinges' (x, y).
+    from a hinge to its leg's centre; the motors' range in radians; the 4 hinges' (x, y); the
+    compass's from and to parts (-1, -1 for the heading).
     """
     hinges = [c for xy in world.hinge_offsets(physics) for c in xy]
+    compass = COMPASS_PARTS[physics.compass] or (-1, -1)
     params = np.array([*physics.light_position, physics.light_range,
                        1.0 if physics.light_scale == "signed" else 0.0,
-                       physics.leg_length / 2.0, math.radians(physics.motor_range_deg), *hinges])
+                       physics.leg_length / 2.0, math.radians(physics.motor_range_deg), *hinges,
+                       *compass], dtype=np.float64)
     params.setflags(write=False)
     return params
 
@@ -77,7 +100,21 @@ def read(pose: np.ndarray, touching: int, params: np.ndarray, out: np.ndarray) -
             value = 2.0 * value - 1.0
         out[2 * part] = value
         out[2 * part + 1] = 1.0 if (touching >> part) & 1 else -1.0
-    out[10] = 0.5 + kinematics.heading(pose) / (2.0 * math.pi)
+    if params[_COMPASS_FROM] < 0.0:
+        out[10] = 0.5 + kinematics.heading(pose) / (2.0 * math.pi)
+    else:
+        a, b = int(params[_COMPASS_FROM]), int(params[_COMPASS_TO])
+        out[10] = part_angle(centres[b, 0] - centres[a, 0], centres[b, 1] - centres[a, 1])
+
+
+@numba.njit(cache=True)
+def part_angle(dx: float, dy: float) -> float:
+    """The original's compass of a ground vector: its angle from +x in [0, 2 pi), over 2 pi."""
+    angle = math.atan2(dy, dx)
+    if angle < 0.0:
+        angle += 2.0 * math.pi
+    value = angle / (2.0 * math.pi)
+    return 0.0 if value >= 1.0 else value  # -tiny + 2 pi rounds to 2 pi: that is angle 0
 
 
 def touch_mask(contacts: tuple, tolerance: float) -> int:
