@@ -218,6 +218,51 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overrides(text: str) -> dict[str, object]:
+    """``KEY=VALUE[,KEY=VALUE...]`` as config overrides; a value is TOML, else a string."""
+    import tomllib
+
+    overrides: dict[str, object] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"not KEY=VALUE: {item!r} (e.g. physics.compass=parts_1_2_x)")
+        try:
+            overrides[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            overrides[key.strip()] = value.strip()
+    return overrides
+
+
+def cmd_probe(args: argparse.Namespace) -> int:
+    """Behaviour statistics of random (and evolved) controllers, one row per physics variant."""
+    from repro import probe
+
+    if args.n < 2 * args.folds:
+        raise UsageError(f"--n must be at least 2 x --folds ({2 * args.folds}), got {args.n}")
+    base = load_profile(args.profile)
+    for text in args.set or []:
+        base = base.replace(**_overrides(text))
+    variants = [("profile" + "".join(f" {t}" for t in args.set or []), base)]
+    variants += [(text, base.replace(**_overrides(text))) for text in args.variant or []]
+    sets = [("random", probe.random_weights(args.n, seed=args.seed,
+                                            init_range=base.evolution.init_range))]
+    if args.run:
+        evolved = probe.evolved_weights(args.run, mutants=args.mutants, scale=args.mutation,
+                                        seed=args.seed)
+        if len(evolved) < 2 * args.folds:
+            raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
+                             f"fewer than 2 x --folds; raise --mutants")
+        sets.append((f"evolved ({len(evolved)})", evolved))
+    rows = [(label, name, weights, config.physics)
+            for label, config in variants for name, weights in sets]
+    text = probe.table(rows, seed=args.seed, folds=args.folds)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    print(text)
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmarks of a source checkout (``make bench``)."""
     try:
@@ -299,6 +344,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", type=_count, default=4, help="runs per condition per round (4)")
     p.add_argument("--rounds", type=_count, default=2, help="fixed-point rounds (2)")
     p.add_argument("--workers", type=_count, default=None, help="worker processes")
+
+    p = add("probe", cmd_probe, "behaviour statistics of controllers, one row per physics "
+                                "variant: can the model features predict x at T/2?")
+    p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE[,...]",
+                   help="override the profile, e.g. physics.steps=500 (repeatable)")
+    p.add_argument("--variant", action="append", metavar="KEY=VALUE[,...]",
+                   help="one more row with these overrides, e.g. physics.compass=parts_1_2_x "
+                        "(repeatable)")
+    p.add_argument("--n", type=_count, default=200, help="random controllers (200)")
+    p.add_argument("--run", nargs="+", type=Path, metavar="RUN_DIR",
+                   help="also the best controller of each generation of these runs")
+    p.add_argument("--mutants", type=_index, default=4,
+                   help="with --run: mutants per distinct best (4)")
+    p.add_argument("--mutation", type=_positive, default=0.05,
+                   help="with --run: the mutants' weight noise, standard deviation (0.05)")
+    p.add_argument("--folds", type=_whole(2), default=5, help="cross-validation folds (5)")
+    p.add_argument("--seed", type=_index, default=0, help="seeds weights, folds and pairs (0)")
+    p.add_argument("--out", type=Path, help="also write the Markdown table here")
 
     p = add("bench", cmd_bench, "run the benchmarks (from a source checkout)")
     p.add_argument("names", nargs="*", help="benchmark modules (all)")

@@ -51,6 +51,23 @@ def evaluate(weights: np.ndarray, physics: PhysicsConfig) -> Behavior:
 
 
 def evaluate_many(weights_matrix: np.ndarray, physics: PhysicsConfig) -> list[Behavior]:
+def evaluate_with_poses(weights: np.ndarray, physics: PhysicsConfig) -> tuple[Behavior, np.ndarray]:
+    """:func:`evaluate`, and the T x 11 pose rows of the body and hinges (see ``kinematics``).
+
+    Args:
+        weights: (44,) the controller's weights.
+        physics: the world's parameters.
+
+    Returns:
+        The behaviour (bitwise :func:`evaluate`'s) and the pose rows, read-only float64.
+    """
+    w = controller.as_matrix(weights)
+    poses, readings = _simulate(w, physics)
+    poses = np.array(poses)
+    poses.setflags(write=False)
+    return Behavior(sensors=readings, xy=poses[:, :2], middle_step=physics.middle_step), poses
+
+
     """Simulate several controllers one after another (bitwise the same as one at a time).
 
     Args:
