@@ -64,6 +64,7 @@ class PhysicsConfig:
     barrier_width: float = _spec(lo=0.0)
     barrier_height: float = _spec(lo=0.0)
     barrier_thickness: float = _spec(lo=1e-3)
+    engine: str = _spec(choices=("pybullet", "ode"))
 
 
 @dataclass(frozen=True)

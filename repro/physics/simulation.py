@@ -15,7 +15,8 @@ at force ``motor_force``: the engine's motor then asks for the velocity
 ``10 x (target - angle)``, so no joint velocities need reading.
 
 The loop runs compiled, through Bullet's C API (``bullet``), in the world ``world`` describes;
-the tests check it step by step against pybullet's Python API.
+the tests check it step by step against pybullet's Python API. With ``physics.engine = "ode"``
+the same loop runs in the original's engine instead (``ode``, the reference).
 
 Determinism: every evaluation rebuilds the world, so the result depends only on the weights and
 the config: the same in a fresh process, after any other evaluations, and alone or inside
@@ -90,7 +91,12 @@ def evaluate_with_poses(weights: np.ndarray, physics: PhysicsConfig) -> tuple[Be
 def _simulate(w: np.ndarray, physics: PhysicsConfig) -> tuple[np.ndarray, np.ndarray]:
     """The closed loop: T x 11 pose rows and T x 11 sensor readings."""
     record = np.empty((physics.steps, kinematics.POSE_SIZE + sensors.N_SENSORS))
-    bullet.simulate(w, physics, record)
+    if physics.engine == "ode":
+        from repro.physics import ode  # only this engine needs libode
+
+        ode.simulate(w, physics, record)
+    else:
+        bullet.simulate(w, physics, record)
     if not np.isfinite(record).all():
         raise ValueError("the simulation diverged (NaN or infinite pose); "
                          "check dt and solver_iterations")
