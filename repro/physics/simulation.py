@@ -51,7 +51,6 @@ def evaluate(weights: np.ndarray, physics: PhysicsConfig) -> Behavior:
     return Behavior(sensors=readings, xy=poses[:, :2], middle_step=physics.middle_step)
 
 
-def evaluate_many(weights_matrix: np.ndarray, physics: PhysicsConfig) -> list[Behavior]:
 def evaluate_with_poses(weights: np.ndarray, physics: PhysicsConfig) -> tuple[Behavior, np.ndarray]:
     """:func:`evaluate`, and the T x 11 pose rows of the body and hinges (see ``kinematics``).
 
@@ -69,6 +68,7 @@ def evaluate_with_poses(weights: np.ndarray, physics: PhysicsConfig) -> tuple[Be
     return Behavior(sensors=readings, xy=poses[:, :2], middle_step=physics.middle_step), poses
 
 
+def evaluate_many(weights_matrix: np.ndarray, physics: PhysicsConfig) -> list[Behavior]:
     """Simulate several controllers one after another (bitwise the same as one at a time).
 
     Args:
