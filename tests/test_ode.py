@@ -5,6 +5,7 @@ import hashlib
 import subprocess
 import sys
 import textwrap
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -141,6 +142,14 @@ def test_the_same_weights_give_bitwise_the_same_behavior_after_others_and_in_a_n
     fresh = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                            check=True)
     assert fresh.stdout.strip() == first
+
+
+@needs_ode
+def test_threads_evaluating_at_once_get_what_one_thread_gets():
+    alone = [_digest(evaluate(w, SHORT)) for w in RANDOM]
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        together = list(pool.map(lambda w: _digest(evaluate(w, SHORT)), RANDOM))
+    assert together == alone
 
 
 def test_without_libode_pybullet_still_runs_and_ode_fails_with_one_line(tmp_path):
