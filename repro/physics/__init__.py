@@ -3,6 +3,8 @@
 - ``world``: the world of one evaluation (ground, barrier, light cube, robot), rebuilt each time,
   built with pybullet's Python API (the reference the tests compare against).
 - ``bullet``: the same world and the closed loop through Bullet's C API, compiled with numba.
+- ``ode``: the same robot in the Open Dynamics Engine, the original's (``physics.engine = "ode"``),
+  loaded only when asked for: the reference to hold the PyBullet robot against.
 - ``kinematics``: the five parts' positions from the body's pose and the hinge angles.
 - ``sensors``: the 11 readings (light and touch per part, compass); :func:`goal_light`.
 - ``controller``: the 44-weight single-layer network and its weight layout.

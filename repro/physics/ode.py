@@ -105,6 +105,9 @@ class _Contact(ctypes.Structure):
     _fields_ = [("surface", _SurfaceParameters), ("geom", _ContactGeom), ("fdir1", _D * 4)]
 
 
+# dContact of ODE >= 0.14 in double precision (the surface has the rolling-friction fields).
+if ctypes.sizeof(_Contact) != 248:
+    raise ImportError(f"dContact binds as {ctypes.sizeof(_Contact)} bytes, not 248")
 _NEAR = ctypes.CFUNCTYPE(None, _P, _P, _P)  # dNearCallback(void *data, dGeomID o1, dGeomID o2)
 
 _init = _bind("dInitODE2", _I, ctypes.c_uint)
