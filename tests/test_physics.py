@@ -5,6 +5,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -327,6 +328,54 @@ def test_threads_evaluating_at_once_get_the_same_behaviors():
             assert all(same(a, b) for a, b in zip(alone, together, strict=True))
     finally:
         sys.setswitchinterval(interval)
+
+
+def test_periodic_resets_do_not_change_behaviors(monkeypatch):
+    matrix = random_weights(71, 5)
+    monkeypatch.setattr(bullet, "RESET_EVERY", 10**9)  # one world for all of them
+    kept = evaluate_many(matrix, SHORT)
+    monkeypatch.setattr(bullet, "RESET_EVERY", 0)  # a full reset before every evaluation
+    assert all(same(a, b) for a, b in zip(kept, evaluate_many(matrix, SHORT), strict=True))
+    monkeypatch.setattr(bullet, "RESET_EVERY", 2)
+    assert all(same(a, b) for a, b in zip(kept, evaluate_many(matrix, SHORT), strict=True))
+
+
+# -- memory -------------------------------------------------------------------------------------
+
+def _rss_kb() -> int:
+    """The process's resident set size in kB, from /proc/self/statm."""
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+
+
+def test_memory_stays_flat_over_thousands_of_evaluations():
+    """Each rebuild used to leave about 10 kB in the engine (two collision shapes and the
+    bookkeeping of the removed robot): 3,000 evaluations grew the process by about 30 MB."""
+    tiny = dataclasses.replace(PAPER, steps=3, middle_step=1)
+    weights = random_weights(61)
+    first = evaluate(weights, tiny)
+    for _ in range(2 * bullet.RESET_EVERY + 10):  # warm up across resets
+        evaluate(weights, tiny)
+    before = _rss_kb()
+    for _ in range(3000):
+        last = evaluate(weights, tiny)
+    assert _rss_kb() - before < 3000
+    assert same(last, first)
+
+
+def test_python_api_world_memory_stays_flat_over_thousands_of_builds():
+    for _ in range(2 * world.RESET_EVERY + 10):
+        world.build(SHORT)
+    before = _rss_kb()
+    for _ in range(3000):
+        world.build(SHORT)
+    assert _rss_kb() - before < 3000
+
+
+def test_importing_the_physics_leaves_matplotlib_out():
+    code = ("import sys, repro.physics as p; assert 'matplotlib' not in sys.modules; "
+            "p.plot_topview; assert 'matplotlib' in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 
 # -- deception ----------------------------------------------------------------------------------

@@ -108,7 +108,12 @@ _memcpy.restype, _memcpy.argtypes = _P, [_P, _P, ctypes.c_size_t]
 
 
 _client: int | None = None
-_statics: tuple[PhysicsConfig, tuple[int, ...]] | None = None  # config, ids of the last world
+# The last world's config and ids: ground, barrier, light, the robot's two shapes, the robot.
+_statics: tuple[PhysicsConfig, tuple[int, ...]] | None = None
+# Robots rebuilt in a kept world before a full reset: the engine keeps about 4 kB of bookkeeping
+# for every multibody created, even after it is removed, and frees it only on a reset (4 ms).
+RESET_EVERY = 256
+_rebuilds = 0
 _one_at_a_time = threading.Lock()  # threads (e.g. of a Dask worker) take turns with the world
 
 
@@ -155,18 +160,26 @@ def build(physics: PhysicsConfig, *,
         physics: the world's parameters.
         reset: reset the whole simulation even when the static bodies could be kept.
 
+    The static bodies and the robot's shapes are kept from the last build when it had the same
+    config, at most ``RESET_EVERY`` times in a row; otherwise (and on the first build) the
+    simulation is reset. Either way the world is in the state of a new connection (the tests
+    check that evaluations are bitwise the same), and the process's memory stays flat.
+
     Returns:
         The connection, the robot's body id, and the hinges' q and u indices (4,) int64.
     """
-    global _statics
+    global _statics, _rebuilds
     handle = client()
-    if not reset and _statics is not None and _statics[0] == physics and _num_bodies(handle) == 4:
+    if (not reset and _rebuilds < RESET_EVERY and _statics is not None
+            and _statics[0] == physics and _num_bodies(handle) == 4):
         _run(handle, _remove(handle, _statics[1][-1]))
-        bodies = _statics[1][:3]
+        kept = _statics[1][:5]
+        _rebuilds += 1
     else:
-        bodies = _build_statics(handle, physics)
-    robot = _build_robot(handle, physics)
-    _statics = (physics, (*bodies, robot))
+        kept = (*_build_statics(handle, physics), *_robot_shapes(handle, physics))
+        _rebuilds = 0
+    robot = _build_robot(handle, physics, kept[3:5])
+    _statics = (physics, (*kept, robot))
     q_index, u_index = _hinge_indices(handle, robot)
     command = _motors(handle, robot, _VELOCITY)  # the engine's default motors off
     for u in u_index.tolist():
@@ -230,17 +243,27 @@ def _static_body(handle: int, shape: int, position: tuple[float, ...]) -> int:
     return _body_id(_run(handle, command, _BODY_DONE))
 
 
-def _build_robot(handle: int, physics: PhysicsConfig) -> int:
-    """The quadruped at rest at ``start_xy``, as ``world._build_robot`` creates it."""
-    zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
+def _robot_shapes(handle: int, physics: PhysicsConfig) -> tuple[int, int]:
+    """The robot's collision shapes, body box and leg capsule, as ``world.robot_shapes``.
+
+    Created once per world and kept for every robot built in it: the engine never frees a
+    shape when the body using it is removed (about 10 kB per evaluation otherwise).
+    """
+    identity = _doubles(0.0, 0.0, 0.0, 1.0)
     command = _shape(handle)
     _add_box(command, _doubles(*(s / 2.0 for s in physics.body_size)))
     body_shape = _shape_of(handle, command)
-    centre = _doubles(*world.leg_centre(physics))
     command = _shape(handle)
     _add_capsule(command, physics.leg_radius, physics.leg_length)
-    _shape_frame(command, 0, centre, identity)
-    leg_shape = _shape_of(handle, command)
+    _shape_frame(command, 0, _doubles(*world.leg_centre(physics)), identity)
+    return body_shape, _shape_of(handle, command)
+
+
+def _build_robot(handle: int, physics: PhysicsConfig, shapes: tuple[int, int]) -> int:
+    """The quadruped at rest at ``start_xy`` from its shapes, as ``world._build_robot``."""
+    zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
+    body_shape, leg_shape = shapes
+    centre = _doubles(*world.leg_centre(physics))
     command = _body(handle)
     start = _doubles(*physics.start_xy, world.body_height(physics))
     _body_base(command, physics.body_mass, body_shape, -1, start, identity, zero, identity)

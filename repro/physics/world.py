@@ -35,6 +35,12 @@ the three static bodies and only remove the robot and create it again, which ski
 (physics-notes); re-creating it does not: the engine keeps no state of a removed body, and the
 tests check that the result is bitwise the same as after a full reset, after any other
 evaluations.
+
+Memory: the engine frees neither a collision shape when the body using it is removed, nor the
+bookkeeping it keeps of every multibody it created (together about 10 kB per rebuild); a reset
+frees both. So the robot's two shapes are made with the static bodies and shared by every robot
+built after them, and the simulation is reset after ``RESET_EVERY`` rebuilds in a row: the
+process stays flat (the tests check it), at the cost of one reset (about 4 ms) per 256 builds.
 """
 
 from __future__ import annotations
@@ -51,7 +57,12 @@ JOINTS = (0, 1, 2, 3)
 CORNERS = ((-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0))
 
 _client: int | None = None
-_statics: tuple[PhysicsConfig, World] | None = None  # the last build's config and ids
+# The last build's config, ids, and the robot's two collision shapes (kept, see robot_shapes).
+_statics: tuple[PhysicsConfig, World, tuple[int, int]] | None = None
+# Robots rebuilt in a kept world before a full reset, which frees the bookkeeping the engine
+# keeps of every removed multibody (about 4 kB each).
+RESET_EVERY = 256
+_rebuilds = 0
 
 
 def client() -> int:
@@ -129,18 +140,21 @@ def build(physics: PhysicsConfig, *, xy: tuple[float, float] | None = None) -> W
     Returns:
         The ids of the bodies.
     """
-    global _statics
+    global _statics, _rebuilds
     cid = client()
     if (_statics is not None and _statics[0] == physics and _statics[1].cid == cid
-            and pybullet.getNumBodies(physicsClientId=cid) == 4):
-        statics = _statics[1]
+            and _rebuilds < RESET_EVERY and pybullet.getNumBodies(physicsClientId=cid) == 4):
+        statics, shapes = _statics[1], _statics[2]
         pybullet.removeBody(statics.robot, physicsClientId=cid)
+        _rebuilds += 1
     else:
         statics = _build_statics(physics, cid)
-    robot = _build_robot(physics, cid, physics.start_xy if xy is None else xy)
+        shapes = robot_shapes(physics, cid)
+        _rebuilds = 0
+    robot = _build_robot(physics, cid, physics.start_xy if xy is None else xy, shapes)
     built = World(cid=cid, robot=robot, ground=statics.ground, barrier=statics.barrier,
                   light=statics.light)
-    _statics = (physics, built)
+    _statics = (physics, built, shapes)
     return built
 
 
@@ -164,15 +178,29 @@ def _build_statics(physics: PhysicsConfig, cid: int) -> World:
     return World(cid=cid, robot=-1, ground=ground, barrier=barrier, light=light)
 
 
-def _build_robot(physics: PhysicsConfig, cid: int, xy: tuple[float, float]) -> int:
-    """Create the quadruped at rest with its body's centre above ``xy``; returns its id."""
+def robot_shapes(physics: PhysicsConfig, cid: int) -> tuple[int, int]:
+    """Create the robot's collision shapes: the body box and the leg capsule.
+
+    The capsule's frame is at the leg's centre. Made once per world and shared by every robot
+    built in it: the engine keeps a shape when the body using it is removed, so a shape per
+    build grew the process by about 10 kB each.
+    """
     pb = pybullet
     half_body = tuple(s / 2.0 for s in physics.body_size)
     body_shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half_body, physicsClientId=cid)
-    centre = leg_centre(physics)
     leg_shape = pb.createCollisionShape(pb.GEOM_CAPSULE, radius=physics.leg_radius,
-                                        height=physics.leg_length, collisionFramePosition=centre,
+                                        height=physics.leg_length,
+                                        collisionFramePosition=leg_centre(physics),
                                         physicsClientId=cid)
+    return body_shape, leg_shape
+
+
+def _build_robot(physics: PhysicsConfig, cid: int, xy: tuple[float, float],
+                 shapes: tuple[int, int]) -> int:
+    """Create the quadruped at rest with its body's centre above ``xy``; returns its id."""
+    pb = pybullet
+    body_shape, leg_shape = shapes
+    centre = leg_centre(physics)
     robot = pb.createMultiBody(
         physics.body_mass, body_shape, -1, (xy[0], xy[1], body_height(physics)),
         (0.0, 0.0, 0.0, 1.0),
