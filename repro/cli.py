@@ -182,15 +182,27 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
-    from repro import jobs
+    from repro import jobs, store
     from repro.stats import write_table1
 
     config = _config(args)
+    cadence_s = config.clients.cadence_s
     tasks = jobs.plan(root=args.root, config=config, conditions=seeding.CONDITIONS,
                       runs=args.runs)
-    jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
-                   dask_address=args.dask, force=args.force)
-    print(write_table1(args.root, profile=config.name, cadence_s=config.clients.cadence_s))
+    if args.results is not None and not args.force:  # a saved result is a run done
+        tasks = [t for t in tasks if not store.result_file(
+            args.results, profile=t.profile, cadence_s=t.cadence_s, condition=t.condition,
+            index=t.index).exists()]
+    try:
+        jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
+                       dask_address=args.dask, force=args.force)
+    finally:  # even after a failure or Ctrl-C, what is complete is saved
+        for task in tasks if args.results is not None else ():
+            if store.is_complete(task.path(args.root)):
+                store.save_summary(task.path(args.root), args.results)
+    print(write_table1(args.root, profile=config.name, cadence_s=cadence_s,
+                       success_rule=config.run.success_rule, results=args.results,
+                       runs=args.runs))
     return 0
 
 
@@ -332,6 +344,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table")
     common(p)
     batch(p)
+    p.add_argument("--results", type=Path, metavar="DIR",
+                   help="committed run summaries: runs saved there are not redone, new runs "
+                        "are saved there, and the table is written there")
 
     p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences")
     p.add_argument("parameter", choices=["cadence"])

@@ -5,6 +5,11 @@ its value comes from. A profile may start from another with ``extends = "paper"`
 override single fields. Unknown keys, missing keys, wrong types and out-of-range values raise
 :class:`ConfigError` naming the key. A loaded :class:`Config` has one canonical JSON form and its
 sha256, which the outputs record as provenance.
+
+Study switches (:func:`_switch`) are the one kind of optional field: each has the default
+that every run before it used, a profile may leave it out, and the canonical JSON leaves it out
+at its default, so adding a switch changes no existing configuration's identity (its sha256,
+its recorded provenance, the runs stored under it).
 """
 
 from __future__ import annotations
@@ -32,6 +37,21 @@ def _spec(*, lo: float | None = None, hi: float | None = None, choices: tuple = 
     return field(metadata={"lo": lo, "hi": hi, "choices": choices, "length": length})
 
 
+def _switch(default: Any, *, lo: float | None = None, hi: float | None = None,
+            choices: tuple = ()) -> Any:
+    """A study switch: optional, ``default`` being what runs did before the switch existed."""
+    return field(default=default, metadata={"lo": lo, "hi": hi, "choices": choices,
+                                            "length": None, "switch": True})
+
+
+def _canonical(value: Any) -> Any:
+    """A config section as plain data, switches at their default left out."""
+    if not dataclasses.is_dataclass(value):
+        return value
+    return {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)
+            if not (f.metadata.get("switch") and getattr(value, f.name) == f.default)}
+
+
 @dataclass(frozen=True)
 class PhysicsConfig:
     """The PyBullet world, the robot, its sensors and its controller (paper 3.2)."""
@@ -56,15 +76,15 @@ class PhysicsConfig:
     light_size: float = _spec(lo=0.0)
     light_scale: str = _spec(choices=("unit", "signed"))
     light_range: float = _spec(lo=1e-3)
-    compass: str = _spec(choices=("heading", "parts_1_2_x", "parts_4_3_x", "parts_4_1_y",
-                                  "parts_3_2_y"))
     start_xy: tuple[float, ...] = _spec(length=2)
     goal_xy: tuple[float, ...] = _spec(length=2)
     barrier_y: float = _spec()
     barrier_width: float = _spec(lo=0.0)
     barrier_height: float = _spec(lo=0.0)
     barrier_thickness: float = _spec(lo=1e-3)
-    engine: str = _spec(choices=("pybullet", "ode"))
+    compass: str = _switch("heading", choices=("heading", "parts_1_2_x", "parts_4_3_x",
+                                               "parts_4_1_y", "parts_3_2_y"))
+    engine: str = _switch("pybullet", choices=("pybullet", "ode"))
 
 
 @dataclass(frozen=True)
@@ -123,7 +143,7 @@ class RunConfig:
 
     duration_s: float = _spec(lo=1e-3)
     success_window: int = _spec(lo=1)
-    success_rule: str = _spec(choices=("any_step", "final_each_generation"))
+    success_rule: str = _spec(choices=("any_step", "each_generation", "final_each_generation"))
 
 
 @dataclass(frozen=True)
@@ -152,8 +172,8 @@ class Config:
     cost: CostConfig = _spec()
 
     def to_json(self) -> str:
-        """The canonical JSON form: sorted keys, no whitespace."""
-        return json.dumps(dataclasses.asdict(self), sort_keys=True, separators=(",", ":"))
+        """The canonical JSON form: sorted keys, no whitespace, switches at default left out."""
+        return json.dumps(_canonical(self), sort_keys=True, separators=(",", ":"))
 
     def sha256(self) -> str:
         """The sha256 of :meth:`to_json`."""
@@ -219,6 +239,9 @@ def _build(cls: type, data: Any, prefix: str) -> Any:
     kwargs = {}
     for f in dataclasses.fields(cls):
         key = prefix + f.name
+        if f.name not in data and f.metadata.get("switch"):
+            kwargs[f.name] = f.default
+            continue
         if f.name not in data:
             raise ConfigError(f"missing config key {key!r}")
         hint = typing.get_type_hints(cls)[f.name]

@@ -7,6 +7,11 @@ beside its final place, fsynced, then renamed into place, so a directory under i
 always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are ignored by readers and
 removed by the next write of that run.
 
+Results: a run's ``summary.parquet`` alone, copied to
+``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), is
+small enough to commit; tables can be built from those files (:func:`load_summaries` with
+``results``), so a later batch only adds the runs that are missing.
+
 Determinism: every Parquet file is written with the same fixed options, one chunk per column and
 the provenance (config JSON and its sha256, seed words, package versions, git commit) as sorted
 schema metadata, so the same tables and provenance give the same bytes. ``timing.json`` holds the
@@ -39,12 +44,21 @@ SUMMARY_SCHEMA = pa.schema([
     ("cadence_s", pa.float64()),
     ("index", pa.int64()),
     ("success", pa.bool_()),
+    ("success_any_step", pa.bool_()),
+    ("success_each_generation", pa.bool_()),
+    ("success_final_each_generation", pa.bool_()),
     ("generations", pa.int64()),
     ("generations_collective", pa.int64()),
     ("side", pa.string()),
     ("evaluations", pa.int64()),
     ("preferences", pa.int64()),
+    ("shared_agree", pa.int64()),
+    ("shared_disagree", pa.int64()),
+    ("spearman_sigma_x_median", pa.float64()),
+    ("agree_u0_median", pa.float64()),
 ])
+READINGS = ("any_step", "each_generation", "final_each_generation")
+NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
 _TABLE_KEY = b"repro.table"
 _WRITE_OPTIONS = {
     "version": "2.6",
@@ -105,7 +119,7 @@ def _canonical_summary(table: pa.Table) -> pa.Table:
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
         raise StoreError(f"summary table does not fit the summary schema: {_line(err)}") from None
     row = table.to_pylist()[0]
-    if None in row.values():
+    if any(value is None for key, value in row.items() if key not in NULLABLE):
         raise StoreError(f"summary table has nulls: {row}")
     if row["condition"] not in CONDITIONS or row["side"] not in SIDES:
         raise StoreError(f"summary table has condition {row['condition']!r}, side {row['side']!r}")
@@ -302,28 +316,117 @@ def cadences(root: str | Path, *, profile: str) -> list[float]:
     return sorted(values)
 
 
-def load_summaries(root: str | Path, *, profile: str, cadence_s: float) -> list[dict]:
-    """Return the summaries of every run of one profile and cadence, each run checked whole.
+def result_file(results: str | Path, *, profile: str, cadence_s: float, condition: str,
+                index: int) -> Path:
+    """Return the file holding run ``index``'s summary under a results root."""
+    path = run_dir(results, profile=profile, cadence_s=cadence_s, condition=condition,
+                   index=index)
+    return path.with_name(path.name + ".parquet")
+
+
+def save_summary(path: str | Path, results: str | Path) -> Path:
+    """Copy a complete run's summary into ``results``; a result already there is kept.
+
+    Returns:
+        The result file.
+
+    Raises:
+        StoreError: the run is not complete, or the result there is another run's.
+
+    """
+    path = Path(path)
+    row = read_run(path)["summary"].to_pylist()[0]
+    target = result_file(results, profile=row["profile"], cadence_s=row["cadence_s"],
+                         condition=row["condition"], index=row["index"])
+    if target.exists():
+        if read_result(target)[0] != row:
+            raise StoreError(f"{target} holds another run than {path} (remove it to replace it)")
+        return target
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = target.with_name(f".tmp-{target.name}-{uuid.uuid4().hex}")
+        shutil.copyfile(path / "summary.parquet", tmp)
+        _fsync(tmp)
+        os.rename(tmp, target)
+    except OSError as err:
+        raise StoreError(f"{target}: saving the summary failed: {_line(err)}") from None
+    return target
+
+
+def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
+    """Return a result file's summary row and provenance, checked against its name."""
+    file = Path(file)
+    if not file.is_file():
+        raise StoreError(f"{file} is missing")
+    try:
+        parquet = pq.ParquetFile(file, page_checksum_verification=True)
+        table = parquet.read()
+    except (OSError, pa.ArrowException) as err:
+        raise StoreError(f"{file} is not a readable Parquet file: {_line(err)}") from None
+    meta = table.schema.metadata or {}
+    if meta.get(_TABLE_KEY) != b"summary":
+        raise StoreError(f"{file} is not a repro summary (foreign file)")
+    _check_summary(file.parent, table)
+    row = table.to_pylist()[0]
+    expected = result_file(file.parents[3], profile=row["profile"], cadence_s=row["cadence_s"],
+                           condition=row["condition"], index=row["index"])
+    if expected != file:
+        raise StoreError(f"{file} belongs to {expected} (foreign file)")
+    provenance = {k.decode(): v.decode() for k, v in meta.items()
+                  if not k.startswith((b"repro.", b"ARROW:"))}
+    return row, provenance
+
+
+def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
+    """Return every result file of one profile and cadence, by condition then index."""
+    base = cadence_dir(results, profile=profile, cadence_s=cadence_s)
+    found = []
+    for rank, condition in enumerate(CONDITIONS):
+        for entry in (base / condition).glob("seed=*.parquet"):
+            match = _SEED_DIR.fullmatch(entry.name.removesuffix(".parquet"))
+            if match and entry.is_file():
+                found.append((rank, int(match[1]), entry))
+    return [entry for *_, entry in sorted(found)]
+
+
+def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
+                   results: str | Path | None = None, runs: int | None = None) -> list[dict]:
+    """Return the summaries of one profile and cadence, each run or result file checked whole.
+
+    Args:
+        root: the runs root.
+        profile: the profile name.
+        cadence_s: the cadence.
+        results: also read the result files under this root; a run found in both counts once.
+        runs: only run indices ``0 .. runs - 1`` (all by default).
 
     Returns:
         Summary rows by condition order then index.
 
     Raises:
-        StoreError: a run is corrupt or foreign, its summary does not match its directory, or
-            the runs were made with different configurations (config sha256).
+        StoreError: a run or result is corrupt or foreign, a summary does not match its place,
+            or the runs were made with different configurations (config sha256).
 
     """
-    rows, shas = [], {}
+    found: dict[tuple[str, int], dict] = {}
+    shas: dict[str, Path] = {}
+    sources = [] if results is None else [
+        (file, *read_result(file)) for file in result_files(results, profile=profile,
+                                                             cadence_s=cadence_s)]
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
         row = read_run(path)["summary"].to_pylist()[0]
         expected = run_dir(root, profile=row["profile"], cadence_s=row["cadence_s"],
                            condition=row["condition"], index=row["index"])
         if expected != path:
             raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign file)")
-        shas.setdefault(read_provenance(path).get("config_sha256", "none"), path)
-        rows.append(row)
+        sources.append((path, row, read_provenance(path)))
+    for path, row, provenance in sources:
+        if runs is not None and row["index"] >= runs:
+            continue
+        found.setdefault((row["condition"], row["index"]), row)
+        shas.setdefault(provenance.get("config_sha256", "none"), path)
     if len(shas) > 1:
         examples = " and ".join(map(str, list(shas.values())[:2]))
-        raise StoreError(f"runs under {cadence_dir(root, profile=profile, cadence_s=cadence_s)} "
-                         f"come from {len(shas)} configurations, e.g. {examples}")
-    return rows
+        raise StoreError(f"runs of {profile} at cadence {format_cadence(cadence_s)} come from "
+                         f"{len(shas)} configurations, e.g. {examples}")
+    return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

@@ -15,6 +15,7 @@ from repro.seeding import CONDITIONS
 from repro.stats import write_table1
 
 CONFIG = load_profile("paper").replace(name="synthetic")
+RULE = "final_each_generation"
 RUNS = 6
 
 
@@ -29,7 +30,7 @@ def _run(root, compute=synthetic.compute, workers=2, **kwargs):
 
 def _outputs(root):
     """Every Parquet file of the runs and the Table 1 files, by relative path."""
-    write_table1(root, profile="synthetic", cadence_s=60.0, out_dir=root)
+    write_table1(root, profile="synthetic", cadence_s=60.0, success_rule=RULE, out_dir=root)
     files = sorted(Path(root).rglob("*.parquet")) + [
         Path(root) / n for n in ("table1.md", "table1.csv", "table1.png")]
     return {str(f.relative_to(root)): f.read_bytes() for f in files}

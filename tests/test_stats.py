@@ -21,6 +21,7 @@ from repro.stats import (
 from repro.stats.table1 import PAPER
 
 CONFIG = load_profile("paper").replace(name="synthetic")
+RULE = "final_each_generation"
 
 
 def test_the_papers_success_rate_tests_from_its_own_counts():
@@ -81,7 +82,7 @@ def _csv(root):
 
 def test_table1_by_hand(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
-    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
     rows = _csv(tmp_path)
     single = rows["wins", "single"], rows["generations_mean", "single"]
     assert [r["ours"] for r in single] == ["1", "315"]
@@ -117,7 +118,8 @@ def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
     _write_hand(tmp_path / "b", order)
     outputs = []
     for root in ("a", "b"):
-        write_table1(tmp_path / root, profile="synthetic", cadence_s=60.0, out_dir=tmp_path / root)
+        write_table1(tmp_path / root, profile="synthetic", cadence_s=60.0, success_rule=RULE,
+                     out_dir=tmp_path / root)
         outputs.append({n: (tmp_path / root / n).read_bytes()
                         for n in ("table1.md", "table1.csv", "table1.png")})
     assert outputs[0] == outputs[1]
@@ -129,17 +131,17 @@ def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
                          index=2)
     (path / "models.parquet").write_bytes(b"garbage")
     with pytest.raises(store.StoreError, match="allied/seed=0002/models.parquet"):
-        write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+        write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
 
 
 def test_table1_without_runs_is_an_error(tmp_path):
     with pytest.raises(store.StoreError, match="no complete runs"):
-        write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+        write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
 
 
 def test_a_partial_table_has_dashes_not_errors(tmp_path):
     synthetic.write(tmp_path, CONFIG, condition="single", index=0)
-    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0)
+    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
     assert "| allied | ours | 0/0 | - | - | 0/0 - |" in text
 
 
@@ -163,3 +165,55 @@ def test_sweep_over_cadences(tmp_path):
     assert (out / "sweep.png").read_bytes() == png
     with pytest.raises(store.StoreError, match="cadence 15 s"):
         write_sweep(tmp_path, profile="synthetic", cadence_values=[15.0])
+
+
+def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
+    _write_hand(tmp_path / "runs", range(len(HAND)))
+    results = tmp_path / "results"
+    for path in store.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0):
+        store.save_summary(path, results)
+    text = write_table1(tmp_path / "empty", profile="synthetic", cadence_s=60.0,
+                        success_rule=RULE, results=results)
+    out = store.cadence_dir(results, profile="synthetic", cadence_s=60.0)
+    assert (out / "table1.md").read_text() == text
+    assert "| single | ours | 1/4 |" in text
+    # an extra run beyond --runs does not count; the first two of each condition do
+    synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=7, success=True)
+    text = write_table1(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+                        success_rule=RULE, results=results, runs=2)
+    assert "| single | ours | 1/2 |" in text and "| opposing | ours | 2/2 |" in text
+
+
+def test_a_saved_result_is_kept_and_checked(tmp_path):
+    _write_hand(tmp_path / "runs", range(2))
+    first = store.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0)[0]
+    saved = store.save_summary(first, tmp_path / "results")
+    assert saved.name == "seed=0000.parquet" and saved.parent.name == "single"
+    before = saved.read_bytes()
+    assert store.save_summary(first, tmp_path / "results") == saved
+    other = tmp_path / "other"
+    synthetic.write(other, CONFIG, condition="single", index=0, generations=999)
+    with pytest.raises(store.StoreError, match="another run"):
+        store.save_summary(store.run_dirs(other, profile="synthetic", cadence_s=60.0)[0],
+                           tmp_path / "results")
+    assert saved.read_bytes() == before
+    moved = saved.with_name("seed=0005.parquet")
+    saved.rename(moved)
+    with pytest.raises(store.StoreError, match="foreign"):
+        store.read_result(moved)
+
+
+def test_readings_and_the_alliedness_filter_in_table1(tmp_path):
+    for index in range(7):  # 0 of 7 under the rule: the Wilson bound used to go negative
+        synthetic.write(tmp_path, CONFIG, condition="allied", index=index, success=False,
+                        readings={"any_step": index < 3}, shared=(2, int(index == 4)))
+    synthetic.write(tmp_path, CONFIG, condition="opposing", index=0, success=False,
+                    shared=(1, 3))
+    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+    assert "| allied | 86/300 | 3/7 | 0/7 | 0/7 | 1 | - | - |" in text
+    assert "| opposing | 25/300 | 0/1 | 0/1 | 0/1 | 1 | - | - |" in text
+    rows = _csv(tmp_path)
+    assert rows["wins_any_step", "allied"]["ours"] == "3"
+    assert float(rows["rate_ci_low", "allied"]["ours"]) == 0.0
+    png = store.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0) / "table1.png"
+    assert png.read_bytes()[:4] == b"\x89PNG"

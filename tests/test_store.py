@@ -97,7 +97,8 @@ def test_a_failed_forced_write_leaves_the_old_run(tmp_path, monkeypatch):
     (lambda t: t.update(summary=pa.concat_tables([t["summary"]] * 2)), "one row"),
     (lambda t: t.update(summary=t["summary"].drop_columns(["side"])), "missing columns"),
     (lambda t: t.update(summary=t["summary"].set_column(
-        7, "side", pa.array(["up"]))), "side 'up'"),
+        t["summary"].schema.get_field_index("side"), "side", pa.array(["up"]))),
+     "side 'up'"),
 ])
 def test_malformed_tables_are_refused(tmp_path, change, message):
     tables = _tables()

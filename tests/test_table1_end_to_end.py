@@ -66,9 +66,10 @@ def test_a_corrupt_run_is_redone_and_a_foreign_one_refused(tmp_path, capsys):
     assert main(["run", "--profile", QUICK, "--root", str(other), "--condition", "single",
                  "--seed", "5", "--duration", "40"]) == 0
     source = next(other.rglob("seed=0005"))
-    target = next(root.rglob("single")) / "seed=0005"
-    source.rename(target)
+    source.rename(next(root.rglob("single")) / "seed=0005")
     capsys.readouterr()
-    assert main(argv) == 2
+    assert main(argv) == 0  # beyond --runs 1: not counted, not in the way
+    assert "| single | ours | " in capsys.readouterr().out
+    assert main([*argv[:-3], "6", "--workers", "2"]) == 2
     errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
     assert len(errors) == 1 and "seed=0005" in errors[0]

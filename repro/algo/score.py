@@ -29,15 +29,15 @@ from repro.algo.models import N_FEATURES, ModelParams, predict
 MODELS = ("u0", "u1", "coll")
 
 
-def model_scores(params: ModelParams, features: np.ndarray) -> np.ndarray:
-    """One model's score of each controller of the population, vectorised over all N^2 pairs.
+def pair_predictions(params: ModelParams, features: np.ndarray) -> np.ndarray:
+    """One model's prediction table over the population, vectorised over all N^2 pairs.
 
     Args:
         params: the model.
         features: (N, 6) the population's user-model features.
 
     Returns:
-        (N,) ``sigma_k(j) = mean_i P(j preferred to i)``, each in (0, 1).
+        (N, N) ``Q[j, i]``, the predicted probability that j is preferred to i.
 
     Raises:
         ValueError: if features are not N x 6 with N >= 1, or not finite.
@@ -51,8 +51,15 @@ def model_scores(params: ModelParams, features: np.ndarray) -> np.ndarray:
     n = features.shape[0]
     pairs = np.concatenate([np.broadcast_to(features[:, None, :], (n, n, N_FEATURES)),
                             np.broadcast_to(features[None, :, :], (n, n, N_FEATURES))], axis=2)
-    q = predict(params, pairs)  # Q[j, i], j first in the pair
-    return q.mean(axis=1)
+    return predict(params, pairs)  # Q[j, i], j first in the pair
+
+
+def model_scores(params: ModelParams, features: np.ndarray) -> np.ndarray:
+    """One model's score of each controller: ``sigma_k(j) = mean_i Q[j, i]``, each in (0, 1).
+
+    Args and errors as :func:`pair_predictions`.
+    """
+    return pair_predictions(params, features).mean(axis=1)
 
 
 def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, float | None],

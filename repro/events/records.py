@@ -13,6 +13,8 @@ SCHEMAS = {
         ("best_fitness", pa.float64()), ("best_age", pa.int64()), ("best_max_y", pa.float64()),
         ("rule", pa.string()), ("above_barrier", pa.int64()), ("ended_above", pa.int64()),
         ("front_size", pa.int64()), ("evaluations", pa.int64()),
+        ("spearman_sigma_x", pa.float64()), ("agree_u0", pa.float64()),
+        ("agree_u1", pa.float64()), ("agree_coll", pa.float64()),
         ("best_weights", pa.list_(pa.float64())),
     ]),
     "preferences": pa.schema([

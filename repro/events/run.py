@@ -44,9 +44,9 @@ def simulate(config: Config, *, condition: str, index: int,
     answers = simpy.Store(env)
     recorder = Recorder()
     end_us = to_us(config.run.duration_s)
-    server = Server(env, config=config, n_users=len(strategies), inboxes=inboxes,
-                    answers=answers, costs=CostModel(config.cost), rngs=seeding.streams(seed),
-                    recorder=recorder, end_us=end_us)
+    server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
+                    inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
+                    rngs=seeding.streams(seed), recorder=recorder, end_us=end_us)
     for user, strategy in enumerate(strategies):
         env.process(client(env, surrogate=Surrogate(strategy), inbox=inboxes[user],
                            outbox=answers,
@@ -62,13 +62,44 @@ def simulate(config: Config, *, condition: str, index: int,
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
 
 
-def _success(config: Config, generations: pa.Table) -> bool:
-    """Whether the run won by the profile's rule over its last generations (paper 3.4.1)."""
-    window = config.run.success_window
-    if config.run.success_rule == "any_step":
-        return bool((np.asarray(generations.column("above_barrier"))[-window:] > 0).any())
-    ended = np.asarray(generations.column("ended_above"))[-window:]
-    return bool(ended.size == window and (ended > 0).all())
+def success_readings(generations: pa.Table, *, window: int) -> dict[str, bool]:
+    """Whether the run won, under each reading of a win over its last ``window`` generations.
+
+    - ``any_step``: some controller reached y >= Yb at some step in some of those generations
+      (the paper's sentence read loosely);
+    - ``each_generation``: in each of them some controller reached y >= Yb at some step;
+    - ``final_each_generation``: in each of them some controller ENDED its evaluation past
+      Yb, the rule that counted the paper's Table 1 (the original's ``utils/success_calc.sh``).
+
+    A run shorter than the window wins under none of the "each" readings.
+    """
+    above = np.asarray(generations.column("above_barrier"))[-window:] > 0
+    ended = np.asarray(generations.column("ended_above"))[-window:] > 0
+    full = above.size == window
+    return {"any_step": bool(above.any()),
+            "each_generation": bool(full and above.all()),
+            "final_each_generation": bool(full and ended.all())}
+
+
+def shared_pairs(preferences: pa.Table) -> tuple[int, int]:
+    """How many pairs shown to both users they answered alike, and how many differently.
+
+    The original's ``utils/alliedness_checker.py`` counted these to drop runs whose users were
+    not what their condition says (allied users who disagree, opposing users who agree).
+    """
+    winners: dict[tuple[int, int], dict[int, int]] = {}
+    for user, a, b, winner in zip(*(preferences.column(c).to_pylist() for c in
+                                    ("user", "new_id", "against_id", "winner_id")), strict=True):
+        winners.setdefault((min(a, b), max(a, b)), {})[user] = winner
+    both = [w for w in winners.values() if len(w) == 2]
+    agree = sum(w[0] == w[1] for w in both)
+    return agree, len(both) - agree
+
+
+def _median(values: pa.ChunkedArray) -> float | None:
+    """The median of a column's values that are not null, None if there are none."""
+    present = values.drop_null().to_numpy()
+    return float(np.median(present)) if present.size else None
 
 
 def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Table],
@@ -77,11 +108,17 @@ def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Ta
     first = server.first_past_barrier
     side = first.side(config.physics.barrier_y) if first is not None else "none"
     rules = generations.column("rule").to_pylist()
+    readings = success_readings(generations, window=config.run.success_window)
+    agree, disagree = shared_pairs(tables["preferences"])
     row = dict(profile=config.name, condition=condition, cadence_s=config.clients.cadence_s,
-               index=index, success=_success(config, generations),
+               index=index, success=readings[config.run.success_rule],
+               **{f"success_{name}": won for name, won in readings.items()},
                generations=generations.num_rows, generations_collective=rules.count("coll"),
                side=side, evaluations=int(np.sum(generations.column("evaluations"))),
-               preferences=tables["preferences"].num_rows)
+               preferences=tables["preferences"].num_rows,
+               shared_agree=agree, shared_disagree=disagree,
+               spearman_sigma_x_median=_median(generations.column("spearman_sigma_x")),
+               agree_u0_median=_median(generations.column("agree_u0")))
     return pa.Table.from_pylist([row], schema=store.SUMMARY_SCHEMA)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Generator
 
@@ -9,7 +10,7 @@ import numpy as np
 import simpy
 
 from repro import physics
-from repro.algo import afpo, fitness, models, preferences, score
+from repro.algo import afpo, diagnostics, fitness, models, preferences, score
 from repro.behavior import Behavior
 from repro.config import Config
 from repro.events.clients import Answer, Query
@@ -21,16 +22,25 @@ class Server:
     """The server's state and its process :meth:`run`.
 
     Each generation, in the paper's order: breed, evaluate the controllers not yet evaluated
-    (their cost in virtual time), read the answers that have arrived (in order of arrival, ties
-    by user), store them and send each user her next pair, retrain the models of a user whose
-    insertion completed (training blocks the server), recompute sigma, log a row. Answers
-    that reach the server at the same instant as its check are read in that check.
+    (their cost in virtual time), score them (sigma), read the answers that have arrived (in
+    order of arrival, ties by user), store them and send each user her next pair, retrain the
+    models of a user whose insertion completed (training blocks the server) and rescore, log a
+    row. Answers that reach the server at the same instant as its check are read in that check.
+
+    Invariant: ``sigma`` is always the score of the current population under the current
+    models, so every ranking (breeding, newcomers, the first pairs, the log) uses the sigma of
+    the population it ranks; the first breeding already uses the first model, as the original
+    rescored before breeding.
     """
 
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
-                 inboxes: list[simpy.Store], answers: simpy.Store, costs: CostModel,
-                 rngs: dict[str, np.random.Generator], recorder: Recorder, end_us: int) -> None:
+                 strategies: tuple[str, ...], inboxes: list[simpy.Store], answers: simpy.Store,
+                 costs: CostModel, rngs: dict[str, np.random.Generator], recorder: Recorder,
+                 end_us: int) -> None:
+        if len(strategies) != n_users:
+            raise ValueError(f"{n_users} users need {n_users} strategies, got {strategies}")
         self.env = env
+        self.strategies = strategies
         self.config = config
         self.inboxes = inboxes
         self.answers = answers
@@ -49,6 +59,7 @@ class Server:
         self.waiting = [False] * n_users
         self.trained: dict[str, models.TrainResult] = {}
         self.sigma = np.full(size, config.score.initial)
+        self.sigma_ids = self.population.ids.copy()  # the population ``sigma`` belongs to
         self.rule = "none"
         self.generation = 0
         self.new_count = 0
@@ -61,6 +72,7 @@ class Server:
         """The server's life: first generation, first pairs, one wait, then evolve forever."""
         if not (yield from self._evaluate()):
             return
+        yield from self._rescore()
         self._log_generation()
         self._send_first_pairs()
         first = yield self.answers.get()
@@ -72,11 +84,11 @@ class Server:
             self.generation += 1
             if not (yield from self._evaluate()):
                 return
+            yield from self._rescore()
             yield self.env.timeout(0)  # answers arriving at this very instant count now
             arrived, self.answers.items = list(self.answers.items), []
             yield from self._take_answers(arrived)
             self._offer_newcomers()
-            yield from self._rescore()
             self._log_generation()
 
     # -- evolution --------------------------------------------------------------------------
@@ -110,6 +122,8 @@ class Server:
         return [self.evaluated[int(c)][0] for c in self.population.ids]
 
     def _fitness(self) -> np.ndarray:
+        if not np.array_equal(self.sigma_ids, self.population.ids):
+            raise RuntimeError("sigma belongs to another population (rescore after breeding)")
         fu = np.array([self.evaluated[int(c)][1] for c in self.population.ids])
         return fitness.scaled_fitness(fu, self.sigma)
 
@@ -179,7 +193,10 @@ class Server:
     # -- user models ------------------------------------------------------------------------
 
     def _train(self, user: int) -> Generator:
-        """Retrain ``user``'s model and, with two users, the collective one (blocking)."""
+        """Retrain ``user``'s model and, with two users, the collective one; then rescore.
+
+        The server is blocked meanwhile (the training's cost in virtual time).
+        """
         jobs = {f"u{user}": [self.tables[user].complete()]}
         if len(self.tables) == 2:
             jobs["coll"] = [t.complete() for t in self.tables]
@@ -200,6 +217,7 @@ class Server:
                          sweeps=result.sweeps, updates=result.updates, checks=result.checks,
                          success=result.success, error=result.error)
         yield self.env.timeout(cost)
+        yield from self._rescore()
 
     def _updates_left(self, spent_us: int) -> int | None:
         """How many updates fit before the run ends: training past the end changes nothing."""
@@ -212,12 +230,12 @@ class Server:
         """Recompute sigma over the population from the models there are (paper 3.3.4)."""
         features = np.array([b.features for b in self._behaviors()])
         size = len(features)
-        names = ("u0", "u1", "coll")
         scores = {n: score.model_scores(self.trained[n].params, features) if n in self.trained
-                  else None for n in names}
-        errors = {n: self.trained[n].error if n in self.trained else None for n in names}
+                  else None for n in score.MODELS}
+        errors = {n: self.trained[n].error if n in self.trained else None for n in score.MODELS}
         self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
                                                  initial=self.config.score.initial, size=size)
+        self.sigma_ids = self.population.ids.copy()
         yield self.env.timeout(self.costs.scoring(len(self.trained) * size * size))
 
     # -- logging ----------------------------------------------------------------------------
@@ -230,6 +248,14 @@ class Server:
         k = int(np.flatnonzero(pop.ids == best)[0])
         behaviors = self._behaviors()
         behavior, fu = self.evaluated[best]
+        features = np.array([b.features for b in behaviors])
+        x_middle = np.array([b.x_middle for b in behaviors])
+        judges = {"u0": self.strategies[0], "u1": self.strategies[-1],
+                  "coll": self.strategies[0]}  # the collective model: by user 0's surrogate
+        agree = {f"agree_{name}": _or_null(diagnostics.pair_agreement(
+            score.pair_predictions(self.trained[name].params, features), x_middle,
+            strategy=judge)) if name in self.trained else None
+            for name, judge in judges.items()}
         self.log.add(
             "generations", generation=self.generation, time_s=self.env.now / 1e6, best_id=best,
             best_fu=fu, best_sigma=float(self.sigma[k]), best_fitness=float(f[k]),
@@ -237,4 +263,10 @@ class Server:
             above_barrier=sum(b.reached(self._barrier_y) for b in behaviors),
             ended_above=sum(bool(b.xy[-1, 1] >= self._barrier_y) for b in behaviors),
             front_size=int(front.sum()), evaluations=self.new_count,
+            spearman_sigma_x=_or_null(diagnostics.spearman(self.sigma, x_middle)), **agree,
             best_weights=pop.weights[k].tolist())
+
+
+def _or_null(value: float) -> float | None:
+    """A diagnostic as logged: None (a null) where it is undefined (NaN)."""
+    return None if math.isnan(value) else value

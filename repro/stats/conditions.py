@@ -10,7 +10,7 @@ import numpy as np
 
 from repro.seeding import CONDITIONS
 from repro.stats.significance import wilson
-from repro.store import SIDES
+from repro.store import READINGS, SIDES
 
 
 @dataclass(frozen=True)
@@ -20,8 +20,14 @@ class ConditionStats:
     Attributes:
         condition: single, allied or opposing.
         runs: number of runs.
-        wins: successful runs.
+        wins: successful runs under the profile's success rule (the summaries' ``success``).
         ci: Wilson 95% interval of the success rate (NaN without runs).
+        wins_by_reading: successful runs under each reading of a win (``store.READINGS``).
+        dropped: runs the original's alliedness filter would drop (allied or single users
+            who disagreed on a pair both saw; opposing users who agreed on one).
+        spearman_median: median over runs of each run's median Spearman(sigma, x at T/2).
+        agree_median: median over runs of each run's median agreement of model u0 with its
+            surrogate on the population's pairs.
         generations: generations of each run, by run index.
         generations_collective: total generations scored by the collective model.
         sides: successful runs by the side the first controller past the barrier went.
@@ -35,6 +41,10 @@ class ConditionStats:
     generations: tuple[int, ...]
     generations_collective: int
     sides: dict[str, int]
+    wins_by_reading: dict[str, int]
+    dropped: int
+    spearman_median: float
+    agree_median: float
 
     @property
     def rate(self) -> float:
@@ -80,9 +90,20 @@ def aggregate(summaries: Iterable[dict]) -> dict[str, ConditionStats]:
     for condition in CONDITIONS:
         mine = [r for r in rows if r["condition"] == condition]
         wins = [r for r in mine if r["success"]]
+        against = "shared_agree" if condition == "opposing" else "shared_disagree"
         result[condition] = ConditionStats(
             condition=condition, runs=len(mine), wins=len(wins), ci=wilson(len(wins), len(mine)),
             generations=tuple(r["generations"] for r in mine),
             generations_collective=sum(r["generations_collective"] for r in mine),
-            sides={side: sum(r["side"] == side for r in wins) for side in SIDES})
+            sides={side: sum(r["side"] == side for r in wins) for side in SIDES},
+            wins_by_reading={k: sum(bool(r[f"success_{k}"]) for r in mine) for k in READINGS},
+            dropped=sum(r[against] > 0 for r in mine),
+            spearman_median=_median(r["spearman_sigma_x_median"] for r in mine),
+            agree_median=_median(r["agree_u0_median"] for r in mine))
     return result
+
+
+def _median(values: Iterable[float | None]) -> float:
+    """The median of the values that are not None; NaN if there are none."""
+    present = [v for v in values if v is not None]
+    return float(np.median(present)) if present else math.nan

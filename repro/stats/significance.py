@@ -74,8 +74,12 @@ def ttest_from_stats(*, mean_a: float, std_a: float, n_a: int, mean_b: float, st
 
 
 def wilson(wins: int, n: int) -> tuple[float, float]:
-    """Return the Wilson score 95% interval of a success rate (NaN for no trials)."""
+    """Return the Wilson score 95% interval of a success rate (NaN for no trials).
+
+    For 0 (or n) wins the lower (upper) bound is exactly 0 (1): statsmodels' floating-point
+    bound lands a hair to either side of it (e.g. -1e-17 or 1e-17 for 0 of 7).
+    """
     if n == 0:
         return NAN
     low, high = proportion_confint(wins, n, alpha=0.05, method="wilson")
-    return float(low), float(high)
+    return (0.0 if wins == 0 else float(low)), (1.0 if wins == n else float(high))

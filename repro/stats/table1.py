@@ -24,7 +24,7 @@ from repro.seeding import CONDITIONS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, save_png
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.store import StoreError, cadence_dir, format_cadence, load_summaries
+from repro.store import READINGS, StoreError, cadence_dir, format_cadence, load_summaries
 
 
 @dataclass(frozen=True)
@@ -148,14 +148,45 @@ def _csv_rows(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict) -
     for side in ("right", "left", "none"):
         rows.append([f"wins_{side}", "opposing", PAPER_SIDES.get(side, ""), "",
                      fmt(stats["opposing"].sides[side])])
+    for c in CONDITIONS:
+        s = stats[c]
+        rows += [[f"wins_{k}", c, "", "", fmt(s.wins_by_reading[k])] for k in READINGS]
+        rows += [["dropped_by_alliedness", c, "", "", fmt(s.dropped)],
+                 ["spearman_sigma_x_median", c, "", "", fmt(s.spearman_median, ".6g")],
+                 ["agree_u0_median", c, "", "", fmt(s.agree_median, ".6g")]]
     return rows
 
 
+def _readings(stats: dict[str, ConditionStats], success_rule: str) -> list[str]:
+    """Success under each reading of a win, and what the models know, per condition."""
+    head = " | ".join(f"`{k}`" + (" (the rule above)" if k == success_rule else "")
+                      for k in READINGS)
+    lines = [
+        "",
+        "Success under each reading of a win (last 20 generations; `final_each_generation` "
+        "is how the original counted Table 1), and what the models know (medians over runs of "
+        "each run's median per generation):",
+        "",
+        f"| condition | paper | {head} | alliedness filter drops | Spearman(sigma, x at T/2) "
+        f"| u0 orders pairs as its surrogate |",
+        "|---|---|" + "---|" * len(READINGS) + "---|---|---|",
+    ]
+    for c in CONDITIONS:
+        p, s = PAPER[c], stats[c]
+        cells = " | ".join(f"{s.wins_by_reading[k]}/{s.runs}" for k in READINGS)
+        lines.append(f"| {c} | {p.wins}/{p.runs} | {cells} | {s.dropped} "
+                     f"| {_cell('{:.2f}', s.spearman_median)} "
+                     f"| {_cell('{:.2f}', s.agree_median)} |")
+    return lines
+
+
 def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *,
-              profile: str, cadence_s: float) -> str:
+              profile: str, cadence_s: float, success_rule: str) -> str:
     """Table 1 and its tests as Markdown, the paper's line above ours for every condition."""
     lines = [
         f"# Table 1: profile `{profile}`, cadence {format_cadence(cadence_s)} s",
+        "",
+        f"Wins by the profile's success rule, `{success_rule}`.",
         "",
         "| condition | source | wins/runs | rate [95% Wilson] | generations/run, mean ± std "
         "| collective/total generations |",
@@ -176,6 +207,7 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *
             f"| {_cell('{:.3g} ± {:.3g}', s.generations_mean, s.generations_std)} "
             f"| {s.generations_collective}/{s.generations_total} "
             f"{_cell('({:.0%})', s.collective_share)} |")
+    lines += _readings(stats, success_rule)
     lines += [
         "",
         "| test | paper reports | paper's counts give | ours |",
@@ -199,12 +231,14 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *
 
 
 def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str) -> None:
-    """Success rate with its Wilson interval per condition, the paper's beside ours."""
-    with figure(width=6.0, height=4.0) as (fig, (ax,)):
-        for offset, label, color, rows in (
-            (-0.12, "paper", "tab:gray", [(p.wins, p.runs) for p in PAPER.values()]),
-            (0.12, "ours", "tab:blue", [(stats[c].wins, stats[c].runs) for c in CONDITIONS]),
-        ):
+    """Success rate with its Wilson interval per condition: the paper's, ours by each reading."""
+    series = [(-0.24, "paper", "tab:gray", [(p.wins, p.runs) for p in PAPER.values()])]
+    for k, (reading, color) in enumerate(zip(READINGS, ("tab:orange", "tab:green", "tab:blue"),
+                                             strict=True)):
+        series.append((-0.08 + 0.16 * k, f"ours, {reading}", color,
+                       [(stats[c].wins_by_reading[reading], stats[c].runs) for c in CONDITIONS]))
+    with figure(width=7.0, height=4.0) as (fig, (ax,)):
+        for offset, label, color, rows in series:
             xs = [i + offset for i in range(len(CONDITIONS))]
             rates = [w / n if n else math.nan for w, n in rows]
             cis = [wilson(w, n) for w, n in rows]
@@ -220,7 +254,8 @@ def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str) -> None:
         save_png(fig, path)
 
 
-def write_table1(root: str | Path, *, profile: str, cadence_s: float,
+def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_rule: str,
+                 results: str | Path | None = None, runs: int | None = None,
                  out_dir: str | Path | None = None) -> str:
     """Write ``table1.md``, ``table1.csv`` and ``table1.png`` from the runs of one cadence.
 
@@ -228,7 +263,10 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float,
         root: the runs root (e.g. ``runs``).
         profile: the profile name.
         cadence_s: the clients' cadence in seconds.
-        out_dir: where to write; by default ``<root>/<profile>/cadence=<s>/``.
+        success_rule: the profile's success rule (which reading ``success`` holds).
+        results: also the result files (committed summaries) under this root.
+        runs: only run indices ``0 .. runs - 1`` of each condition (all by default).
+        out_dir: where to write; by default ``<results or root>/<profile>/cadence=<s>/``.
 
     Returns:
         The Markdown text of ``table1.md``.
@@ -237,15 +275,18 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float,
         StoreError: there are no runs, or a run is corrupt, foreign or of another config.
 
     """
-    summaries = load_summaries(root, profile=profile, cadence_s=cadence_s)
-    source = cadence_dir(root, profile=profile, cadence_s=cadence_s)
+    summaries = load_summaries(root, profile=profile, cadence_s=cadence_s, results=results,
+                               runs=runs)
+    source = cadence_dir(root if results is None else results, profile=profile,
+                         cadence_s=cadence_s)
     if not summaries:
         raise StoreError(f"no complete runs under {source}")
     stats = aggregate(summaries)
     paper_tests, ours = _paper_tests(), _our_tests(stats)
     out = Path(out_dir) if out_dir is not None else source
     out.mkdir(parents=True, exist_ok=True)
-    text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s)
+    text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s,
+                     success_rule=success_rule)
     (out / "table1.md").write_text(text)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")

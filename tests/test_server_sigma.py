@@ -1,0 +1,131 @@
+"""The server ranks every population with that population's own sigma (the sigma fix)."""
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from repro.algo import afpo, diagnostics, score
+from repro.algo.fitness import scaled_fitness
+from repro.config import load_profile
+from repro.events import run as run_module
+from repro.events import server as server_module
+from repro.events import simulate
+
+QUICK = Path(__file__).parent / "data" / "quick.toml"
+
+
+def _fresh_sigma(server):
+    """Sigma recomputed from scratch for the server's current population and models."""
+    features = np.array([server.evaluated[int(c)][0].features for c in server.population.ids])
+    scores = {n: score.model_scores(server.trained[n].params, features)
+              for n in score.MODELS if n in server.trained}
+    errors = {n: server.trained[n].error for n in scores}
+    sigma, _ = score.coordinate(scores=scores, errors=errors,
+                                initial=server.config.score.initial, size=len(features))
+    return sigma
+
+
+@pytest.mark.parametrize("condition", ["single", "allied"])
+def test_every_ranking_uses_the_sigma_of_the_population_it_ranks(condition, monkeypatch):
+    checked = {"rankings": 0, "breedings": 0, "breedings_with_a_model": 0}
+    original_ranked = server_module.Server._ranked_ids
+    original_breed = afpo.next_generation
+
+    def ranked(self, mask=None):
+        assert np.array_equal(self.sigma, _fresh_sigma(self))
+        checked["rankings"] += 1
+        return original_ranked(self, mask)
+
+    def breed(population, *, fitness: np.ndarray, rng, config, next_id):
+        srv = servers[-1]
+        assert population is srv.population
+        fu = np.array([srv.evaluated[int(c)][1] for c in population.ids])
+        expected = scaled_fitness(fu, _fresh_sigma(srv))
+        assert np.array_equal(fitness, expected)
+        checked["breedings"] += 1
+        checked["breedings_with_a_model"] += bool(srv.trained)
+        return original_breed(population, fitness=fitness, rng=rng, config=config,
+                              next_id=next_id)
+
+    servers = []
+    original_init = server_module.Server.__init__
+
+    def init(self, *args, **kwargs):
+        original_init(self, *args, **kwargs)
+        servers.append(self)
+
+    monkeypatch.setattr(server_module.Server, "_ranked_ids", ranked)
+    monkeypatch.setattr(server_module.Server, "__init__", init)
+    monkeypatch.setattr(server_module.afpo, "next_generation", breed)
+    simulate(load_profile(QUICK), condition=condition, index=1)
+    assert checked["rankings"] > 10 and checked["breedings"] > 5
+    # the first breeding comes after the first answer trained a model, and already uses it
+    assert checked["breedings_with_a_model"] == checked["breedings"]
+
+
+def test_sigma_from_another_population_is_refused():
+    srv = server_module.Server.__new__(server_module.Server)
+    srv.population = afpo.random_population(size=4, init_range=1.0,
+                                            rng=np.random.default_rng(0), first_id=0)
+    srv.sigma_ids = srv.population.ids + 1
+    with pytest.raises(RuntimeError, match="another population"):
+        srv._fitness()
+
+
+def _generations(above, ended):
+    return pa.table({"above_barrier": above, "ended_above": ended})
+
+
+def test_the_three_readings_of_a_win():
+    window = 3
+    read = run_module.success_readings
+    assert read(_generations([0, 0, 1, 0, 0], [0] * 5), window=window) == {
+        "any_step": True, "each_generation": False, "final_each_generation": False}
+    assert read(_generations([0, 2, 1, 1], [0, 0, 1, 0]), window=window) == {
+        "any_step": True, "each_generation": True, "final_each_generation": False}
+    assert read(_generations([1, 1, 1], [1, 2, 1]), window=window) == {
+        "any_step": True, "each_generation": True, "final_each_generation": True}
+    assert read(_generations([1, 1], [1, 1]), window=window)["final_each_generation"] is False
+
+
+def test_shared_pairs_count_agreements_either_way_round():
+    prefs = pa.table({"user": [0, 1, 0, 1, 1], "new_id": [5, 7, 3, 5, 9],
+                      "against_id": [7, 5, 4, 3, 8], "winner_id": [5, 5, 3, 3, 9]})
+    # (5, 7): both chose 5; (3, 5) and (3, 4), (8, 9) were seen by one user only
+    assert run_module.shared_pairs(prefs) == (1, 0)
+    prefs = pa.table({"user": [0, 1], "new_id": [5, 7], "against_id": [7, 5],
+                      "winner_id": [5, 7]})
+    assert run_module.shared_pairs(prefs) == (0, 1)
+
+
+def test_spearman_matches_a_direct_rank_computation():
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=40), rng.normal(size=40)
+    ra, rb = np.argsort(np.argsort(a)), np.argsort(np.argsort(b))
+    assert diagnostics.spearman(a, b) == pytest.approx(np.corrcoef(ra, rb)[0, 1], abs=1e-12)
+    assert diagnostics.spearman(a, 2 * a + 1) == pytest.approx(1.0)
+    assert diagnostics.spearman([1, 1, 2, 2], [1, 2, 3, 4]) == pytest.approx(0.8944271909999)
+    assert np.isnan(diagnostics.spearman(np.ones(5), b[:5]))
+
+
+def test_pair_agreement_of_a_perfect_and_an_inverted_model():
+    x = np.array([0.3, -1.0, 2.0, 0.5])
+    q = 1.0 / (1.0 + np.exp(-(x[:, None] - x[None, :])))  # q[j, i] high when x_j > x_i
+    assert diagnostics.pair_agreement(q, x, strategy="rightmost") == 1.0
+    assert diagnostics.pair_agreement(q, x, strategy="leftmost") == 0.0
+    assert diagnostics.pair_agreement(q.T, x, strategy="rightmost") == 0.0
+    assert np.isnan(diagnostics.pair_agreement(q, np.zeros(4), strategy="rightmost"))
+
+
+def test_the_generations_log_holds_what_the_models_know():
+    tables, _, _ = simulate(load_profile(QUICK), condition="allied", index=2)
+    gens = tables["generations"].to_pydict()
+    assert gens["agree_u0"][0] is None and gens["spearman_sigma_x"][0] is None  # no model yet
+    later = [v for v in gens["agree_u0"] if v is not None]
+    assert later and all(0.0 <= v <= 1.0 for v in later)
+    assert all(-1.0 <= v <= 1.0 for v in gens["spearman_sigma_x"] if v is not None)
+    summary = tables["summary"].to_pylist()[0]
+    assert summary["agree_u0_median"] == pytest.approx(float(np.median(later)))
+    assert summary["success"] == summary["success_final_each_generation"]
