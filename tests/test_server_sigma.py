@@ -129,3 +129,19 @@ def test_the_generations_log_holds_what_the_models_know():
     summary = tables["summary"].to_pylist()[0]
     assert summary["agree_u0_median"] == pytest.approx(float(np.median(later)))
     assert summary["success"] == summary["success_final_each_generation"]
+
+
+def test_oracle_scores_are_the_surrogates_own_shares():
+    x = np.array([0.0, 2.0, -1.0, 2.0])
+    np.testing.assert_array_equal(score.oracle_scores(x, strategy="rightmost"),
+                                  [0.375, 0.75, 0.125, 0.75])
+    np.testing.assert_array_equal(score.oracle_scores(x, strategy="leftmost"),
+                                  [0.625, 0.25, 0.875, 0.25])
+
+
+def test_an_oracle_run_ranks_the_population_as_its_surrogate_does():
+    config = load_profile(QUICK).replace(**{"score.source": "oracle"})
+    gens = simulate(config, condition="single", index=0)[0]["generations"].to_pydict()
+    scored = [rho for rho, rule in zip(gens["spearman_sigma_x"], gens["rule"], strict=True)
+              if rule == "u0"]
+    assert scored and all(rho == pytest.approx(1.0) for rho in scored)

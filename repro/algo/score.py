@@ -62,6 +62,19 @@ def model_scores(params: ModelParams, features: np.ndarray) -> np.ndarray:
     return pair_predictions(params, features).mean(axis=1)
 
 
+def oracle_scores(x_middle: np.ndarray, *, strategy: str) -> np.ndarray:
+    """A perfect model's score: the share of the population a surrogate prefers j to.
+
+    ``sigma(j) = mean_i S[j, i]`` with ``S[j, i]`` 1 if the surrogate prefers j to i, 0.5 for
+    equal x (i = j included, as in :func:`model_scores`), else 0.
+    """
+    if strategy not in ("rightmost", "leftmost"):
+        raise ValueError(f"unknown surrogate strategy {strategy!r}")
+    x = np.asarray(x_middle, dtype=np.float64)
+    sign = 1.0 if strategy == "rightmost" else -1.0
+    return (0.5 + 0.5 * np.sign(sign * (x[:, None] - x[None, :]))).mean(axis=1)
+
+
 def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, float | None],
                initial: float, size: int) -> tuple[np.ndarray, str]:
     """Combine the models' scores into sigma; return it and the rule used (module docstring).

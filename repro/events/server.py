@@ -30,7 +30,8 @@ class Server:
     Invariant: ``sigma`` is always the score of the current population under the current
     models, so every ranking (breeding, newcomers, the first pairs, the log) uses the sigma of
     the population it ranks; the first breeding already uses the first model, as the original
-    rescored before breeding.
+    rescored before breeding. With ``score.source = "oracle"`` (a study switch) each model's
+    score is replaced by its surrogate's own rule on the population, the rest unchanged.
     """
 
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
@@ -228,10 +229,18 @@ class Server:
 
     def _rescore(self) -> Generator:
         """Recompute sigma over the population from the models there are (paper 3.3.4)."""
-        features = np.array([b.features for b in self._behaviors()])
+        behaviors = self._behaviors()
+        features = np.array([b.features for b in behaviors])
         size = len(features)
-        scores = {n: score.model_scores(self.trained[n].params, features) if n in self.trained
-                  else None for n in score.MODELS}
+        if self.config.score.source == "oracle":
+            x = np.array([b.x_middle for b in behaviors])
+            perfect = {u: score.oracle_scores(x, strategy=s) for u, s in
+                       zip(("u0", "u1"), self.strategies, strict=False)}
+            perfect["coll"] = np.mean(list(perfect.values()), axis=0)
+            scores = {n: perfect[n] if n in self.trained else None for n in score.MODELS}
+        else:
+            scores = {n: score.model_scores(self.trained[n].params, features)
+                      if n in self.trained else None for n in score.MODELS}
         errors = {n: self.trained[n].error if n in self.trained else None for n in score.MODELS}
         self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
                                                  initial=self.config.score.initial, size=size)
