@@ -145,3 +145,14 @@ def test_an_oracle_run_ranks_the_population_as_its_surrogate_does():
     scored = [rho for rho, rule in zip(gens["spearman_sigma_x"], gens["rule"], strict=True)
               if rule == "u0"]
     assert scored and all(rho == pytest.approx(1.0) for rho in scored)
+
+
+def test_figure5_shows_what_the_models_know(tmp_path):
+    from repro.stats import figure5
+
+    tables, _, _ = simulate(load_profile(QUICK), condition="allied", index=2)
+    path = tmp_path / "figure5.png"
+    figure5.plot(tables["generations"], barrier_y=3.0, path=path, title="allied seed 2")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    values = figure5._series(tables["generations"], "agree_u0")
+    assert np.isnan(values[0]) and np.isfinite(values).any()

@@ -15,13 +15,23 @@ RULES = ("none", "u0", "u1", "indiv", "coll")
 PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
 
 
+def _series(generations: pa.Table, name: str) -> np.ndarray:
+    """A column as floats, its nulls (undefined diagnostics) as NaN."""
+    return np.array([np.nan if v is None else v for v in generations.column(name).to_pylist()],
+                    dtype=np.float64)
+
+
 def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> None:
-    """Five stacked panels against virtual time, as in the paper's Figure 5."""
+    """The paper's Figure 5 (five stacked panels against virtual time), and what models know.
+
+    The sixth panel shows, per generation, Spearman(sigma, x at T/2) over the population and
+    the fraction of the population's pairs each model orders as its surrogate would.
+    """
     t = np.asarray(generations.column("time_s"))
     rules = generations.column("rule").to_pylist()
     none_above = np.asarray(generations.column("above_barrier")) == 0
-    fig, axes = plt.subplots(5, 1, figsize=(8, 9), sharex=True,
-                             gridspec_kw={"height_ratios": [3, 2, 2, 1.5, 1]})
+    fig, axes = plt.subplots(6, 1, figsize=(8, 11), sharex=True,
+                             gridspec_kw={"height_ratios": [3, 2, 2, 1.5, 1, 2.5]})
     axes[0].step(t, generations.column("best_fu"), where="post", lw=1)
     axes[0].axhline(PLATEAU, color="red", ls=":", lw=1)
     axes[0].set_ylabel("fu")
@@ -35,7 +45,17 @@ def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> 
     axes[4].step(t, none_above.astype(int), where="post", lw=1)
     axes[4].set_yticks([0, 1], ["false", "true"])
     axes[4].set_ylabel(f"none past\ny={barrier_y:g}")
-    axes[4].set_xlabel("virtual time (s)")
+    axes[5].step(t, _series(generations, "spearman_sigma_x"), where="post", lw=1, color="k",
+                 label="Spearman(sigma, x at T/2)")
+    for name in ("u0", "u1", "coll"):
+        values = _series(generations, f"agree_{name}")
+        if np.isfinite(values).any():
+            axes[5].step(t, values, where="post", lw=1, label=f"{name} agrees with its surrogate")
+    axes[5].axhline(0.5, color="gray", ls=":", lw=1)
+    axes[5].set_ylim(-1.05, 1.05)
+    axes[5].set_ylabel("what the\nmodels know")
+    axes[5].legend(fontsize=7, loc="lower left")
+    axes[5].set_xlabel("virtual time (s)")
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})
