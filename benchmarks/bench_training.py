@@ -1,13 +1,17 @@
-"""User-model training and scoring: the numba loop against the plain numpy per-sample loop.
+"""User-model training and scoring: the compiled loop against its reference and plain numpy.
 
-Both engines of ``repro.algo.models.train_model`` run the same training (same tables, same
-seed, same number of sweeps), interleaved, so machine noise hits both alike; the report gives
-the medians, the ratio of sample updates per second and the largest weight difference.
+The compiled loop (``repro.algo.models._train_numba``) runs side by side with the reference
+kernel below, the loop it replaced, on the same inputs (same tables, same initial weights),
+interleaved, so machine noise hits both alike: one training that succeeds and one that runs to
+its sweep cap. The report gives the medians per sample update (sign checks included), the ratio,
+and checks that both give bitwise the same weights, sweeps and outcome. Then the two engines of
+``repro.algo.models.train_model`` (numba and the plain numpy per-sample loop) the same way.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import statistics
 import subprocess
@@ -15,13 +19,16 @@ import sys
 import tempfile
 import time
 
+import numba
 import numpy as np
 
+from repro.algo import models
 from repro.algo.models import init_params, predict, train_model
 from repro.algo.score import model_scores
 from repro.config import load_profile
 
 REPEATS = 7
+KERNEL_REPEATS = 11
 N_CONTROLLERS = 10
 SWEEPS = 40
 
@@ -32,6 +39,62 @@ def contradicting_tables(n: int) -> list[tuple[np.ndarray, np.ndarray]]:
     v = features[:, 0]
     p = np.sign(v[:, None] - v[None, :]).astype(np.int8)
     return [(features, p), (features, -p)]
+
+
+def hard_table(n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """One consistent table ordered by a nonlinear feature function: learned in some 100 sweeps."""
+    features = np.random.default_rng(seed).uniform(size=(n, 6))
+    v = np.sin(6 * features[:, 0]) + np.cos(5 * features[:, 1] * features[:, 2])
+    return [(features, np.sign(v[:, None] - v[None, :]).astype(np.int8))]
+
+
+def kernel_inputs(tables, config, seed: int) -> tuple:
+    """The compiled loop's inputs as ``train_model`` builds them (samples, initial weights)."""
+    checked = [models._check_table(k, f, p) for k, (f, p) in enumerate(tables)]
+    x, target, sign = models._samples(checked, config.diagonal)
+    params = init_params(hidden=config.hidden, init_range=config.init_range,
+                         rng=np.random.default_rng(seed))
+    return x, target, sign, params
+
+
+def run_kernel(kernel, inputs, config, cap: int) -> tuple[float, tuple, np.ndarray, np.ndarray]:
+    """Time one training by ``kernel``; return (seconds, (sweeps, success), w1, w2)."""
+    x, target, sign, params = inputs
+    w1, w2 = params.w1.copy(), params.w2.copy()
+    start = time.perf_counter()
+    out = kernel(x, target, sign, w1, w2, config.learning_rate, config.momentum, cap,
+                 np.iinfo(np.int64).max)
+    return time.perf_counter() - start, out, w1, w2
+
+
+def kernel_comparison(config) -> None:
+    """Print the reference kernel against the compiled loop, per sample update, and check bits."""
+    cases = [("succeeds: one table of 10 (nonlinear order)", hard_table(10, 4), 10**9),
+             ("runs to its cap: two contradicting tables of 10, cap 300 sweeps",
+              contradicting_tables(10), 300)]
+    print("| training | sweeps | updates | reference us / update | new us / update | ratio |")
+    print("|---|---|---|---|---|---|")
+    for name, tables, cap in cases:
+        inputs = kernel_inputs(tables, config, seed=1)
+        kernels = {"reference": reference_kernel, "new": models._train_numba}
+        for kernel in kernels.values():
+            run_kernel(kernel, inputs, config, 1)  # compile or load the cache
+        times: dict[str, list[float]] = {k: [] for k in kernels}
+        outs = {}
+        for _ in range(KERNEL_REPEATS):
+            for label, kernel in kernels.items():
+                seconds, *outs[label] = run_kernel(kernel, inputs, config, cap)
+                times[label].append(seconds)
+        (sweeps, _), w1, w2 = outs["reference"]
+        new_out, new_w1, new_w2 = outs["new"]
+        assert new_out == outs["reference"][0], "sweeps or outcome differ"
+        assert np.array_equal(w1, new_w1) and np.array_equal(w2, new_w2), "weights differ"
+        updates = sweeps * inputs[0].shape[0]
+        med = {k: statistics.median(t) * 1e6 / updates for k, t in times.items()}
+        print(f"| {name} | {sweeps:,} | {updates:,} | {med['reference']:.3f} | {med['new']:.3f} "
+              f"| **{med['reference'] / med['new']:.2f}x** |")
+    print(f"\nMedians of {KERNEL_REPEATS} interleaved repetitions; sign checks included; weights, "
+          "sweeps and outcome bitwise identical (checked).\n")
 
 
 def timed(fn):
@@ -56,6 +119,7 @@ def compile_seconds() -> float:
 
 def main() -> None:
     paper = load_profile().models
+    kernel_comparison(paper)
     tables = contradicting_tables(N_CONTROLLERS)
     sizes = 2 * N_CONTROLLERS
     m = 2 * N_CONTROLLERS**2
@@ -108,3 +172,57 @@ def main() -> None:
           f"(a Python loop over the 900 pairs: {1e3 * loop_seconds:.1f} ms).")
     print(f"\nnumba's first compile in a fresh process (empty cache): {compile_seconds():.1f} s; "
           f"later processes load the on-disk cache.")
+
+
+@numba.njit(cache=True)
+def reference_kernel(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
+    """Today's compiled loop before the rewrite (kept as is): updates w1, w2 in place."""
+    n_samples, n_in = x.shape  # n_in includes the bias column
+    hidden = w1.shape[0]
+    pw1 = np.zeros_like(w1)
+    pw2 = np.zeros_like(w2)
+    h = np.empty(hidden)
+    dh = np.empty(hidden)
+    sweeps = 0
+    while sweeps < cap and (sweeps + 1) * n_samples <= budget:
+        for s in range(n_samples):
+            o = w2[hidden]
+            for k in range(hidden):
+                a = 0.0
+                for d in range(n_in):
+                    a += w1[k, d] * x[s, d]
+                h[k] = 1.0 / (1.0 + math.exp(-a))
+                o += w2[k] * h[k]
+            o = 1.0 / (1.0 + math.exp(-o))
+            do = o * (1.0 - o) * (target[s] - o)
+            for k in range(hidden):
+                dh[k] = h[k] * (1.0 - h[k]) * do * w2[k]
+            for k in range(hidden):
+                for d in range(n_in):
+                    g = lr * dh[k] * x[s, d]
+                    w1[k, d] = (w1[k, d] + momentum * pw1[k, d]) + g
+                    pw1[k, d] = g
+                g = lr * do * h[k]
+                w2[k] = (w2[k] + momentum * pw2[k]) + g
+                pw2[k] = g
+            g = lr * do
+            w2[hidden] = (w2[hidden] + momentum * pw2[hidden]) + g
+            pw2[hidden] = g
+        sweeps += 1
+        agree = True
+        for s in range(n_samples):
+            if sign[s] == 0.0:
+                continue
+            o = w2[hidden]
+            for k in range(hidden):
+                a = 0.0
+                for d in range(n_in):
+                    a += w1[k, d] * x[s, d]
+                o += w2[k] * (1.0 / (1.0 + math.exp(-a)))
+            o = 1.0 / (1.0 + math.exp(-o))
+            if not (o - 0.5) * sign[s] > 0.0:
+                agree = False
+                break
+        if agree:
+            return sweeps, True
+    return sweeps, False

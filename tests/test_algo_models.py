@@ -91,6 +91,20 @@ def test_seeded_and_deterministic():
     assert not np.array_equal(a.params.w1, c.params.w1)
 
 
+def assert_same_result(a, b):
+    """Bitwise the same TrainResult: weights, counts, outcome and error."""
+    assert np.array_equal(a.params.w1, b.params.w1) and np.array_equal(a.params.w2, b.params.w2)
+    fields = ("success", "error", "sweeps", "updates", "checks", "n_controllers", "n_entries",
+              "cap", "truncated")
+    assert [getattr(a, f) for f in fields] == [getattr(b, f) for f in fields]
+
+
+def random_table(n, rng):
+    """Random features and a random complete antisymmetric table (often intransitive)."""
+    upper = np.triu(rng.choice([-1, 1], size=(n, n)), 1)
+    return rng.uniform(size=(n, 6)), (upper - upper.T).astype(np.int8)
+
+
 @pytest.mark.parametrize("diagonal", ["skip", "half"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_compiled_loop_matches_plain_numpy(seed, diagonal):
@@ -100,10 +114,49 @@ def test_compiled_loop_matches_plain_numpy(seed, diagonal):
         tables = [tables[0], (tables[0][0], -tables[0][1])]
     fast = train(tables, config=config, seed=seed, engine="numba")
     plain = train(tables, config=config, seed=seed, engine="numpy")
-    assert (fast.success, fast.sweeps, fast.updates) == (plain.success, plain.sweeps,
-                                                         plain.updates)
-    np.testing.assert_allclose(fast.params.w1, plain.params.w1, rtol=1e-9, atol=1e-11)
-    np.testing.assert_allclose(fast.params.w2, plain.params.w2, rtol=1e-9, atol=1e-11)
+    assert_same_result(fast, plain)
+
+
+def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
+    rng = np.random.default_rng(12)
+    outcomes = set()
+    for trial in range(40):
+        tables = []
+        for _ in range(rng.integers(1, 3)):
+            n = int(rng.integers(2, 7))
+            tables.append(ordered_table(n, seed=trial) if rng.random() < 0.5
+                          else random_table(n, rng))
+        config = dataclasses.replace(PAPER, sweep_factor=float(rng.uniform(1.0, 8.0)),
+                                     diagonal=("skip", "half")[trial % 2])
+        budget = None if trial % 5 else int(rng.integers(1, 200))
+        fast = train(tables, config=config, seed=trial, engine="numba", max_updates=budget)
+        plain = train(tables, config=config, seed=trial, engine="numpy", max_updates=budget)
+        assert_same_result(fast, plain)
+        assert fast.sweeps == 0 or not np.array_equal(fast.params.w1, train(
+            tables, config=config, seed=trial, max_updates=0).params.w1)
+        outcomes.add((fast.success, fast.truncated))
+    assert outcomes == {(True, False), (False, False), (False, True)}  # all three endings
+    # the comparison sees the last bit: a learning rate 1 ulp larger changes the weights
+    table = [ordered_table(5, seed=3)]
+    nudged = dataclasses.replace(PAPER, learning_rate=np.nextafter(PAPER.learning_rate, 1.0))
+    assert not np.array_equal(train(table).params.w1, train(table, config=nudged).params.w1)
+
+
+def test_sign_check_order_does_not_matter():
+    # the compiled check starts where it last failed; a check never failing early must agree
+    rng = np.random.default_rng(13)
+    tables = [random_table(6, rng), ordered_table(6, seed=14)]
+    config = dataclasses.replace(PAPER, sweep_factor=3.0)
+    x, target, sign = models._samples([models._check_table(k, f, p)
+                                       for k, (f, p) in enumerate(tables)], config.diagonal)
+    params = models.init_params(hidden=12, init_range=1.0, rng=np.random.default_rng(0))
+    for cap in (1, 2, 5, 17):
+        runs = []
+        for engine in ("numba", "numpy"):
+            w1, w2 = params.w1.copy(), params.w2.copy()
+            runs.append((ENGINES[engine](x, target, sign, w1, w2, 0.1, 0.1, cap, 10**9), w1, w2))
+        assert runs[0][0] == runs[1][0]
+        assert np.array_equal(runs[0][1], runs[1][1]) and np.array_equal(runs[0][2], runs[1][2])
 
 
 def loss(w1, w2, x, t):

@@ -18,8 +18,8 @@ succeeds when all agree and fails at the sweep cap (:func:`sweep_cap`). The mode
 ``error_failed`` on failure. Tables of fewer than 2 controllers have no entries and are left out.
 
 The sequential loop is compiled with numba (``engine="numba"``): the first call in a fresh
-environment compiles it (about 1-2 s), later processes load the on-disk cache. ``engine="numpy"``
-is the plain per-sample reference with the same arithmetic, equal to floating-point tolerance.
+environment compiles it (about 2-3 s), later processes load the on-disk cache. ``engine="numpy"``
+is the plain per-sample reference with the same arithmetic in the same order: bitwise equal.
 """
 
 from __future__ import annotations
@@ -218,83 +218,157 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
 
 
 @numba.njit(cache=True)
+def _hidden_sums(x, s, wt, a):  # pragma: no cover
+    """Set ``a[k]`` to sample s's hidden-unit input, summed over the inputs in order from 0.0."""
+    n_in, hidden = wt.shape
+    x0 = x[s, 0]
+    for k in range(hidden):
+        a[k] = 0.0 + wt[0, k] * x0
+    for d in range(1, n_in):
+        xd = x[s, d]
+        for k in range(hidden):
+            a[k] += wt[d, k] * xd
+
+
+@numba.njit(cache=True)
+def _output(a, w2, h):  # pragma: no cover
+    """Return the output for hidden inputs ``a``, leaving the hidden outputs in ``h``."""
+    hidden = a.size
+    o = w2[hidden]
+    for k in range(hidden):
+        hk = 1.0 / (1.0 + math.exp(-a[k]))
+        h[k] = hk
+        o += w2[k] * hk
+    return 1.0 / (1.0 + math.exp(-o))
+
+
+@numba.njit(cache=True)
 def _train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
-    """Run the compiled loop, updating w1, w2 in place; return (sweeps, success)."""
+    """Run the compiled loop, updating w1, w2 in place; return (sweeps, success).
+
+    Every floating-point operation is the one-sample-at-a-time update's, in its order, so the
+    weights are bitwise those of :func:`_train_numpy`; only the work around them is arranged for
+    speed. The hidden weights are held transposed (inputs x hidden) so the loops over the
+    hidden units vectorise without reordering any sum. A sample's weight update also computes
+    the next sample's hidden inputs (it needs the updated weights anyway), and the last
+    sample's update those of sample 0, which the sign check and the next sweep reuse. The sign
+    check starts at the entry that disagreed last time: it stops at a disagreement in any
+    order, so whether all agree (the only thing it returns) does not change.
+    """
     n_samples, n_in = x.shape  # n_in includes the bias column
     hidden = w1.shape[0]
-    pw1 = np.zeros_like(w1)
-    pw2 = np.zeros_like(w2)
+    wt = np.empty((n_in, hidden))
+    for k in range(hidden):
+        for d in range(n_in):
+            wt[d, k] = w1[k, d]
+    pwt = np.zeros((n_in, hidden))
+    pw2 = np.zeros(hidden + 1)
+    a = np.empty(hidden)  # hidden inputs of the next sample to train on
     h = np.empty(hidden)
-    dh = np.empty(hidden)
+    g = np.empty(hidden)  # learning rate x hidden deltas
+    checked = np.empty(n_samples, dtype=np.int64)  # the entries the sign check looks at
+    n_checked = 0
+    for s in range(n_samples):
+        if sign[s] != 0.0:
+            checked[n_checked] = s
+            n_checked += 1
+    first = 0  # where the sign check starts
     sweeps = 0
+    success = False
+    if n_samples > 0:
+        _hidden_sums(x, 0, wt, a)
     while sweeps < cap and (sweeps + 1) * n_samples <= budget:
         for s in range(n_samples):
-            o = w2[hidden]
-            for k in range(hidden):
-                a = 0.0
-                for d in range(n_in):
-                    a += w1[k, d] * x[s, d]
-                h[k] = 1.0 / (1.0 + math.exp(-a))
-                o += w2[k] * h[k]
-            o = 1.0 / (1.0 + math.exp(-o))
+            o = _output(a, w2, h)
             do = o * (1.0 - o) * (target[s] - o)
+            lr_do = lr * do
             for k in range(hidden):
-                dh[k] = h[k] * (1.0 - h[k]) * do * w2[k]
+                g[k] = lr * (h[k] * (1.0 - h[k]) * do * w2[k])
             for k in range(hidden):
-                for d in range(n_in):
-                    g = lr * dh[k] * x[s, d]
-                    w1[k, d] = (w1[k, d] + momentum * pw1[k, d]) + g
-                    pw1[k, d] = g
-                g = lr * do * h[k]
-                w2[k] = (w2[k] + momentum * pw2[k]) + g
-                pw2[k] = g
-            g = lr * do
-            w2[hidden] = (w2[hidden] + momentum * pw2[hidden]) + g
-            pw2[hidden] = g
+                step = lr_do * h[k]
+                w2[k] = (w2[k] + momentum * pw2[k]) + step
+                pw2[k] = step
+            w2[hidden] = (w2[hidden] + momentum * pw2[hidden]) + lr_do
+            pw2[hidden] = lr_do
+            nxt = s + 1 if s + 1 < n_samples else 0
+            xd = x[s, 0]
+            xn = x[nxt, 0]
+            for k in range(hidden):
+                step = g[k] * xd
+                v = (wt[0, k] + momentum * pwt[0, k]) + step
+                wt[0, k] = v
+                pwt[0, k] = step
+                a[k] = 0.0 + v * xn
+            for d in range(1, n_in):
+                xd = x[s, d]
+                xn = x[nxt, d]
+                for k in range(hidden):
+                    step = g[k] * xd
+                    v = (wt[d, k] + momentum * pwt[d, k]) + step
+                    wt[d, k] = v
+                    pwt[d, k] = step
+                    a[k] += v * xn
         sweeps += 1
-        agree = True
-        for s in range(n_samples):
-            if sign[s] == 0.0:
-                continue
-            o = w2[hidden]
-            for k in range(hidden):
-                a = 0.0
-                for d in range(n_in):
-                    a += w1[k, d] * x[s, d]
-                o += w2[k] * (1.0 / (1.0 + math.exp(-a)))
-            o = 1.0 / (1.0 + math.exp(-o))
-            if not (o - 0.5) * sign[s] > 0.0:
-                agree = False
+        success = True
+        for c in range(n_checked):
+            i = first + c
+            if i >= n_checked:
+                i -= n_checked
+            si = checked[i]
+            if si == 0:
+                o = _output(a, w2, h)
+            else:
+                _hidden_sums(x, si, wt, h)
+                o = _output(h, w2, h)
+            if not (o - 0.5) * sign[si] > 0.0:
+                success = False
+                first = i
                 break
-        if agree:
-            return sweeps, True
-    return sweeps, False
+        if success:
+            break
+    for k in range(hidden):
+        for d in range(n_in):
+            w1[k, d] = wt[d, k]
+    return sweeps, success
 
 
 def _train_numpy(x, target, sign, w1, w2, lr, momentum, cap, budget):
-    """Run the plain per-sample reference of :func:`_train_numba`: same arithmetic, numpy."""
+    """Run the plain per-sample reference: one sample at a time, vectorised over hidden units.
+
+    Sums run over the inputs in order from 0.0 and over the hidden units in order from the
+    output bias, and ``math.exp`` is the exponential (numpy's own differs in the last bit),
+    so the result is bitwise that of :func:`_train_numba`.
+    """
     n_samples = x.shape[0]
     hidden = w1.shape[0]
     pw1 = np.zeros_like(w1)
     pw2 = np.zeros_like(w2)
-    checked = sign != 0.0
+
+    def forward(s):
+        a = np.zeros(hidden)
+        for d in range(x.shape[1]):
+            a += w1[:, d] * x[s, d]
+        h = 1.0 / (1.0 + np.array([math.exp(-v) for v in a]))
+        o = w2[hidden]
+        for k in range(hidden):
+            o += w2[k] * h[k]
+        return 1.0 / (1.0 + math.exp(-o)), h
+
     sweeps = 0
     while sweeps < cap and (sweeps + 1) * n_samples <= budget:
         for s in range(n_samples):
-            h = _sigmoid(w1 @ x[s])
-            o = _sigmoid(w2[:hidden] @ h + w2[hidden])
+            o, h = forward(s)
             do = o * (1.0 - o) * (target[s] - o)
             dh = h * (1.0 - h) * do * w2[:hidden]
-            g1 = lr * np.outer(dh, x[s])
-            g2 = lr * do * np.append(h, 1.0)
+            g1 = (lr * dh)[:, None] * x[s][None, :]
+            g2 = (lr * do) * np.append(h, 1.0)
             w1 += momentum * pw1
             w1 += g1
             w2 += momentum * pw2
             w2 += g2
             pw1, pw2 = g1, g2
         sweeps += 1
-        out = _forward(w1, w2, x[checked, :N_INPUTS])
-        if ((out - 0.5) * sign[checked] > 0.0).all():
+        if all((forward(s)[0] - 0.5) * sign[s] > 0.0 for s in np.flatnonzero(sign)):
             return sweeps, True
     return sweeps, False
 
