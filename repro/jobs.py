@@ -181,14 +181,15 @@ def _probe(config: Config, evaluations: int = 4) -> float:
     """A run's CPU seconds from a quick probe: physics time of the evaluations it can afford.
 
     A run has room for at most duration / evaluation_s evaluations, less what training takes,
-    and training's real CPU time comes on top, so this is rough: measured paper-profile runs
-    took about 0.8x of it (single user) and 1.1x (two users).
+    and training's real CPU time comes on top, so this is rough. The loop is compiled (about
+    1.4 s, once per process) before the probe is timed.
     """
     import numpy as np
 
     from repro import physics
 
     weights = np.random.default_rng(0).uniform(-1, 1, size=(evaluations, 44))
+    physics.evaluate(weights[0], config.physics)  # compile first: a worker does it once
     start = time.process_time()
     physics.evaluate_many(weights, config.physics)
     per_evaluation = (time.process_time() - start) / evaluations
@@ -197,18 +198,26 @@ def _probe(config: Config, evaluations: int = 4) -> float:
 
 def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
               config: Config, slots: int) -> str:
-    """Estimate the CPU time of ``todo`` from the timing of ``done`` or a probe, as one line."""
-    seconds = []
+    """Estimate the CPU time of ``todo`` from the timing of ``done`` or a probe, as one line.
+
+    A run to do is estimated by the mean CPU time of the done runs of its condition, else of
+    all done runs, else by a physics probe (two-user runs train too, so that is low for them).
+    """
+    seconds: dict[str, list[float]] = {}
     for task in done:
         with contextlib.suppress(store.StoreError, KeyError, TypeError):
-            seconds.append(float(store.read_timing(task.path(root))["cpu_s"]))
-    if seconds:
-        per_run = sum(seconds) / len(seconds)
-        source = f"mean of {len(seconds)} done"
+            cpu = float(store.read_timing(task.path(root))["cpu_s"])
+            seconds.setdefault(task.condition, []).append(cpu)
+    every = [s for values in seconds.values() for s in values]
+    if every:
+        means = {c: sum(v) / len(v) for c, v in seconds.items()}
+        fallback = sum(every) / len(every)
+        total = sum(means.get(t.condition, fallback) for t in todo)
+        source = f"by condition, from {len(every)} done"
     else:
-        per_run = _probe(config)
+        total = _probe(config) * len(todo)
         source = "rough, from a physics probe"
-    total = per_run * len(todo)
+    per_run = total / max(len(todo), 1)
     return (f"{len(todo)} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
             f"~{tqdm.format_interval(total)} of CPU time, "
             f"~{tqdm.format_interval(total / slots)} on {slots} worker slots")

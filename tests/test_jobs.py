@@ -76,8 +76,8 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
     assert len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
-    assert ("3 runs to do at ~1.5 CPU-s each (mean of 15 done): ~00:04 of CPU time, ~00:02 on 2 "
-            "worker slots") in capsys.readouterr().err
+    assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 15 done): ~00:04 of CPU "
+            "time, ~00:02 on 2 worker slots") in capsys.readouterr().err
     assert _outputs(tmp_path) == reference
 
 
