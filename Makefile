@@ -7,9 +7,10 @@ RUNS    ?= 300
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 CADENCE ?= 60
 PROFILE ?= paper
+RESULTS ?= results
 
 .DEFAULT_GOAL := help
-.PHONY: help venv test lint bench table1 sweep clean
+.PHONY: help venv ode test lint bench table1 sweep clean
 
 help: ## list the targets
 	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
@@ -22,6 +23,10 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP) ## create .venv and install the package with its dev extra
 
+ode: ## install the ODE library of the reference engine (Debian's libode8; needs root)
+	@ldconfig -p | grep -q 'libode\.so\.8' || apt-get install -y -q libode8 \
+		|| (apt-get update -q && apt-get install -y -q libode8)
+
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest
 
@@ -31,8 +36,8 @@ lint: $(STAMP) ## ruff check
 bench: $(STAMP) ## run the benchmarks (physics, training, one full run)
 	$(BIN)/python -m benchmarks
 
-table1: $(STAMP) ## the paper's Table 1 (RUNS=300 WORKERS=nproc CADENCE=60 PROFILE=paper)
-	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE)
+table1: $(STAMP) ## the paper's Table 1 (RUNS=300 WORKERS=nproc CADENCE=60 PROFILE=paper RESULTS=results)
+	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS)
 
 sweep: $(STAMP) ## cadence sensitivity (RUNS=300 WORKERS=nproc)
 	$(BIN)/repro sweep cadence --values 15,30,60,120,240 --runs $(RUNS) --workers $(WORKERS) --profile $(PROFILE)
