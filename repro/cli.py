@@ -187,7 +187,7 @@ def cmd_table1(args: argparse.Namespace) -> int:
 
     config = _config(args)
     cadence_s = config.clients.cadence_s
-    tasks = jobs.plan(root=args.root, config=config, conditions=seeding.CONDITIONS,
+    tasks = jobs.plan(root=args.root, config=config, conditions=args.conditions,
                       runs=args.runs)
     if args.results is not None and not args.force:  # a saved result is a run done
         tasks = [t for t in tasks if not store.result_file(
@@ -288,6 +288,15 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 # -- the parser ---------------------------------------------------------------------------------
 
+def _conditions(text: str) -> list[str]:
+    names = [c.strip() for c in text.split(",") if c.strip()]
+    unknown = [c for c in names if c not in seeding.CONDITIONS]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"conditions are among {', '.join(seeding.CONDITIONS)}; "
+                                         f"got {text!r}")
+    return names
+
+
 def _values(text: str) -> list[float]:
     try:
         values = [float(v) for v in text.split(",") if v.strip()]
@@ -347,6 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--results", type=Path, metavar="DIR",
                    help="committed run summaries: runs saved there are not redone, new runs "
                         "are saved there, and the table is written there")
+    p.add_argument("--conditions", type=_conditions, default=list(seeding.CONDITIONS),
+                   metavar="LIST", help="run only these conditions, e.g. single (all three)")
 
     p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences")
     p.add_argument("parameter", choices=["cadence"])

@@ -42,7 +42,8 @@ def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
 
 
 def test_bad_batch_input_is_one_line_and_exit_2(capsys):
-    for argv in (["table1", "--runs", "0"], ["sweep", "cadence", "--values", "15,abc"],
+    for argv in (["table1", "--runs", "0"], ["table1", "--conditions", "single,duo"],
+                 ["sweep", "cadence", "--values", "15,abc"],
                  ["sweep", "cadence", "--values", "15,-3"]):
         assert exit_code(argv) == 2
         err = capsys.readouterr().err.strip()
