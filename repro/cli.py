@@ -1,26 +1,42 @@
 """``repro``: the one command-line entry point (``python -m repro`` too).
 
-Bad input (an unknown profile or condition, a bad value, a missing or corrupt run) gets one
-line on stderr and exit status 2, never a traceback; nothing already written is replaced
-without ``--force``.
+Bad input (an unknown profile or condition, a bad value, a missing or corrupt run, an output
+place that cannot be written) gets one line on stderr and exit status 2, never a traceback, and
+is found before the first run starts; nothing already written is replaced without ``--force``.
+SIGTERM is handled like Ctrl-C: the pool's workers are stopped, complete runs are kept.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import math
 import os
+import signal
 import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 from repro import seeding
 from repro.config import Config, ConfigError, from_dict, load_profile
+from repro.seeding import MAX_RUNS, Run
 
 EXIT_USAGE = 2
+EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
 class UsageError(Exception):
     """Input the user can fix; shown as one line, exit status 2."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
 
 
 class _Parser(argparse.ArgumentParser):
@@ -35,13 +51,15 @@ def _positive(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
     return value
 
 
-def _whole(minimum: int):
-    """An argparse type: a whole number >= ``minimum``."""
+def _whole(minimum: int, maximum: int | None = None):
+    """An argparse type: a whole number >= ``minimum`` (and <= ``maximum``)."""
 
     def parse(text: str) -> int:
         try:
@@ -50,12 +68,47 @@ def _whole(minimum: int):
             raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {text}")
         return value
 
     return parse
 
 
 _count, _index = _whole(1), _whole(0)
+_runs, _run_index = _whole(1, MAX_RUNS), _whole(0, MAX_RUNS - 1)
+
+
+def _writable(path: Path, what: str) -> None:
+    """Raise UsageError unless ``path`` is, or can be made, a directory we can write in.
+
+    Nothing is left behind: the check makes and removes a hidden directory in the nearest
+    place that exists.
+    """
+    existing = Path(path)
+    while not os.path.lexists(existing) and existing.parent != existing:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"{what} {path} cannot be made: {existing} is not a directory")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".repro-check-", dir=existing))
+    except OSError as err:
+        raise UsageError(f"{what} {path} cannot be written: "
+                         f"{err.strerror or err} ({existing})") from None
+
+
+@contextlib.contextmanager
+def _no_empty_leftovers(directory: Path) -> Iterator[None]:
+    """On failure, remove ``directory`` (and its parents) if made now and still without runs."""
+    made = [d for d in (directory, *directory.parents) if not os.path.lexists(d)]
+    try:
+        yield
+    except BaseException:
+        if made:  # deepest first, so that each directory is empty when its turn comes
+            for dirpath, _, _ in sorted(os.walk(made[-1]), key=lambda w: -len(w[0])):
+                with contextlib.suppress(OSError):
+                    os.rmdir(dirpath)
+        raise
 
 
 def _config(args: argparse.Namespace) -> Config:
@@ -81,16 +134,33 @@ def _print_summary(summary: dict, cpu_s: float | None) -> None:
         print(f"{'cpu_s':>24}: {cpu_s:.1f}")
 
 
-def _recorded(run_dir: Path) -> tuple[dict[str, str], Config, str, int]:
-    """A run directory's provenance, and the config, condition and index it records."""
+def _recorded(run_dir: Path) -> tuple[dict[str, str], Config, Run]:
+    """A run directory's provenance, and the config and run it records, checked.
+
+    The config must match its recorded sha256, the recorded seed entropy must be the run's
+    and the summary row must name the same run.
+    """
     from repro import store
 
     provenance = store.read_provenance(run_dir)
     try:
         config = from_dict(json.loads(provenance["config"]))
-        return provenance, config, provenance["condition"], int(provenance["index"])
+        run = Run.of(config, provenance["condition"], int(provenance["index"]))
     except (KeyError, ValueError) as err:
         raise UsageError(f"{run_dir}: provenance is incomplete or malformed ({err})") from None
+    if config.sha256() != provenance.get("config_sha256"):
+        raise UsageError(f"{run_dir}: the recorded config does not match its recorded sha256 "
+                         f"(corrupt)")
+    if provenance.get("seed") != run.entropy():
+        raise UsageError(f"{run_dir}: the recorded seed {provenance.get('seed')} is not the seed "
+                         f"of {run} ({run.entropy()})")
+    row = store.read_summary(run_dir)
+    if (row["profile"], row["cadence_s"], row["condition"], row["index"]) != (
+            run.profile, run.cadence_s, run.condition, run.index):
+        raise UsageError(f"{run_dir}: the summary names another run than the provenance "
+                         f"({row['profile']}, {row['cadence_s']}, {row['condition']}, "
+                         f"{row['index']})")
+    return provenance, config, run
 
 
 # -- run, replay --------------------------------------------------------------------------------
@@ -101,14 +171,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     from repro.events import simulate
 
     config = _config(args)
-    path = store.run_dir(args.root, profile=config.name, cadence_s=config.clients.cadence_s,
-                         condition=args.condition, index=args.seed)
+    run = Run.of(config, args.condition, args.seed)
+    path = run.path(args.root)
     if store.is_complete(path) and not args.force:
         raise UsageError(f"{path} exists already (use --force to replace it)")
-    print(f"running {args.condition} seed {args.seed} ({config.run.duration_s:g} virtual s) "
-          f"-> {path}", file=sys.stderr)
-    tables, provenance, timing = simulate(config, condition=args.condition, index=args.seed)
-    store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
+    _writable(args.root, "--root")
+    with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
+        print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
+              f"s) -> {path}", file=sys.stderr)
+        tables, provenance, timing = simulate(config, condition=run.condition, index=run.index)
+        store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
     _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
     return 0
 
@@ -119,8 +191,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from repro.events import simulate
 
     stored = store.read_run(args.run_dir)
-    provenance, config, condition, index = _recorded(args.run_dir)
-    tables, replayed, _ = simulate(config, condition=condition, index=index)
+    provenance, config, run = _recorded(args.run_dir)
+    tables, replayed, _ = simulate(config, condition=run.condition, index=run.index)
     differ = [name for name, table in tables.items()
               if not table.equals(stored[name].replace_schema_metadata(None))]
     if replayed["versions"] != provenance.get("versions"):
@@ -140,23 +212,31 @@ def cmd_plot(args: argparse.Namespace) -> int:
     import numpy as np
 
     from repro import physics
+    from repro.physics.controller import N_WEIGHTS
 
     if args.target == "behavior":
         config = load_profile(args.profile)
         if not args.weights:
             raise UsageError("plot behavior needs --weights FILE.npy (one or more)")
+        out = _figure_out(Path(args.out or "behavior.png"), force=args.force)
         weights, labels = [], []
         for file in args.weights:
             try:
-                w = np.load(file)
+                w = np.atleast_2d(np.load(file))
             except (OSError, ValueError) as err:
-                raise UsageError(f"cannot read {file}: {err}") from None
-            weights.append(np.atleast_2d(w))
+                raise UsageError(f"cannot read {file}: {' '.join(str(err).split())}") from None
+            if w.ndim != 2 or w.shape[1] != N_WEIGHTS or w.dtype.kind not in "iuf" \
+                    or not np.isfinite(w).all():
+                raise UsageError(f"{file} must hold rows of {N_WEIGHTS} finite numbers, got "
+                                 f"shape {w.shape} of {w.dtype}"
+                                 + ("" if w.dtype.kind not in "iuf" or np.isfinite(w).all()
+                                    else " with NaN or infinite values"))
+            weights.append(w.astype(float))
             labels += [Path(file).stem] * len(weights[-1])
         behaviors = physics.evaluate_many(np.vstack(weights), config.physics)
-        out = Path(args.out or "behavior.png")
-        physics.plot_topview(behaviors=behaviors, labels=labels, physics=config.physics,
-                             path=out)
+        with _writing(out):
+            physics.plot_topview(behaviors=behaviors, labels=labels, physics=config.physics,
+                                 path=out)
         print(out)
         return 0
     from repro import store
@@ -164,18 +244,40 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     run_dir = Path(args.target)
     tables = store.read_run(run_dir)
-    _, config, condition, index = _recorded(run_dir)
-    out = Path(args.out or run_dir / "figure5.png")
-    figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
-                 title=f"{condition} seed {index}")
+    _, config, run = _recorded(run_dir)
+    out = _figure_out(Path(args.out or run_dir / "figure5.png"), force=args.force)
+    top = _figure_out(out.with_name(out.stem + "-topview.png"), force=args.force)
+    with _writing(out):
+        figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
+                     title=f"{run.condition} seed {run.index}")
     best = figure5.distinct_best(tables["generations"], count=6)
     behaviors = physics.evaluate_many(np.array([w for _, _, w in best]), config.physics)
-    top = out.with_name(out.stem + "-topview.png")
-    physics.plot_topview(behaviors=behaviors, labels=[f"gen {g} (t={t:.0f} s)" for g, t, _ in best],
-                         physics=config.physics, path=top)
+    with _writing(top):
+        physics.plot_topview(behaviors=behaviors,
+                             labels=[f"gen {g} (t={t:.0f} s)" for g, t, _ in best],
+                             physics=config.physics, path=top)
     print(out)
     print(top)
     return 0
+
+
+def _figure_out(path: Path, *, force: bool) -> Path:
+    """Return a figure's path once it is known to be writable and not in the way."""
+    if path.exists() and not force:
+        raise UsageError(f"{path} exists already (use --force to replace it)")
+    if path.is_dir():
+        raise UsageError(f"{path} is a directory, not a PNG file")
+    _writable(path.parent, "the directory of")
+    return path
+
+
+@contextlib.contextmanager
+def _writing(path: Path) -> Iterator[None]:
+    """Turn a failed write of ``path`` into one line."""
+    try:
+        yield
+    except OSError as err:
+        raise UsageError(f"cannot write {path}: {err.strerror or err}") from None
 
 
 # -- batches ------------------------------------------------------------------------------------
@@ -187,6 +289,9 @@ def cmd_table1(args: argparse.Namespace) -> int:
 
     config = _config(args)
     cadence_s = config.clients.cadence_s
+    _writable(args.root, "--root")
+    if args.results is not None:
+        _writable(args.results, "--results")
     tasks = jobs.plan(root=args.root, config=config, conditions=args.conditions,
                       runs=args.runs)
     if args.results is not None and not args.force:  # a saved result is a run done
@@ -194,8 +299,9 @@ def cmd_table1(args: argparse.Namespace) -> int:
             args.results, profile=t.profile, cadence_s=t.cadence_s, condition=t.condition,
             index=t.index).exists()]
     try:
-        jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
-                       dask_address=args.dask, force=args.force)
+        with _no_empty_leftovers(args.root / config.name):
+            jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
+                           dask_address=args.dask, force=args.force)
     finally:  # even after a failure or Ctrl-C, what is complete is saved
         for task in tasks if args.results is not None else ():
             if store.is_complete(task.path(args.root)):
@@ -212,11 +318,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from repro.stats import write_sweep
 
     config = _config(args)
+    _writable(args.root, "--root")
     tasks = jobs.plan_sweep(root=args.root, config=config, conditions=seeding.CONDITIONS,
                             runs=args.runs, cadence_values=args.values)
-    jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
-                   dask_address=args.dask, force=args.force)
-    print(write_sweep(args.root, profile=config.name, cadence_values=args.values))
+    with _no_empty_leftovers(args.root / config.name):
+        jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
+                       dask_address=args.dask, force=args.force)
+        text = write_sweep(args.root, profile=config.name, cadence_values=args.values)
+    print(text)
     return 0
 
 
@@ -303,8 +412,8 @@ def _values(text: str) -> list[float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")\
             from None
-    if not values or any(not v > 0 for v in values):
-        raise argparse.ArgumentTypeError(f"cadences must be numbers > 0, got {text!r}")
+    if not values or any(not (v > 0 and math.isfinite(v)) for v in values):
+        raise argparse.ArgumentTypeError(f"cadences must be finite numbers > 0, got {text!r}")
     return values
 
 
@@ -326,7 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--cadence", type=_positive, help="seconds between answers (60)")
 
     def batch(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--runs", type=_count, default=300, help="runs per condition (300)")
+        p.add_argument("--runs", type=_runs, default=300,
+                       help=f"runs per condition (300; at most {MAX_RUNS})")
         p.add_argument("--workers", type=_count, default=None,
                        help="local worker processes (one per core)")
         p.add_argument("--dask", metavar="ADDRESS",
@@ -336,7 +446,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("run", cmd_run, "run one condition and seed, write its directory")
     p.add_argument("--condition", required=True, choices=seeding.CONDITIONS)
-    p.add_argument("--seed", type=_index, required=True, help="run index (0, 1, ...)")
+    p.add_argument("--seed", type=_run_index, required=True,
+                   help=f"run index (0, 1, ... {MAX_RUNS - 1})")
     p.add_argument("--duration", type=_positive, help="virtual seconds (profile: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
     common(p)
@@ -349,6 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--weights", nargs="+", help="with `behavior`: .npy files of 44 weights")
     p.add_argument("--out", help="the PNG to write")
     p.add_argument("--profile", default="paper", help="with `behavior`: the profile (paper)")
+    p.add_argument("--force", action="store_true", help="replace existing figures")
 
     p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table")
     common(p)
@@ -401,11 +513,21 @@ def main(argv: list[str] | None = None) -> int:
     from repro.store import StoreError
 
     args = build_parser().parse_args(argv)
+    previous, installed = signal.SIG_DFL, False
+    with contextlib.suppress(ValueError):  # only the main thread can take signals
+        previous, installed = signal.signal(signal.SIGTERM, _on_sigterm), True
     try:
         return args.func(args)
     except (UsageError, ConfigError, StoreError, JobError) as err:
-        print(f"repro: error: {err}", file=sys.stderr)
+        print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_USAGE
+    except Terminated:
+        print("repro: terminated (SIGTERM); complete runs are kept, rerun to resume",
+              file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("repro: interrupted; complete runs are kept, rerun to resume", file=sys.stderr)
         return 130
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)

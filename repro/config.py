@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
+import re
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -25,10 +27,26 @@ from pathlib import Path
 from typing import Any
 
 PROFILE_DIR = resources.files("repro") / "profiles"
+MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of its own
+MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside int64
+_SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 
 
 class ConfigError(ValueError):
     """A profile or an override is malformed; the message names the key."""
+
+
+def check_name(name: object, what: str = "name") -> str:
+    """Return ``name`` if it is a safe path part (letters, digits, ``_.-``), else raise.
+
+    Raises:
+        ConfigError: not a string, empty, longer than 64, ``..`` or with ``/`` and the like.
+
+    """
+    if not isinstance(name, str) or not _SAFE_NAME.fullmatch(name) or set(name) == {"."}:
+        raise ConfigError(f"{what} must be 1-64 letters, digits, '_', '.' or '-' (not "
+                          f"starting with '.', '_' or '-'), got {name!r}")
+    return name
 
 
 def _spec(*, lo: float | None = None, hi: float | None = None, choices: tuple = (),
@@ -198,9 +216,10 @@ def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
     meta = f.metadata
     if typing.get_origin(hint) is tuple:
         if not isinstance(value, list | tuple) or not all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in value
+            isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+            for v in value
         ):
-            raise ConfigError(f"{key} must be a list of numbers, got {value!r}")
+            raise ConfigError(f"{key} must be a list of finite numbers, got {value!r}")
         if meta["length"] is not None and len(value) != meta["length"]:
             raise ConfigError(f"{key} must have {meta['length']} numbers, got {len(value)}")
         return tuple(float(v) for v in value)
@@ -213,19 +232,25 @@ def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
             raise ConfigError(f"{key} must be a string, got {value!r}")
         if meta["choices"] and value not in meta["choices"]:
             raise ConfigError(f"{key} must be one of {', '.join(meta['choices'])}; got {value!r}")
-        return value
+        return check_name(value, key) if key == "name" else value
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ConfigError(f"{key} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key} must be a finite number, got {value!r}")
+    hi = meta["hi"]
     if hint is int:
         if value != int(value):
             raise ConfigError(f"{key} must be a whole number, got {value!r}")
         value = int(value)
+        hi = MAX_COUNT if hi is None else hi
     else:
         value = float(value)
+        if f.name.endswith("_s"):
+            hi = MAX_SECONDS if hi is None else min(hi, MAX_SECONDS)
     if meta["lo"] is not None and value < meta["lo"]:
         raise ConfigError(f"{key} must be >= {meta['lo']}, got {value!r}")
-    if meta["hi"] is not None and value > meta["hi"]:
-        raise ConfigError(f"{key} must be <= {meta['hi']}, got {value!r}")
+    if hi is not None and value > hi:
+        raise ConfigError(f"{key} must be <= {hi:g}, got {value!r}")
     return value
 
 

@@ -9,6 +9,12 @@ second writer finding the run complete leaves it), an interrupted batch (Ctrl-C,
 loses only the runs in flight, and running it again does only what is missing. A corrupt run
 directory counts as not done and is redone; a complete run made with another configuration
 stops the batch unless ``force`` is given.
+
+A task is a :class:`repro.seeding.Run`. A worker claims its run before computing it
+(:func:`repro.store.claim`): a run that another batch on the same root is computing is passed
+over at first and waited for at the end, so two batches share the work instead of both doing
+all of it. If the batch is interrupted (Ctrl-C, SIGTERM, any error), the local pool's workers
+are stopped with it, not left running.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from tqdm import tqdm
 
 from repro import store
 from repro.config import Config
-from repro.seeding import CONDITIONS
+from repro.seeding import CONDITIONS, MAX_RUNS, Run, RunError
 
 RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
 
@@ -36,19 +42,7 @@ class JobError(RuntimeError):
     """A batch cannot start or some of its runs failed; the message says which."""
 
 
-@dataclass(frozen=True)
-class Task:
-    """One run to make: (profile, cadence, condition, run index)."""
-
-    profile: str
-    cadence_s: float
-    condition: str
-    index: int
-
-    def path(self, root: str | Path) -> Path:
-        """Return the run directory of this task under ``root``."""
-        return store.run_dir(root, profile=self.profile, cadence_s=self.cadence_s,
-                             condition=self.condition, index=self.index)
+Task = Run  # one task is one run
 
 
 @dataclass(frozen=True)
@@ -78,11 +72,10 @@ def simulate_task(config: Config, task: Task) -> RunOutput:
 
 def task_config(config: Config, task: Task) -> Config:
     """Return ``config`` at the task's cadence (the only field a task may change)."""
-    if task.profile != config.name:
-        raise JobError(f"task of profile {task.profile!r} given config {config.name!r}")
-    if task.cadence_s == config.clients.cadence_s:
-        return config
-    return config.replace(**{"clients.cadence_s": task.cadence_s})
+    try:
+        return task.config(config)
+    except RunError as err:
+        raise JobError(str(err)) from None
 
 
 def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int) -> list[Task]:
@@ -98,17 +91,20 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
         The tasks by condition (in the order given), then index.
 
     Raises:
-        JobError: an unknown condition, a negative count or a root that is not a directory.
+        JobError: an unknown condition, a count out of ``0 .. MAX_RUNS`` or a root that is
+            not a directory.
 
     """
     unknown = [c for c in conditions if c not in CONDITIONS]
-    if unknown or runs < 0:
-        raise JobError(f"conditions must be among {', '.join(CONDITIONS)} and runs >= 0; "
-                       f"got {', '.join(conditions)} and {runs}")
+    if unknown or not 0 <= runs <= MAX_RUNS:
+        raise JobError(f"conditions must be among {', '.join(CONDITIONS)} and runs in "
+                       f"0 .. {MAX_RUNS}; got {', '.join(conditions)} and {runs}")
     if Path(root).exists() and not Path(root).is_dir():
         raise JobError(f"runs root {root} is not a directory")
-    return [Task(config.name, config.clients.cadence_s, c, i)
-            for c in dict.fromkeys(conditions) for i in range(runs)]
+    try:
+        return [Task.of(config, c, i) for c in dict.fromkeys(conditions) for i in range(runs)]
+    except RunError as err:
+        raise JobError(str(err)) from None
 
 
 def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int,
@@ -120,8 +116,8 @@ def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], r
 
 
 def execute(task: Task, *, root: str | Path, config: Config, force: bool,
-            compute: Callable[[Config, Task], RunOutput]) -> bool:
-    """Compute one task and write its run directory; runs in a worker.
+            compute: Callable[[Config, Task], RunOutput], wait: bool = True) -> bool:
+    """Claim one task's run, compute it and write its run directory; runs in a worker.
 
     Args:
         task: the run to make.
@@ -129,22 +125,28 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
         config: the batch's configuration (adjusted to the task's cadence here).
         force: replace a complete run.
         compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+        wait: if another writer holds the run's claim, wait for it (then the run is usually
+            complete and left); else raise :class:`repro.store.RunBusyError` at once.
 
     Returns:
-        Whether this call wrote the run (False if it found it complete, e.g. a Dask retry).
+        Whether this call wrote the run (False if it found it complete, e.g. a Dask retry or
+        another batch's run).
 
     """
     path = task.path(root)
     if not force and store.is_complete(path):
         return False
-    wall, cpu = time.perf_counter(), time.process_time()
-    tables, provenance, timing = compute(task_config(config, task), task)
-    timing = {"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
-              **timing}
-    try:
-        store.write_run(path, tables, provenance=provenance, timing=timing, force=force)
-    except store.RunExistsError:
-        return False
+    with store.claim(path, wait=wait):
+        if not force and store.is_complete(path):
+            return False
+        wall, cpu = time.perf_counter(), time.process_time()
+        tables, provenance, timing = compute(task_config(config, task), task)
+        timing = {"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
+                  **timing}
+        try:
+            store.write_run(path, tables, provenance=provenance, timing=timing, force=force)
+        except store.RunExistsError:
+            return False
     return True
 
 
@@ -230,8 +232,13 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
         if workers < 1:
             raise JobError(f"workers must be >= 1, got {workers}")
         context = multiprocessing.get_context("spawn")
+        before = set(multiprocessing.active_children())
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            yield pool, workers
+            try:
+                yield pool, workers
+            except BaseException:  # Ctrl-C, SIGTERM, any error: stop the runs in flight
+                _stop(pool, [p for p in multiprocessing.active_children() if p not in before])
+                raise
         return
     try:
         from distributed import Client
@@ -251,6 +258,19 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
         slots = len(client.scheduler_info()["workers"])
         with client.get_executor() as executor:
             yield executor, max(slots, 1)
+
+
+def _stop(pool: cf.ProcessPoolExecutor, workers: list[multiprocessing.process.BaseProcess],
+          ) -> None:
+    """Cancel a pool's pending tasks and terminate its workers (their runs are lost whole)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    for worker in workers:
+        worker.terminate()
+    for worker in workers:
+        worker.join(timeout=10)
+        if worker.is_alive():
+            worker.kill()
+            worker.join()
 
 
 def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
@@ -285,22 +305,32 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
     with _executor(workers=workers, dask_address=dask_address) as (executor, slots):
         _say(_estimate(done, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
-        futures = {executor.submit(execute, task, root=where, config=config, force=force,
-                                   compute=compute): task for task in todo}
-        try:
-            with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
-                      smoothing=0.05) as bar:
-                for future in cf.as_completed(futures):
-                    bar.update()
-                    try:
-                        ran += future.result()
-                    except Exception as err:  # reported below; the batch goes on
-                        reason = " ".join(str(err).split())
-                        failures.append(f"{futures[future].path(root)}: "
-                                        f"{type(err).__name__}: {reason}")
-        finally:
-            for future in futures:
-                future.cancel()
+        with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
+                  smoothing=0.05) as bar:
+            # first what nobody else is computing, then wait for the runs others hold
+            busy = todo
+            for wait in (False, True):
+                futures = {executor.submit(execute, task, root=where, config=config,
+                                           force=force, compute=compute, wait=wait): task
+                           for task in busy}
+                busy = []
+                try:
+                    for future in cf.as_completed(futures):
+                        try:
+                            ran += future.result()
+                        except store.RunBusyError:
+                            busy.append(futures[future])
+                            continue
+                        except Exception as err:  # reported below; the batch goes on
+                            reason = " ".join(str(err).split())
+                            failures.append(f"{futures[future].path(root)}: "
+                                            f"{type(err).__name__}: {reason}")
+                        bar.update()
+                finally:
+                    for future in futures:
+                        future.cancel()
+                if busy:
+                    _say(f"waiting for {len(busy)} runs another batch is computing")
     if failures:
         for failure in failures:
             _say(f"failed: {failure}")

@@ -4,8 +4,11 @@ Layout: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/`` holding
 ``generations.parquet``, ``preferences.parquet``, ``models.parquet``, ``summary.parquet`` (one
 row, :data:`SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a hidden temp directory
 beside its final place, fsynced, then renamed into place, so a directory under its final name is
-always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are ignored by readers and
-removed by the next write of that run.
+always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are ignored by readers; a
+run's ``.tmp-*`` are removed by the next write of that run, and every ``.old-*`` whose run is in
+place again by the next write in that directory. A batch writer claims a run first
+(:func:`claim`: ``fcntl.flock`` on ``.lock-seed=<NNNN>`` beside it), so two batches on one root
+never compute the same run at once.
 
 Results: a run's ``summary.parquet`` alone, copied to
 ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), is
@@ -16,23 +19,31 @@ Determinism: every Parquet file is written with the same fixed options, one chun
 the provenance (config JSON and its sha256, seed words, package versions, git commit) as sorted
 schema metadata, so the same tables and provenance give the same bytes. ``timing.json`` holds the
 run's real CPU and wall seconds, which vary between runs; it is outside the determinism contract.
+
+Integrity: Parquet's page checksums cover the data, not the footer that holds the schema and the
+provenance. So each file also records ``repro.integrity``, a sha256 over its table name, its
+column names and its provenance, checked on every read: a flipped bit there is a
+:class:`StoreError` naming the file (and a batch redoes that run). Files written before this key
+existed are read without that check.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import hashlib
 import json
 import os
 import re
 import shutil
 import uuid
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from repro.seeding import CONDITIONS
+from repro.seeding import CONDITIONS, Run, RunError, format_cadence
 
 TABLES = ("generations", "preferences", "models", "summary")
 TIMING = "timing.json"
@@ -60,6 +71,8 @@ SUMMARY_SCHEMA = pa.schema([
 READINGS = ("any_step", "each_generation", "final_each_generation")
 NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
 _TABLE_KEY = b"repro.table"
+_INTEGRITY_KEY = b"repro.integrity"
+_OUR_KEYS = (_TABLE_KEY, _INTEGRITY_KEY)
 _WRITE_OPTIONS = {
     "version": "2.6",
     "compression": "zstd",
@@ -71,6 +84,7 @@ _WRITE_OPTIONS = {
     "write_page_checksum": True,
 }
 _SEED_DIR = re.compile(r"seed=(\d{4,})")
+_OLD_DIR = re.compile(r"\.old-(.+)-[0-9a-f]{32}")
 
 
 class StoreError(RuntimeError):
@@ -81,9 +95,8 @@ class RunExistsError(StoreError):
     """The run is already complete and ``force`` was not given."""
 
 
-def format_cadence(cadence_s: float) -> str:
-    """Return the canonical text of a cadence in a directory name: ``60``, ``7.5``."""
-    return np.format_float_positional(float(cadence_s), trim="-")
+class RunBusyError(StoreError):
+    """Another writer holds the claim on this run (:func:`claim` without waiting)."""
 
 
 def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:
@@ -93,12 +106,11 @@ def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:
 
 def run_dir(root: str | Path, *, profile: str, cadence_s: float, condition: str,
             index: int) -> Path:
-    """Return the directory of run ``index`` of (profile, cadence, condition)."""
-    if condition not in CONDITIONS:
-        raise StoreError(f"unknown condition {condition!r} (known: {', '.join(CONDITIONS)})")
-    if index < 0:
-        raise StoreError(f"run index must be >= 0, got {index}")
-    return cadence_dir(root, profile=profile, cadence_s=cadence_s) / condition / f"seed={index:04d}"
+    """Return the directory of run ``index`` of (profile, cadence, condition) (:class:`Run`)."""
+    try:
+        return Run(profile, cadence_s, condition, index).path(root)
+    except RunError as err:
+        raise StoreError(str(err)) from None
 
 
 def _line(err: BaseException) -> str:
@@ -136,10 +148,85 @@ def _fsync(path: Path) -> None:
 
 
 def _clean_leftovers(path: Path) -> None:
-    """Remove temp and old directories that killed writers of this run left beside it."""
-    for pattern in (f".tmp-{path.name}-*", f".old-{path.name}-*"):
-        for leftover in path.parent.glob(pattern):
+    """Remove this run's temp directories and every old one whose run is in place again.
+
+    A ``.old-<name>-*`` exists between the two renames of a forced write; once ``<name>`` is
+    back it is garbage, whichever run it belonged to.
+    """
+    for leftover in path.parent.glob(f".tmp-{path.name}-*"):
+        shutil.rmtree(leftover, ignore_errors=True)
+    for leftover in path.parent.glob(".old-*"):
+        match = _OLD_DIR.fullmatch(leftover.name)
+        if match and (path.parent / match[1]).is_dir():
             shutil.rmtree(leftover, ignore_errors=True)
+
+
+def _integrity(name: str, columns: list[str], provenance: Mapping[str, str]) -> bytes:
+    """Return the sha256 (hex) over a table's name, column names and provenance."""
+    text = json.dumps({"columns": list(columns), "provenance": dict(provenance), "table": name},
+                      sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest().encode()
+
+
+def _provenance_of(file: Path, meta: Mapping[bytes, bytes]) -> dict[str, str]:
+    """Return the provenance in a file's schema metadata, decoded, or raise StoreError."""
+    try:
+        return {k.decode(): v.decode() for k, v in meta.items()
+                if not k.startswith((b"repro.", b"ARROW:"))}
+    except UnicodeDecodeError as err:
+        raise StoreError(f"{file} has corrupt provenance (not UTF-8: {_line(err)})") from None
+
+
+def _verify(file: Path, name: str, columns: list[str], meta: Mapping[bytes, bytes]) -> None:
+    """Raise StoreError unless a file is this store's ``name`` table with intact provenance."""
+    if meta.get(_TABLE_KEY) != name.encode():
+        raise StoreError(f"{file} is not a repro {name} table (foreign file)")
+    unknown = [k for k in meta if k.startswith(b"repro.") and k not in _OUR_KEYS]
+    if unknown:
+        raise StoreError(f"{file} has unknown metadata keys {unknown} (corrupt?)")
+    provenance = _provenance_of(file, meta)
+    recorded = meta.get(_INTEGRITY_KEY)
+    if recorded is not None and recorded != _integrity(name, columns, provenance):
+        raise StoreError(f"{file} fails its integrity check: its provenance or schema changed "
+                         f"since it was written (corrupt)")
+
+
+@contextlib.contextmanager
+def claim(path: str | Path, *, wait: bool = True) -> Iterator[None]:
+    """Hold the claim on a run while computing and writing it (``fcntl.flock``).
+
+    The lock file ``.lock-<name>`` beside the run is removed when the holder is done; a writer
+    that then gets the lock of the removed file finds the run complete (or, if the holder
+    failed, computes it: at worst twice, never a torn run, since writes are atomic).
+
+    Args:
+        path: the run directory.
+        wait: wait for another holder to finish; else raise :class:`RunBusyError` at once.
+
+    Raises:
+        RunBusyError: another writer holds the claim and ``wait`` is false.
+        StoreError: the lock file cannot be made.
+
+    """
+    path = Path(path)
+    lock = path.parent / f".lock-{path.name}"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise StoreError(f"{lock}: cannot claim the run: {_line(err)}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        except BlockingIOError:
+            raise RunBusyError(f"{path} is being computed by another writer") from None
+        try:
+            yield
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(lock)
+    finally:
+        os.close(fd)
 
 
 def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
@@ -174,15 +261,17 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         raise RunExistsError(f"{path} is already a complete run (use force to replace it)")
     canonical = {name: tables[name] for name in TABLES}
     canonical["summary"] = _canonical_summary(tables["summary"])
-    meta = {k.encode(): str(provenance[k]).encode() for k in sorted(provenance)}
+    provenance = {k: str(provenance[k]) for k in sorted(provenance)}
+    meta = {k.encode(): v.encode() for k, v in provenance.items()}
 
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.parent / f".tmp-{path.name}-{uuid.uuid4().hex}"
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         tmp.mkdir()
         for name, table in canonical.items():
             table = table.combine_chunks().replace_schema_metadata(
-                {**meta, _TABLE_KEY: name.encode()})
+                {**meta, _TABLE_KEY: name.encode(),
+                 _INTEGRITY_KEY: _integrity(name, table.column_names, provenance)})
             pq.write_table(table, tmp / f"{name}.parquet", **_WRITE_OPTIONS)
             _fsync(tmp / f"{name}.parquet")
         (tmp / TIMING).write_text(json.dumps(dict(timing), sort_keys=True, indent=1) + "\n")
@@ -217,18 +306,21 @@ def _open(path: Path, name: str) -> pq.ParquetFile:
         parquet = pq.ParquetFile(file, page_checksum_verification=True)
     except (OSError, pa.ArrowException) as err:
         raise StoreError(f"{file} is not a readable Parquet file: {_line(err)}") from None
-    meta = parquet.schema_arrow.metadata or {}
-    if meta.get(_TABLE_KEY) != name.encode():
-        raise StoreError(f"{file} is not a repro {name} table (foreign file)")
+    schema = parquet.schema_arrow
+    _verify(file, name, schema.names, schema.metadata or {})
     return parquet
 
 
 def _read(path: Path, name: str) -> pa.Table:
     """Read ``<path>/<name>.parquet`` whole, verifying its page checksums."""
+    file = path / f"{name}.parquet"
     try:
-        return _open(path, name).read()
+        table = _open(path, name).read()
     except (OSError, pa.ArrowException) as err:
-        raise StoreError(f"{path / (name + '.parquet')} is corrupt: {_line(err)}") from None
+        raise StoreError(f"{file} is corrupt: {_line(err)}") from None
+    # the footer holds the metadata twice (plain and in ARROW:schema); readers see either
+    _verify(file, name, table.column_names, table.schema.metadata or {})
+    return table
 
 
 def read_run(path: str | Path) -> dict[str, pa.Table]:
@@ -263,18 +355,19 @@ def read_summary(path: str | Path) -> dict:
 def read_provenance(path: str | Path) -> dict[str, str]:
     """Return the provenance recorded in a run's files (read from ``summary.parquet``)."""
     path = Path(path)
-    meta = _open(path, "summary").schema_arrow.metadata
-    return {k.decode(): v.decode() for k, v in meta.items()
-            if not k.startswith((b"repro.", b"ARROW:"))}
+    return _provenance_of(path / "summary.parquet", _open(path, "summary").schema_arrow.metadata)
 
 
 def read_timing(path: str | Path) -> dict[str, float]:
     """Return the real seconds a run took (``timing.json``, outside the determinism contract)."""
     file = Path(path) / TIMING
     try:
-        return json.loads(file.read_text())
+        timing = json.loads(file.read_text())
     except (OSError, ValueError) as err:
         raise StoreError(f"{file} is not readable timing JSON: {_line(err)}") from None
+    if not isinstance(timing, dict):
+        raise StoreError(f"{file} is not a JSON object")
+    return timing
 
 
 def is_complete(path: str | Path) -> bool:
@@ -364,17 +457,18 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     except (OSError, pa.ArrowException) as err:
         raise StoreError(f"{file} is not a readable Parquet file: {_line(err)}") from None
     meta = table.schema.metadata or {}
-    if meta.get(_TABLE_KEY) != b"summary":
-        raise StoreError(f"{file} is not a repro summary (foreign file)")
+    _verify(file, "summary", parquet.schema_arrow.names, parquet.schema_arrow.metadata or {})
+    _verify(file, "summary", table.column_names, meta)
     _check_summary(file.parent, table)
-    row = table.to_pylist()[0]
+    try:
+        row = table.to_pylist()[0]
+    except (UnicodeDecodeError, pa.ArrowException) as err:
+        raise StoreError(f"{file} is corrupt: {_line(err)}") from None
     expected = result_file(file.parents[3], profile=row["profile"], cadence_s=row["cadence_s"],
                            condition=row["condition"], index=row["index"])
     if expected != file:
         raise StoreError(f"{file} belongs to {expected} (foreign file)")
-    provenance = {k.decode(): v.decode() for k, v in meta.items()
-                  if not k.startswith((b"repro.", b"ARROW:"))}
-    return row, provenance
+    return row, _provenance_of(file, meta)
 
 
 def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
@@ -414,6 +508,8 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         (file, *read_result(file)) for file in result_files(results, profile=profile,
                                                              cadence_s=cadence_s)]
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
+        if runs is not None and int(path.name.removeprefix("seed=")) >= runs:
+            continue  # not asked for: not read, so a stray broken run is not in the way
         row = read_run(path)["summary"].to_pylist()[0]
         expected = run_dir(root, profile=row["profile"], cadence_s=row["cadence_s"],
                            condition=row["condition"], index=row["index"])

@@ -53,6 +53,21 @@ def test_extends_overrides_one_field(tmp_path):
     ('extends = "paper"\n[physics]\nmiddle_step = 5000\n', "physics.middle_step must be <"),
     ('extends = "paper"\n[clients]\nstop_on_barrier = 1\n', "must be true or false"),
     ('name = "x"\n', "missing config key 'physics'"),
+    ('extends = "paper"\n[clients]\ncadence_s = nan\n', "clients.cadence_s must be a finite"),
+    ('extends = "paper"\n[clients]\ncadence_s = inf\n', "clients.cadence_s must be a finite"),
+    ('extends = "paper"\n[clients]\ncadence_s = 1e300\n', "clients.cadence_s must be <= 1e+09"),
+    ('extends = "paper"\n[run]\nduration_s = 1e12\n', "run.duration_s must be <= 1e+09"),
+    ('extends = "paper"\n[evolution]\nmutation_scale = inf\n',
+     "evolution.mutation_scale must be a finite"),
+    ('extends = "paper"\n[models]\nerror_failed = -inf\n', "models.error_failed must be a finite"),
+    ('extends = "paper"\n[physics]\nstart_xy = [0.0, nan]\n', "list of finite numbers"),
+    ('extends = "paper"\n[evolution]\npopulation = 100000000000\n',
+     "evolution.population must be <= 1e+09"),
+    ('extends = "paper"\nname = "../../x"\n', "name must be 1-64 letters"),
+    ('extends = "paper"\nname = ".."\n', "name must be 1-64 letters"),
+    ('extends = "paper"\nname = "a/b"\n', "name must be 1-64 letters"),
+    ('extends = "paper"\nname = ""\n', "name must be 1-64 letters"),
+    ('extends = "paper"\nname = ".hidden"\n', "name must be 1-64 letters"),
     ('extends = "nope"\n', "unknown profile 'nope'"),
     ('this is not toml', "not valid TOML"),
 ])
@@ -73,3 +88,12 @@ def test_replace_checks_keys_and_values():
 def test_unknown_profile_name_lists_the_known():
     with pytest.raises(ConfigError, match=r"unknown profile 'x' \(known: .*paper"):
         load_profile("x")
+
+
+def test_replace_refuses_unsafe_names_and_infinite_values():
+    config = load_profile()
+    with pytest.raises(ConfigError, match="name must be"):
+        config.replace(name="../x")
+    with pytest.raises(ConfigError, match="run.duration_s must be a finite"):
+        config.replace(**{"run.duration_s": float("inf")})
+    assert config.replace(name="study-1.b_2").name == "study-1.b_2"

@@ -172,3 +172,61 @@ def test_bad_executor_settings(tmp_path):
         _run(tmp_path, workers=0)
     with pytest.raises(jobs.JobError, match="no Dask scheduler file"):
         _run(tmp_path, dask_address=str(tmp_path / "no-such-scheduler.json"))
+
+
+def _must_not_compute(config, task):
+    raise AssertionError(f"computed {task}")
+
+
+def test_a_run_claimed_by_another_writer_is_passed_over(tmp_path):
+    task = _plan(tmp_path)[0]
+    kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=_must_not_compute)
+    with store.claim(task.path(tmp_path)):
+        with pytest.raises(store.RunBusyError, match="another writer"):
+            jobs.execute(task, wait=False, **kwargs)
+    assert not task.path(tmp_path).exists()
+
+
+def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, reference):
+    """The test holds one run's claim as another batch would, and writes that run itself."""
+    import threading
+
+    held = _plan(tmp_path)[4]
+    reports = []
+    with store.claim(held.path(tmp_path)):
+        batch = threading.Thread(target=lambda: reports.append(_run(tmp_path)))
+        batch.start()
+        deadline = time.monotonic() + 60
+        while len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 17:
+            assert batch.is_alive() and time.monotonic() < deadline
+            time.sleep(0.02)
+        tables, provenance, _ = synthetic.compute(CONFIG, held)
+        store.write_run(held.path(tmp_path), tables, provenance=provenance,
+                        timing={"cpu_s": 99.0})
+    batch.join(timeout=60)
+    assert reports == [jobs.JobReport(total=18, skipped=1, ran=17, redone=0)]
+    assert store.read_timing(held.path(tmp_path)) == {"cpu_s": 99.0}
+    assert _outputs(tmp_path) == reference
+
+
+def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
+    import base64
+
+    import pyarrow.parquet as pq
+
+    _run(tmp_path)
+    file = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="allied",
+                         index=1) / "summary.parquet"
+    data = file.read_bytes()
+    blob = pq.ParquetFile(file).metadata.metadata[b"ARROW:schema"]
+    raw = base64.b64decode(blob).replace(b'"cadence_s":60.0', b'"cadence_s":61.0')
+    file.write_bytes(data.replace(blob, base64.b64encode(raw)))
+    capsys.readouterr()
+    assert _run(tmp_path) == jobs.JobReport(total=18, skipped=17, ran=1, redone=1)
+    assert f"redoing a corrupt run: {file} fails its integrity check" in capsys.readouterr().err
+    assert _outputs(tmp_path) == reference
+
+
+def test_plan_bounds_the_number_of_runs(tmp_path):
+    with pytest.raises(jobs.JobError, match="runs in 0 .. 1000000"):
+        jobs.plan(root=tmp_path, config=CONFIG, conditions=["single"], runs=100_000_000_000)

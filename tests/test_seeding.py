@@ -32,3 +32,36 @@ def test_bad_keys_are_errors():
         run_seed(profile="paper", condition="solo", cadence_s=60.0, index=0)
     with pytest.raises(ValueError, match="run index"):
         run_seed(profile="paper", condition="single", cadence_s=60.0, index=-1)
+
+
+def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
+    from repro.seeding import Run
+
+    run = Run("paper", 60, "allied", 17)
+    assert run.cadence_s == 60.0 and isinstance(run.cadence_s, float)
+    assert run == Run("paper", 60.0, "allied", np.int64(17))
+    seed = run_seed(profile="paper", condition="allied", cadence_s=60.0, index=17)
+    assert run.seed().entropy == seed.entropy
+    assert run.entropy() == ",".join(str(w) for w in seed.entropy)
+    assert run.path(tmp_path) == tmp_path / "paper" / "cadence=60" / "allied" / "seed=0017"
+    assert Run("p", 7.5, "single", 12345).path("r").parts == (
+        "r", "p", "cadence=7.5", "single", "seed=12345")
+
+
+@pytest.mark.parametrize("key, message", [
+    (("../x", 60.0, "single", 0), "profile name"),
+    (("", 60.0, "single", 0), "profile name"),
+    (("paper", float("inf"), "single", 0), "cadence"),
+    (("paper", float("nan"), "single", 0), "cadence"),
+    (("paper", 1e300, "single", 0), "cadence"),
+    (("paper", 0.0, "single", 0), "cadence"),
+    (("paper", 60.0, "duo", 0), "unknown condition"),
+    (("paper", 60.0, "single", 10**20), "run index"),
+    (("paper", 60.0, "single", 1.0), "run index"),
+    (("paper", 60.0, "single", True), "run index"),
+])
+def test_a_bad_run_is_refused_when_made(key, message):
+    from repro.seeding import Run, RunError
+
+    with pytest.raises(RunError, match=message):
+        Run(*key)

@@ -220,3 +220,118 @@ def test_a_writer_losing_the_race_leaves_the_winners_run(tmp_path, monkeypatch):
         store.write_run(path, _tables(1), provenance=prov, timing={})
     assert _bytes(path) == before
     assert [p.name for p in path.parent.iterdir()] == ["seed=0000"]
+
+
+def _rewrite_provenance(file, old, new, where="arrow"):
+    """Change bytes of the provenance in a file's footer.
+
+    The footer holds it twice: as plain key-value metadata (``where="plain"``) and inside the
+    base64 ``ARROW:schema`` blob (``"arrow"``); pyarrow's readers use one or the other.
+    """
+    import base64
+
+    data = file.read_bytes()
+    assert len(old) == len(new)
+    if where == "plain":
+        assert data.count(old) == 1
+        file.write_bytes(data.replace(old, new))
+        return
+    blob = pq.ParquetFile(file).metadata.metadata[b"ARROW:schema"]
+    raw = base64.b64decode(blob)
+    assert raw.count(old) == 1
+    file.write_bytes(data.replace(blob, base64.b64encode(raw.replace(old, new))))
+
+
+@pytest.mark.parametrize("where", ["plain", "arrow"])
+@pytest.mark.parametrize("new, message", [
+    (b'"cadence_s":61.0', "fails its integrity check"),  # a valid JSON, another config
+    (b'"cadence_s":6\xff.0', "corrupt provenance"),       # not UTF-8 any more
+])
+@pytest.mark.parametrize("name", ["summary", "models"])
+def test_a_flipped_provenance_is_a_store_error_naming_the_file(tmp_path, new, message, name,
+                                                               where):
+    path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
+    _rewrite_provenance(path / f"{name}.parquet", b'"cadence_s":60.0', new, where)
+    with pytest.raises(store.StoreError, match=f"{path / name}.parquet.*{message}"):
+        store.read_run(path)
+    assert not store.is_complete(path)
+
+
+@pytest.mark.parametrize("where", ["plain", "arrow"])
+def test_a_flipped_result_file_is_a_store_error(tmp_path, where):
+    path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
+    saved = store.save_summary(path, tmp_path / "results")
+    _rewrite_provenance(saved, b'"cadence_s":60.0', b'"cadence_s":6\xff.0', where)
+    with pytest.raises(store.StoreError, match=f"{saved}.*corrupt provenance"):
+        store.read_result(saved)
+
+
+def test_a_renamed_column_fails_the_integrity_check(tmp_path):
+    path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
+    file = path / "generations.parquet"
+    data = file.read_bytes()
+    assert b"best_fu" in data
+    file.write_bytes(data.replace(b"best_fu", b"best_gu"))
+    with pytest.raises(store.StoreError, match="generations.parquet fails its integrity check"):
+        store.read_run(path)
+
+
+
+def test_files_without_the_integrity_key_still_read(tmp_path):
+    """Runs written before the integrity key existed stay readable (and are not redone)."""
+    path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
+    for name in store.TABLES:
+        table = pq.read_table(path / f"{name}.parquet")
+        meta = {k: v for k, v in table.schema.metadata.items() if k != b"repro.integrity"}
+        pq.write_table(table.replace_schema_metadata(meta), path / f"{name}.parquet")
+    assert store.is_complete(path)
+    assert store.read_provenance(path) == synthetic.provenance(CONFIG)
+
+
+def test_old_leftovers_of_any_run_go_with_the_next_write_beside_them(tmp_path):
+    first = synthetic.write(tmp_path, CONFIG, condition="single", index=1)
+    stale = first.parent / f".old-seed=0001-{'a' * 32}"
+    swapping = first.parent / f".old-seed=0007-{'b' * 32}"  # seed=0007 is not back yet
+    stale.mkdir()
+    swapping.mkdir()
+    synthetic.write(tmp_path, CONFIG, condition="single", index=0)
+    assert not stale.exists() and swapping.exists()
+
+
+def test_a_claimed_run_is_busy_for_another_writer(tmp_path):
+    path = _path(tmp_path)
+    with store.claim(path):
+        with pytest.raises(store.RunBusyError, match="another writer"):
+            with store.claim(path, wait=False):
+                pass
+        assert (path.parent / ".lock-seed=0000").exists()
+    assert not (path.parent / ".lock-seed=0000").exists()  # no lock files left behind
+    with store.claim(path, wait=False):
+        pass
+
+
+def test_a_run_dir_under_a_plain_file_is_one_store_error(tmp_path):
+    (tmp_path / "file").write_text("")
+    with pytest.raises(store.StoreError, match="writing the run failed"):
+        store.write_run(_path(tmp_path / "file"), _tables(),
+                        provenance=synthetic.provenance(CONFIG), timing={})
+
+
+def test_unsafe_profile_names_are_refused_by_the_layout(tmp_path):
+    with pytest.raises(store.StoreError, match="profile name"):
+        store.run_dir(tmp_path, profile="../../x", cadence_s=60.0, condition="single", index=0)
+    with pytest.raises(store.StoreError, match="cadence"):
+        store.run_dir(tmp_path, profile="p", cadence_s=float("inf"), condition="single",
+                      index=0)
+
+
+def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
+    for index in range(3):
+        synthetic.write(tmp_path, CONFIG, condition="single", index=index)
+    stray = _path(tmp_path, index=7, condition="single")
+    stray.mkdir()
+    (stray / "summary.parquet").write_bytes(b"half a run")
+    rows = store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0, runs=2)
+    assert [r["index"] for r in rows] == [0, 1]
+    with pytest.raises(store.StoreError, match="seed=0007"):
+        store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)

@@ -74,3 +74,61 @@ def test_a_corrupt_run_is_redone_and_a_foreign_one_refused(tmp_path, capsys):
     assert main([*argv[:-3], "6", "--workers", "2"]) == 2
     errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
     assert len(errors) == 1 and "seed=0005" in errors[0]
+
+
+def _pool_workers(pid):
+    """The pids of the multiprocessing workers that ``pid`` started (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if int(stat.rpartition(")")[2].split()[1]) == pid and b"spawn_main" in cmdline:
+            found.append(int(entry.name))
+    return found
+
+
+def _alive(pid):
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_sigterm_stops_the_pool_workers_and_says_so(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    profile = tmp_path / "long.toml"  # runs long enough to be caught in flight
+    profile.write_text(f'extends = "{QUICK}"\n[run]\nduration_s = 3000.0\n')
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "repro", "table1", "--profile", str(profile), "--root",
+         str(tmp_path / "runs"), "--runs", "1", "--workers", "2"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    workers = []
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers) < 2:
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+            workers = _pool_workers(proc.pid)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 128 + signal.SIGTERM
+        assert err.decode().strip().splitlines()[-1] == (
+            "repro: terminated (SIGTERM); complete runs are kept, rerun to resume")
+        deadline = time.monotonic() + 30
+        while any(_alive(pid) for pid in workers):
+            assert time.monotonic() < deadline, "pool workers still running"
+            time.sleep(0.05)
+    finally:
+        for pid in [proc.pid, *workers]:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        proc.wait()

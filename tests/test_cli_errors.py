@@ -1,0 +1,169 @@
+"""Bad input and bad output places: one line on stderr, exit 2, before any run starts."""
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from command_line import exit_code
+
+from repro import jobs, store
+from repro.cli import main
+
+QUICK = str(Path(__file__).parent / "data" / "quick.toml")
+UNWRITABLE = Path("/proc/repro-no-such-place/runs")  # /proc takes no new entries, even as root
+
+
+def _one_line(capsys, message):
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "error" in err and message in err, err
+    return err
+
+
+def _profile(tmp_path, text):
+    path = tmp_path / "profile.toml"
+    path.write_text(f'extends = "{QUICK}"\n{text}')
+    return str(path)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--condition", "single", "--seed", "99999999999999999999"], "must be <= 999999"),
+    (["run", "--condition", "single", "--seed", "1", "--cadence", "inf"], "finite"),
+    (["run", "--condition", "single", "--seed", "1", "--cadence", "nan"], "finite"),
+    (["run", "--condition", "single", "--seed", "1", "--cadence", "1e300"],
+     "clients.cadence_s must be <= 1e+09"),
+    (["run", "--condition", "single", "--seed", "1", "--duration", "inf"], "finite"),
+    (["table1", "--runs", "100000000000"], "must be <= 1000000"),
+    (["sweep", "cadence", "--values", "15,inf"], "finite"),
+    (["sweep", "cadence", "--values", "15,1e300", "--runs", "1"],
+     "clients.cadence_s must be <= 1e+09"),
+])
+def test_bad_numbers_are_one_line_before_any_run(argv, message, tmp_path, capsys):
+    root = tmp_path / "runs"
+    assert exit_code([*argv, "--profile", QUICK, "--root", str(root)]) == 2
+    _one_line(capsys, message)
+    assert not root.exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[clients]\ncadence_s = nan\n", "clients.cadence_s must be a finite number"),
+    ("[evolution]\nmutation_scale = inf\n", "evolution.mutation_scale must be a finite number"),
+    ('name = "../../x"\n', "name must be"),
+])
+def test_bad_profiles_are_one_line(text, message, tmp_path, capsys):
+    root = tmp_path / "a" / "b" / "runs"
+    root.mkdir(parents=True)
+    profile = _profile(tmp_path, text)
+    assert exit_code(["run", "--condition", "single", "--seed", "0", "--profile", profile,
+                      "--root", str(root)]) == 2
+    _one_line(capsys, message)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["a", "b", "profile.toml", "runs"]
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--condition", "single", "--seed", "0"],
+    ["table1", "--runs", "1", "--workers", "1"],
+    ["sweep", "cadence", "--values", "10", "--runs", "1", "--workers", "1"],
+])
+@pytest.mark.parametrize("place", ["file", "under_file", "unwritable"])
+def test_a_bad_root_is_one_line_before_any_run(command, place, tmp_path, capsys):
+    (tmp_path / "file").write_text("")
+    root = {"file": tmp_path / "file", "under_file": tmp_path / "file" / "runs",
+            "unwritable": UNWRITABLE}[place]
+    assert exit_code([*command, "--profile", QUICK, "--root", str(root)]) == 2
+    _one_line(capsys, "--root")
+    assert (tmp_path / "file").read_text() == ""
+
+
+def test_table1_checks_its_results_place_first(tmp_path, capsys):
+    assert exit_code(["table1", "--runs", "1", "--profile", QUICK, "--root",
+                      str(tmp_path / "runs"), "--results", str(UNWRITABLE)]) == 2
+    _one_line(capsys, "--results")
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
+                 "--seed", "0", "--duration", "25"]) == 0
+    return next(root.rglob("seed=0000"))
+
+
+def test_plot_refuses_an_unwritable_place_and_keeps_its_figures(quick_run, tmp_path, capsys):
+    run = tmp_path / "seed=0000"
+    shutil.copytree(quick_run, run)
+    assert exit_code(["plot", str(run), "--out", str(UNWRITABLE / "f.png")]) == 2
+    _one_line(capsys, "cannot be written")
+    assert main(["plot", str(run)]) == 0
+    figure = run / "figure5.png"
+    before = figure.read_bytes()
+    figure.write_bytes(b"mine")
+    assert exit_code(["plot", str(run)]) == 2
+    _one_line(capsys, "--force")
+    assert figure.read_bytes() == b"mine"
+    assert main(["plot", str(run), "--force"]) == 0
+    assert figure.read_bytes() == before
+
+
+@pytest.mark.parametrize("weights, message", [
+    (np.zeros(43), "rows of 44 finite numbers, got shape (1, 43)"),
+    (np.full(44, np.nan), "NaN or infinite"),
+    (np.array(["a"] * 44), "rows of 44 finite numbers"),
+])
+def test_plot_behavior_checks_the_weights(weights, message, tmp_path, capsys):
+    np.save(tmp_path / "w.npy", weights)
+    out = tmp_path / "b.png"
+    assert exit_code(["plot", "behavior", "--weights", str(tmp_path / "w.npy"), "--out",
+                      str(out)]) == 2
+    _one_line(capsys, message)
+    assert not out.exists()
+
+
+def test_replay_checks_the_recorded_seed(quick_run, tmp_path, capsys):
+    tables = store.read_run(quick_run)
+    provenance = store.read_provenance(quick_run)
+    copy = tmp_path / "seed=0000"
+    # integrity intact (written by the store), but the recorded seed is not this run's
+    store.write_run(copy, {n: t.replace_schema_metadata() for n, t in tables.items()},
+                    provenance={**provenance, "seed": "1,2,3,4"}, timing={})
+    assert main(["replay", str(copy)]) == 2
+    _one_line(capsys, "the recorded seed 1,2,3,4 is not the seed of")
+
+
+def test_replay_of_a_flipped_provenance_is_one_line(quick_run, tmp_path, capsys):
+    copy = tmp_path / "seed=0000"
+    shutil.copytree(quick_run, copy)
+    file = copy / "summary.parquet"
+    data = file.read_bytes()
+    assert data.count(b'"cadence_s":10.0') == 1
+    file.write_bytes(data.replace(b'"cadence_s":10.0', b'"cadence_s":11.0'))
+    assert main(["replay", str(copy)]) == 2
+    _one_line(capsys, "summary.parquet fails its integrity check")
+
+
+def _always_fails(config, task):
+    raise RuntimeError("no")
+
+
+def test_a_failed_sweep_leaves_no_empty_directories(tmp_path, monkeypatch, capsys):
+    real = jobs.run_tasks
+    monkeypatch.setattr(jobs, "run_tasks",
+                        lambda *a, **k: real(*a, **{**k, "compute": _always_fails}))
+    root = tmp_path / "runs"
+    root.mkdir()
+    assert main(["sweep", "cadence", "--values", "10,20", "--runs", "1", "--workers", "1",
+                 "--profile", QUICK, "--root", str(root)]) == 2
+    assert "6 of 6 runs failed" in capsys.readouterr().err
+    assert os.listdir(root) == []
+
+
+def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
+    root = tmp_path / "runs"
+    path = store.run_dir(root, profile="quick", cadence_s=10.0, condition="single", index=0)
+    with store.claim(path):
+        assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
+                     "--seed", "0"]) == 2
+    _one_line(capsys, "being computed by another writer")
