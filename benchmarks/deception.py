@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from repro.config import PhysicsConfig, load_profile
-from repro.physics import evaluate, goal_light, plot_topview, sensors
+from repro.physics import evaluate, goal_light, sensors
+from repro.stats.topview import plot_topview
 
 SEEDS = 5
 ITERATIONS = 300

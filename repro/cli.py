@@ -213,6 +213,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
     from repro import physics
     from repro.physics.controller import N_WEIGHTS
+    from repro.stats.topview import plot_topview
 
     if args.target == "behavior":
         config = load_profile(args.profile)
@@ -235,8 +236,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
             labels += [Path(file).stem] * len(weights[-1])
         behaviors = physics.evaluate_many(np.vstack(weights), config.physics)
         with _writing(out):
-            physics.plot_topview(behaviors=behaviors, labels=labels, physics=config.physics,
-                                 path=out)
+            plot_topview(behaviors=behaviors, labels=labels, physics=config.physics, path=out)
         print(out)
         return 0
     from repro import store
@@ -253,9 +253,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     best = figure5.distinct_best(tables["generations"], count=6)
     behaviors = physics.evaluate_many(np.array([w for _, _, w in best]), config.physics)
     with _writing(top):
-        physics.plot_topview(behaviors=behaviors,
-                             labels=[f"gen {g} (t={t:.0f} s)" for g, t, _ in best],
-                             physics=config.physics, path=top)
+        plot_topview(behaviors=behaviors, labels=[f"gen {g} (t={t:.0f} s)" for g, t, _ in best],
+                     physics=config.physics, path=top)
     print(out)
     print(top)
     return 0

@@ -23,10 +23,10 @@ from repro.physics import (
     evaluate_many,
     goal_light,
     kinematics,
-    plot_topview,
     sensors,
     world,
 )
+from repro.stats.topview import plot_topview
 
 DATA = Path(__file__).parent / "data"
 PAPER = load_profile("paper").physics
@@ -374,7 +374,14 @@ def test_python_api_world_memory_stays_flat_over_thousands_of_builds():
 
 def test_importing_the_physics_leaves_matplotlib_out():
     code = ("import sys, repro.physics as p; assert 'matplotlib' not in sys.modules; "
-            "p.plot_topview; assert 'matplotlib' in sys.modules")
+            "assert not hasattr(p, 'plot_topview')")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+
+
+def test_importing_the_figures_leaves_matplotlibs_backend_alone():
+    code = ("import matplotlib as m; m.use('svg'); "
+            "import repro.stats.topview, repro.stats.figure5, repro.stats.table1, "
+            "repro.stats.sweep; assert m.get_backend() == 'svg', m.get_backend()")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 
@@ -397,10 +404,13 @@ def test_the_barrier_is_a_fitness_trap_and_going_around_is_reachable():
     assert fu(wall, PAPER) > fu(around, PAPER)  # fitness prefers the trap
 
 
-def test_topview_writes_a_png(tmp_path):
+def test_topview_writes_the_same_png_each_time(tmp_path):
     behaviors = evaluate_many(np.vstack([np.zeros(44), random_weights(41)]), SHORT)
     path = plot_topview(behaviors=behaviors, labels=["still", "random"], physics=SHORT,
                         path=tmp_path / "sub" / "top.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    again = plot_topview(behaviors=behaviors, labels=["still", "random"], physics=SHORT,
+                         path=tmp_path / "again.png")
+    assert again.read_bytes() == path.read_bytes()
     with pytest.raises(ValueError, match="labels"):
         plot_topview(behaviors=behaviors, labels=["one"], physics=SHORT, path=tmp_path / "x.png")

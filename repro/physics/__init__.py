@@ -10,21 +10,13 @@
 - ``controller``: the 44-weight single-layer network and its weight layout.
 - ``simulation``: the closed loop; :func:`evaluate` and :func:`evaluate_many` return
   :class:`repro.behavior.Behavior`, bitwise reproducible.
-- ``topview``: :func:`plot_topview`, a top-view PNG of trajectories (imported on first use, so
-  that the physics does not load matplotlib).
+
+The top-view figure of trajectories is :func:`repro.stats.topview.plot_topview`.
 """
 
 from repro.physics.engine import pybullet  # noqa: F401  (first: keeps stderr clean)
 from repro.physics.sensors import goal_light
 from repro.physics.simulation import evaluate, evaluate_many, evaluate_with_poses
 
-__all__ = ["evaluate", "evaluate_many", "evaluate_with_poses", "goal_light", "plot_topview"]
+__all__ = ["evaluate", "evaluate_many", "evaluate_with_poses", "goal_light"]
 
-
-def __getattr__(name: str):
-    """``plot_topview`` from ``topview``, imported (with matplotlib) when first asked for."""
-    if name == "plot_topview":
-        from repro.physics.topview import plot_topview
-
-        return plot_topview
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -6,6 +6,7 @@
 - :mod:`sweep`: success rate and generations against the clients' cadence.
 - :mod:`plots`: deterministic figure helpers.
 - :mod:`figure5`: the paper's Figure 5 for one run.
+- :mod:`topview`: robots' paths seen from above (given behaviours).
 
 Everything here reads only what :mod:`repro.store` wrote.
 """

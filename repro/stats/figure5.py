@@ -1,15 +1,15 @@
-"""The paper's Figure 5 for one run: the best controller's fu, age and sigma over time."""
+"""The paper's Figure 5 for one run: the best controller's fu, age and sigma over time.
+
+Drawn on a :class:`matplotlib.figure.Figure` (no pyplot), so no backend is chosen or needed.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pyarrow as pa  # noqa: E402
+import numpy as np
+import pyarrow as pa
+from matplotlib.figure import Figure
 
 RULES = ("none", "u0", "u1", "indiv", "coll")
 PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
@@ -30,8 +30,8 @@ def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> 
     t = np.asarray(generations.column("time_s"))
     rules = generations.column("rule").to_pylist()
     none_above = np.asarray(generations.column("above_barrier")) == 0
-    fig, axes = plt.subplots(6, 1, figsize=(8, 11), sharex=True,
-                             gridspec_kw={"height_ratios": [3, 2, 2, 1.5, 1, 2.5]})
+    fig = Figure(figsize=(8, 11))
+    axes = fig.subplots(6, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2, 2, 1.5, 1, 2.5]})
     axes[0].step(t, generations.column("best_fu"), where="post", lw=1)
     axes[0].axhline(PLATEAU, color="red", ls=":", lw=1)
     axes[0].set_ylabel("fu")
@@ -59,7 +59,6 @@ def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> 
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=100, metadata={"Software": None})
-    plt.close(fig)
 
 
 def distinct_best(generations: pa.Table, *, count: int) -> list[tuple[int, float, list[float]]]:

@@ -1,4 +1,7 @@
-"""A top-view PNG of robots' paths in the arena: barrier, light, start and goal (cf. Fig. 3a)."""
+"""A top-view PNG of robots' paths in the arena: barrier, light, start and goal (cf. Fig. 3a).
+
+Drawn on a :class:`matplotlib.figure.Figure` (no pyplot), so no backend is chosen or needed.
+"""
 
 from __future__ import annotations
 
@@ -6,14 +9,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
-from matplotlib.patches import Rectangle  # noqa: E402
-
-from repro.behavior import Behavior  # noqa: E402
-from repro.config import PhysicsConfig  # noqa: E402
+from repro.behavior import Behavior
+from repro.config import PhysicsConfig
 
 
 def plot_topview(*, behaviors: Sequence[Behavior], labels: Sequence[str], physics: PhysicsConfig,
@@ -41,7 +41,8 @@ def plot_topview(*, behaviors: Sequence[Behavior], labels: Sequence[str], physic
         raise ValueError(f"{len(behaviors)} behaviors but {len(labels)} labels")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig = Figure(figsize=(7, 7))
+    ax = fig.subplots()
     width, thick = physics.barrier_width, physics.barrier_thickness
     ax.add_patch(Rectangle((-width / 2, physics.barrier_y), width, thick, color="0.45",
                            label=f"barrier ({width:g} wide, {physics.barrier_height:g} high)"))
@@ -57,7 +58,7 @@ def plot_topview(*, behaviors: Sequence[Behavior], labels: Sequence[str], physic
                            edgecolor="k", label="goal pose"))
     sx, sy = physics.start_xy
     ax.plot([sx], [sy], "ks", ms=6, label="start")
-    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, (behavior, label) in enumerate(zip(behaviors, labels, strict=True)):
         xy = behavior.xy
         color = colors[k % len(colors)]
@@ -73,6 +74,5 @@ def plot_topview(*, behaviors: Sequence[Behavior], labels: Sequence[str], physic
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, borderaxespad=0)
     if title:
         ax.set_title(title)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    fig.savefig(path, dpi=110, bbox_inches="tight", metadata={"Software": None})
     return path
