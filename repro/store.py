@@ -2,13 +2,13 @@
 
 Layout: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/`` holding
 ``generations.parquet``, ``preferences.parquet``, ``models.parquet``, ``summary.parquet`` (one
-row, :data:`SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a hidden temp directory
-beside its final place, fsynced, then renamed into place, so a directory under its final name is
-always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are ignored by readers; a
-run's ``.tmp-*`` are removed by the next write of that run, and every ``.old-*`` whose run is in
-place again by the next write in that directory. A batch writer claims a run first
-(:func:`claim`: ``fcntl.flock`` on ``.lock-seed=<NNNN>`` beside it), so two batches on one root
-never compute the same run at once.
+row, :data:`repro.events.records.SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a
+hidden temp directory beside its final place, fsynced, then renamed into place, so a directory
+under its final name is always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are
+ignored by readers; a run's ``.tmp-*`` are removed by the next write of that run, and every
+``.old-*`` whose run is in place again by the next write in that directory. A batch writer
+claims a run first (:func:`claim`: ``fcntl.flock`` on ``.lock-seed=<NNNN>`` beside it), so two
+batches on one root never compute the same run at once.
 
 Results: a run's ``summary.parquet`` alone, copied to
 ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), is
@@ -43,33 +43,12 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from repro.events.records import SUMMARY_SCHEMA
 from repro.seeding import CONDITIONS, Run, RunError, format_cadence
 
 TABLES = ("generations", "preferences", "models", "summary")
 TIMING = "timing.json"
-SIDES = ("left", "right", "none")
 PROVENANCE_KEYS = ("config", "config_sha256", "seed", "versions", "git_commit")
-SUMMARY_SCHEMA = pa.schema([
-    ("profile", pa.string()),
-    ("condition", pa.string()),
-    ("cadence_s", pa.float64()),
-    ("index", pa.int64()),
-    ("success", pa.bool_()),
-    ("success_any_step", pa.bool_()),
-    ("success_each_generation", pa.bool_()),
-    ("success_final_each_generation", pa.bool_()),
-    ("generations", pa.int64()),
-    ("generations_collective", pa.int64()),
-    ("side", pa.string()),
-    ("evaluations", pa.int64()),
-    ("preferences", pa.int64()),
-    ("shared_agree", pa.int64()),
-    ("shared_disagree", pa.int64()),
-    ("spearman_sigma_x_median", pa.float64()),
-    ("agree_u0_median", pa.float64()),
-])
-READINGS = ("any_step", "each_generation", "final_each_generation")
-NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
 _TABLE_KEY = b"repro.table"
 _INTEGRITY_KEY = b"repro.integrity"
 _OUR_KEYS = (_TABLE_KEY, _INTEGRITY_KEY)
@@ -118,24 +97,18 @@ def _line(err: BaseException) -> str:
     return " ".join(str(err).split())
 
 
-def _canonical_summary(table: pa.Table) -> pa.Table:
-    """Return the summary table checked, in :data:`SUMMARY_SCHEMA`'s order and types."""
-    missing = [n for n in SUMMARY_SCHEMA.names if n not in table.column_names]
-    extra = [n for n in table.column_names if n not in SUMMARY_SCHEMA.names]
+def _canonical(name: str, table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """Return a one-row table checked against ``schema``, in its order and types."""
+    missing = [n for n in schema.names if n not in table.column_names]
+    extra = [n for n in table.column_names if n not in schema.names]
     if missing or extra:
-        raise StoreError(f"summary table has missing columns {missing} / unknown columns {extra}")
+        raise StoreError(f"{name} table has missing columns {missing} / unknown columns {extra}")
     if table.num_rows != 1:
-        raise StoreError(f"summary table must have one row, got {table.num_rows}")
+        raise StoreError(f"{name} table must have one row, got {table.num_rows}")
     try:
-        table = table.select(SUMMARY_SCHEMA.names).cast(SUMMARY_SCHEMA)
+        return table.select(schema.names).cast(schema)
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
-        raise StoreError(f"summary table does not fit the summary schema: {_line(err)}") from None
-    row = table.to_pylist()[0]
-    if any(value is None for key, value in row.items() if key not in NULLABLE):
-        raise StoreError(f"summary table has nulls: {row}")
-    if row["condition"] not in CONDITIONS or row["side"] not in SIDES:
-        raise StoreError(f"summary table has condition {row['condition']!r}, side {row['side']!r}")
-    return table
+        raise StoreError(f"{name} table does not fit its schema: {_line(err)}") from None
 
 
 def _fsync(path: Path) -> None:
@@ -237,7 +210,8 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     Args:
         path: the run directory (:func:`run_dir`).
         tables: exactly the four tables of :data:`TABLES`; ``summary`` must fit
-            :data:`SUMMARY_SCHEMA` (columns are reordered and safely cast to it).
+            :data:`repro.events.records.SUMMARY_SCHEMA` with one row (columns are reordered
+            and safely cast to it; its values are the caller's to check).
         provenance: string metadata with at least :data:`PROVENANCE_KEYS`; keys starting
             with ``repro.`` or ``ARROW:`` are reserved.
         timing: real seconds spent (e.g. CPU, wall), written to ``timing.json``.
@@ -260,7 +234,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     if not force and is_complete(path):
         raise RunExistsError(f"{path} is already a complete run (use force to replace it)")
     canonical = {name: tables[name] for name in TABLES}
-    canonical["summary"] = _canonical_summary(tables["summary"])
+    canonical["summary"] = _canonical("summary", tables["summary"], SUMMARY_SCHEMA)
     provenance = {k: str(provenance[k]) for k in sorted(provenance)}
     meta = {k.encode(): v.encode() for k, v in provenance.items()}
 

@@ -11,6 +11,7 @@ import numpy as np
 import pyarrow as pa
 
 from repro import seeding, store
+from repro.events.records import READINGS, SUMMARY_SCHEMA
 
 RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
 
@@ -18,14 +19,14 @@ RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
 def summary(*, profile, condition, cadence_s, index, success, generations, collective=0,
             side="none", evaluations=None, preferences=7, readings=None, shared=(0, 0)):
     """One summary row; every reading of a win is ``success`` unless ``readings`` says."""
-    wins = {reading: success for reading in store.READINGS} | (readings or {})
+    wins = {reading: success for reading in READINGS} | (readings or {})
     return pa.Table.from_pylist([dict(
         profile=profile, condition=condition, cadence_s=float(cadence_s), index=index,
         success=success, **{f"success_{k}": v for k, v in wins.items()},
         generations=generations, generations_collective=collective, side=side,
         evaluations=generations * 30 if evaluations is None else evaluations,
         preferences=preferences, shared_agree=shared[0], shared_disagree=shared[1],
-        spearman_sigma_x_median=None, agree_u0_median=None)], schema=store.SUMMARY_SCHEMA)
+        spearman_sigma_x_median=None, agree_u0_median=None)], schema=SUMMARY_SCHEMA)
 
 
 def provenance(config):

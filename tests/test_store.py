@@ -1,4 +1,6 @@
 import json
+import subprocess
+import sys
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -97,8 +99,8 @@ def test_a_failed_forced_write_leaves_the_old_run(tmp_path, monkeypatch):
     (lambda t: t.update(summary=pa.concat_tables([t["summary"]] * 2)), "one row"),
     (lambda t: t.update(summary=t["summary"].drop_columns(["side"])), "missing columns"),
     (lambda t: t.update(summary=t["summary"].set_column(
-        t["summary"].schema.get_field_index("side"), "side", pa.array(["up"]))),
-     "side 'up'"),
+        t["summary"].schema.get_field_index("generations"), "generations", pa.array(["many"]))),
+     "does not fit its schema"),
 ])
 def test_malformed_tables_are_refused(tmp_path, change, message):
     tables = _tables()
@@ -107,6 +109,18 @@ def test_malformed_tables_are_refused(tmp_path, change, message):
         store.write_run(_path(tmp_path), tables, provenance=synthetic.provenance(CONFIG),
                         timing={})
     assert not _path(tmp_path).exists()
+
+
+def test_the_store_checks_a_summarys_schema_not_its_values(tmp_path):
+    path = synthetic.write(tmp_path, CONFIG, condition="single", index=0, side="up")
+    assert store.read_summary(path)["side"] == "up"  # refused by the stats, not here
+
+
+def test_the_store_and_the_events_do_not_import_each_other():
+    code = ("import sys, repro.store; assert 'repro.events.run' not in sys.modules; "
+            "assert 'simpy' not in sys.modules; del sys.modules['repro.store']; "
+            "import repro.events.run; assert 'repro.store' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 
 def test_provenance_needs_its_keys(tmp_path):

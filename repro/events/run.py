@@ -11,12 +11,12 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
-from repro import seeding, store
+from repro import seeding
 from repro.algo.surrogates import Surrogate
 from repro.config import Config
 from repro.events.clients import client
 from repro.events.costs import CostModel, to_us
-from repro.events.records import Recorder
+from repro.events.records import SUMMARY_SCHEMA, Recorder, check_summary
 from repro.events.server import Server
 
 STRATEGIES = {
@@ -119,7 +119,8 @@ def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Ta
                shared_agree=agree, shared_disagree=disagree,
                spearman_sigma_x_median=_median(generations.column("spearman_sigma_x")),
                agree_u0_median=_median(generations.column("agree_u0")))
-    return pa.Table.from_pylist([row], schema=store.SUMMARY_SCHEMA)
+    check_summary(row)
+    return pa.Table.from_pylist([row], schema=SUMMARY_SCHEMA)
 
 
 def _git_commit() -> str:

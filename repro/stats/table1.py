@@ -20,11 +20,12 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from repro.events.records import READINGS
 from repro.seeding import CONDITIONS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, save_png
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.store import READINGS, StoreError, cadence_dir, format_cadence, load_summaries
+from repro.store import StoreError, cadence_dir, format_cadence, load_summaries
 
 
 @dataclass(frozen=True)
