@@ -24,6 +24,7 @@ from repro.config import Config, ConfigError, from_dict, load_profile
 from repro.seeding import MAX_RUNS, Run
 
 EXIT_USAGE = 2
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"  # in a source checkout only
 EXIT_TERMINATED = 128 + signal.SIGTERM
 
 
@@ -207,38 +208,50 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 # -- plots --------------------------------------------------------------------------------------
 
-def cmd_plot(args: argparse.Namespace) -> int:
-    """Figure 5 and the top view of a run, or a top view of given controllers."""
+def cmd_behavior(args: argparse.Namespace) -> int:
+    """A top view of given controllers' paths (``repro behavior --weights FILE.npy ...``)."""
     import numpy as np
 
     from repro import physics
     from repro.physics.controller import N_WEIGHTS
     from repro.stats.topview import plot_topview
 
+    config = load_profile(args.profile)
+    if not args.weights:
+        raise UsageError("behavior needs --weights FILE.npy (one or more)")
+    out = _figure_out(Path(args.out or "behavior.png"), force=args.force)
+    weights, labels = [], []
+    for file in args.weights:
+        try:
+            w = np.atleast_2d(np.load(file))
+        except (OSError, ValueError) as err:
+            raise UsageError(f"cannot read {file}: {' '.join(str(err).split())}") from None
+        if w.ndim != 2 or w.shape[1] != N_WEIGHTS or w.dtype.kind not in "iuf" \
+                or not np.isfinite(w).all():
+            raise UsageError(f"{file} must hold rows of {N_WEIGHTS} finite numbers, got "
+                             f"shape {w.shape} of {w.dtype}"
+                             + ("" if w.dtype.kind not in "iuf" or np.isfinite(w).all()
+                                else " with NaN or infinite values"))
+        weights.append(w.astype(float))
+        labels += [Path(file).stem] * len(weights[-1])
+    behaviors = physics.evaluate_many(np.vstack(weights), config.physics)
+    with _writing(out):
+        plot_topview(behaviors=behaviors, labels=labels, physics=config.physics, path=out)
+    print(out)
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """Figure 5 and the top view of a run (``plot behavior`` is :func:`cmd_behavior`'s old name)."""
+    import numpy as np
+
+    from repro import physics
+    from repro.stats.topview import plot_topview
+
     if args.target == "behavior":
-        config = load_profile(args.profile)
-        if not args.weights:
-            raise UsageError("plot behavior needs --weights FILE.npy (one or more)")
-        out = _figure_out(Path(args.out or "behavior.png"), force=args.force)
-        weights, labels = [], []
-        for file in args.weights:
-            try:
-                w = np.atleast_2d(np.load(file))
-            except (OSError, ValueError) as err:
-                raise UsageError(f"cannot read {file}: {' '.join(str(err).split())}") from None
-            if w.ndim != 2 or w.shape[1] != N_WEIGHTS or w.dtype.kind not in "iuf" \
-                    or not np.isfinite(w).all():
-                raise UsageError(f"{file} must hold rows of {N_WEIGHTS} finite numbers, got "
-                                 f"shape {w.shape} of {w.dtype}"
-                                 + ("" if w.dtype.kind not in "iuf" or np.isfinite(w).all()
-                                    else " with NaN or infinite values"))
-            weights.append(w.astype(float))
-            labels += [Path(file).stem] * len(weights[-1])
-        behaviors = physics.evaluate_many(np.vstack(weights), config.physics)
-        with _writing(out):
-            plot_topview(behaviors=behaviors, labels=labels, physics=config.physics, path=out)
-        print(out)
-        return 0
+        print("repro: `plot behavior` is deprecated, use `repro behavior --weights ...`",
+              file=sys.stderr)
+        return cmd_behavior(args)
     from repro import store
     from repro.stats import figure5
 
@@ -384,14 +397,22 @@ def cmd_probe(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    """Run the benchmarks of a source checkout (``make bench``)."""
-    try:
-        from benchmarks.__main__ import main as bench_main
-    except ImportError:
-        raise UsageError("the benchmarks live in the source checkout: run `make bench` there")\
-            from None
-    bench_main(args.names)
-    return 0
+    """Run the benchmarks of the source checkout this package runs from (``make bench``).
+
+    The benchmarks are not part of the installed package: they run in their own process from
+    the checkout's ``benchmarks/`` folder, found beside this package or refused in one line.
+    """
+    import subprocess
+
+    if not ((BENCHMARKS / "__main__.py").is_file()
+            and (BENCHMARKS.parent / "pyproject.toml").is_file()):
+        raise UsageError(f"no benchmarks at {BENCHMARKS}: they live in the source checkout, "
+                         "run `make bench` there")
+    unknown = [n for n in args.names if not (BENCHMARKS / f"{n}.py").is_file()]
+    if unknown:
+        raise UsageError(f"no benchmark module {', '.join(unknown)} in {BENCHMARKS}")
+    return subprocess.run([sys.executable, "-m", "benchmarks", *args.names],
+                          cwd=BENCHMARKS.parent, check=False).returncode
 
 
 # -- the parser ---------------------------------------------------------------------------------
@@ -454,12 +475,19 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("replay", cmd_replay, "re-run a run directory and compare it with what is stored")
     p.add_argument("run_dir", type=Path)
 
-    p = add("plot", cmd_plot, "Figure 5 of a run directory, or `behavior` of given weights")
-    p.add_argument("target", help="a run directory, or the word `behavior`")
-    p.add_argument("--weights", nargs="+", help="with `behavior`: .npy files of 44 weights")
+    p = add("plot", cmd_plot, "Figure 5 and the top view of a run directory")
+    p.add_argument("target", help="a run directory (`behavior`: deprecated, see `behavior`)")
+    p.add_argument("--weights", nargs="+", help=argparse.SUPPRESS)
     p.add_argument("--out", help="the PNG to write")
-    p.add_argument("--profile", default="paper", help="with `behavior`: the profile (paper)")
+    p.add_argument("--profile", default="paper", help=argparse.SUPPRESS)
     p.add_argument("--force", action="store_true", help="replace existing figures")
+
+    p = add("behavior", cmd_behavior, "a top view of given controllers' paths")
+    p.add_argument("--weights", nargs="+", required=True, metavar="FILE.npy",
+                   help="files of rows of 44 weights each")
+    p.add_argument("--out", help="the PNG to write (behavior.png)")
+    p.add_argument("--profile", default="paper", help="the profile (paper)")
+    p.add_argument("--force", action="store_true", help="replace an existing figure")
 
     p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table")
     common(p)

@@ -2,6 +2,7 @@
 
 import os
 import shutil
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -113,13 +114,37 @@ def test_plot_refuses_an_unwritable_place_and_keeps_its_figures(quick_run, tmp_p
     (np.full(44, np.nan), "NaN or infinite"),
     (np.array(["a"] * 44), "rows of 44 finite numbers"),
 ])
-def test_plot_behavior_checks_the_weights(weights, message, tmp_path, capsys):
+def test_behavior_checks_the_weights(weights, message, tmp_path, capsys):
     np.save(tmp_path / "w.npy", weights)
     out = tmp_path / "b.png"
-    assert exit_code(["plot", "behavior", "--weights", str(tmp_path / "w.npy"), "--out",
-                      str(out)]) == 2
+    assert exit_code(["behavior", "--weights", str(tmp_path / "w.npy"), "--out", str(out)]) == 2
     _one_line(capsys, message)
     assert not out.exists()
+
+
+def test_behavior_draws_and_plot_behavior_still_does_with_a_note(tmp_path, capsys):
+    np.save(tmp_path / "w.npy", np.zeros((2, 44)))
+    new, old = tmp_path / "new.png", tmp_path / "old.png"
+    argv = ["--weights", str(tmp_path / "w.npy"), "--profile", QUICK, "--out"]
+    assert main(["behavior", *argv, str(new)]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["plot", "behavior", *argv, str(old)]) == 0
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "deprecated" in err and "repro behavior" in err, err
+    assert old.read_bytes() == new.read_bytes()
+
+
+def test_bench_outside_a_source_checkout_is_one_line(tmp_path, monkeypatch, capsys):
+    import repro.cli
+
+    monkeypatch.setattr(repro.cli, "BENCHMARKS", tmp_path / "benchmarks")
+    monkeypatch.delitem(sys.modules, "benchmarks", raising=False)
+    assert exit_code(["bench"]) == 2
+    _one_line(capsys, "source checkout")
+    assert "benchmarks" not in sys.modules
+    monkeypatch.undo()
+    assert exit_code(["bench", "no_such_bench"]) == 2
+    _one_line(capsys, "no benchmark module no_such_bench")
 
 
 def test_replay_checks_the_recorded_seed(quick_run, tmp_path, capsys):
