@@ -29,9 +29,9 @@ import time
 import numpy as np
 import pybullet
 
+from repro.behavior import N_SENSORS
 from repro.config import PhysicsConfig, load_profile
 from repro.physics import controller, sensors, world
-from repro.physics.sensors import N_SENSORS
 from repro.physics.simulation import evaluate
 
 N_RANDOM = 20

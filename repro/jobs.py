@@ -189,8 +189,9 @@ def _probe(config: Config, evaluations: int = 4) -> float:
     import numpy as np
 
     from repro import physics
+    from repro.behavior import N_WEIGHTS
 
-    weights = np.random.default_rng(0).uniform(-1, 1, size=(evaluations, 44))
+    weights = np.random.default_rng(0).uniform(-1, 1, size=(evaluations, N_WEIGHTS))
     physics.evaluate(weights[0], config.physics)  # compile first: a worker does it once
     start = time.process_time()
     physics.evaluate_many(weights, config.physics)

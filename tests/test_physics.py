@@ -414,3 +414,24 @@ def test_topview_writes_the_same_png_each_time(tmp_path):
     assert again.read_bytes() == path.read_bytes()
     with pytest.raises(ValueError, match="labels"):
         plot_topview(behaviors=behaviors, labels=["one"], physics=SHORT, path=tmp_path / "x.png")
+
+
+def test_each_size_has_one_owner():
+    """44 weights, 11 sensors, 4 motors and 6 features are assigned in repro/behavior.py only."""
+    import ast
+
+    import repro
+    from repro import behavior
+
+    owners = {}
+    for file in Path(repro.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(file.read_text())):
+            if isinstance(node, ast.Assign):
+                for target in node.targets:
+                    if isinstance(target, ast.Name) and target.id in (
+                            "N_WEIGHTS", "N_SENSORS", "N_MOTORS", "N_FEATURES"):
+                        owners.setdefault(target.id, []).append(file.name)
+    assert owners == {name: ["behavior.py"] for name in
+                      ("N_WEIGHTS", "N_SENSORS", "N_MOTORS", "N_FEATURES")}
+    assert (behavior.N_WEIGHTS, behavior.N_SENSORS, behavior.N_FEATURES) == (44, 11, 6)
+    assert controller.N_WEIGHTS is behavior.N_WEIGHTS and sensors.N_SENSORS is behavior.N_SENSORS

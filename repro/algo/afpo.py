@@ -20,9 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from repro.behavior import N_WEIGHTS
 from repro.config import EvolutionConfig
-
-N_WEIGHTS = 44  # 11 sensors x 4 motors, no bias (paper 3.2)
 
 
 @dataclass(frozen=True, eq=False)

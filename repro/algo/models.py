@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from repro.behavior import N_FEATURES
 from repro.config import ModelConfig
 
-N_FEATURES = 6
 N_INPUTS = 2 * N_FEATURES
 
 

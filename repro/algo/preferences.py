@@ -29,7 +29,7 @@ from collections.abc import Collection, Sequence
 
 import numpy as np
 
-N_FEATURES = 6
+from repro.behavior import N_FEATURES
 
 
 class UserTable:

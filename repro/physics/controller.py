@@ -17,10 +17,7 @@ import math
 import numba
 import numpy as np
 
-from repro.physics.sensors import N_SENSORS
-
-N_MOTORS = 4
-N_WEIGHTS = N_SENSORS * N_MOTORS
+from repro.behavior import N_MOTORS, N_SENSORS, N_WEIGHTS
 
 
 def as_matrix(weights: np.ndarray) -> np.ndarray:

@@ -39,10 +39,10 @@ import math
 import numba
 import numpy as np
 
+from repro.behavior import N_SENSORS
 from repro.config import PhysicsConfig
 from repro.physics import kinematics, world
 
-N_SENSORS = 11
 # Indices into the parameter vector of :func:`parameters`.
 _LIGHT_X, _LIGHT_Y, _LIGHT_Z, _RANGE, _SIGNED, _DROP, MOTOR_RANGE = range(7)
 _HINGES = 7
