@@ -31,7 +31,7 @@ import pybullet
 
 from repro.behavior import N_SENSORS
 from repro.config import PhysicsConfig, load_profile
-from repro.physics import controller, sensors, world
+from repro.physics import controller, geometry, reference_world, sensors
 from repro.physics.simulation import evaluate
 
 N_RANDOM = 20
@@ -41,7 +41,7 @@ LOOPS = ("evaluator", "python", "naive", "floor")
 
 def naive(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
     """The naive closed loop; returns the T x 11 sensor series."""
-    built = world.build(physics)
+    built = reference_world.build(physics)
     robot, cid = built.robot, built.cid
     w = np.asarray(weights, dtype=np.float64).reshape(N_SENSORS, controller.N_MOTORS)
     light = np.array(physics.light_position)
@@ -51,11 +51,11 @@ def naive(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
         position, orientation = pybullet.getBasePositionAndOrientation(robot, physicsClientId=cid)
         centres = [position] + [
             pybullet.getLinkState(robot, j, computeForwardKinematics=1, physicsClientId=cid)[0]
-            for j in world.JOINTS]
+            for j in geometry.JOINTS]
         touch = [
             1.0 if any(c[8] <= physics.touch_tolerance for c in pybullet.getContactPoints(
                 bodyA=robot, linkIndexA=link, physicsClientId=cid)) else -1.0
-            for link in (-1, *world.JOINTS)]
+            for link in (-1, *geometry.JOINTS)]
         distance = np.linalg.norm(np.array(centres) - light, axis=1)
         light_values = np.where(distance > physics.light_range, 0.0,
                                 1.0 - distance / physics.light_range)
@@ -67,7 +67,7 @@ def naive(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
         s[0:10:2], s[1:10:2], s[10] = light_values, touch, compass
         series[t] = s
         out = np.arctan(s @ w) / (np.pi / 2.0) * math.radians(physics.motor_range_deg)
-        for j in world.JOINTS:
+        for j in geometry.JOINTS:
             pybullet.setJointMotorControl2(robot, j, pybullet.POSITION_CONTROL,
                                            targetPosition=out[j], targetVelocity=0.0,
                                            positionGain=physics.position_gain, velocityGain=1.0,
@@ -77,11 +77,11 @@ def naive(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
 
 def python_api(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
     """The evaluator's loop with pybullet's Python calls; returns the T x 11 sensor series."""
-    built = world.build(physics)
+    built = reference_world.build(physics)
     robot, cid = built.robot, built.cid
     w, params = controller.as_matrix(weights), sensors.parameters(physics)
     motor_range = math.radians(physics.motor_range_deg)
-    joints, mode = world.JOINTS, pybullet.POSITION_CONTROL
+    joints, mode = geometry.JOINTS, pybullet.POSITION_CONTROL
     zeros, gains = (0.0,) * 4, (physics.position_gain,) * 4
     ones, forces = (1.0,) * 4, (physics.motor_force,) * 4
     pose, series, sent = np.empty(11), np.empty((physics.steps, N_SENSORS)), None
@@ -103,9 +103,9 @@ def python_api(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
 
 def replay(commands: list[tuple[float, ...]], physics: PhysicsConfig) -> tuple[float, ...]:
     """The floor: replay hinge targets open loop; returns the body's final pose."""
-    built = world.build(physics)
+    built = reference_world.build(physics)
     robot, cid = built.robot, built.cid
-    joints, mode = world.JOINTS, pybullet.POSITION_CONTROL
+    joints, mode = geometry.JOINTS, pybullet.POSITION_CONTROL
     zeros, gains = (0.0,) * 4, (physics.position_gain,) * 4
     ones, forces = (1.0,) * 4, (physics.motor_force,) * 4
     step, motors = pybullet.stepSimulation, pybullet.setJointMotorControlArray
@@ -159,7 +159,7 @@ def main() -> None:
                     seconds, pose = timed(replay, commands, physics)
                     replay_mismatch += pose[:2] != tuple(behavior.xy[-1])
                 times[name][loop].append(seconds * 1e3)
-            builds.append(timed(world.build, physics)[0] * 1e3)
+            builds.append(timed(reference_world.build, physics)[0] * 1e3)
     print(f"{physics.steps} steps per evaluation, dt {physics.dt}, "
           f"{physics.solver_iterations} solver iterations; CPU milliseconds per evaluation "
           f"(median), one process on one core; the four loops interleaved.\n")

@@ -29,7 +29,7 @@ import time
 import numpy as np
 
 from repro.config import load_profile
-from repro.physics import kinematics, simulation, world
+from repro.physics import geometry, kinematics, simulation
 
 SEED = 20140729
 SHIFT = 1e-6
@@ -43,7 +43,7 @@ def foot_speeds(poses: np.ndarray, touch: np.ndarray, physics) -> np.ndarray:
     whole leg length as the drop. Row t's touch comes from the contacts of the step from pose
     t - 1 to pose t, so the speed is that step's displacement over dt.
     """
-    hinges = np.array(world.hinge_offsets(physics))
+    hinges = np.array(geometry.hinge_offsets(physics))
     feet = np.empty((len(poses), kinematics.N_PARTS, 3))
     for t, pose in enumerate(poses):
         kinematics.part_centres(pose, hinges, physics.leg_length, feet[t])

@@ -21,10 +21,11 @@ from repro.physics import (
     controller,
     evaluate,
     evaluate_many,
+    geometry,
     goal_light,
     kinematics,
+    reference_world,
     sensors,
-    world,
 )
 from repro.stats.topview import plot_topview
 
@@ -97,7 +98,7 @@ def test_zero_weights_stand_still_on_four_legs():
 # -- sensors and kinematics ---------------------------------------------------------------------
 
 def test_part_centres_match_the_engine_forward_kinematics():
-    built = world.build(PAPER)
+    built = reference_world.build(PAPER)
     rng = np.random.default_rng(3)
     params = sensors.parameters(PAPER)
     hinges = params[7:15].reshape(4, 2)
@@ -107,14 +108,15 @@ def test_part_centres_match_the_engine_forward_kinematics():
         pybullet.stepSimulation(built.cid)
         if t % 15 == 0:
             targets = rng.uniform(-0.8, 0.8, 4)
-            pybullet.setJointMotorControlArray(built.robot, world.JOINTS, pybullet.POSITION_CONTROL,
+            pybullet.setJointMotorControlArray(built.robot, geometry.JOINTS,
+                                               pybullet.POSITION_CONTROL,
                                                targetPositions=targets, forces=[1.5] * 4,
                                                physicsClientId=built.cid)
         position, orientation = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
-        angles = [s[0] for s in pybullet.getJointStates(built.robot, world.JOINTS, built.cid)]
+        angles = [s[0] for s in pybullet.getJointStates(built.robot, geometry.JOINTS, built.cid)]
         kinematics.part_centres(np.array([*position, *orientation, *angles]), hinges,
                                 PAPER.leg_length / 2, centres)
-        links = pybullet.getLinkStates(built.robot, world.JOINTS, computeForwardKinematics=1,
+        links = pybullet.getLinkStates(built.robot, geometry.JOINTS, computeForwardKinematics=1,
                                        physicsClientId=built.cid)
         np.testing.assert_allclose(centres[1:], [link[0] for link in links], atol=1e-9)
         checked += 1
@@ -124,15 +126,15 @@ def test_part_centres_match_the_engine_forward_kinematics():
 
 
 def test_goal_light_is_the_placed_robot_reading():
-    built = world.build(PAPER, xy=PAPER.goal_xy)
+    built = reference_world.build(PAPER, xy=PAPER.goal_xy)
     position, orientation = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
-    angles = [s[0] for s in pybullet.getJointStates(built.robot, world.JOINTS, built.cid)]
+    angles = [s[0] for s in pybullet.getJointStates(built.robot, geometry.JOINTS, built.cid)]
     readings = np.empty(11)
     sensors.read(np.array([*position, *orientation, *angles]), 0, sensors.parameters(PAPER),
                  readings)
     assert np.array_equal(readings[0:10:2], goal_light(PAPER))
     # and by hand: the body's centre 1.1 above (0, 6), the light's at (0, 5, 0.25)
-    links = pybullet.getLinkStates(built.robot, world.JOINTS, computeForwardKinematics=1,
+    links = pybullet.getLinkStates(built.robot, geometry.JOINTS, computeForwardKinematics=1,
                                    physicsClientId=built.cid)
     centres = np.array([position] + [link[0] for link in links])
     expected = 1 - np.linalg.norm(centres - PAPER.light_position, axis=1) / PAPER.light_range
@@ -211,17 +213,17 @@ def test_original_compass_follows_the_engines_part_positions(compass):
     behavior = evaluate(weights, physics)
     assert not np.array_equal(behavior.xy, evaluate(weights, SHORT).xy)  # the input matters
     w = controller.as_matrix(weights)
-    built = world.build(physics)
+    built = reference_world.build(physics)
     expected = np.empty(physics.steps)
     for t in range(physics.steps):
         pybullet.stepSimulation(built.cid)
-        links = pybullet.getLinkStates(built.robot, world.JOINTS, computeForwardKinematics=1,
+        links = pybullet.getLinkStates(built.robot, geometry.JOINTS, computeForwardKinematics=1,
                                        physicsClientId=built.cid)
         (xa, ya, _), (xb, yb, _) = links[a - 1][0], links[b - 1][0]
         expected[t] = (math.atan2(yb - ya, xb - xa) / (2 * math.pi)) % 1.0
         targets = controller.targets(w, behavior.sensors[t], math.radians(physics.motor_range_deg))
         pybullet.setJointMotorControlArray(
-            built.robot, world.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
+            built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
             targetVelocities=[0.0] * 4, positionGains=[physics.position_gain] * 4,
             velocityGains=[1.0] * 4, forces=[physics.motor_force] * 4, physicsClientId=built.cid)
     got = behavior.sensors[:, 10]
@@ -232,7 +234,8 @@ def test_original_compass_follows_the_engines_part_positions(compass):
 
 def test_touch_counts_the_barrier_and_the_ground():
     # the body's front edge 5 cm into the barrier: the body touches only the barrier
-    built = world.build(PAPER, xy=(0.0, PAPER.barrier_y - PAPER.body_size[1] / 2 + 0.05))
+    xy = (0.0, PAPER.barrier_y - PAPER.body_size[1] / 2 + 0.05)
+    built = reference_world.build(PAPER, xy=xy)
     pybullet.stepSimulation(built.cid)
     contacts = pybullet.getContactPoints(bodyA=built.robot, physicsClientId=built.cid)
     assert {c[2] for c in contacts if c[3] == -1} == {built.barrier}
@@ -243,8 +246,8 @@ def test_touch_counts_the_barrier_and_the_ground():
 
 @pytest.mark.parametrize("controller_name", ["random", "wall", "around"])
 def test_each_step_is_pybullets_python_api_step(controller_name):
-    """The compiled loop (Bullet's C API) against pybullet's Python API in ``world.build``'s
-    world: replaying the evaluator's hinge targets open loop, every step's pose (the body's
+    """The compiled loop (Bullet's C API) against pybullet's Python API in ``reference_world``:
+    replaying the evaluator's hinge targets open loop, every step's pose (the body's
     position and quaternion, the hinge angles) and contacts are the same bit for bit, so row
     ``t`` is the pose after ``t + 1`` steps and the sensors are those of that pose."""
     wall, around = _deception_weights()
@@ -252,12 +255,12 @@ def test_each_step_is_pybullets_python_api_step(controller_name):
     b = evaluate(weights, PAPER)
     w = controller.as_matrix(weights)
     params = sensors.parameters(PAPER)
-    built = world.build(PAPER)
+    built = reference_world.build(PAPER)
     readings, touched = np.empty(11), 0
     for t in range(PAPER.steps):
         pybullet.stepSimulation(built.cid)
         position, orientation = pybullet.getBasePositionAndOrientation(built.robot, built.cid)
-        angles = [s[0] for s in pybullet.getJointStates(built.robot, world.JOINTS, built.cid)]
+        angles = [s[0] for s in pybullet.getJointStates(built.robot, geometry.JOINTS, built.cid)]
         touching = sensors.touch_mask(pybullet.getContactPoints(bodyA=built.robot,
                                                                 physicsClientId=built.cid),
                                       PAPER.touch_tolerance)
@@ -267,7 +270,7 @@ def test_each_step_is_pybullets_python_api_step(controller_name):
         assert np.array_equal(readings, b.sensors[t]), f"step {t}"
         targets = controller.targets(w, b.sensors[t], math.radians(PAPER.motor_range_deg))
         pybullet.setJointMotorControlArray(
-            built.robot, world.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
+            built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
             targetVelocities=[0.0] * 4, positionGains=[PAPER.position_gain] * 4,
             velocityGains=[1.0] * 4, forces=[PAPER.motor_force] * 4, physicsClientId=built.cid)
     assert touched & 0b11110  # the legs touched something: the contacts were compared
@@ -364,11 +367,11 @@ def test_memory_stays_flat_over_thousands_of_evaluations():
 
 
 def test_python_api_world_memory_stays_flat_over_thousands_of_builds():
-    for _ in range(2 * world.RESET_EVERY + 10):
-        world.build(SHORT)
+    for _ in range(2 * reference_world.RESET_EVERY + 10):
+        reference_world.build(SHORT)
     before = _rss_kb()
     for _ in range(3000):
-        world.build(SHORT)
+        reference_world.build(SHORT)
     assert _rss_kb() - before < 3000
 
 

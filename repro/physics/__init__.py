@@ -1,7 +1,8 @@
 """The test problem's physics (paper 3.2): a PyBullet quadruped, a barrier and a light.
 
-- ``world``: the world of one evaluation (ground, barrier, light cube, robot), rebuilt each time,
-  built with pybullet's Python API (the reference the tests compare against).
+- ``geometry``: the robot's and the arena's dimensions (ground, barrier, light cube, robot).
+- ``reference_world``: the world built with pybullet's Python API, the readable reference the
+  tests replay against (not used by runs).
 - ``bullet``: the same world and the closed loop through Bullet's C API, compiled with numba.
 - ``ode``: the same robot in the Open Dynamics Engine, the original's (``physics.engine = "ode"``),
   loaded only when asked for: the reference to hold the PyBullet robot against.

@@ -4,15 +4,16 @@ pybullet's functions are thin wrappers around Bullet's C client API, the ``b3...
 that pybullet's extension module itself exports. A wrapper call costs 1-3 us of argument
 parsing and tuple building, and each step reads three things (the body's pose, the hinge
 angles, the contacts): about 6 us on top of the engine's 16-20 us step. This module binds the
-same C functions with ctypes, opens its own DIRECT connection, builds ``world``'s world with
-the commands pybullet's wrappers send (same calls, same order, same values), and runs a whole
-evaluation as one numba-compiled function. One state request gives the whole pose row: the
-engine's q vector of this robot is the body's position, its quaternion (x, y, z, w) and the
-four hinge angles, in the pose row's order.
+same C functions with ctypes, opens its own DIRECT connection, builds ``reference_world``'s
+world with the commands pybullet's wrappers send (same calls, same order, same values), and
+runs a whole evaluation as one numba-compiled function. One state request gives the whole pose
+row: the engine's q vector of this robot is the body's position, its quaternion (x, y, z, w)
+and the four hinge angles, in the pose row's order.
 
 It is the same simulation bit for bit: the tests replay an evaluation's hinge targets through
-pybullet's Python API in ``world.build``'s world and find every step's pose equal. Evaluations
-in one process take turns with its one world (a lock), so threads never mix their worlds.
+pybullet's Python API in ``reference_world.build``'s world and find every step's pose equal.
+Evaluations in one process take turns with its one world (a lock), so threads never mix their
+worlds.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numba
 import numpy as np
 
 from repro.config import PhysicsConfig
-from repro.physics import controller, kinematics, sensors, world
+from repro.physics import controller, geometry, kinematics, sensors
 from repro.physics.engine import pybullet
 
 # The C API's protocol version (pybullet.getAPIVersion()) whose structs and constants are bound
@@ -120,7 +121,7 @@ _one_at_a_time = threading.Lock()  # threads (e.g. of a Dask worker) take turns 
 def client() -> int:
     """The process's own DIRECT connection, opened as ``pybullet.connect`` opens one.
 
-    As in ``world.client``, the renderer plugin is unloaded (it only costs time).
+    As in ``reference_world.client``, the renderer plugin is unloaded (it only costs time).
     """
     global _client
     if _client is None:
@@ -154,7 +155,7 @@ def _doubles(*values: float) -> ctypes.Array:
 
 def build(physics: PhysicsConfig, *,
           reset: bool = False) -> tuple[int, int, np.ndarray, np.ndarray]:
-    """``world.build(physics)``'s world on this module's connection.
+    """``reference_world.build(physics)``'s world on this module's connection.
 
     Args:
         physics: the world's parameters.
@@ -193,8 +194,8 @@ def build(physics: PhysicsConfig, *,
 def _hinge_indices(handle: int, robot: int) -> tuple[np.ndarray, np.ndarray]:
     """Each hinge's index in the engine's q (positions) and u (velocities) vectors."""
     info = (ctypes.c_int32 * (_JOINT_INFO_SIZE // 4))()
-    q_index, u_index = np.empty(world.N_LEGS, np.int64), np.empty(world.N_LEGS, np.int64)
-    for joint in world.JOINTS:
+    q_index, u_index = np.empty(geometry.N_LEGS, np.int64), np.empty(geometry.N_LEGS, np.int64)
+    for joint in geometry.JOINTS:
         if not _joint_info(handle, robot, joint, info):
             raise RuntimeError(f"the robot has no joint {joint}")
         q_index[joint], u_index[joint] = info[513], info[514]
@@ -220,7 +221,7 @@ def _build_statics(handle: int, physics: PhysicsConfig) -> tuple[int, int, int]:
     command = _shape(handle)
     _add_plane(command, _doubles(0.0, 0.0, 1.0), 0.0)
     bodies = [_static_body(handle, _shape_of(handle, command), (0.0, 0.0, 0.0))]
-    for half, centre in world.boxes(physics):
+    for half, centre in geometry.boxes(physics):
         command = _shape(handle)
         _add_box(command, _doubles(*half))
         bodies.append(_static_body(handle, _shape_of(handle, command), centre))
@@ -244,7 +245,7 @@ def _static_body(handle: int, shape: int, position: tuple[float, ...]) -> int:
 
 
 def _robot_shapes(handle: int, physics: PhysicsConfig) -> tuple[int, int]:
-    """The robot's collision shapes, body box and leg capsule, as ``world.robot_shapes``.
+    """The robot's collision shapes, body box and leg capsule, as ``reference_world``'s.
 
     Created once per world and kept for every robot built in it: the engine never frees a
     shape when the body using it is removed (about 10 kB per evaluation otherwise).
@@ -255,20 +256,20 @@ def _robot_shapes(handle: int, physics: PhysicsConfig) -> tuple[int, int]:
     body_shape = _shape_of(handle, command)
     command = _shape(handle)
     _add_capsule(command, physics.leg_radius, physics.leg_length)
-    _shape_frame(command, 0, _doubles(*world.leg_centre(physics)), identity)
+    _shape_frame(command, 0, _doubles(*geometry.leg_centre(physics)), identity)
     return body_shape, _shape_of(handle, command)
 
 
 def _build_robot(handle: int, physics: PhysicsConfig, shapes: tuple[int, int]) -> int:
-    """The quadruped at rest at ``start_xy`` from its shapes, as ``world._build_robot``."""
+    """The quadruped at rest at ``start_xy`` from its shapes, as in ``reference_world``."""
     zero, identity = _doubles(0.0, 0.0, 0.0), _doubles(0.0, 0.0, 0.0, 1.0)
     body_shape, leg_shape = shapes
-    centre = _doubles(*world.leg_centre(physics))
+    centre = _doubles(*geometry.leg_centre(physics))
     command = _body(handle)
-    start = _doubles(*physics.start_xy, world.body_height(physics))
+    start = _doubles(*physics.start_xy, geometry.body_height(physics))
     _body_base(command, physics.body_mass, body_shape, -1, start, identity, zero, identity)
     axis = _doubles(1.0, 0.0, 0.0)
-    for hx, hy in world.hinge_offsets(physics):
+    for hx, hy in geometry.hinge_offsets(physics):
         _body_link(command, physics.leg_mass, float(leg_shape), -1.0, _doubles(hx, hy, 0.0),
                    identity, centre, identity, 0, pybullet.JOINT_REVOLUTE, axis)
     robot = _body_id(_run(handle, command, _BODY_DONE))
@@ -277,8 +278,8 @@ def _build_robot(handle: int, physics: PhysicsConfig, shapes: tuple[int, int]) -
     _set_linear_damping(command, robot, physics.damping)
     _set_angular_damping(command, robot, physics.damping)
     _run(handle, command)
-    inertia = _doubles(*(world.leg_inertia(physics),) * 3)
-    for joint in world.JOINTS:
+    inertia = _doubles(*(geometry.leg_inertia(physics),) * 3)
+    for joint in geometry.JOINTS:
         command = _dynamics(handle)
         _set_inertia(command, robot, joint, inertia)
         _set_friction(command, robot, joint, physics.friction)
@@ -322,7 +323,7 @@ def _closed_loop(handle: int, robot: int, w: np.ndarray, params: np.ndarray, tol
     point_ints = points.view(np.int32)
     motor_range = params[sensors.MOTOR_RANGE]
     row_bytes = record.shape[1] * 8
-    sent = np.full(world.N_LEGS, np.nan)
+    sent = np.full(geometry.N_LEGS, np.nan)
     for t in range(record.shape[0]):
         if _status(_submit(handle, _step(handle))) != _STEP_DONE:
             return 1, t
@@ -351,7 +352,7 @@ def _closed_loop(handle: int, robot: int, w: np.ndarray, params: np.ndarray, tol
         if (targets[0] != sent[0] or targets[1] != sent[1] or targets[2] != sent[2]
                 or targets[3] != sent[3]):
             command = _motors(handle, robot, _POSITION_PD)
-            for j in range(world.N_LEGS):
+            for j in range(geometry.N_LEGS):
                 _set_position(command, q_index[j], targets[j])
                 _set_kp(command, u_index[j], position_gain)
                 _set_velocity(command, u_index[j], 0.0)

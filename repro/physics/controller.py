@@ -2,7 +2,7 @@
 
 A controller is 44 weights (paper 3.2), a flat (44,) array laid out sensor-major:
 ``w = weights.reshape(11, 4)``, ``w[i, j]`` connects sensor ``i`` (the order of ``sensors``) to
-motor ``j`` (leg ``j`` of ``world``). No hidden layer and no bias (the original code):
+motor ``j`` (leg ``j`` of ``geometry``). No hidden layer and no bias (the original code):
 
     output_j = atan(sum_i w[i, j] s_i) / (pi / 2)      in (-1, 1)
     target angle_j = output_j * motor_range_deg         (45 degrees: paper 3.2, code)

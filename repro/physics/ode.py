@@ -26,7 +26,7 @@ What follows the original code (``M3.cpp``, ``object.cpp``, ``joint.cpp``, ``rob
   (``2 x ROBOT_..._MOTOR_SPEED``); here ks = ``position_gain / dt``, the same 10. The motors are
   off (FMax 0) in the first step, before the first command.
 
-What is ours (as in ``world``): the geometry and placement of the parts, the hinges at the body's
+What is ours (``geometry``): the geometry and placement of the parts, the hinges at the body's
 corners about x, the barrier and the light cube as static boxes (geoms without a body, like the
 original's "solid" objects), and the sensors: the pose row (body position, quaternion x, y, z,
 w, the four hinge angles) goes through ``sensors.read`` exactly as in the PyBullet loop, so the
@@ -50,7 +50,7 @@ import threading
 import numpy as np
 
 from repro.config import ConfigError, PhysicsConfig
-from repro.physics import controller, kinematics, sensors, world
+from repro.physics import controller, geometry, kinematics, sensors
 
 INSTALL_HINT = "install libode (Debian/Ubuntu: apt-get install libode8, or make ode)"
 MAX_CONTACTS = 10  # per geom pair: the original's dCollide flags (N = 10)
@@ -175,7 +175,7 @@ class _Robot:
             surface.soft_erp = physics.dt * kp / (physics.dt * kp)
             surface.soft_cfm = 1.0 / (physics.dt * kp)
         _plane(self.space, 0.0, 0.0, 1.0, 0.0)
-        for half, centre in world.boxes(physics):
+        for half, centre in geometry.boxes(physics):
             _geom_position(_box(self.space, *(2.0 * h for h in half)), *centre)
         self.bodies, self.part_of = self._build_parts(physics)
         self.hinges = self._build_hinges(physics)
@@ -185,7 +185,7 @@ class _Robot:
     def _build_parts(self, physics: PhysicsConfig) -> tuple[list[int], dict[int, int]]:
         """The body box and the four leg capsules, standing at rest at ``start_xy``."""
         x0, y0 = physics.start_xy
-        z0 = world.body_height(physics)
+        z0 = geometry.body_height(physics)
         mass = ctypes.create_string_buffer(_MASS_SIZE)
         bodies, part_of = [], {}
         body = _body_create(self.world)
@@ -197,8 +197,8 @@ class _Robot:
         _geom_set_body(geom, body)
         bodies.append(body)
         part_of[geom] = 0
-        drop = world.leg_centre(physics)[2]
-        for leg, (hx, hy) in enumerate(world.hinge_offsets(physics)):
+        drop = geometry.leg_centre(physics)[2]
+        for leg, (hx, hy) in enumerate(geometry.hinge_offsets(physics)):
             body = _body_create(self.world)
             _body_position(body, x0 + hx, y0 + hy, z0 + drop)
             ctypes.memset(mass, 0, _MASS_SIZE)
@@ -214,9 +214,9 @@ class _Robot:
     def _build_hinges(self, physics: PhysicsConfig) -> list[int]:
         """A hinge about x at each of the body's corners (leg first: the kinematics' sign)."""
         x0, y0 = physics.start_xy
-        z0 = world.body_height(physics)
+        z0 = geometry.body_height(physics)
         hinges = []
-        for leg, (hx, hy) in enumerate(world.hinge_offsets(physics)):
+        for leg, (hx, hy) in enumerate(geometry.hinge_offsets(physics)):
             hinge = _hinge(self.world, None)
             _attach(hinge, self.bodies[1 + leg], self.bodies[0])
             _hinge_anchor(hinge, x0 + hx, y0 + hy, z0)

@@ -1,6 +1,6 @@
 """The robot's 11 sensor readings: light and touch of each of its 5 parts, and the compass.
 
-Order (the original code's): for parts 0-4 (the body, then legs 0-3, see ``world``) the light
+Order (the original code's): for parts 0-4 (the body, then legs 0-3, see ``geometry``) the light
 sensor then the touch sensor, so indices 0, 2, 4, 6, 8 are light and 1, 3, 5, 7, 9 touch;
 index 10 is the compass.
 
@@ -25,7 +25,7 @@ index 10 is the compass.
     counterclockwise from the world +x axis and taken into [0, 2 pi), divided by 2 pi. The
     original measured it from its part 0 to its part 2, two legs it calls the left and right
     "elbows" (its part 1 is the body), in an order set by a missing robot file; A and B name
-    OUR parts (1-4: legs 0-3, see ``world``), and the suffix says where the vector points at
+    OUR parts (1-4: legs 0-3, see ``geometry``), and the suffix says where the vector points at
     the start: ``_x`` along +x (the value sits on its wrap-around, 0 or 1: a little turn to the
     left reads near 0, to the right near 1), ``_y`` along +y (0.25). The legs' swing moves it.
     (The original used 3.14159 for pi, a difference of 1e-6 in the value; we use pi.)
@@ -41,7 +41,7 @@ import numpy as np
 
 from repro.behavior import N_SENSORS
 from repro.config import PhysicsConfig
-from repro.physics import kinematics, world
+from repro.physics import geometry, kinematics
 
 # Indices into the parameter vector of :func:`parameters`.
 _LIGHT_X, _LIGHT_Y, _LIGHT_Z, _RANGE, _SIGNED, _DROP, MOTOR_RANGE = range(7)
@@ -66,7 +66,7 @@ def parameters(physics: PhysicsConfig) -> np.ndarray:
     from a hinge to its leg's centre; the motors' range in radians; the 4 hinges' (x, y); the
     compass's from and to parts (-1, -1 for the heading).
     """
-    hinges = [c for xy in world.hinge_offsets(physics) for c in xy]
+    hinges = [c for xy in geometry.hinge_offsets(physics) for c in xy]
     compass = COMPASS_PARTS[physics.compass] or (-1, -1)
     params = np.array([*physics.light_position, physics.light_range,
                        1.0 if physics.light_scale == "signed" else 0.0,
@@ -139,7 +139,7 @@ def touch_mask(contacts: tuple, tolerance: float) -> int:
 
 def rest_pose(physics: PhysicsConfig, *, xy: tuple[float, float]) -> np.ndarray:
     """The pose row of the robot standing at rest (level, facing +y, legs straight) at ``xy``."""
-    return np.array([xy[0], xy[1], world.body_height(physics), 0.0, 0.0, 0.0, 1.0,
+    return np.array([xy[0], xy[1], geometry.body_height(physics), 0.0, 0.0, 0.0, 1.0,
                      0.0, 0.0, 0.0, 0.0])
 
 

@@ -14,7 +14,7 @@ at force ``motor_force``: the engine's motor then asks for the velocity
 ``position_gain / dt x (target - angle)``, the original's velocity servo
 ``10 x (target - angle)``, so no joint velocities need reading.
 
-The loop runs compiled, through Bullet's C API (``bullet``), in the world ``world`` describes;
+The loop runs compiled, through Bullet's C API (``bullet``), in the world ``geometry`` describes;
 the tests check it step by step against pybullet's Python API. With ``physics.engine = "ode"``
 the same loop runs in the original's engine instead (``ode``, the reference).
 
