@@ -59,6 +59,7 @@ class Server:
         self.tables = [preferences.UserTable() for _ in range(n_users)]
         self.waiting = [False] * n_users
         self.trained: dict[str, models.TrainResult] = {}
+        self.predictions: dict[str, np.ndarray] = {}  # each model's Q over ``sigma_ids``
         self.sigma = np.full(size, config.score.initial)
         self.sigma_ids = self.population.ids.copy()  # the population ``sigma`` belongs to
         self.rule = "none"
@@ -232,6 +233,8 @@ class Server:
         behaviors = self._behaviors()
         features = np.array([b.features for b in behaviors])
         size = len(features)
+        self.predictions = {n: score.pair_predictions(self.trained[n].params, features)
+                            for n in self.trained}
         if self.config.score.source == "oracle":
             x = np.array([b.x_middle for b in behaviors])
             perfect = {u: score.oracle_scores(x, strategy=s) for u, s in
@@ -239,8 +242,7 @@ class Server:
             perfect["coll"] = np.mean(list(perfect.values()), axis=0)
             scores = {n: perfect[n] if n in self.trained else None for n in score.MODELS}
         else:
-            scores = {n: score.model_scores(self.trained[n].params, features)
-                      if n in self.trained else None for n in score.MODELS}
+            scores = {n: q.mean(axis=1) for n, q in self.predictions.items()}
         errors = {n: self.trained[n].error if n in self.trained else None for n in score.MODELS}
         self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
                                                  initial=self.config.score.initial, size=size)
@@ -257,14 +259,12 @@ class Server:
         k = int(np.flatnonzero(pop.ids == best)[0])
         behaviors = self._behaviors()
         behavior, fu = self.evaluated[best]
-        features = np.array([b.features for b in behaviors])
         x_middle = np.array([b.x_middle for b in behaviors])
         judges = {"u0": self.strategies[0], "u1": self.strategies[-1],
                   "coll": self.strategies[0]}  # the collective model: by user 0's surrogate
         agree = {f"agree_{name}": _or_null(diagnostics.pair_agreement(
-            score.pair_predictions(self.trained[name].params, features), x_middle,
-            strategy=judge)) if name in self.trained else None
-            for name, judge in judges.items()}
+            self.predictions[name], x_middle, strategy=judge))
+            if name in self.predictions else None for name, judge in judges.items()}
         self.log.add(
             "generations", generation=self.generation, time_s=self.env.now / 1e6, best_id=best,
             best_fu=fu, best_sigma=float(self.sigma[k]), best_fitness=float(f[k]),
