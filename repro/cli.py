@@ -310,10 +310,14 @@ def cmd_table1(args: argparse.Namespace) -> int:
         tasks = [t for t in tasks if not store.result_file(
             args.results, profile=t.profile, cadence_s=t.cadence_s, condition=t.condition,
             index=t.index).exists()]
+    def save(task: jobs.Task) -> None:
+        store.save_summary(task.path(args.root), args.results)
+
     try:
         with _no_empty_leftovers(args.root / config.name):
             jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
-                           dask_address=args.dask, force=args.force)
+                           dask_address=args.dask, force=args.force,
+                           on_done=save if args.results is not None else None)
     finally:  # even after a failure or Ctrl-C, what is complete is saved
         for task in tasks if args.results is not None else ():
             if store.is_complete(task.path(args.root)):

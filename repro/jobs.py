@@ -125,6 +125,7 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
         config: the batch's configuration (adjusted to the task's cadence here).
         force: replace a complete run.
         compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+        on_done: called here, in this process, with each task as soon as its run is complete.
         wait: if another writer holds the run's claim, wait for it (then the run is usually
             complete and left); else raise :class:`repro.store.RunBusyError` at once.
 
@@ -276,7 +277,8 @@ def _stop(pool: cf.ProcessPoolExecutor, workers: list[multiprocessing.process.Ba
 
 def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
               dask_address: str | None = None, force: bool = False, progress: bool = True,
-              compute: Callable[[Config, Task], RunOutput] = simulate_task) -> JobReport:
+              compute: Callable[[Config, Task], RunOutput] = simulate_task,
+              on_done: Callable[[Task], None] | None = None) -> JobReport:
     """Run the tasks whose run is not complete yet, in parallel, with a progress bar.
 
     Args:
@@ -288,6 +290,7 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         force: redo and replace complete runs too.
         progress: show a tqdm progress bar with ETA on stderr.
         compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+        on_done: called here, in this process, with each task as soon as its run is complete.
 
     Returns:
         What was skipped and what was run.
@@ -319,6 +322,8 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
                     for future in cf.as_completed(futures):
                         try:
                             ran += future.result()
+                            if on_done is not None:
+                                on_done(futures[future])
                         except store.RunBusyError:
                             busy.append(futures[future])
                             continue

@@ -81,6 +81,19 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
     assert _outputs(tmp_path) == reference
 
 
+def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
+    seen = []
+
+    def on_done(task):  # the run is already complete on disk when we hear of it
+        assert store.is_complete(task.path(tmp_path))
+        seen.append(task)
+
+    with pytest.raises(jobs.JobError):
+        _run(tmp_path, compute=synthetic.compute_failing_on_3, on_done=on_done)
+    assert len(seen) == len(set(seen)) == 15
+    assert set(seen) == {t for t in _plan(tmp_path) if store.is_complete(t.path(tmp_path))}
+
+
 def test_a_dying_worker_breaks_the_batch_but_loses_nothing_written(tmp_path, reference):
     with pytest.raises(jobs.JobError, match="runs failed"):
         _run(tmp_path, compute=synthetic.compute_dying_on_3)
