@@ -171,6 +171,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from repro import store
     from repro.events import simulate
 
+    store.keep_pandas_out()
     config = _config(args)
     run = Run.of(config, args.condition, args.seed)
     path = run.path(args.root)
@@ -191,6 +192,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from repro import store
     from repro.events import simulate
 
+    store.keep_pandas_out()
     stored = store.read_run(args.run_dir)
     provenance, config, run = _recorded(args.run_dir)
     tables, replayed, _ = simulate(config, condition=run.condition, index=run.index)

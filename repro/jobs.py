@@ -125,7 +125,6 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
         config: the batch's configuration (adjusted to the task's cadence here).
         force: replace a complete run.
         compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
-        on_done: called here, in this process, with each task as soon as its run is complete.
         wait: if another writer holds the run's claim, wait for it (then the run is usually
             complete and left); else raise :class:`repro.store.RunBusyError` at once.
 
@@ -235,7 +234,8 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
             raise JobError(f"workers must be >= 1, got {workers}")
         context = multiprocessing.get_context("spawn")
         before = set(multiprocessing.active_children())
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                    initializer=store.keep_pandas_out) as pool:
             try:
                 yield pool, workers
             except BaseException:  # Ctrl-C, SIGTERM, any error: stop the runs in flight

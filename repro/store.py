@@ -36,6 +36,7 @@ import json
 import os
 import re
 import shutil
+import sys
 import uuid
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -76,6 +77,32 @@ class RunExistsError(StoreError):
 
 class RunBusyError(StoreError):
     """Another writer holds the claim on this run (:func:`claim` without waiting)."""
+
+
+class _NoPandas:
+    """An import finder that refuses pandas."""
+
+    def find_spec(self, name: str, path: object = None, target: object = None) -> None:
+        if name == "pandas":
+            raise ModuleNotFoundError("pandas is kept out of this process")
+
+
+def keep_pandas_out() -> None:
+    """Keep pandas (about 46 MB) out of a process that only computes and writes runs.
+
+    pyarrow imports pandas at its first array only to ask whether the input is a pandas object;
+    a run's tables are built from lists. pyarrow then takes pandas as absent for the whole
+    process (``Table.to_pandas`` fails there), so only run processes call this: ``repro run``,
+    ``repro replay`` and the batch's workers. Nothing happens if pandas is already imported.
+    """
+    if "pandas" in sys.modules:
+        return
+    finder = _NoPandas()
+    sys.meta_path.insert(0, finder)
+    try:
+        pa.array([0])  # pyarrow asks for pandas here, once per process
+    finally:
+        sys.meta_path.remove(finder)
 
 
 def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:

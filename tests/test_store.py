@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -349,3 +350,22 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match="seed=0007"):
         store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+
+
+def test_a_run_process_imports_neither_pandas_nor_plotting_nor_statistics(tmp_path):
+    quick = Path(__file__).parent / "data" / "quick.toml"
+    code = ("import sys; from repro.cli import main; "
+            f"main(['run', '--condition', 'single', '--seed', '0', '--profile', '{quick}', "
+            f"'--root', '{tmp_path}']); "
+            "print(sorted({m.split('.')[0] for m in sys.modules} & {'pandas', 'matplotlib', "
+            "'statsmodels', 'distributed', 'dask'}))")
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True).stdout
+    assert out.splitlines()[-1] == "[]"
+
+
+def test_keeping_pandas_out_leaves_statistics_working():
+    code = ("import sys, repro.store as s, pyarrow as pa; s.keep_pandas_out(); "
+            "pa.Table.from_pylist([{'a': 1.0}]); assert 'pandas' not in sys.modules; "
+            "import statsmodels.stats.proportion; assert 'pandas' in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
