@@ -144,7 +144,7 @@ class ScoreConfig:
     """The coordinated score sigma (paper 3.3.4)."""
 
     initial: float = _spec(lo=0.0, hi=1.0)
-    source: str = _switch("models", choices=("models", "oracle"))
+    source: str = _switch("models", choices=("models", "oracle", "constant"))
 
 
 @dataclass(frozen=True)

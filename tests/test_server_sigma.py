@@ -147,6 +147,16 @@ def test_an_oracle_run_ranks_the_population_as_its_surrogate_does():
     assert scored and all(rho == pytest.approx(1.0) for rho in scored)
 
 
+def test_a_constant_score_run_selects_by_fitness_alone_and_still_trains():
+    config = load_profile(QUICK).replace(**{"score.source": "constant"})
+    tables = simulate(config, condition="allied", index=0)[0]
+    gens = tables["generations"].to_pydict()
+    assert set(gens["rule"]) == {"none"}
+    assert set(gens["best_sigma"]) == {config.score.initial}
+    assert gens["best_fu"] == sorted(gens["best_fu"])  # a survivor is never lost to sigma
+    assert tables["models"].num_rows > 0
+
+
 def test_figure5_shows_what_the_models_know(tmp_path):
     from repro.stats import figure5
 

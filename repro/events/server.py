@@ -31,7 +31,9 @@ class Server:
     models, so every ranking (breeding, newcomers, the first pairs, the log) uses the sigma of
     the population it ranks; the first breeding already uses the first model, as the original
     rescored before breeding. With ``score.source = "oracle"`` (a study switch) each model's
-    score is replaced by its surrogate's own rule on the population, the rest unchanged.
+    score is replaced by its surrogate's own rule on the population, the rest unchanged; with
+    ``"constant"`` no model's score is used (sigma stays ``score.initial``), so fitness alone
+    selects, the models still trained and charged as before.
     """
 
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
@@ -241,6 +243,8 @@ class Server:
                        zip(("u0", "u1"), self.strategies, strict=False)}
             perfect["coll"] = np.mean(list(perfect.values()), axis=0)
             scores = {n: perfect[n] if n in self.trained else None for n in score.MODELS}
+        elif self.config.score.source == "constant":  # no model ever scores: fu alone selects
+            scores = {n: None for n in score.MODELS}
         else:
             scores = {n: q.mean(axis=1) for n, q in self.predictions.items()}
         errors = {n: self.trained[n].error if n in self.trained else None for n in score.MODELS}
