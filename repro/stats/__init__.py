@@ -7,6 +7,7 @@
 - :mod:`plots`: deterministic figure helpers.
 - :mod:`figure5`: the paper's Figure 5 for one run.
 - :mod:`topview`: robots' paths seen from above (given behaviours).
+- :mod:`persistence`: how long runs keep a controller past the barrier line.
 
 Everything here reads only what :mod:`repro.store` wrote.
 """
