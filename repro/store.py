@@ -8,7 +8,8 @@ under its final name is always whole; leftovers of a killed writer (``.tmp-*``, 
 ignored by readers; a run's ``.tmp-*`` are removed by the next write of that run, and every
 ``.old-*`` whose run is in place again by the next write in that directory. A batch writer
 claims a run first (:func:`claim`: ``fcntl.flock`` on ``.lock-seed=<NNNN>`` beside it), so two
-batches on one root never compute the same run at once.
+batches on one root never compute the same run at once. A live run (``repro serve``) also
+holds ``answers.parquet``, what its people answered and when (:data:`LIVE_TABLES`).
 
 Results: a run's ``summary.parquet`` alone, copied to
 ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), is
@@ -48,6 +49,7 @@ from repro.events.records import SUMMARY_SCHEMA
 from repro.seeding import CONDITIONS, Run, RunError, format_cadence
 
 TABLES = ("generations", "preferences", "models", "summary")
+LIVE_TABLES = ("answers",)  # a live run's only: what people answered, and when (repro.live)
 TIMING = "timing.json"
 PROVENANCE_KEYS = ("config", "config_sha256", "seed", "versions", "git_commit")
 _TABLE_KEY = b"repro.table"
@@ -236,7 +238,8 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
 
     Args:
         path: the run directory (:func:`run_dir`).
-        tables: exactly the four tables of :data:`TABLES`; ``summary`` must fit
+        tables: the four tables of :data:`TABLES` (and, for a live run, those of
+            :data:`LIVE_TABLES`, written the same way); ``summary`` must fit
             :data:`repro.events.records.SUMMARY_SCHEMA` with one row (columns are reordered
             and safely cast to it; its values are the caller's to check).
         provenance: string metadata with at least :data:`PROVENANCE_KEYS`; keys starting
@@ -251,8 +254,10 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
 
     """
     path = Path(path)
-    if sorted(tables) != sorted(TABLES):
-        raise StoreError(f"{path}: a run needs exactly the tables {', '.join(TABLES)}; "
+    live = [name for name in LIVE_TABLES if name in tables]
+    if sorted(tables) != sorted((*TABLES, *live)):
+        raise StoreError(f"{path}: a run needs exactly the tables {', '.join(TABLES)} "
+                         f"(a live run also {', '.join(LIVE_TABLES)}); "
                          f"got {', '.join(sorted(tables))}")
     missing = [k for k in PROVENANCE_KEYS if k not in provenance]
     reserved = [k for k in provenance if k.startswith(("repro.", "ARROW:"))]
@@ -260,7 +265,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         raise StoreError(f"{path}: provenance lacks {missing} or uses reserved keys {reserved}")
     if not force and is_complete(path):
         raise RunExistsError(f"{path} is already a complete run (use force to replace it)")
-    canonical = {name: tables[name] for name in TABLES}
+    canonical = {name: tables[name] for name in (*TABLES, *live)}
     canonical["summary"] = _canonical("summary", tables["summary"], SUMMARY_SCHEMA)
     provenance = {k: str(provenance[k]) for k in sorted(provenance)}
     meta = {k.encode(): v.encode() for k, v in provenance.items()}
@@ -337,6 +342,18 @@ def read_run(path: str | Path) -> dict[str, pa.Table]:
     tables = {name: _read(path, name) for name in TABLES}
     _check_summary(path, tables["summary"])
     return tables
+
+
+def read_live(path: str | Path) -> dict[str, pa.Table]:
+    """Return the :data:`LIVE_TABLES` of a run directory: none for a simulated run.
+
+    Raises:
+        StoreError: a file is there but corrupt or foreign.
+
+    """
+    path = Path(path)
+    return {name: _read(path, name) for name in LIVE_TABLES
+            if (path / f"{name}.parquet").exists()}
 
 
 def _check_summary(path: Path, table: pa.Table) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.metadata
 import subprocess
 import time
+from collections.abc import Callable, Generator, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import simpy
 from repro import seeding
 from repro.algo.surrogates import Surrogate
 from repro.config import Config
-from repro.events.clients import client
+from repro.events.clients import Answer, client
 from repro.events.costs import CostModel, to_us
 from repro.events.records import SUMMARY_SCHEMA, Recorder, check_summary
 from repro.events.server import Server
@@ -25,20 +26,39 @@ STRATEGIES = {
     "opposing": ("rightmost", "leftmost"),
 }
 PACKAGES = ("repro", "numpy", "scipy", "pybullet", "simpy", "numba", "pyarrow")
+HUMAN = "human"  # a user answered by a person (a live run), in the provenance's ``users``
+
+HumanClient = Callable[[simpy.Store, simpy.Store], Generator]
+"""Makes a person's client process from her (inbox, outbox), as :func:`client` a surrogate's."""
 
 
 def simulate(config: Config, *, condition: str, index: int,
+             env: simpy.Environment | None = None,
+             humans: Mapping[int, HumanClient] | None = None,
+             on_read: Callable[[Answer], None] | None = None,
              ) -> tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]:
     """Run the server and its clients for ``config.run.duration_s`` virtual seconds.
 
     Returns the four logs (generations, preferences, models, summary), the provenance to
     store with them, and the real CPU seconds spent in all, in physics and in training (which
     vary from run to run and are kept apart from the logs).
+
+    A live run (:mod:`repro.live`) passes the three optional arguments; a simulated run none.
+
+    Args:
+        config: the configuration.
+        condition: one of :data:`STRATEGIES`.
+        index: the run index (its seed).
+        env: the environment to run in; a new ``simpy.Environment`` by default.
+        humans: the users answered by people instead of their surrogates, each with the maker
+            of her client process; the provenance then records ``users``, e.g. ``human,leftmost``.
+        on_read: told of each answer as the server reads it, at the virtual time it reads it.
     """
     seed = seeding.run_seed(profile=config.name, condition=condition,
                             cadence_s=config.clients.cadence_s, index=index)
     cpu_start = time.process_time()
-    env = simpy.Environment()
+    env = simpy.Environment() if env is None else env
+    humans = humans or {}
     strategies = STRATEGIES[condition]
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
@@ -46,8 +66,12 @@ def simulate(config: Config, *, condition: str, index: int,
     end_us = to_us(config.run.duration_s)
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
                     inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
-                    rngs=seeding.streams(seed), recorder=recorder, end_us=end_us)
+                    rngs=seeding.streams(seed), recorder=recorder, end_us=end_us,
+                    on_read=on_read)
     for user, strategy in enumerate(strategies):
+        if user in humans:
+            env.process(humans[user](inboxes[user], answers))
+            continue
         env.process(client(env, surrogate=Surrogate(strategy), inbox=inboxes[user],
                            outbox=answers,
                            start_us=to_us(user * config.clients.second_client_delay_s),
@@ -59,6 +83,9 @@ def simulate(config: Config, *, condition: str, index: int,
     tables = recorder.tables()
     tables["summary"] = _summary(config, condition, index, tables, server)
     provenance = _provenance(config, condition, index, seed)
+    if humans:
+        provenance["users"] = ",".join(HUMAN if user in humans else strategy
+                                       for user, strategy in enumerate(strategies))
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 
 import numpy as np
 import simpy
@@ -39,7 +39,7 @@ class Server:
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
                  strategies: tuple[str, ...], inboxes: list[simpy.Store], answers: simpy.Store,
                  costs: CostModel, rngs: dict[str, np.random.Generator], recorder: Recorder,
-                 end_us: int) -> None:
+                 end_us: int, on_read: Callable[[Answer], None] | None = None) -> None:
         if len(strategies) != n_users:
             raise ValueError(f"{n_users} users need {n_users} strategies, got {strategies}")
         self.env = env
@@ -51,6 +51,7 @@ class Server:
         self.rngs = rngs
         self.log = recorder
         self.end_us = end_us
+        self.on_read = on_read  # told of each answer as it is read (a live run records when)
         self.goal_light = physics.goal_light(config.physics)
         size = config.evolution.population
         self.population = afpo.random_population(
@@ -177,6 +178,8 @@ class Server:
     def _take_answers(self, arrived: list[Answer]) -> Generator:
         """Store each answer, ask the next question, retrain where an insertion completed."""
         for answer in sorted(arrived, key=lambda a: (a.time_us, a.query.user)):
+            if self.on_read is not None:
+                self.on_read(answer)
             q = answer.query
             table = self.tables[q.user]
             known = table.known_entries()
