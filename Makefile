@@ -10,7 +10,7 @@ PROFILE ?= paper
 RESULTS ?= results
 
 .DEFAULT_GOAL := help
-.PHONY: help venv ode test lint bench table1 sweep clean
+.PHONY: help venv ode browser test lint bench table1 sweep clean
 
 help: ## list the targets
 	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
@@ -26,6 +26,11 @@ venv: $(STAMP) ## create .venv and install the package with its dev extra
 ode: ## install the ODE library of the reference engine (Debian's libode8; needs root)
 	@ldconfig -p | grep -q 'libode\.so\.8' || apt-get install -y -q libode8 \
 		|| (apt-get update -q && apt-get install -y -q libode8)
+
+browser: ## install headless Chromium and its driver for the browser test (Debian's chromium, chromium-driver; needs root)
+	@(command -v chromium && command -v chromedriver) >/dev/null \
+		|| apt-get install -y -q --no-install-recommends chromium chromium-driver \
+		|| (apt-get update -q && apt-get install -y -q --no-install-recommends chromium chromium-driver)
 
 test: $(STAMP) ## run the test suite
 	$(BIN)/python -m pytest

@@ -195,7 +195,16 @@ def cmd_replay(args: argparse.Namespace) -> int:
     store.keep_pandas_out()
     stored = store.read_run(args.run_dir)
     provenance, config, run = _recorded(args.run_dir)
-    tables, replayed, _ = simulate(config, condition=run.condition, index=run.index)
+    if "users" in provenance:  # a live run (repro serve): its people's answers are fed back
+        from repro.live.answers import ReplayError
+
+        try:
+            tables, replayed = _replay_live(args.run_dir, provenance, config, run, stored)
+        except ReplayError as err:
+            print(f"differs: answers ({' '.join(str(err).split())})")
+            return 1
+    else:
+        tables, replayed, _ = simulate(config, condition=run.condition, index=run.index)
     differ = [name for name, table in tables.items()
               if not table.equals(stored[name].replace_schema_metadata(None))]
     if replayed["versions"] != provenance.get("versions"):
@@ -205,6 +214,70 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print(f"differs: {', '.join(differ)}")
         return 1
     print("identical")
+    return 0
+
+
+def _replay_live(run_dir: Path, provenance: dict[str, str], config: Config, run: Run,
+                 stored: dict) -> tuple[dict, dict[str, str]]:
+    """Replay a live run from its ``answers.parquet`` (added to ``stored``, to compare too)."""
+    from repro import store
+    from repro.live import answers
+
+    live = store.read_live(run_dir)
+    if "answers" not in live:
+        raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
+                         f"answers.parquet")
+    stored.update(live)
+    try:
+        users = answers.check_users(run.condition, provenance["users"].split(","))
+    except ValueError as err:
+        raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
+    return answers.replay(config, run=run, users=users, answers=live["answers"])
+
+
+# -- serve --------------------------------------------------------------------------------------
+
+def _speed(text: str) -> float | None:
+    """``--speed``: virtual seconds per wall second, or ``machine`` (None: never wait)."""
+    return None if text == "machine" else _positive(text)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """Run the server in real time: people answer on their pages, surrogates beside them."""
+    from repro import store
+    from repro.live import answers, session, web
+
+    store.keep_pandas_out()
+    config = _config(args)
+    try:
+        users = answers.check_users(args.condition, args.user)
+    except ValueError as err:
+        raise UsageError(f"--user: {err}") from None
+    index = args.seed
+    if index is None:  # the lowest index not taken, so that each session gets a place
+        index = next(i for i in range(MAX_RUNS)
+                     if not os.path.lexists(Run.of(config, args.condition, i).path(args.root)))
+    run = Run.of(config, args.condition, index)
+    path = run.path(args.root)
+    if store.is_complete(path) and not args.force:
+        raise UsageError(f"{path} exists already (use --force to replace it)")
+    _writable(args.root, "--root")
+    try:
+        sockets = web.listen(args.port)
+    except OSError as err:
+        raise UsageError(f"cannot serve on {web.ADDRESS}:{args.port}: "
+                         f"{err.strerror or err}") from None
+    live = session.Session(config, run=run, users=users, speed=args.speed, path=path,
+                           force=args.force)
+    pace = "machine speed" if args.speed is None else f"{args.speed:g} virtual s per wall s"
+    with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
+        print(f"serving {run.condition} seed {run.index} ({config.run.duration_s:g} virtual s, "
+              f"{pace}) -> {path}", file=sys.stderr)
+        for user in live.desk.users:
+            print(f"user {user}: http://{web.ADDRESS}:{web.port_of(sockets)}/user/{user}",
+                  file=sys.stderr, flush=True)
+        tables = session.serve(live, sockets=sockets)
+    _print_summary(tables["summary"].to_pylist()[0], None)
     return 0
 
 
@@ -480,6 +553,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("replay", cmd_replay, "re-run a run directory and compare it with what is stored")
     p.add_argument("run_dir", type=Path)
+
+    p = add("serve", cmd_serve, "run the server in real time, answered by people from a "
+                                "browser page each (and surrogates)")
+    p.add_argument("--condition", required=True, choices=seeding.CONDITIONS)
+    p.add_argument("--user", nargs="+", metavar="WHO",
+                   help="who answers for each user of the condition, in order: human (a "
+                        "person, on her page) or the condition's surrogate for that user, "
+                        "e.g. --user human leftmost (default: a person for every user)")
+    p.add_argument("--seed", type=_run_index,
+                   help="run index (default: the lowest with no directory under --root)")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="S|machine",
+                   help="virtual seconds per wall second (1: the cost model paces the server "
+                        "in real time, as the paper's server ran); machine: as fast as this "
+                        "machine computes")
+    p.add_argument("--port", type=_whole(0, 65535), default=8000,
+                   help="the pages' port, on 127.0.0.1 only (8000; 0: any free port)")
+    p.add_argument("--duration", type=_positive, help="virtual seconds (profile: 1800)")
+    p.add_argument("--force", action="store_true", help="replace an existing run")
+    p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
+    p.add_argument("--root", type=Path, default=Path("runs/live"),
+                   help="output root (runs/live: live runs apart from simulated ones)")
+    p.add_argument("--cadence", type=_positive,
+                   help="the surrogates' seconds between answers (60)")
 
     p = add("plot", cmd_plot, "Figure 5 and the top view of a run directory")
     p.add_argument("target", help="a run directory (`behavior`: deprecated, see `behavior`)")

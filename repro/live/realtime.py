@@ -1,0 +1,108 @@
+"""The server on SimPy's real-time clock, taking calls from other threads between its events.
+
+:class:`LiveEnvironment` is ``simpy.rt.RealtimeEnvironment`` on the runs' integer-microsecond
+clock: at ``speed`` 1 a virtual second takes a wall second, so the cost model paces the server
+as it paced the simulated one; ``speed=None`` runs at this machine's own speed (it never waits).
+
+Another thread (the web server) hands work to the run with :meth:`LiveEnvironment.submit`. Each
+call runs in the run's thread as the callback of an event of its own, at a virtual instant
+where nothing else happens: strictly after the last event processed and the last call placed,
+strictly before the next event due, as near the wall clock's virtual time as that allows (the
+next free microsecond at machine speed). A call waits for a step whose gap has room. Since no
+other event shares its instant, a replay that makes the same thing happen at the same virtual
+time, in an ordinary ``simpy.Environment``, sees the same order of events.
+"""
+
+from __future__ import annotations
+
+import math
+import queue
+from collections import deque
+from collections.abc import Callable
+from time import monotonic
+
+import simpy
+import simpy.rt
+
+from repro.events.costs import US_PER_S
+
+
+class Stopped(Exception):
+    """The run was stopped from outside (:meth:`LiveEnvironment.stop`) before its end."""
+
+
+_STOP = object()  # the call that stops the run
+
+
+class LiveEnvironment(simpy.rt.RealtimeEnvironment):
+    """A real-time environment that other threads can call into, between its events.
+
+    Args:
+        speed: virtual seconds per wall second (1: real time), or None: as fast as the
+            machine computes. Never strict: when the work takes longer than its virtual cost
+            the clock falls behind the wall clock (``lag_s`` tells by how much, at most).
+    """
+
+    def __init__(self, *, speed: float | None) -> None:
+        if speed is not None and not (math.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed must be a finite number > 0 or None, got {speed!r}")
+        super().__init__(factor=0.0 if speed is None else 1.0 / (US_PER_S * speed),
+                         strict=False)
+        self.lag_s = 0.0
+        self._calls: queue.SimpleQueue = queue.SimpleQueue()
+        self._waiting: deque[Callable[[], None]] = deque()
+        self._last_placed = -1
+
+    def submit(self, call: Callable[[], None]) -> None:
+        """Have ``call()`` run in the run's thread at a virtual instant of its own (thread-safe)."""
+        self._calls.put(call)
+
+    def stop(self) -> None:
+        """Make the run raise :class:`Stopped` at its next step (thread-safe)."""
+        self._calls.put(_STOP)
+
+    def step(self) -> None:
+        """Wait until the next event is due, placing submitted calls meanwhile; process it."""
+        while True:
+            self._take_calls()
+            self._place()
+            due = self.peek()
+            wait = (self.real_start + (due - self.env_start) * self.factor - monotonic()
+                    if due != simpy.core.Infinity else 0.0)
+            if wait <= 0:
+                break
+            try:
+                self._take(self._calls.get(timeout=wait))
+            except queue.Empty:
+                break
+        self.lag_s = max(self.lag_s, -wait)
+        simpy.Environment.step(self)
+
+    def _take_calls(self) -> None:
+        while True:
+            try:
+                self._take(self._calls.get_nowait())
+            except queue.Empty:
+                return
+
+    def _take(self, call: object) -> None:
+        if call is _STOP:
+            raise Stopped
+        self._waiting.append(call)
+
+    def _place(self) -> None:
+        """Schedule the first waiting call alone in the gap before the next event, if any."""
+        if not self._waiting:
+            return
+        first = max(self.now, self._last_placed) + 1
+        last = self.peek() - 1
+        if first > last:
+            return
+        at = first if self.factor == 0 else min(max(first, self._wall_now_us()), last)
+        call = self._waiting.popleft()
+        self._last_placed = int(at)
+        self.timeout(int(at) - self.now).callbacks.append(lambda _event: call())
+
+    def _wall_now_us(self) -> int:
+        """The virtual time the wall clock says it is now."""
+        return math.floor(self.env_start + (monotonic() - self.real_start) / self.factor)

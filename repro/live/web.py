@@ -1,0 +1,224 @@
+"""The people's pages: a small tornado app on 127.0.0.1 in front of a :class:`Desk`.
+
+Routes, ``<u>`` being a user answered by a person:
+
+- ``GET /``: a link to each person's page;
+- ``GET /user/<u>``: her page (``static/page.html`` and ``page.js``): her pair as an animated top
+  view of the two robots' recorded paths in the arena, drawn to scale, and a button under each;
+- ``GET /user/<u>/view``: what her page shows now, as JSON (:meth:`Desk.view`);
+- ``GET /user/<u>/events``: the same, pushed as server-sent events at every change;
+- ``POST /user/<u>/answer`` with JSON ``{"pair": <number>, "winner": <robot id>}``: 200 and
+  ``{"answers": <her count>}`` once it entered the server's queue; else ``{"error": "<why>"}``
+  with 400 (malformed: not JSON, not those two whole numbers, a robot not in the pair), 409
+  (stale: a pair not asked, a second answer, the run over) or 404 (no such person). A refused
+  answer changes nothing.
+
+Only JSON bodies are taken, so a page of another site cannot post an answer without a CORS
+preflight, which this app never grants.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import socket
+import threading
+from pathlib import Path
+
+import tornado.httpserver
+import tornado.iostream
+import tornado.netutil
+import tornado.web
+
+from repro.live.desk import Desk, Malformed, Stale
+
+ADDRESS = "127.0.0.1"
+STATIC = Path(__file__).parent / "static"
+PING_S = 15.0  # a comment line on an idle event stream, so a closed page is noticed
+LINGER_S = 0.5  # after the run, time for every open page to be told it ended
+
+
+def listen(port: int) -> list[socket.socket]:
+    """Bind ``port`` on 127.0.0.1 only (0: any free port); raises OSError if it is taken."""
+    return tornado.netutil.bind_sockets(port, address=ADDRESS)
+
+
+def port_of(sockets: list[socket.socket]) -> int:
+    """The port the sockets of :func:`listen` are bound to."""
+    return sockets[0].getsockname()[1]
+
+
+class _Changes:
+    """Wakes every waiting event stream when the desk changes (called from any thread)."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        self.loop = loop
+        self.event = asyncio.Event()
+        self.closing = False  # the server is closing: every stream ends when woken
+        self.streams: set[asyncio.Task] = set()  # the event streams being served
+
+    def __call__(self) -> None:
+        with contextlib.suppress(RuntimeError):  # the loop is closed: no page is left to tell
+            self.loop.call_soon_threadsafe(self._pulse)
+
+    def _pulse(self) -> None:
+        self.event.set()
+        self.event.clear()
+
+
+class _Person(tornado.web.RequestHandler):
+    """A handler of ``/user/<u>...``: 404 unless ``u`` is answered by a person."""
+
+    def initialize(self, desk: Desk, changes: _Changes) -> None:  # noqa: D102
+        self.desk, self.changes = desk, changes
+
+    def prepare(self) -> None:  # noqa: D102
+        self.user = int(self.path_args[0])
+        if self.user not in self.desk.users:
+            self.refuse(404, f"user {self.user} is not answered by a person in this run")
+
+    def refuse(self, status: int, message: str) -> None:
+        """End the request with ``status`` and ``{"error": message}``."""
+        self.set_status(status)
+        self.finish({"error": message})
+
+    def set_default_headers(self) -> None:  # noqa: D102
+        self.set_header("Cache-Control", "no-store")
+
+
+class _Page(_Person):
+    def get(self, user: str) -> None:  # noqa: D102
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.finish((STATIC / "page.html").read_bytes())
+
+
+class _View(_Person):
+    def get(self, user: str) -> None:  # noqa: D102
+        self.finish(self.desk.view(self.user))
+
+
+class _Events(_Person):
+    async def get(self, user: str) -> None:  # noqa: D102
+        self.set_header("Content-Type", "text/event-stream")
+        stream = asyncio.current_task()
+        self.changes.streams.add(stream)
+        try:
+            await self._stream()
+        finally:
+            self.changes.streams.discard(stream)
+
+    async def _stream(self) -> None:
+        sent = None
+        while not self.changes.closing:
+            view = self.desk.view(self.user)
+            if view["version"] != sent:
+                sent = view["version"]
+                self.write(f"data: {json.dumps(view)}\n\n")
+            elif not await self._changed():
+                self.write(": ping\n\n")
+            else:
+                continue
+            try:
+                await self.flush()
+            except tornado.iostream.StreamClosedError:
+                return
+            if view["status"] == "ended":
+                return
+
+    async def _changed(self) -> bool:
+        try:
+            await asyncio.wait_for(self.changes.event.wait(), timeout=PING_S)
+        except TimeoutError:
+            return False
+        return True
+
+
+class _Answer(_Person):
+    async def post(self, user: str) -> None:  # noqa: D102
+        kind = self.request.headers.get("Content-Type", "").split(";")[0].strip().lower()
+        if kind != "application/json":
+            return self.refuse(400, "send the answer as JSON (Content-Type: application/json)")
+        try:
+            body = json.loads(self.request.body)
+        except (ValueError, UnicodeDecodeError):
+            return self.refuse(400, "the answer is not valid JSON")
+        if not isinstance(body, dict) or sorted(body) != ["pair", "winner"]:
+            return self.refuse(400, "an answer is {\"pair\": <pair number>, "
+                                    "\"winner\": <robot id>}, nothing else")
+        try:
+            count = await asyncio.wrap_future(
+                self.desk.answer(self.user, pair=body["pair"], winner=body["winner"]))
+        except Malformed as err:
+            return self.refuse(400, str(err))
+        except Stale as err:
+            return self.refuse(409, str(err))
+        self.finish({"answers": count})
+
+
+class _Index(tornado.web.RequestHandler):
+    def initialize(self, desk: Desk) -> None:  # noqa: D102
+        self.desk = desk
+
+    def get(self) -> None:  # noqa: D102
+        links = "".join(f'<li><a href="/user/{u}">user {u}</a></li>' for u in self.desk.users)
+        self.finish("<!doctype html><title>repro serve</title><h1>repro serve</h1>"
+                    + (f"<ul>{links}</ul>" if links else "<p>No user is a person in this run."))
+
+
+def app(desk: Desk, changes: _Changes) -> tornado.web.Application:
+    """The application in front of ``desk``."""
+    person = {"desk": desk, "changes": changes}
+    return tornado.web.Application([
+        (r"/", _Index, {"desk": desk}),
+        (r"/user/([0-9]+)/?", _Page, person),
+        (r"/user/([0-9]+)/view", _View, person),
+        (r"/user/([0-9]+)/events", _Events, person),
+        (r"/user/([0-9]+)/answer", _Answer, person),
+        (r"/static/(page\.js)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
+    ], log_function=_quiet)
+
+
+def _quiet(handler: tornado.web.RequestHandler) -> None:
+    """No access log: refusals are the page's to show; errors still go to tornado's log."""
+
+
+class Site:
+    """The pages of one desk, served on ``sockets`` from a thread of their own until closed.
+
+    Args:
+        desk: the desk the pages show and answer at.
+        sockets: from :func:`listen`.
+    """
+
+    def __init__(self, desk: Desk, *, sockets: list[socket.socket]) -> None:
+        self.desk, self.sockets = desk, sockets
+        self._ready = threading.Event()
+        self._thread = threading.Thread(target=asyncio.run, args=(self._serve(),),
+                                        name="repro-serve-web", daemon=True)
+
+    def start(self) -> None:
+        """Start serving; return once the pages are served."""
+        self._thread.start()
+        self._ready.wait()
+
+    def close(self) -> None:
+        """Give open pages a moment to show the desk's last state, then stop serving (wait)."""
+        self._loop.call_soon_threadsafe(self._closing.set)
+        self._thread.join()
+
+    async def _serve(self) -> None:
+        self._loop, self._closing = asyncio.get_running_loop(), asyncio.Event()
+        changes = _Changes(self._loop)
+        self.desk.watch(changes)
+        server = tornado.httpserver.HTTPServer(app(self.desk, changes))
+        server.add_sockets(self.sockets)
+        self._ready.set()
+        await self._closing.wait()
+        await asyncio.sleep(LINGER_S)
+        server.stop()
+        changes.closing = True
+        changes()
+        if changes.streams:  # each ends when woken; a page gone already is not waited for
+            await asyncio.wait(set(changes.streams))
+        await server.close_all_connections()
