@@ -78,7 +78,11 @@ def main(argv: list[str]) -> int:
         print("usage: python -m benchmarks.heritability PROFILE RUN_DIR [RUN_DIR ...]",
               file=sys.stderr)
         return 2
-    print(table(argv[0], argv[1:]))
+    try:
+        print(table(argv[0], argv[1:]))
+    except ValueError as err:
+        print(f"heritability: {err}", file=sys.stderr)
+        return 2
     return 0
 
 
