@@ -238,7 +238,7 @@ def _replay_live(run_dir: Path, provenance: dict[str, str], config: Config, run:
 # -- serve --------------------------------------------------------------------------------------
 
 def _speed(text: str) -> float | None:
-    """``--speed``: virtual seconds per wall second, or ``machine`` (None: never wait)."""
+    """``--speed``: virtual seconds per wall second, or ``machine`` (None: measured here)."""
     return None if text == "machine" else _positive(text)
 
 
@@ -267,12 +267,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except OSError as err:
         raise UsageError(f"cannot serve on {web.ADDRESS}:{args.port}: "
                          f"{err.strerror or err}") from None
-    live = session.Session(config, run=run, users=users, speed=args.speed, path=path,
+    speed = session.machine_speed(config) if args.speed is None else args.speed
+    live = session.Session(config, run=run, users=users, speed=speed, path=path,
                            force=args.force)
-    pace = "machine speed" if args.speed is None else f"{args.speed:g} virtual s per wall s"
+    pace = f"{speed:.3g} virtual s per wall s" + (" (machine speed)" if args.speed is None
+                                                  else "")
     with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
-        print(f"serving {run.condition} seed {run.index} ({config.run.duration_s:g} virtual s, "
-              f"{pace}) -> {path}", file=sys.stderr)
+        print(f"serving {run.condition} seed {run.index} ({config.run.duration_s:g} virtual s "
+              f"at {pace}) -> {path}", file=sys.stderr)
         for user in live.desk.users:
             print(f"user {user}: http://{web.ADDRESS}:{web.port_of(sockets)}/user/{user}",
                   file=sys.stderr, flush=True)
@@ -565,8 +567,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run index (default: the lowest with no directory under --root)")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="S|machine",
                    help="virtual seconds per wall second (1: the cost model paces the server "
-                        "in real time, as the paper's server ran); machine: as fast as this "
-                        "machine computes")
+                        "in real time, as the paper's server ran); machine: measured, as fast "
+                        "as this machine computes the physics")
     p.add_argument("--port", type=_whole(0, 65535), default=8000,
                    help="the pages' port, on 127.0.0.1 only (8000; 0: any free port)")
     p.add_argument("--duration", type=_positive, help="virtual seconds (profile: 1800)")

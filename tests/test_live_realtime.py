@@ -223,7 +223,7 @@ def simulated(tmp_path_factory):
     return next(root.glob("quick/*/single/seed=0005"))
 
 
-@pytest.mark.parametrize("speed", [None, 10.0], ids=["machine", "paced"])
+@pytest.mark.parametrize("speed", [1e6, 10.0], ids=["unpaced", "paced"])
 def test_real_time_without_people_gives_the_bytes_of_repro_run(simulated, speed, tmp_path):
     config = load_profile(QUICK).replace(**{"run.duration_s": 15.0})
     path = tmp_path / "rt"
@@ -235,7 +235,7 @@ def test_real_time_without_people_gives_the_bytes_of_repro_run(simulated, speed,
     for name in store.TABLES:
         assert (path / f"{name}.parquet").read_bytes() == \
             (simulated / f"{name}.parquet").read_bytes(), name
-    if speed is not None:  # paced by the cost model: 15 virtual s take 1.5 wall s at least
+    if speed == 10.0:  # paced by the cost model: 15 virtual s take 1.5 wall s at least
         assert store.read_timing(path)["wall_s"] >= 1.5
 
 
@@ -268,7 +268,7 @@ def test_calls_from_another_thread_run_alone_between_events_in_order():
 
 
 def test_a_call_waits_for_an_instant_of_its_own():
-    env = LiveEnvironment(speed=None)
+    env = LiveEnvironment(speed=1e9)  # far ahead of the clock: as late in each gap as it can
 
     def crowded():
         for _ in range(50):
@@ -279,7 +279,7 @@ def test_a_call_waits_for_an_instant_of_its_own():
     env.process(crowded())
     env.submit(lambda: ran.append(env.now))
     env.run(until=5000)
-    assert ran == [51]
+    assert ran == [1049]  # the first gap with room: (50, 1050)
 
 
 def test_stop_from_another_thread_ends_the_run_at_once():
@@ -327,6 +327,15 @@ def test_an_answer_counts_once_it_entered_the_queue_and_the_end_overtakes_the_re
 
 
 # -- the command line -----------------------------------------------------------------------------
+
+def test_machine_speed_is_the_cost_models_evaluation_over_this_machines(monkeypatch):
+    config = load_profile(QUICK)
+    monkeypatch.setattr(session.physics, "evaluate", lambda weights, physics: None)
+    monkeypatch.setattr(session.physics, "evaluate_many",
+                        lambda weights, physics: time.sleep(0.02 * len(weights)))
+    speed = session.machine_speed(config)
+    assert 0.6 * config.cost.evaluation_s / 0.02 < speed <= config.cost.evaluation_s / 0.02
+
 
 def test_serve_has_help(capsys):
     assert exit_code(["serve", "--help"]) == 0

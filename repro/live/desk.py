@@ -137,10 +137,11 @@ class Desk:
         self._announce()
 
     def end(self, note: str) -> None:
-        """Close the desk: the run is over (``note`` says how); every later answer is stale.
+        """Close the desk: the run is over; every later answer is stale.
 
-        Call it from the run's thread once the run is over: answers accepted but not yet in
-        the server's queue are refused then.
+        ``note`` says how, as the end of "The run has ended: ...". Call it from the run's
+        thread once the run is over: answers accepted but not yet in the server's queue are
+        refused then.
         """
         with self._lock:
             self._ended = note

@@ -2,13 +2,13 @@
 
 :class:`LiveEnvironment` is ``simpy.rt.RealtimeEnvironment`` on the runs' integer-microsecond
 clock: at ``speed`` 1 a virtual second takes a wall second, so the cost model paces the server
-as it paced the simulated one; ``speed=None`` runs at this machine's own speed (it never waits).
+as it paced the simulated one; at ``speed`` 10 ten virtual seconds take one.
 
 Another thread (the web server) hands work to the run with :meth:`LiveEnvironment.submit`. Each
 call runs in the run's thread as the callback of an event of its own, at a virtual instant
 where nothing else happens: strictly after the last event processed and the last call placed,
-strictly before the next event due, as near the wall clock's virtual time as that allows (the
-next free microsecond at machine speed). A call waits for a step whose gap has room. Since no
+strictly before the next event due, as near the wall clock's virtual time as that allows. A
+call waits for a step whose gap has room. Since no
 other event shares its instant, a replay that makes the same thing happen at the same virtual
 time, in an ordinary ``simpy.Environment``, sees the same order of events.
 """
@@ -38,16 +38,15 @@ class LiveEnvironment(simpy.rt.RealtimeEnvironment):
     """A real-time environment that other threads can call into, between its events.
 
     Args:
-        speed: virtual seconds per wall second (1: real time), or None: as fast as the
-            machine computes. Never strict: when the work takes longer than its virtual cost
-            the clock falls behind the wall clock (``lag_s`` tells by how much, at most).
+        speed: virtual seconds per wall second (1: real time). Never strict: when the work
+            takes longer than its virtual cost the clock falls behind the wall clock, and
+            catches up as soon as it can (``lag_s`` tells by how much it was behind, at most).
     """
 
-    def __init__(self, *, speed: float | None) -> None:
-        if speed is not None and not (math.isfinite(speed) and speed > 0):
-            raise ValueError(f"speed must be a finite number > 0 or None, got {speed!r}")
-        super().__init__(factor=0.0 if speed is None else 1.0 / (US_PER_S * speed),
-                         strict=False)
+    def __init__(self, *, speed: float) -> None:
+        if not (math.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed must be a finite number > 0, got {speed!r}")
+        super().__init__(factor=1.0 / (US_PER_S * speed), strict=False)
         self.lag_s = 0.0
         self._calls: queue.SimpleQueue = queue.SimpleQueue()
         self._waiting: deque[Callable[[], None]] = deque()
@@ -98,7 +97,7 @@ class LiveEnvironment(simpy.rt.RealtimeEnvironment):
         last = self.peek() - 1
         if first > last:
             return
-        at = first if self.factor == 0 else min(max(first, self._wall_now_us()), last)
+        at = min(max(first, self._wall_now_us()), last)
         call = self._waiting.popleft()
         self._last_placed = int(at)
         self.timeout(int(at) - self.now).callbacks.append(lambda _event: call())

@@ -1,7 +1,8 @@
 """One live run (``repro serve``): the run in a thread of its own, its people's pages beside it.
 
 The run is :func:`repro.events.simulate` on a :class:`~repro.live.realtime.LiveEnvironment`,
-with a :func:`~repro.live.answers.person` client for each user answered by a person. Her pair
+with a :func:`~repro.live.answers.person` client for each user answered by a person; its clock
+starts once the physics loop is compiled, so the first generation is not late. Her pair
 goes to her seat at the :class:`~repro.live.desk.Desk`; her accepted choice comes back as a
 call the environment places at a virtual instant of its own, where it is logged and her answer
 enters the server's queue. When the run ends its directory is written as a simulated run's,
@@ -13,18 +14,19 @@ from __future__ import annotations
 import socket
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Generator, Sequence
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import simpy
 
-from repro import store
+from repro import physics, store
+from repro.behavior import N_WEIGHTS
 from repro.config import Config
 from repro.events import simulate
 from repro.events.clients import Query
-from repro.events.run import HUMAN
+from repro.events.run import HUMAN, HumanClient
 from repro.live import web
 from repro.live.answers import AnswerLog, check_users, person
 from repro.live.desk import Desk
@@ -32,6 +34,21 @@ from repro.live.realtime import LiveEnvironment, Stopped
 from repro.seeding import Run
 
 Tables = dict[str, pa.Table]
+
+
+def machine_speed(config: Config, *, evaluations: int = 4) -> float:
+    """The speed at which this machine keeps up: virtual seconds of evaluation per wall second.
+
+    Times ``evaluations`` random controllers (after one that compiles the physics loop) and
+    divides the cost model's seconds per evaluation by the wall seconds they took: the speed
+    at which a live run's generations go as fast as this machine computes them. Training may
+    still take longer than its virtual cost; the clock then catches up after it.
+    """
+    weights = np.random.default_rng(0).uniform(-1.0, 1.0, size=(evaluations + 1, N_WEIGHTS))
+    physics.evaluate(weights[0], config.physics)
+    start = time.perf_counter()
+    physics.evaluate_many(weights[1:], config.physics)
+    return config.cost.evaluation_s * evaluations / (time.perf_counter() - start)
 
 
 def _arena(config: Config) -> dict:
@@ -42,8 +59,7 @@ def _arena(config: Config) -> dict:
             "light": {"x": p.light_position[0], "y": p.light_position[1], "size": p.light_size},
             "goal": {"x": p.goal_xy[0], "y": p.goal_xy[1]},
             "start": {"x": p.start_xy[0], "y": p.start_xy[1]},
-            "body": {"width": p.body_size[0], "length": p.body_size[1]},
-            "dt": p.dt}
+            "body": {"width": p.body_size[0], "length": p.body_size[1]}}
 
 
 def _path(xy: np.ndarray) -> list:
@@ -58,12 +74,12 @@ class Session:
         config: the configuration (its duration, cadence and costs).
         run: the run (its seed).
         users: who answers for each user (:func:`check_users`).
-        speed: virtual seconds per wall second, or None: this machine's own speed.
+        speed: virtual seconds per wall second (:func:`machine_speed`: this machine's own).
         path: the run directory to write.
         force: replace a complete run there.
     """
 
-    def __init__(self, config: Config, *, run: Run, users: Sequence[str], speed: float | None,
+    def __init__(self, config: Config, *, run: Run, users: Sequence[str], speed: float,
                  path: Path, force: bool = False) -> None:
         self.config, self.run, self.path, self.force = config, run, path, force
         self.users = check_users(run.condition, users)
@@ -104,19 +120,18 @@ class Session:
     def _main(self) -> None:
         try:
             self.tables = self._run()
-            self.desk.end(f"the run has ended and is saved in {self.path}")
+            self.desk.end(f"it is saved in {self.path}")
         except Stopped:
-            self.desk.end("the run was stopped before its end; nothing was saved")
+            self.desk.end("it was stopped before its end, and nothing was saved")
         except BaseException as err:  # raised again in the caller's thread by outcome()
             self.error = err
-            self.desk.end("the run failed; nothing was saved")
+            self.desk.end("it failed, and nothing was saved")
 
     def _run(self) -> Tables:
-        wall_start, humans = time.monotonic(), {}
-        for user in self.desk.users:
-            humans[user] = lambda inbox, outbox, user=user: person(
-                self.env, inbox=inbox, outbox=outbox,
-                choose=lambda query, user=user: self._choose(user, query))
+        humans = {user: self._client(user) for user in self.desk.users}
+        physics.evaluate(np.zeros(N_WEIGHTS), self.config.physics)  # compiles the loop
+        self.env.sync()  # the clock starts now
+        wall_start = time.monotonic()
         tables, provenance, timing = simulate(self.config, condition=self.run.condition,
                                               index=self.run.index, env=self.env,
                                               humans=humans, on_read=self.log.read)
@@ -127,13 +142,22 @@ class Session:
                         force=self.force)
         return tables
 
+    def _client(self, user: int) -> HumanClient:
+        """The maker of ``user``'s client process: a person, answering at her seat."""
+        def client(inbox: simpy.Store, outbox: simpy.Store) -> Generator:
+            return person(self.env, inbox=inbox, outbox=outbox,
+                          choose=lambda query: self._choose(user, query))
+
+        return client
+
     def _choose(self, user: int, query: Query) -> simpy.Event:
         """Show ``query`` on ``user``'s seat; the event of her answer (run's thread)."""
         answered = self.env.event()
 
-        def enter(pair: int, new_won: bool, wall_us: int, entered: Callable[[], None]) -> None:
+        def enter(pair: int, new_won: bool, wall_us: int,
+                  entered: Callable[[], None]) -> None:  # the run's thread, alone at its instant
             self.log.enter(query, pair=pair, new_won=new_won, wall_us=wall_us)
-            answered.succeed(new_won)  # the run's thread, at an instant of its own
+            answered.succeed(new_won)
             entered()
 
         def deliver(pair: int, new_won: bool, wall_us: int,

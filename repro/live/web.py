@@ -70,10 +70,10 @@ class _Changes:
 class _Person(tornado.web.RequestHandler):
     """A handler of ``/user/<u>...``: 404 unless ``u`` is answered by a person."""
 
-    def initialize(self, desk: Desk, changes: _Changes) -> None:  # noqa: D102
+    def initialize(self, desk: Desk, changes: _Changes) -> None:
         self.desk, self.changes = desk, changes
 
-    def prepare(self) -> None:  # noqa: D102
+    def prepare(self) -> None:
         self.user = int(self.path_args[0])
         if self.user not in self.desk.users:
             self.refuse(404, f"user {self.user} is not answered by a person in this run")
@@ -83,23 +83,23 @@ class _Person(tornado.web.RequestHandler):
         self.set_status(status)
         self.finish({"error": message})
 
-    def set_default_headers(self) -> None:  # noqa: D102
+    def set_default_headers(self) -> None:
         self.set_header("Cache-Control", "no-store")
 
 
 class _Page(_Person):
-    def get(self, user: str) -> None:  # noqa: D102
+    def get(self, user: str) -> None:
         self.set_header("Content-Type", "text/html; charset=utf-8")
         self.finish((STATIC / "page.html").read_bytes())
 
 
 class _View(_Person):
-    def get(self, user: str) -> None:  # noqa: D102
+    def get(self, user: str) -> None:
         self.finish(self.desk.view(self.user))
 
 
 class _Events(_Person):
-    async def get(self, user: str) -> None:  # noqa: D102
+    async def get(self, user: str) -> None:
         self.set_header("Content-Type", "text/event-stream")
         stream = asyncio.current_task()
         self.changes.streams.add(stream)
@@ -135,7 +135,7 @@ class _Events(_Person):
 
 
 class _Answer(_Person):
-    async def post(self, user: str) -> None:  # noqa: D102
+    async def post(self, user: str) -> None:
         kind = self.request.headers.get("Content-Type", "").split(";")[0].strip().lower()
         if kind != "application/json":
             return self.refuse(400, "send the answer as JSON (Content-Type: application/json)")
@@ -157,10 +157,10 @@ class _Answer(_Person):
 
 
 class _Index(tornado.web.RequestHandler):
-    def initialize(self, desk: Desk) -> None:  # noqa: D102
+    def initialize(self, desk: Desk) -> None:
         self.desk = desk
 
-    def get(self) -> None:  # noqa: D102
+    def get(self) -> None:
         links = "".join(f'<li><a href="/user/{u}">user {u}</a></li>' for u in self.desk.users)
         self.finish("<!doctype html><title>repro serve</title><h1>repro serve</h1>"
                     + (f"<ul>{links}</ul>" if links else "<p>No user is a person in this run."))
