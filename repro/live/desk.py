@@ -43,7 +43,7 @@ class _Seat:
     answered: bool = False
     count: int = 0
     version: int = 0
-    sent: list[Future] = field(default_factory=list)  # accepted, not yet in the queue
+    sent: list[Future[int]] = field(default_factory=list)  # accepted, not yet in the queue
 
 
 class Desk:
@@ -70,8 +70,8 @@ class Desk:
         """Have ``watcher()`` called after every change (in the changing thread)."""
         self._watchers.append(watcher)
 
-    def show(self, user: int, *, robots: Sequence[tuple[int, list]], deliver: Deliver) -> int:
-        """Put a pair on ``user``'s seat; return its number (1, 2, ...).
+    def show(self, user: int, *, robots: Sequence[tuple[int, list]], deliver: Deliver) -> None:
+        """Put the next pair on ``user``'s seat (numbered 1, 2, ... per person).
 
         Args:
             user: the person.
@@ -85,11 +85,9 @@ class Desk:
                          "robots": [{"id": cid, "xy": xy} for cid, xy in robots]}
             seat.deliver, seat.answered = deliver, False
             seat.version += 1
-            number = seat.number
         self._announce()
-        return number
 
-    def answer(self, user: int, *, pair: object, winner: object) -> Future:
+    def answer(self, user: int, *, pair: object, winner: object) -> Future[int]:
         """Take ``user``'s choice of ``winner`` in pair number ``pair``.
 
         Returns:
@@ -119,14 +117,14 @@ class Desk:
                 raise Malformed(f"robot {winner} is not in pair {pair} ({ids[0]} or {ids[1]})")
             seat.answered = True
             seat.version += 1
-            counted: Future = Future()
+            counted: Future[int] = Future()
             seat.sent.append(counted)
             seat.deliver(seat.number, winner == ids[0], time.time_ns() // 1000,
                          lambda: self._entered(user, counted))
         self._announce()
         return counted
 
-    def _entered(self, user: int, counted: Future) -> None:
+    def _entered(self, user: int, counted: Future[int]) -> None:
         """Count an answer of ``user``'s: it entered the server's queue (the run's thread)."""
         with self._lock:
             seat = self._seats[user]
