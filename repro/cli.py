@@ -270,7 +270,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     speed = session.machine_speed(config) if args.speed is None else args.speed
     live = session.Session(config, run=run, users=users, speed=speed, path=path,
                            force=args.force)
-    pace = f"{speed:.3g} virtual s per wall s" + (" (machine speed)" if args.speed is None
+    pace = f"{speed:.3g} virtual s per wall s" + (", machine speed" if args.speed is None
                                                   else "")
     with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"serving {run.condition} seed {run.index} ({config.run.duration_s:g} virtual s "

@@ -239,6 +239,17 @@ def test_real_time_without_people_gives_the_bytes_of_repro_run(simulated, speed,
         assert store.read_timing(path)["wall_s"] >= 1.5
 
 
+def test_serve_at_machine_speed_from_the_command_line(simulated, tmp_path, capsys):
+    assert main(["serve", "--profile", str(QUICK), "--root", str(tmp_path), "--condition",
+                 "single", "--user", "rightmost", "--seed", "5", "--duration", "15",
+                 "--speed", "machine", "--port", "0"]) == 0
+    assert "machine speed" in capsys.readouterr().err
+    path = next(tmp_path.glob("quick/*/single/seed=0005"))
+    for name in store.TABLES:
+        assert (path / f"{name}.parquet").read_bytes() == \
+            (simulated / f"{name}.parquet").read_bytes(), name
+
+
 # -- the real-time environment ------------------------------------------------------------------
 
 def test_calls_from_another_thread_run_alone_between_events_in_order():
