@@ -13,6 +13,7 @@ import sys
 import tempfile
 
 from repro import store
+from repro.config import load_profile
 from repro.seeding import Run
 
 
@@ -25,7 +26,7 @@ def _run(condition: str, root: str) -> tuple[dict, dict, float]:
     child.returncode = os.waitstatus_to_exitcode(status)
     if child.returncode != 0:
         raise RuntimeError(f"repro run --condition {condition} failed ({child.returncode})")
-    path = Run("paper", 60.0, condition, 0).path(root)
+    path = Run.of(load_profile("paper"), condition, 0).path(root)
     return store.read_summary(path), store.read_timing(path), usage.ru_maxrss / 1024
 
 
