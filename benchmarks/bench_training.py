@@ -1,11 +1,14 @@
-"""User-model training and scoring: the compiled loop against its reference and plain numpy.
+"""User-model training and scoring: the compiled loops against their reference and plain numpy.
 
-The compiled loop (``repro.algo.models._train_numba``) runs side by side with the reference
-kernel below, the loop it replaced, on the same inputs (same tables, same initial weights),
-interleaved, so machine noise hits both alike: one training that succeeds and one that runs to
-its sweep cap. The report gives the medians per sample update (sign checks included), the ratio,
-and checks that both give bitwise the same weights, sweeps and outcome. Then the two engines of
-``repro.algo.models.train_model`` (numba and the plain numpy per-sample loop) the same way.
+Both compiled loops, ``libm`` (``repro.algo.models._train_numba``, bitwise the reference) and
+``portable`` (``repro.algo.portable.train_numba``, its own exp and a pipelined update), run side
+by side with the reference kernel below, the loop before both, on the same inputs (same tables,
+same initial weights), interleaved, so machine noise hits all alike: one training that succeeds
+and one that runs to its sweep cap. The report gives the medians per sample update (sign checks
+included) and the ratios, checks that ``libm`` gives bitwise the reference's weights, sweeps and
+outcome, and that ``portable`` gives its sweeps and outcome with weights within 1e-12. Then the
+two engines of ``repro.algo.models.train_model`` (numba and the plain numpy per-sample loop) the
+same way.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import time
 import numba
 import numpy as np
 
-from repro.algo import models
+from repro.algo import models, portable
 from repro.algo.models import init_params, predict, train_model
 from repro.algo.score import model_scores
 from repro.config import load_profile
@@ -68,15 +71,17 @@ def run_kernel(kernel, inputs, config, cap: int) -> tuple[float, tuple, np.ndarr
 
 
 def kernel_comparison(config) -> None:
-    """Print the reference kernel against the compiled loop, per sample update, and check bits."""
+    """Print the reference kernel against both compiled loops, per sample update; check them."""
     cases = [("succeeds: one table of 10 (nonlinear order)", hard_table(10, 4), 10**9),
              ("runs to its cap: two contradicting tables of 10, cap 300 sweeps",
               contradicting_tables(10), 300)]
-    print("| training | sweeps | updates | reference us / update | new us / update | ratio |")
-    print("|---|---|---|---|---|---|")
+    kernels = {"reference": reference_kernel, "libm": models._train_numba,
+               "portable": portable.train_numba}
+    print("| training | sweeps | updates | reference us / update | libm | portable "
+          "| reference / libm | reference / portable | portable - libm weights |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, tables, cap in cases:
         inputs = kernel_inputs(tables, config, seed=1)
-        kernels = {"reference": reference_kernel, "new": models._train_numba}
         for kernel in kernels.values():
             run_kernel(kernel, inputs, config, 1)  # compile or load the cache
         times: dict[str, list[float]] = {k: [] for k in kernels}
@@ -86,15 +91,20 @@ def kernel_comparison(config) -> None:
                 seconds, *outs[label] = run_kernel(kernel, inputs, config, cap)
                 times[label].append(seconds)
         (sweeps, _), w1, w2 = outs["reference"]
-        new_out, new_w1, new_w2 = outs["new"]
-        assert new_out == outs["reference"][0], "sweeps or outcome differ"
-        assert np.array_equal(w1, new_w1) and np.array_equal(w2, new_w2), "weights differ"
+        assert outs["libm"][0] == outs["reference"][0], "libm: sweeps or outcome differ"
+        assert np.array_equal(w1, outs["libm"][1]) and np.array_equal(w2, outs["libm"][2]), \
+            "libm: weights differ"
+        assert outs["portable"][0] == outs["reference"][0], "portable: sweeps or outcome differ"
+        diff = max(np.abs(outs["portable"][1] - w1).max(), np.abs(outs["portable"][2] - w2).max())
+        assert diff < 1e-12, f"portable: weights differ by {diff:.1e}"
         updates = sweeps * inputs[0].shape[0]
         med = {k: statistics.median(t) * 1e6 / updates for k, t in times.items()}
-        print(f"| {name} | {sweeps:,} | {updates:,} | {med['reference']:.3f} | {med['new']:.3f} "
-              f"| **{med['reference'] / med['new']:.2f}x** |")
-    print(f"\nMedians of {KERNEL_REPEATS} interleaved repetitions; sign checks included; weights, "
-          "sweeps and outcome bitwise identical (checked).\n")
+        print(f"| {name} | {sweeps:,} | {updates:,} | {med['reference']:.3f} | {med['libm']:.3f} "
+              f"| {med['portable']:.3f} | **{med['reference'] / med['libm']:.2f}x** "
+              f"| **{med['reference'] / med['portable']:.2f}x** | {diff:.1e} |")
+    print(f"\nMedians of {KERNEL_REPEATS} interleaved repetitions; sign checks included; libm's "
+          "weights, sweeps and outcome bitwise the reference's, portable's sweeps and outcome "
+          "the same and its weights within 1e-12 (checked).\n")
 
 
 def timed(fn):
@@ -143,8 +153,9 @@ def main() -> None:
     rate = {e: fast.updates / statistics.median(t) for e, t in times.items()}
 
     big = contradicting_tables(5)  # a failing collective model at the paper's full cap
-    big_seconds, big_result = timed(lambda: train_model(
-        tables=big, config=paper, rng=np.random.default_rng(2)))
+    big_runs = {a: timed(lambda a=a: train_model(
+        tables=big, config=dataclasses.replace(paper, arithmetic=a), rng=np.random.default_rng(2)))
+        for a in ("libm", "portable")}
 
     rng = np.random.default_rng(3)
     params = init_params(hidden=paper.hidden, init_range=1.0, rng=rng)
@@ -164,9 +175,10 @@ def main() -> None:
               f"{1e6 / rate[engine]:.3f} |")
     print(f"\nRatio numba / numpy: **{rate['numba'] / rate['numpy']:.1f}x** "
           f"(required >= 20x); same sweeps and updates; largest weight difference {diff:.1e}.")
-    print(f"\nPaper cap, failing collective model (5 + 5 controllers): {big_result.sweeps:,} "
-          f"sweeps, {big_result.updates:,} updates in {big_seconds:.2f} s "
-          f"({1e9 * big_seconds / big_result.updates:.0f} ns / update).")
+    for arithmetic, (big_seconds, big_result) in big_runs.items():
+        print(f"\nPaper cap, failing collective model (5 + 5 controllers), {arithmetic}: "
+              f"{big_result.sweeps:,} sweeps, {big_result.updates:,} updates in "
+              f"{big_seconds:.2f} s ({1e9 * big_seconds / big_result.updates:.0f} ns / update).")
     print(f"\nScoring a 30 x 30 population table (model_scores, vectorised): median "
           f"{1e6 * statistics.median(score_times):.0f} us over 200 calls "
           f"(a Python loop over the 900 pairs: {1e3 * loop_seconds:.1f} ms).")

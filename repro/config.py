@@ -137,6 +137,7 @@ class ModelConfig:
     error_failed: float = _spec()
     error_one_table: float = _spec()
     error_two_tables: float = _spec()
+    arithmetic: str = _switch("libm", choices=("libm", "portable"))
 
 
 @dataclass(frozen=True)

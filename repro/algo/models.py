@@ -20,6 +20,9 @@ succeeds when all agree and fails at the sweep cap (:func:`sweep_cap`). The mode
 The sequential loop is compiled with numba (``engine="numba"``): the first call in a fresh
 environment compiles it (about 2-3 s), later processes load the on-disk cache. ``engine="numpy"``
 is the plain per-sample reference with the same arithmetic in the same order: bitwise equal.
+That is ``ModelConfig.arithmetic = "libm"`` (libm's exp, sums in input order), which every run
+stored before the switch used; ``"portable"`` is :mod:`repro.algo.portable`, the same on every
+machine and faster, equal to it only to rounding.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from repro.algo import portable
 from repro.behavior import N_FEATURES
 from repro.config import ModelConfig
 
@@ -44,11 +48,14 @@ class ModelParams:
     Attributes:
         w1: (H, 13) hidden-layer weights; column 12 is the bias.
         w2: (H + 1,) output weights; the last entry is the bias.
+        arithmetic: ``"libm"`` or ``"portable"`` (:mod:`repro.algo.portable`), the arithmetic
+            it was trained in and predicts in.
 
     """
 
     w1: np.ndarray
     w2: np.ndarray
+    arithmetic: str = "libm"
 
     def __post_init__(self) -> None:
         w1 = np.array(self.w1, dtype=np.float64)
@@ -58,6 +65,9 @@ class ModelParams:
                              f"{w1.shape} and {w2.shape}")
         if not (np.isfinite(w1).all() and np.isfinite(w2).all()):
             raise ValueError("ModelParams hold NaN or infinite values")
+        if self.arithmetic not in ARITHMETICS:
+            raise ValueError(f"unknown arithmetic {self.arithmetic!r} "
+                             f"(known: {', '.join(ARITHMETICS)})")
         for name, value in (("w1", w1), ("w2", w2)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -109,6 +119,8 @@ def init_params(*, hidden: int, init_range: float, rng: np.random.Generator) -> 
 
 def predict(params: ModelParams, x: np.ndarray) -> np.ndarray:
     """Return the outputs for inputs ``x`` (..., 12): P(the first of the pair is preferred)."""
+    if params.arithmetic == "portable":
+        return portable.predict(params.w1, params.w2, x)
     return _forward(params.w1, params.w2, x)
 
 
@@ -180,7 +192,8 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
         rng: the models stream (initial weights only).
         max_updates: optional budget of sample updates; training stops before a sweep that
             would exceed it (``truncated``), e.g. when the run would end first.
-        engine: ``"numba"`` (compiled) or ``"numpy"`` (the plain per-sample reference).
+        engine: ``"numba"`` (compiled) or ``"numpy"`` (the plain per-sample reference), in
+            the arithmetic ``config.arithmetic`` names.
 
     Returns:
         The trained model and how training went.
@@ -202,8 +215,9 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
     budget = np.iinfo(np.int64).max if max_updates is None else int(max_updates)
     params = init_params(hidden=config.hidden, init_range=config.init_range, rng=rng)
     w1, w2 = params.w1.copy(), params.w2.copy()
-    sweeps, success = ENGINES[engine](x, target, sign, w1, w2, config.learning_rate,
-                                      config.momentum, cap, budget)
+    kernel = ARITHMETICS[config.arithmetic][engine]
+    sweeps, success = kernel(x, target, sign, w1, w2, config.learning_rate, config.momentum,
+                             cap, budget)
     n_entries = int(target.size)
     n_checked = int(np.count_nonzero(sign))
     if success:
@@ -211,7 +225,8 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
     else:
         error = config.error_failed
     return TrainResult(
-        params=ModelParams(w1=w1, w2=w2), success=bool(success), error=float(error),
+        params=ModelParams(w1=w1, w2=w2, arithmetic=config.arithmetic), success=bool(success),
+        error=float(error),
         sweeps=int(sweeps), updates=int(sweeps) * n_entries, checks=int(sweeps) * n_checked,
         n_controllers=sum(sizes), n_entries=n_entries, cap=cap,
         truncated=not success and sweeps < cap)
@@ -374,3 +389,5 @@ def _train_numpy(x, target, sign, w1, w2, lr, momentum, cap, budget):
 
 
 ENGINES = {"numba": _train_numba, "numpy": _train_numpy}
+ARITHMETICS = {"libm": ENGINES,
+               "portable": {"numba": portable.train_numba, "numpy": portable.train_numpy}}

@@ -1,0 +1,158 @@
+"""Portable arithmetic: repro's own exp, and training and prediction built on it."""
+
+import dataclasses
+import decimal
+import hashlib
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numba
+import numpy as np
+import pytest
+from test_algo_models import assert_same_result, ordered_table, random_table
+
+from repro import store
+from repro.algo import arith
+from repro.algo.models import ModelParams, predict, train_model
+from repro.cli import main
+from repro.config import ConfigError, load_profile
+
+PAPER = load_profile().models
+PORTABLE = dataclasses.replace(PAPER, arithmetic="portable")
+QUICK = Path(__file__).parent / "data" / "quick.toml"
+
+
+@numba.njit(error_model="numpy")
+def _exp_numba(x, out):
+    for i in range(x.size):
+        out[i] = arith.exp(x[i])
+
+
+def exp_numba(x):
+    out = np.empty_like(x)
+    _exp_numba(x, out)
+    return out
+
+
+def inputs():
+    rng = np.random.default_rng(0)
+    return np.concatenate([rng.uniform(-708, 709, 200_000), rng.uniform(-40, 40, 200_000),
+                           rng.normal(0, 1e-6, 10_000), np.linspace(-1, 1, 4097)])
+
+
+def test_exp_is_within_an_ulp_of_the_truth():
+    x = np.random.default_rng(1).uniform(-708, 709, 3000)
+    with decimal.localcontext() as ctx:
+        ctx.prec = 40
+        truth = np.array([float(decimal.Decimal(v).exp()) for v in x])  # correctly rounded
+    ulps = np.abs(arith.exp_array(x) - truth) / np.spacing(truth)
+    assert ulps.max() <= 1.0
+    assert (ulps == 0).mean() > 0.5  # most are the correctly rounded double
+
+
+def test_exp_numba_and_numpy_are_the_same_bits():
+    x = inputs()
+    assert exp_numba(x).tobytes() == arith.exp_array(x).tobytes()
+    close = np.abs(x) < 700
+    np.testing.assert_allclose(arith.exp_array(x[close]), np.exp(x[close]), rtol=3e-16)
+
+
+def test_exp_is_pinned():
+    # the same bits on every machine: this digest was taken once; if it changes, runs in
+    # portable arithmetic no longer replay
+    digest = hashlib.sha256(arith.exp_array(inputs()).tobytes()).hexdigest()
+    assert digest == "460c85cca3fbf5d73f72da3e803cf3d6b84f45a745a9237377933d626fa83a66"
+
+
+def test_exp_edges():
+    x = np.array([0.0, -0.0, 1.0, -708.0, -708.5, -1e300, -np.inf, 708.9, 709.0, 1e300, np.inf,
+                  np.nan])
+    for out in (arith.exp_array(x), exp_numba(x)):
+        assert out[0] == 1.0 and out[1] == 1.0 and out[2] == math.exp(1.0)
+        assert (out[3:7] == 0.0).all() and math.isfinite(out[7]) and (out[8:11] == np.inf).all()
+        assert np.isnan(out[11])
+
+
+def train(tables, config=PORTABLE, seed=0, **kwargs):
+    return train_model(tables=tables, config=config, rng=np.random.default_rng(seed), **kwargs)
+
+
+def test_a_consistent_table_is_learned_and_predict_sees_what_the_check_saw():
+    features, p = ordered_table(7, seed=1)
+    result = train([(features, p)])
+    assert result.success and result.params.arithmetic == "portable"
+    pairs = np.concatenate([features[:, None].repeat(7, 1), features[None].repeat(7, 0)], axis=2)
+    q = predict(result.params, pairs)
+    off = ~np.eye(7, dtype=bool)
+    assert (np.sign(q - 0.5)[off] == p[off]).all()
+    libm = ModelParams(w1=result.params.w1, w2=result.params.w2)
+    np.testing.assert_allclose(predict(libm, pairs), q, rtol=0, atol=1e-15)
+
+
+def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
+    rng = np.random.default_rng(12)
+    outcomes = set()
+    for trial in range(30):
+        tables = []
+        for _ in range(rng.integers(1, 3)):
+            n = int(rng.integers(2, 7))
+            tables.append(ordered_table(n, seed=trial) if rng.random() < 0.5
+                          else random_table(n, rng))
+        config = dataclasses.replace(PORTABLE, sweep_factor=float(rng.uniform(1.0, 8.0)),
+                                     diagonal=("skip", "half")[trial % 2],
+                                     hidden=(12, 5, 17)[trial % 3])
+        budget = None if trial % 5 else int(rng.integers(1, 200))
+        fast = train(tables, config=config, seed=trial, engine="numba", max_updates=budget)
+        plain = train(tables, config=config, seed=trial, engine="numpy", max_updates=budget)
+        assert_same_result(fast, plain)
+        outcomes.add((fast.success, fast.truncated))
+    assert outcomes == {(True, False), (False, False), (False, True)}
+
+
+def contradicting(n, seed):
+    features, p = ordered_table(n, seed)
+    return [(features, p), (features, -p)]
+
+
+@pytest.mark.parametrize("tables, config", [
+    ([ordered_table(12, seed=7)], PAPER),  # succeeds after some hundred sweeps
+    (contradicting(4, seed=3), PAPER),  # fails at the paper's cap: 40,000 sweeps
+    ([random_table(9, np.random.default_rng(5))], dataclasses.replace(PAPER, sweep_factor=30.0)),
+])
+def test_portable_agrees_with_libm_to_1e_12(tables, config):
+    libm = train(tables, config=config, seed=4)
+    portable = train(tables, config=dataclasses.replace(config, arithmetic="portable"), seed=4)
+    assert (portable.sweeps, portable.success) == (libm.sweeps, libm.success)
+    assert np.abs(portable.params.w1 - libm.params.w1).max() < 1e-12
+    assert np.abs(portable.params.w2 - libm.params.w2).max() < 1e-12
+    assert not np.array_equal(portable.params.w1, libm.params.w1)  # not bitwise: a new arithmetic
+
+
+def test_the_switch_is_checked_and_left_out_at_its_default():
+    assert "arithmetic" not in load_profile().to_json()
+    assert load_profile("portable").models.arithmetic == "portable"
+    assert load_profile("portable").sha256() != load_profile().sha256()
+    with pytest.raises(ConfigError, match="arithmetic"):
+        load_profile().replace(**{"models.arithmetic": "fast"})
+    with pytest.raises(ValueError, match="arithmetic"):
+        ModelParams(w1=np.zeros((12, 13)), w2=np.zeros(13), arithmetic="fast")
+
+
+def test_a_portable_run_is_deterministic_and_not_a_libm_run(tmp_path):
+    profile = tmp_path / "quickportable.toml"
+    profile.write_text(f'extends = "{QUICK}"\nname = "quick"\n[models]\n'
+                       'arithmetic = "portable"\n')
+    runs = {}
+    for label, source in (("portable", profile), ("again", profile), ("libm", QUICK)):
+        root = tmp_path / label
+        subprocess.run([sys.executable, "-m", "repro", "run", "--profile", str(source),
+                        "--root", str(root), "--condition", "allied", "--seed", "1"],
+                       check=True, capture_output=True)
+        path = next(root.glob("quick/*/allied/seed=0001"))
+        runs[label] = {n: (path / f"{n}.parquet").read_bytes() for n in store.TABLES}
+    assert runs["portable"] == runs["again"]
+    assert runs["portable"]["models"] != runs["libm"]["models"]
+    assert main(["replay", str(next((tmp_path / "portable").glob("quick/*/allied/*")))]) == 0
+
