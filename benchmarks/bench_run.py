@@ -1,7 +1,8 @@
-"""Real CPU seconds and peak memory of full runs: single and allied, then allied in portable.
+"""Real CPU seconds and peak memory of full runs: single and allied, then allied in libm.
 
-Each run is one ``repro run`` (profile ``paper``, or ``portable``: the same experiment in
-portable arithmetic) in a process of its own, as a user or a batch worker runs it; its peak
+Each run is one ``repro run`` of the paper profile (the last one with
+``models.arithmetic = "libm"``, as every run before session 5, the same seed) in a process of
+its own, as a user or a batch worker runs it; its peak
 resident memory is that process's ``ru_maxrss`` (``os.wait4``).
 The overhead is everything outside physics and training: the SimPy clock, AFPO, preference
 tables, scoring and logging. Targets: overhead 10% or less of a run's CPU time, peak memory
@@ -12,12 +13,13 @@ import os
 import subprocess
 import sys
 import tempfile
+from pathlib import Path
 
 from repro import store
 from repro.config import load_profile
 from repro.seeding import Run
 
-RUNS = (("paper", "single"), ("paper", "allied"), ("portable", "allied"))
+LIBM = 'extends = "paper"\n[models]\narithmetic = "libm"\n'
 
 
 def _run(profile: str, condition: str, root: str) -> tuple[dict, dict, float]:
@@ -39,10 +41,14 @@ def main() -> None:
           "| peak RSS MB |")
     print("|---|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as root:
-        for profile, condition in RUNS:
-            summary, timing, peak_mb = _run(profile, condition, root)
+        libm = Path(root) / "libm.toml"
+        libm.write_text(LIBM)
+        for label, profile, condition in (("paper", "paper", "single"),
+                                          ("paper", "paper", "allied"),
+                                          ("paper in libm", str(libm), "allied")):
+            summary, timing, peak_mb = _run(profile, condition, str(Path(root) / label))
             overhead = timing["cpu_s"] - timing["physics_s"] - timing["training_s"]
-            print(f"| {profile} {condition} seed 0 | {summary['generations']} "
+            print(f"| {label}: {condition} seed 0 | {summary['generations']} "
                   f"| {summary['evaluations']} "
                   f"| {timing['cpu_s']:.1f} | {timing['physics_s']:.1f} "
                   f"| {timing['training_s']:.1f} | {overhead / timing['cpu_s']:.1%} "

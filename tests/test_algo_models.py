@@ -7,7 +7,7 @@ from repro.algo import models
 from repro.algo.models import ENGINES, ModelParams, predict, sweep_cap, train_model
 from repro.config import load_profile
 
-PAPER = load_profile().models
+PAPER = dataclasses.replace(load_profile().models, arithmetic="libm")  # test_portable: "portable"
 
 
 def ordered_table(n, seed):

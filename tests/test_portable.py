@@ -4,6 +4,7 @@ import dataclasses
 import decimal
 import hashlib
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -19,8 +20,7 @@ from repro.algo.models import ModelParams, predict, train_model
 from repro.cli import main
 from repro.config import ConfigError, load_profile
 
-PAPER = load_profile().models
-PORTABLE = dataclasses.replace(PAPER, arithmetic="portable")
+PAPER = load_profile().models  # the paper profile trains in portable arithmetic
 QUICK = Path(__file__).parent / "data" / "quick.toml"
 
 
@@ -75,7 +75,7 @@ def test_exp_edges():
         assert np.isnan(out[11])
 
 
-def train(tables, config=PORTABLE, seed=0, **kwargs):
+def train(tables, config=PAPER, seed=0, **kwargs):
     return train_model(tables=tables, config=config, rng=np.random.default_rng(seed), **kwargs)
 
 
@@ -100,7 +100,7 @@ def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
             n = int(rng.integers(2, 7))
             tables.append(ordered_table(n, seed=trial) if rng.random() < 0.5
                           else random_table(n, rng))
-        config = dataclasses.replace(PORTABLE, sweep_factor=float(rng.uniform(1.0, 8.0)),
+        config = dataclasses.replace(PAPER, sweep_factor=float(rng.uniform(1.0, 8.0)),
                                      diagonal=("skip", "half")[trial % 2],
                                      hidden=(12, 5, 17)[trial % 3])
         budget = None if trial % 5 else int(rng.integers(1, 200))
@@ -122,8 +122,8 @@ def contradicting(n, seed):
     ([random_table(9, np.random.default_rng(5))], dataclasses.replace(PAPER, sweep_factor=30.0)),
 ])
 def test_portable_agrees_with_libm_to_1e_12(tables, config):
-    libm = train(tables, config=config, seed=4)
-    portable = train(tables, config=dataclasses.replace(config, arithmetic="portable"), seed=4)
+    libm = train(tables, config=dataclasses.replace(config, arithmetic="libm"), seed=4)
+    portable = train(tables, config=config, seed=4)
     assert (portable.sweeps, portable.success) == (libm.sweeps, libm.success)
     assert np.abs(portable.params.w1 - libm.params.w1).max() < 1e-12
     assert np.abs(portable.params.w2 - libm.params.w2).max() < 1e-12
@@ -131,28 +131,32 @@ def test_portable_agrees_with_libm_to_1e_12(tables, config):
 
 
 def test_the_switch_is_checked_and_left_out_at_its_default():
-    assert "arithmetic" not in load_profile().to_json()
-    assert load_profile("portable").models.arithmetic == "portable"
-    assert load_profile("portable").sha256() != load_profile().sha256()
+    assert load_profile().models.arithmetic == "portable"
+    libm = load_profile().replace(**{"models.arithmetic": "libm"})
+    assert "arithmetic" not in libm.to_json() and "arithmetic" in load_profile().to_json()
+    assert load_profile("oracle").models.arithmetic == "libm"  # as its stored runs were made
     with pytest.raises(ConfigError, match="arithmetic"):
         load_profile().replace(**{"models.arithmetic": "fast"})
     with pytest.raises(ValueError, match="arithmetic"):
         ModelParams(w1=np.zeros((12, 13)), w2=np.zeros(13), arithmetic="fast")
 
 
-def test_a_portable_run_is_deterministic_and_not_a_libm_run(tmp_path):
-    profile = tmp_path / "quickportable.toml"
-    profile.write_text(f'extends = "{QUICK}"\nname = "quick"\n[models]\n'
-                       'arithmetic = "portable"\n')
-    runs = {}
-    for label, source in (("portable", profile), ("again", profile), ("libm", QUICK)):
-        root = tmp_path / label
-        subprocess.run([sys.executable, "-m", "repro", "run", "--profile", str(source),
-                        "--root", str(root), "--condition", "allied", "--seed", "1"],
-                       check=True, capture_output=True)
-        path = next(root.glob("quick/*/allied/seed=0001"))
-        runs[label] = {n: (path / f"{n}.parquet").read_bytes() for n in store.TABLES}
-    assert runs["portable"] == runs["again"]
-    assert runs["portable"]["models"] != runs["libm"]["models"]
-    assert main(["replay", str(next((tmp_path / "portable").glob("quick/*/allied/*")))]) == 0
+def _run_bytes(root, profile, env=None):
+    subprocess.run([sys.executable, "-m", "repro", "run", "--profile", str(profile), "--root",
+                    str(root), "--condition", "allied", "--seed", "1"], check=True,
+                   capture_output=True, env=env)
+    path = next(Path(root).glob("quick/*/allied/seed=0001"))
+    return path, {n: (path / f"{n}.parquet").read_bytes() for n in store.TABLES}
 
+
+def test_a_run_does_not_depend_on_the_cpus_blas_kernel(tmp_path):
+    # another CPU's OpenBLAS kernel (as on an older cluster node) rounds BLAS products
+    # differently; the portable arithmetic uses none, so a run keeps its bytes
+    path, here = _run_bytes(tmp_path / "here", QUICK)
+    _, there = _run_bytes(tmp_path / "there", QUICK,
+                          env={**os.environ, "OPENBLAS_CORETYPE": "Prescott"})
+    assert here == there
+    libm = tmp_path / "libm.toml"
+    libm.write_text(f'extends = "{QUICK}"\n[models]\narithmetic = "libm"\n')
+    assert _run_bytes(tmp_path / "libm", libm)[1]["models"] != here["models"]
+    assert main(["replay", str(path)]) == 0
