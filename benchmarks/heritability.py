@@ -31,7 +31,7 @@ def parents(run_dirs: list[str], physics, barrier_y: float) -> tuple[np.ndarray,
     past the line when simulated again, at most :data:`PER_RUN` per run."""
     weights, ages = [], []
     for run_dir in run_dirs:
-        gens = store.read_run(run_dir)["generations"].to_pydict()
+        gens = store.read_table(run_dir, "generations").to_pydict()
         seen: set[tuple[float, ...]] = set()
         found = 0
         for w, age, max_y in zip(gens["best_weights"], gens["best_age"], gens["best_max_y"],

@@ -383,10 +383,12 @@ def cmd_table1(args: argparse.Namespace) -> int:
         _writable(args.results, "--results")
     tasks = jobs.plan(root=args.root, config=config, conditions=args.conditions,
                       runs=args.runs)
-    if args.results is not None and not args.force:  # a saved result is a run done
-        tasks = [t for t in tasks if not store.result_file(
-            args.results, profile=t.profile, cadence_s=t.cadence_s, condition=t.condition,
-            index=t.index).exists()]
+    if args.results is not None and not args.force:
+        planned = len(tasks)
+        tasks = jobs.unsaved(tasks, results=args.results, config=config)
+        if planned > len(tasks):
+            print(f"{planned - len(tasks)} of {planned} runs are saved in {args.results}",
+                  file=sys.stderr)
     def save(task: jobs.Task) -> None:
         store.save_summary(task.path(args.root), args.results)
 

@@ -107,6 +107,30 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
         raise JobError(str(err)) from None
 
 
+def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> list[Task]:
+    """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
+
+    Raises:
+        JobError: a saved result was made with another configuration than its task's (the
+            profile changed under its name): it would stand in for a run it is not.
+
+    """
+    todo, stale = [], []
+    for task in tasks:
+        file = store.result_file(results, profile=task.profile, cadence_s=task.cadence_s,
+                                 condition=task.condition, index=task.index)
+        if not file.exists():
+            todo.append(task)
+        elif store.read_result(file)[1].get("config_sha256") != task_config(config,
+                                                                             task).sha256():
+            stale.append(file)
+    if stale:
+        raise JobError(f"{len(stale)} saved results were made with another configuration of "
+                       f"profile {tasks[0].profile}, e.g. {stale[0]}; rename the changed "
+                       f"profile, or move those results away")
+    return todo
+
+
 def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int,
                cadence_values: Iterable[float]) -> list[Task]:
     """List the tasks of :func:`plan` at each cadence, each cadence its own directory."""
@@ -302,7 +326,8 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
     """
     done, todo, corrupt = _triage(tasks, root=root, config=config, force=force)
     if not todo:
-        _say(f"all {len(tasks)} runs are already complete")
+        if tasks:
+            _say(f"all {len(tasks)} runs are already complete")
         return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
     failures: list[str] = []
     ran = 0

@@ -303,9 +303,8 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     _clean_leftovers(path)
 
 
-def _open(path: Path, name: str) -> pq.ParquetFile:
-    """Open ``<path>/<name>.parquet`` as one of this store's files, or raise StoreError."""
-    file = path / f"{name}.parquet"
+def _open(file: Path, name: str) -> pq.ParquetFile:
+    """Open ``file`` as this store's table ``name``, or raise StoreError."""
     if not file.is_file():
         raise StoreError(f"{file} is missing")
     try:
@@ -317,16 +316,32 @@ def _open(path: Path, name: str) -> pq.ParquetFile:
     return parquet
 
 
-def _read(path: Path, name: str) -> pa.Table:
-    """Read ``<path>/<name>.parquet`` whole, verifying its page checksums."""
-    file = path / f"{name}.parquet"
+def _read(file: Path, name: str) -> pa.Table:
+    """Read ``file``, this store's table ``name``, whole, verifying its page checksums."""
     try:
-        table = _open(path, name).read()
+        table = _open(file, name).read()
     except (OSError, pa.ArrowException) as err:
         raise StoreError(f"{file} is corrupt: {_line(err)}") from None
     # the footer holds the metadata twice (plain and in ARROW:schema); readers see either
     _verify(file, name, table.column_names, table.schema.metadata or {})
+    if name == "summary":
+        _check_summary(file, table)
     return table
+
+
+def read_table(path: str | Path, name: str) -> pa.Table:
+    """Return one table of a run directory (one of :data:`TABLES` or :data:`LIVE_TABLES`), checked.
+
+    Raises:
+        StoreError: the directory or the file is missing, corrupt or foreign.
+
+    """
+    if name not in TABLES + LIVE_TABLES:
+        raise StoreError(f"no table {name!r} in a run (known: {', '.join(TABLES + LIVE_TABLES)})")
+    path = Path(path)
+    if not path.is_dir():
+        raise StoreError(f"{path} is not a run directory")
+    return _read(path / f"{name}.parquet", name)
 
 
 def read_run(path: str | Path) -> dict[str, pa.Table]:
@@ -336,12 +351,7 @@ def read_run(path: str | Path) -> dict[str, pa.Table]:
         StoreError: the directory or a file is missing, corrupt or foreign.
 
     """
-    path = Path(path)
-    if not path.is_dir():
-        raise StoreError(f"{path} is not a run directory")
-    tables = {name: _read(path, name) for name in TABLES}
-    _check_summary(path, tables["summary"])
-    return tables
+    return {name: read_table(path, name) for name in TABLES}
 
 
 def read_live(path: str | Path) -> dict[str, pa.Table]:
@@ -352,28 +362,32 @@ def read_live(path: str | Path) -> dict[str, pa.Table]:
 
     """
     path = Path(path)
-    return {name: _read(path, name) for name in LIVE_TABLES
+    return {name: read_table(path, name) for name in LIVE_TABLES
             if (path / f"{name}.parquet").exists()}
 
 
-def _check_summary(path: Path, table: pa.Table) -> None:
+def _check_summary(file: Path, table: pa.Table) -> None:
     """Raise StoreError unless the summary table fits :data:`SUMMARY_SCHEMA` with one row."""
     if not table.schema.remove_metadata().equals(SUMMARY_SCHEMA) or table.num_rows != 1:
-        raise StoreError(f"{path / 'summary.parquet'} does not hold one summary row")
+        raise StoreError(f"{file} does not hold one summary row")
+
+
+def _row(file: Path, table: pa.Table) -> dict:
+    try:
+        return table.to_pylist()[0]
+    except (UnicodeDecodeError, pa.ArrowException) as err:
+        raise StoreError(f"{file} is corrupt: {_line(err)}") from None
 
 
 def read_summary(path: str | Path) -> dict:
     """Return the one summary row of a run as a dict of Python values."""
-    path = Path(path)
-    table = _read(path, "summary")
-    _check_summary(path, table)
-    return table.to_pylist()[0]
+    return _row(Path(path) / "summary.parquet", read_table(path, "summary"))
 
 
 def read_provenance(path: str | Path) -> dict[str, str]:
     """Return the provenance recorded in a run's files (read from ``summary.parquet``)."""
-    path = Path(path)
-    return _provenance_of(path / "summary.parquet", _open(path, "summary").schema_arrow.metadata)
+    file = Path(path) / "summary.parquet"
+    return _provenance_of(file, _open(file, "summary").schema_arrow.metadata)
 
 
 def read_timing(path: str | Path) -> dict[str, float]:
@@ -467,26 +481,13 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
 def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     """Return a result file's summary row and provenance, checked against its name."""
     file = Path(file)
-    if not file.is_file():
-        raise StoreError(f"{file} is missing")
-    try:
-        parquet = pq.ParquetFile(file, page_checksum_verification=True)
-        table = parquet.read()
-    except (OSError, pa.ArrowException) as err:
-        raise StoreError(f"{file} is not a readable Parquet file: {_line(err)}") from None
-    meta = table.schema.metadata or {}
-    _verify(file, "summary", parquet.schema_arrow.names, parquet.schema_arrow.metadata or {})
-    _verify(file, "summary", table.column_names, meta)
-    _check_summary(file.parent, table)
-    try:
-        row = table.to_pylist()[0]
-    except (UnicodeDecodeError, pa.ArrowException) as err:
-        raise StoreError(f"{file} is corrupt: {_line(err)}") from None
+    table = _read(file, "summary")
+    row = _row(file, table)
     expected = result_file(file.parents[3], profile=row["profile"], cadence_s=row["cadence_s"],
                            condition=row["condition"], index=row["index"])
     if expected != file:
         raise StoreError(f"{file} belongs to {expected} (foreign file)")
-    return row, _provenance_of(file, meta)
+    return row, _provenance_of(file, table.schema.metadata or {})
 
 
 def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:

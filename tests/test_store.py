@@ -169,6 +169,18 @@ def test_damaged_files_raise_a_store_error_naming_them(tmp_path, damage, name):
     assert store.is_complete(path)
 
 
+def test_one_table_reads_alone_and_checked(tmp_path):
+    path = _path(tmp_path)
+    store.write_run(path, _tables(), provenance=synthetic.provenance(CONFIG), timing={})
+    assert store.read_table(path, "generations").equals(store.read_run(path)["generations"])
+    _corrupt_flip(path / "models.parquet")  # another table's damage is not in the way
+    assert store.read_table(path, "generations").num_rows > 0
+    with pytest.raises(store.StoreError, match=str(path / "models")):
+        store.read_table(path, "models")
+    with pytest.raises(store.StoreError, match="no table 'gens'"):
+        store.read_table(path, "gens")
+
+
 def test_missing_directory(tmp_path):
     with pytest.raises(store.StoreError, match="not a run directory"):
         store.read_run(tmp_path / "nope")

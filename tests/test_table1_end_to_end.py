@@ -132,3 +132,24 @@ def test_sigterm_stops_the_pool_workers_and_says_so(tmp_path):
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
         proc.wait()
+
+
+def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, capsys):
+    results = tmp_path / "results"
+    argv = ["table1", "--profile", QUICK, "--runs", "1", "--workers", "2",
+            "--results", str(results)]
+    assert main([*argv, "--root", str(tmp_path / "first")]) == 0
+    table = capsys.readouterr().out
+    saved = {p: p.read_bytes() for p in sorted(results.rglob("seed=*.parquet"))}
+    assert len(saved) == 3
+    assert main([*argv, "--root", str(tmp_path / "second")]) == 0  # nothing to run
+    assert capsys.readouterr().out == table
+    assert not (tmp_path / "second").exists() or not any((tmp_path / "second").rglob("*.parquet"))
+    changed = tmp_path / "quick.toml"  # the same name, another learning rate
+    changed.write_text(f'extends = "{QUICK}"\n[models]\nlearning_rate = 0.2\n')
+    argv[2] = str(changed)
+    assert exit_code([*argv, "--root", str(tmp_path / "third")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "3 saved results were made with another configuration of profile quick" in err
+    assert "\n" not in err
+    assert {p: p.read_bytes() for p in sorted(results.rglob("seed=*.parquet"))} == saved

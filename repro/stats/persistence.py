@@ -57,7 +57,7 @@ def persistence(above: np.ndarray, ended: np.ndarray, *, window: int) -> Persist
 
 def run_persistence(path: str | Path, *, window: int) -> Persistence:
     """The :class:`Persistence` of the stored run at ``path``."""
-    generations = store.read_run(path)["generations"]
+    generations = store.read_table(path, "generations")
     return persistence(generations["above_barrier"].to_numpy(),
                        generations["ended_above"].to_numpy(), window=window)
 
