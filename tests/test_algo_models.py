@@ -117,7 +117,8 @@ def test_compiled_loop_matches_plain_numpy(seed, diagonal):
     assert_same_result(fast, plain)
 
 
-def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
+@pytest.mark.parametrize("arithmetic", ["libm", "portable"])
+def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables(arithmetic):
     rng = np.random.default_rng(12)
     outcomes = set()
     for trial in range(40):
@@ -127,7 +128,8 @@ def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
             tables.append(ordered_table(n, seed=trial) if rng.random() < 0.5
                           else random_table(n, rng))
         config = dataclasses.replace(PAPER, sweep_factor=float(rng.uniform(1.0, 8.0)),
-                                     diagonal=("skip", "half")[trial % 2])
+                                     diagonal=("skip", "half")[trial % 2],
+                                     hidden=(12, 5, 17)[trial % 3], arithmetic=arithmetic)
         budget = None if trial % 5 else int(rng.integers(1, 200))
         fast = train(tables, config=config, seed=trial, engine="numba", max_updates=budget)
         plain = train(tables, config=config, seed=trial, engine="numpy", max_updates=budget)
@@ -138,8 +140,10 @@ def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
     assert outcomes == {(True, False), (False, False), (False, True)}  # all three endings
     # the comparison sees the last bit: a learning rate 1 ulp larger changes the weights
     table = [ordered_table(5, seed=3)]
-    nudged = dataclasses.replace(PAPER, learning_rate=np.nextafter(PAPER.learning_rate, 1.0))
-    assert not np.array_equal(train(table).params.w1, train(table, config=nudged).params.w1)
+    config = dataclasses.replace(PAPER, arithmetic=arithmetic)
+    nudged = dataclasses.replace(config, learning_rate=np.nextafter(PAPER.learning_rate, 1.0))
+    assert not np.array_equal(train(table, config=config).params.w1,
+                              train(table, config=nudged).params.w1)
 
 
 def test_sign_check_order_does_not_matter():

@@ -12,7 +12,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from test_algo_models import assert_same_result, ordered_table, random_table
+from test_algo_models import ordered_table, random_table
 
 from repro import store
 from repro.algo import arith
@@ -89,26 +89,6 @@ def test_a_consistent_table_is_learned_and_predict_sees_what_the_check_saw():
     assert (np.sign(q - 0.5)[off] == p[off]).all()
     libm = ModelParams(w1=result.params.w1, w2=result.params.w2)
     np.testing.assert_allclose(predict(libm, pairs), q, rtol=0, atol=1e-15)
-
-
-def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables():
-    rng = np.random.default_rng(12)
-    outcomes = set()
-    for trial in range(30):
-        tables = []
-        for _ in range(rng.integers(1, 3)):
-            n = int(rng.integers(2, 7))
-            tables.append(ordered_table(n, seed=trial) if rng.random() < 0.5
-                          else random_table(n, rng))
-        config = dataclasses.replace(PAPER, sweep_factor=float(rng.uniform(1.0, 8.0)),
-                                     diagonal=("skip", "half")[trial % 2],
-                                     hidden=(12, 5, 17)[trial % 3])
-        budget = None if trial % 5 else int(rng.integers(1, 200))
-        fast = train(tables, config=config, seed=trial, engine="numba", max_updates=budget)
-        plain = train(tables, config=config, seed=trial, engine="numpy", max_updates=budget)
-        assert_same_result(fast, plain)
-        outcomes.add((fast.success, fast.truncated))
-    assert outcomes == {(True, False), (False, False), (False, True)}
 
 
 def contradicting(n, seed):
