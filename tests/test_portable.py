@@ -37,9 +37,11 @@ def exp_numba(x):
 
 
 def inputs():
-    rng = np.random.default_rng(0)
-    return np.concatenate([rng.uniform(-708, 709, 200_000), rng.uniform(-40, 40, 200_000),
-                           rng.normal(0, 1e-6, 10_000), np.linspace(-1, 1, 4097)])
+    """Inputs over exp's whole range, made by exact IEEE operations only (no library draws)."""
+    k = np.arange(400_000, dtype=np.float64)
+    spread = (k * 0.6180339887498949) % 1.0  # fractional parts of k times the golden ratio
+    return np.concatenate([spread[:200_000] * 1417.0 - 708.0, spread[200_000:] * 80.0 - 40.0,
+                           (spread[:10_000] - 0.5) * 1e-6, np.arange(-4096, 4097) / 4096.0])
 
 
 def test_exp_is_within_an_ulp_of_the_truth():
@@ -63,7 +65,7 @@ def test_exp_is_pinned():
     # the same bits on every machine: this digest was taken once; if it changes, runs in
     # portable arithmetic no longer replay
     digest = hashlib.sha256(arith.exp_array(inputs()).tobytes()).hexdigest()
-    assert digest == "460c85cca3fbf5d73f72da3e803cf3d6b84f45a745a9237377933d626fa83a66"
+    assert digest == "0d890fc887e7619e685f196301eb372589cbcf1168ee24f6f2c18780ef3a8a6a"
 
 
 def test_exp_edges():

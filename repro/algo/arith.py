@@ -11,8 +11,8 @@ Method: ``m = round(x * 64 / ln 2)``, ``r = x - m ln 2 / 64`` (two-part constant
 product is exact), ``|r| <= ln 2 / 128``; then ``exp(x) = 2^(m // 64) T[m % 64] (1 + p(r))``
 with ``T[j] = 2^(j / 64)`` correctly rounded (computed with :mod:`decimal` at import) and ``p``
 the Taylor polynomial of ``e^r - 1`` to degree 5 (truncation below 4e-17). The result is within
-1 ulp of the true value (tested). Below -708 it is 0 and above 709 infinite, where a sigmoid
-has saturated either way; NaN stays NaN.
+1 ulp of the true value (tested). At or below -708 it is 0 and at or above 709 infinite, where
+a sigmoid has saturated either way; NaN stays NaN.
 """
 
 from __future__ import annotations
