@@ -176,13 +176,18 @@ def _forward(wt, w2p, bias, mask, x):
     for d in range(1, wt.shape[0]):
         a = a + x[..., d:d + 1] * wt[d]
     h = mask / (1.0 + exp_array(-a))
+    return _output_of(w2p, bias, h), h
+
+
+def _output_of(w2p, bias, h):
+    """The output for hidden outputs ``h`` (..., padded size), as the compiled loop's."""
     terms = (w2p * h).reshape(*h.shape[:-1], -1, LANES)
     lanes = np.zeros(terms.shape[:-2] + (LANES,))
     for start in range(terms.shape[-2]):
         lanes = lanes + terms[..., start, :]
     z = (((lanes[..., 0] + lanes[..., 1]) + (lanes[..., 2] + lanes[..., 3]))
          + ((lanes[..., 4] + lanes[..., 5]) + (lanes[..., 6] + lanes[..., 7]))) + bias
-    return 1.0 / (1.0 + exp_array(-z)), h
+    return 1.0 / (1.0 + exp_array(-z))
 
 
 def _pad(w1, w2):
@@ -239,16 +244,6 @@ def train_numpy(x, target, sign, w1, w2, lr, momentum, cap, budget):
             return sweeps, True
     w1[:], w2[:hidden], w2[hidden] = wt[:, :hidden].T, w2p[:hidden], bias
     return sweeps, False
-
-
-def _output_of(w2p, bias, h):
-    terms = (w2p * h).reshape(-1, LANES)
-    lanes = np.zeros(LANES)
-    for row in terms:
-        lanes = lanes + row
-    z = (((lanes[0] + lanes[1]) + (lanes[2] + lanes[3]))
-         + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]))) + bias
-    return 1.0 / (1.0 + exp_array(-z))
 
 
 def _ordered_sum(values: np.ndarray) -> float:
