@@ -2,8 +2,8 @@
 
 Each run is one ``repro run`` of the paper profile (the last one with
 ``models.arithmetic = "libm"``, as every run before session 5, the same seed) in a process of
-its own, as a user or a batch worker runs it; its peak
-resident memory is that process's ``ru_maxrss`` (``os.wait4``).
+its own, as a user or a batch worker runs it; its peak resident memory is that process's
+``ru_maxrss`` (``os.wait4``).
 The overhead is everything outside physics and training: the SimPy clock, AFPO, preference
 tables, scoring and logging. Targets: overhead 10% or less of a run's CPU time, peak memory
 300 MB or less.

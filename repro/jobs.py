@@ -107,6 +107,11 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
         raise JobError(str(err)) from None
 
 
+def _made_by(provenance: dict[str, str], config: Config, task: Task) -> bool:
+    """Whether a run's or result's provenance is that of ``task`` under ``config`` (its sha)."""
+    return provenance.get("config_sha256") == task_config(config, task).sha256()
+
+
 def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> list[Task]:
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
 
@@ -121,8 +126,7 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> li
                                  condition=task.condition, index=task.index)
         if not file.exists():
             todo.append(task)
-        elif store.read_result(file)[1].get("config_sha256") != task_config(config,
-                                                                             task).sha256():
+        elif not _made_by(store.read_result(file)[1], config, task):
             stale.append(file)
     if stale:
         raise JobError(f"{len(stale)} saved results were made with another configuration of "
@@ -195,8 +199,7 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
             todo.append(task)
             corrupt += 1
             continue
-        sha = store.read_provenance(path).get("config_sha256")
-        (done if sha == task_config(config, task).sha256() else stale).append(task)
+        (done if _made_by(store.read_provenance(path), config, task) else stale).append(task)
     if stale:
         raise JobError(f"{len(stale)} complete runs were made with another configuration, "
                        f"e.g. {stale[0].path(root)}; use --force to replace them")
