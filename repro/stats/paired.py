@@ -1,0 +1,89 @@
+"""Two samples of Table 1 on the same seeds, run by run (e.g. the two arithmetics).
+
+Runs of the same profile, condition and seed made under two configurations (for example the
+paper profile in portable and in libm arithmetic) start alike and part after a while, so they
+are two samples of one experiment. This pairs the saved summaries of two results roots by
+condition and seed and says, per condition: the generations of each (mean and standard
+deviation), a paired t-test on them, how many pairs ran exactly as many generations, and the
+wins under the loosest reading (``any_step``) of each with Fisher's exact test.
+
+``python -m repro.stats.paired RESULTS_A RESULTS_B [PROFILE=paper] [CADENCE=60]`` prints the
+table, e.g. ``results results/libm``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from repro import store
+from repro.seeding import CONDITIONS
+
+
+def pairs(a: str | Path, b: str | Path, *, profile: str,
+          cadence_s: float) -> dict[str, tuple[list[dict], list[dict]]]:
+    """The summaries of the seeds both roots hold, by condition: (rows of a, rows of b).
+
+    Raises:
+        ValueError: the roots have no seed of any condition in common.
+        StoreError: a result is corrupt, foreign, or one root mixes configurations.
+    """
+    rows = [{(r["condition"], r["index"]): r for r in store.load_summaries(
+        root, profile=profile, cadence_s=cadence_s, results=root)} for root in (a, b)]
+    common = sorted(rows[0].keys() & rows[1].keys(),
+                    key=lambda k: (CONDITIONS.index(k[0]), k[1]))
+    if not common:
+        raise ValueError(f"{a} and {b} hold no run of profile {profile!r} at cadence "
+                         f"{cadence_s:g} with the same condition and seed")
+    paired: dict[str, tuple[list[dict], list[dict]]] = {}
+    for key in common:
+        left, right = paired.setdefault(key[0], ([], []))
+        left.append(rows[0][key])
+        right.append(rows[1][key])
+    return paired
+
+
+def table(a: str | Path, b: str | Path, *, profile: str, cadence_s: float) -> str:
+    """A Markdown table, one row per condition with seeds in both roots (errors: :func:`pairs`)."""
+    lines = ["| condition | seeds | generations/run, A | B | paired t (p) "
+             "| same generation count | `any_step` A / B (Fisher p) |",
+             "|---|---|---|---|---|---|---|"]
+    for condition, (left, right) in pairs(a, b, profile=profile, cadence_s=cadence_s).items():
+        ga = np.array([r["generations"] for r in left], dtype=float)
+        gb = np.array([r["generations"] for r in right], dtype=float)
+        same = int(np.sum(ga == gb))
+        t, p = stats.ttest_rel(ga, gb) if len(ga) > 1 and same < len(ga) else (np.nan, np.nan)
+        wa = sum(r["success_any_step"] for r in left)
+        wb = sum(r["success_any_step"] for r in right)
+        n = len(left)
+        fisher = stats.fisher_exact([[wa, n - wa], [wb, n - wb]]).pvalue
+        lines.append(f"| {condition} | {n} | {_mean_std(ga)} | {_mean_std(gb)} "
+                     f"| {t:.2f} ({p:.2f}) | {same}/{n} | {wa}/{n} / {wb}/{n} ({fisher:.2f}) |")
+    return "\n".join(lines)
+
+
+def _mean_std(values: np.ndarray) -> str:
+    return f"{values.mean():.1f} ± {values.std(ddof=1) if values.size > 1 else 0.0:.1f}"
+
+
+def main(argv: list[str]) -> int:
+    """Print :func:`table` for ``RESULTS_A RESULTS_B [PROFILE] [CADENCE]``; bad input: exit 2."""
+    if len(argv) not in (2, 3, 4):
+        print("usage: python -m repro.stats.paired RESULTS_A RESULTS_B [PROFILE=paper] "
+              "[CADENCE=60]", file=sys.stderr)
+        return 2
+    try:
+        cadence = float(argv[3]) if len(argv) > 3 else 60.0
+        print(table(argv[0], argv[1], profile=argv[2] if len(argv) > 2 else "paper",
+                    cadence_s=cadence))
+    except (ValueError, store.StoreError) as err:
+        print(f"paired: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

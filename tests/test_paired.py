@@ -1,0 +1,45 @@
+"""The run-by-run comparison of two results roots (repro.stats.paired)."""
+
+import numpy as np
+import synthetic
+from scipy import stats
+
+from repro import store
+from repro.config import load_profile
+from repro.stats import paired
+
+CONFIG = load_profile("paper").replace(name="synthetic")
+OTHER = CONFIG.replace(**{"models.arithmetic": "libm"})
+
+
+def save(root, config, condition, index, generations, any_step):
+    path = synthetic.write(root / "runs", config, condition=condition, index=index,
+                           generations=generations, readings={"any_step": any_step})
+    store.save_summary(path, root / "results")
+
+
+def test_pairs_seeds_of_both_roots_and_tests_them(tmp_path, capsys):
+    a, b = tmp_path / "a", tmp_path / "b"
+    left, right = [300, 290, 310, 305], [300, 280, 312, 300]
+    for i, (ga, gb) in enumerate(zip(left, right, strict=True)):
+        save(a, CONFIG, "single", i, ga, any_step=i < 3)
+        save(b, OTHER, "single", i, gb, any_step=i < 1)
+    save(a, CONFIG, "allied", 0, 250, any_step=True)  # no partner in b: left out
+    save(b, OTHER, "single", 9, 299, any_step=True)  # no partner in a: left out
+    text = paired.table(a / "results", b / "results", profile="synthetic", cadence_s=60.0)
+    lines = text.splitlines()
+    spread = [f"{np.mean(g):.1f} ± {np.std(g, ddof=1):.1f}" for g in (left, right)]
+    assert len(lines) == 3 and lines[2].startswith(f"| single | 4 | {spread[0]} | {spread[1]} ")
+    t, p = stats.ttest_rel(left, right)
+    fisher = stats.fisher_exact([[3, 1], [1, 3]]).pvalue
+    assert f"| {t:.2f} ({p:.2f}) | 1/4 | 3/4 / 1/4 ({fisher:.2f}) |" in lines[2]
+    assert paired.main([str(a / "results"), str(tmp_path / "none"), "synthetic"]) == 2
+    assert "hold no run of profile 'synthetic'" in capsys.readouterr().err
+
+
+def test_a_root_that_mixes_configurations_is_refused(tmp_path, capsys):
+    save(tmp_path, CONFIG, "single", 0, 300, any_step=True)
+    save(tmp_path, OTHER, "single", 1, 300, any_step=True)
+    results = str(tmp_path / "results")
+    assert paired.main([results, results, "synthetic"]) == 2
+    assert "come from 2 configurations" in capsys.readouterr().err
