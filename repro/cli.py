@@ -381,14 +381,14 @@ def cmd_table1(args: argparse.Namespace) -> int:
     _writable(args.root, "--root")
     if args.results is not None:
         _writable(args.results, "--results")
-    tasks = jobs.plan(root=args.root, config=config, conditions=args.conditions,
-                      runs=args.runs)
+    planned = jobs.plan(root=args.root, config=config, conditions=args.conditions,
+                        runs=args.runs)
+    tasks = planned
     if args.results is not None and not args.force:
-        planned = len(tasks)
-        tasks = jobs.unsaved(tasks, results=args.results, config=config)
-        if planned > len(tasks):
-            print(f"{planned - len(tasks)} of {planned} runs are saved in {args.results}",
-                  file=sys.stderr)
+        tasks = jobs.unsaved(planned, results=args.results, config=config)
+        if len(planned) > len(tasks):
+            print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
+                  f"{args.results}", file=sys.stderr)
     def save(task: jobs.Task) -> None:
         store.save_summary(task.path(args.root), args.results)
 
@@ -396,7 +396,8 @@ def cmd_table1(args: argparse.Namespace) -> int:
         with _no_empty_leftovers(args.root / config.name):
             jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
                            dask_address=args.dask, force=args.force,
-                           on_done=save if args.results is not None else None)
+                           on_done=save if args.results is not None else None,
+                           measured=planned)
     finally:  # even after a failure or Ctrl-C, what is complete is saved
         for task in tasks if args.results is not None else ():
             if store.is_complete(task.path(args.root)):

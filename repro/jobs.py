@@ -206,6 +206,13 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
     return done, todo, corrupt
 
 
+def _run_of(task: Task, *, root: str | Path, config: Config) -> bool:
+    """Whether ``root`` holds a run of ``task`` made under ``config`` (by its provenance)."""
+    with contextlib.suppress(store.StoreError):
+        return _made_by(store.read_provenance(task.path(root)), config, task)
+    return False
+
+
 def _probe(config: Config, evaluations: int = 4) -> float:
     """A run's CPU seconds from a quick probe: physics time of the evaluations it can afford.
 
@@ -305,7 +312,8 @@ def _stop(pool: cf.ProcessPoolExecutor, workers: list[multiprocessing.process.Ba
 def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
               dask_address: str | None = None, force: bool = False, progress: bool = True,
               compute: Callable[[Config, Task], RunOutput] = simulate_task,
-              on_done: Callable[[Task], None] | None = None) -> JobReport:
+              on_done: Callable[[Task], None] | None = None,
+              measured: Sequence[Task] = ()) -> JobReport:
     """Run the tasks whose run is not complete yet, in parallel, with a progress bar.
 
     Args:
@@ -318,6 +326,9 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         progress: show a tqdm progress bar with ETA on stderr.
         compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
         on_done: called here, in this process, with each task as soon as its run is complete.
+        measured: more tasks, not to run (e.g. those whose summaries are saved elsewhere),
+            whose complete runs of this configuration under ``root`` also give the estimate
+            its measured costs.
 
     Returns:
         What was skipped and what was run.
@@ -335,7 +346,10 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
     failures: list[str] = []
     ran = 0
     with _executor(workers=workers, dask_address=dask_address) as (executor, slots):
-        _say(_estimate(done, todo, root=root, config=config, slots=slots))
+        known = {*done, *todo}
+        timed = [*done, *(t for t in measured
+                          if t not in known and _run_of(t, root=root, config=config))]
+        _say(_estimate(timed, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
         with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
                   smoothing=0.05) as bar:

@@ -81,6 +81,17 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
     assert _outputs(tmp_path) == reference
 
 
+def test_the_estimate_measures_the_runs_of_tasks_saved_elsewhere_too(tmp_path, capsys):
+    _run(tmp_path, workers=1)
+    capsys.readouterr()
+    planned = _plan(tmp_path, runs=RUNS + 1)
+    new = [t for t in planned if t.index == RUNS]  # the others' summaries count as saved
+    jobs.run_tasks(new, root=tmp_path, config=CONFIG, workers=1, compute=synthetic.compute,
+                   progress=False, measured=planned)
+    assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 18 done)"
+            in capsys.readouterr().err)
+
+
 def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
     seen = []
 
