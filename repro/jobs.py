@@ -326,9 +326,9 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         progress: show a tqdm progress bar with ETA on stderr.
         compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
         on_done: called here, in this process, with each task as soon as its run is complete.
-        measured: more tasks, not to run (e.g. those whose summaries are saved elsewhere),
-            whose complete runs of this configuration under ``root`` also give the estimate
-            its measured costs.
+        measured: more tasks, not to run (e.g. those whose summaries are saved elsewhere):
+            those with a run of this configuration under ``root`` give the estimate their
+            measured costs too.
 
     Returns:
         What was skipped and what was run.
