@@ -436,11 +436,17 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def _overrides(text: str) -> dict[str, object]:
-    """``KEY=VALUE[,KEY=VALUE...]`` as config overrides; a value is TOML, else a string."""
+    """``KEY=VALUE[,KEY=VALUE...]`` as config overrides; a value is TOML, else a string.
+
+    A comma starts the next override only where a ``KEY=`` follows, so a value may be a TOML
+    list: ``physics.light_position=[2, 5, 0.25]``.
+    """
+    import re
     import tomllib
 
     overrides: dict[str, object] = {}
-    for item in filter(None, (part.strip() for part in text.split(","))):
+    parts = re.split(r",(?=\s*[A-Za-z_][\w.]*\s*=)", text)
+    for item in filter(None, (part.strip() for part in parts)):
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise UsageError(f"not KEY=VALUE: {item!r} (e.g. physics.compass=parts_1_2_x)")

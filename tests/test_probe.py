@@ -8,7 +8,7 @@ import pytest
 import synthetic
 from command_line import exit_code
 
-from repro import probe, store
+from repro import cli, probe, store
 from repro.config import load_profile
 from repro.physics import evaluate
 
@@ -136,3 +136,10 @@ def test_cli_probe_bad_input_is_one_line_and_exit_2(argv, capsys):
 def test_cli_probe_missing_run_is_exit_2(tmp_path, capsys):
     assert exit_code(["probe", "--n", "10", "--set", "physics.steps=20,physics.middle_step=10",
                       "--run", str(tmp_path / "none")]) == 2
+
+
+def test_an_override_may_be_a_list_and_a_comma_inside_it_does_not_split():
+    assert cli._overrides("physics.light_position=[2, 5.0, 0.25], physics.steps=40") == {
+        "physics.light_position": [2, 5.0, 0.25], "physics.steps": 40}
+    assert cli._overrides("physics.compass=parts_4_1_y,physics.steps=40") == {
+        "physics.compass": "parts_4_1_y", "physics.steps": 40}
