@@ -5,6 +5,8 @@
 - :mod:`~repro.algo.preferences`: each user's preference table with binary-search insertion
   and transitive inference, and which controllers the users are shown.
 - :mod:`~repro.algo.models`: the 12-12-1 user models and their backprop training (numba).
+- :mod:`~repro.algo.portable`: their training and prediction in portable arithmetic, on
+  :mod:`~repro.algo.arith`'s exp (the same bits on every machine).
 - :mod:`~repro.algo.score`: each model's score over the population and the coordinated score.
 - :mod:`~repro.algo.surrogates`: the rightmost and leftmost surrogate users.
 

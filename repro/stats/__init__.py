@@ -8,6 +8,7 @@
 - :mod:`figure5`: the paper's Figure 5 for one run.
 - :mod:`topview`: robots' paths seen from above (given behaviours).
 - :mod:`persistence`: how long runs keep a controller past the barrier line.
+- :mod:`paired`: two results roots compared seed by seed.
 
 Everything here reads only what :mod:`repro.store` wrote.
 """

@@ -31,6 +31,8 @@ def pairs(a: str | Path, b: str | Path, *, profile: str,
         ValueError: the roots have no seed of any condition in common.
         StoreError: a result is corrupt, foreign, or one root mixes configurations.
     """
+    # a results root holds no run directories, so as the runs root too it adds nothing; the
+    # load checks every file and that the root holds one configuration
     rows = [{(r["condition"], r["index"]): r for r in store.load_summaries(
         root, profile=profile, cadence_s=cadence_s, results=root)} for root in (a, b)]
     common = sorted(rows[0].keys() & rows[1].keys(),
