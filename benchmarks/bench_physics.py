@@ -93,7 +93,7 @@ def python_api(weights: np.ndarray, physics: PhysicsConfig) -> np.ndarray:
         touching = sensors.touch_mask(pybullet.getContactPoints(robot, -1, -2, -2, cid),
                                       physics.touch_tolerance)
         sensors.read(pose, touching, params, series[t])
-        targets = controller.targets(w, series[t], motor_range)
+        targets = controller.targets(w, series[t], motor_range, physics.controller_pi / 2.0)
         if targets != sent:
             pybullet.setJointMotorControlArray(robot, joints, mode, targets, zeros, forces, gains,
                                                ones, cid)
@@ -123,7 +123,9 @@ def commands_of(weights: np.ndarray, sensors: np.ndarray, physics: PhysicsConfig
     """The hinge targets the evaluator sent, recomputed from its sensor series (same bits)."""
     w = controller.as_matrix(weights)
     motor_range = math.radians(physics.motor_range_deg)
-    return [controller.targets(w, row, motor_range) for row in np.ascontiguousarray(sensors)]
+    half_pi = physics.controller_pi / 2.0
+    return [controller.targets(w, row, motor_range, half_pi)
+            for row in np.ascontiguousarray(sensors)]
 
 
 def timed(fn, *args):

@@ -73,6 +73,11 @@ class Behavior:
         """T x 5, the light sensors' series."""
         return self.sensors[:, LIGHT]
 
+    def first(self, steps: int) -> Behavior:
+        """The same evaluation cut to its first ``steps`` steps (the middle step kept)."""
+        return Behavior(sensors=self.sensors[:steps], xy=self.xy[:steps],
+                        middle_step=self.middle_step)
+
     def reached(self, barrier_y: float) -> bool:
         """Whether the body reached y >= ``barrier_y`` at some step (around the barrier)."""
         return self.max_y >= barrier_y

@@ -205,8 +205,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
             return 1
     else:
         tables, replayed, _ = simulate(config, condition=run.condition, index=run.index)
-    differ = [name for name, table in tables.items()
-              if not table.equals(stored[name].replace_schema_metadata(None))]
+    stored.update(store.read_extras(args.run_dir))
+    differ = sorted(name for name in {*tables, *stored} if name not in tables
+                    or name not in stored
+                    or not tables[name].equals(stored[name].replace_schema_metadata(None)))
     if replayed["versions"] != provenance.get("versions"):
         print(f"note: package versions differ: recorded {provenance.get('versions')}, "
               f"now {replayed['versions']}", file=sys.stderr)
@@ -223,7 +225,7 @@ def _replay_live(run_dir: Path, provenance: dict[str, str], config: Config, run:
     from repro import store
     from repro.live import answers
 
-    live = store.read_live(run_dir)
+    live = store.read_extras(run_dir)
     if "answers" not in live:
         raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
                          f"answers.parquet")

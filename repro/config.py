@@ -103,6 +103,7 @@ class PhysicsConfig:
     compass: str = _switch("heading", choices=("heading", "parts_1_2_x", "parts_4_3_x",
                                                "parts_4_1_y", "parts_3_2_y"))
     engine: str = _switch("pybullet", choices=("pybullet", "ode"))
+    controller_pi: float = _switch(math.pi, lo=3.0, hi=3.3)
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,7 @@ class EvolutionConfig:
     population: int = _spec(lo=2)
     init_range: float = _spec(lo=0.0)
     mutation_scale: float = _spec(lo=0.0)
+    weight_decimals: int = _switch(-1, lo=-1, hi=15)
 
 
 @dataclass(frozen=True)
@@ -138,6 +140,7 @@ class ModelConfig:
     error_one_table: float = _spec()
     error_two_tables: float = _spec()
     arithmetic: str = _switch("libm", choices=("libm", "portable"))
+    validation: str = _switch("none", choices=("none", "half"))
 
 
 @dataclass(frozen=True)
@@ -145,7 +148,8 @@ class ScoreConfig:
     """The coordinated score sigma (paper 3.3.4)."""
 
     initial: float = _spec(lo=0.0, hi=1.0)
-    source: str = _switch("models", choices=("models", "oracle", "constant"))
+    source: str = _switch("models", choices=("models", "oracle", "graded_oracle", "constant"))
+    oracle_scale_m: float = _switch(0.5, lo=1e-6, hi=100.0)
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,8 @@ class ClientConfig:
     cadence_s: float = _spec(lo=1e-3)
     second_client_delay_s: float = _spec(lo=0.0)
     stop_on_barrier: bool = _spec()
+    judge_steps: int = _switch(0, lo=0)
+    newcomer: str = _switch("fittest", choices=("fittest", "previous_sort"))
 
 
 @dataclass(frozen=True)
@@ -164,6 +170,7 @@ class RunConfig:
     duration_s: float = _spec(lo=1e-3)
     success_window: int = _spec(lo=1)
     success_rule: str = _spec(choices=("any_step", "each_generation", "final_each_generation"))
+    log_endings: bool = _switch(False)
 
 
 @dataclass(frozen=True)
@@ -291,6 +298,10 @@ def _check_consistency(config: Config) -> None:
     p = config.physics
     if p.middle_step >= p.steps:
         raise ConfigError(f"physics.middle_step must be < physics.steps ({p.steps})")
+    judge = config.clients.judge_steps
+    if judge and not p.middle_step < judge <= p.steps:
+        raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}]: "
+                          f"the client judges x at physics.middle_step of its steps")
 
 
 def _merge(base: dict, override: dict) -> dict:

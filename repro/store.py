@@ -8,8 +8,10 @@ under its final name is always whole; leftovers of a killed writer (``.tmp-*``, 
 ignored by readers; a run's ``.tmp-*`` are removed by the next write of that run, and every
 ``.old-*`` whose run is in place again by the next write in that directory. A batch writer
 claims a run first (:func:`claim`: ``fcntl.flock`` on ``.lock-seed=<NNNN>`` beside it), so two
-batches on one root never compute the same run at once. A live run (``repro serve``) also
-holds ``answers.parquet``, what its people answered and when (:data:`LIVE_TABLES`).
+batches on one root never compute the same run at once. Some runs hold one more table
+(:data:`EXTRA_TABLES`): a live run (``repro serve``) ``answers.parquet``, what its people
+answered and when; a run with ``run.log_endings`` ``endings.parquet``, how its controllers
+past the barrier line left the population.
 
 Results: a run's ``summary.parquet`` alone, copied to
 ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), is
@@ -49,7 +51,7 @@ from repro.events.records import SUMMARY_SCHEMA
 from repro.seeding import CONDITIONS, Run, RunError, format_cadence
 
 TABLES = ("generations", "preferences", "models", "summary")
-LIVE_TABLES = ("answers",)  # a live run's only: what people answered, and when (repro.live)
+EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
 TIMING = "timing.json"
 PROVENANCE_KEYS = ("config", "config_sha256", "seed", "versions", "git_commit")
 _TABLE_KEY = b"repro.table"
@@ -238,8 +240,8 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
 
     Args:
         path: the run directory (:func:`run_dir`).
-        tables: the four tables of :data:`TABLES` (and, for a live run, those of
-            :data:`LIVE_TABLES`, written the same way); ``summary`` must fit
+        tables: the four tables of :data:`TABLES` (and those of :data:`EXTRA_TABLES` the
+            run makes, written the same way); ``summary`` must fit
             :data:`repro.events.records.SUMMARY_SCHEMA` with one row (columns are reordered
             and safely cast to it; its values are the caller's to check).
         provenance: string metadata with at least :data:`PROVENANCE_KEYS`; keys starting
@@ -254,10 +256,10 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
 
     """
     path = Path(path)
-    live = [name for name in LIVE_TABLES if name in tables]
+    live = [name for name in EXTRA_TABLES if name in tables]
     if sorted(tables) != sorted((*TABLES, *live)):
         raise StoreError(f"{path}: a run needs exactly the tables {', '.join(TABLES)} "
-                         f"(a live run also {', '.join(LIVE_TABLES)}); "
+                         f"(some runs also {', '.join(EXTRA_TABLES)}); "
                          f"got {', '.join(sorted(tables))}")
     missing = [k for k in PROVENANCE_KEYS if k not in provenance]
     reserved = [k for k in provenance if k.startswith(("repro.", "ARROW:"))]
@@ -330,14 +332,14 @@ def _read(file: Path, name: str) -> pa.Table:
 
 
 def read_table(path: str | Path, name: str) -> pa.Table:
-    """Return one table of a run directory (one of :data:`TABLES` or :data:`LIVE_TABLES`), checked.
+    """Return one table of a run directory (one of :data:`TABLES` or :data:`EXTRA_TABLES`), checked.
 
     Raises:
         StoreError: the directory or the file is missing, corrupt or foreign.
 
     """
-    if name not in TABLES + LIVE_TABLES:
-        raise StoreError(f"no table {name!r} in a run (known: {', '.join(TABLES + LIVE_TABLES)})")
+    if name not in TABLES + EXTRA_TABLES:
+        raise StoreError(f"no table {name!r} in a run (known: {', '.join(TABLES + EXTRA_TABLES)})")
     path = Path(path)
     if not path.is_dir():
         raise StoreError(f"{path} is not a run directory")
@@ -354,15 +356,15 @@ def read_run(path: str | Path) -> dict[str, pa.Table]:
     return {name: read_table(path, name) for name in TABLES}
 
 
-def read_live(path: str | Path) -> dict[str, pa.Table]:
-    """Return the :data:`LIVE_TABLES` of a run directory: none for a simulated run.
+def read_extras(path: str | Path) -> dict[str, pa.Table]:
+    """Return the :data:`EXTRA_TABLES` a run directory holds (often none).
 
     Raises:
         StoreError: a file is there but corrupt or foreign.
 
     """
     path = Path(path)
-    return {name: read_table(path, name) for name in LIVE_TABLES
+    return {name: read_table(path, name) for name in EXTRA_TABLES
             if (path / f"{name}.parquet").exists()}
 
 

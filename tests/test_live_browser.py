@@ -96,6 +96,6 @@ def test_pick_a_robot_and_see_the_next_pair_arrive(served, browser):
     wait.until(lambda d: "The run has ended" in text("#status"))
     assert not a.is_enabled() and not b.is_enabled()
     assert serve.wait(timeout=60) == 0
-    answers = store.read_live(run_dir)["answers"].to_pylist()
+    answers = store.read_extras(run_dir)["answers"].to_pylist()
     assert [(row["pair"], row["winner_id"]) for row in answers] == [(1, picked[0]),
                                                                     (2, picked[1])]

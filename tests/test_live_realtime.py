@@ -25,7 +25,7 @@ from repro.seeding import Run
 
 QUICK = Path(__file__).parent / "data" / "quick.toml"
 USERS = ("human", "leftmost")  # opposing: a person as user 0, user 1's surrogate beside her
-FILES = (*store.TABLES, *store.LIVE_TABLES)
+FILES = (*store.TABLES, *store.EXTRA_TABLES)
 
 
 def request(url, body=None, *, content_type="application/json"):
@@ -152,7 +152,7 @@ def test_after_the_end_answers_are_refused_and_the_page_says_it_ended(live):
 
 
 def test_each_accepted_answer_is_in_the_run_once_and_nothing_else(live):
-    answers = store.read_live(live.path)["answers"].to_pylist()
+    answers = store.read_extras(live.path)["answers"].to_pylist()
     assert len(live.accepted) >= 3
     assert [(a["pair"], a["winner_id"]) for a in answers] == [
         (pair, winner) for pair, winner, _, _ in live.accepted]
@@ -182,7 +182,7 @@ def test_replay_of_the_live_run_gives_the_same_bytes(live, tmp_path, capsys):
     assert main(["replay", str(live.path)]) == 0
     assert capsys.readouterr().out.strip() == "identical"
     tables, _ = answers.replay(live.config, run=live.run, users=USERS,
-                               answers=store.read_live(live.path)["answers"])
+                               answers=store.read_extras(live.path)["answers"])
     again = tmp_path / "again"
     store.write_run(again, tables, provenance=store.read_provenance(live.path), timing={})
     for name in FILES:
@@ -192,7 +192,7 @@ def test_replay_of_the_live_run_gives_the_same_bytes(live, tmp_path, capsys):
 
 def test_replay_notices_a_changed_answer(live, tmp_path, capsys):
     tables = {name: t.replace_schema_metadata(None) for name, t in
-              {**store.read_run(live.path), **store.read_live(live.path)}.items()}
+              {**store.read_run(live.path), **store.read_extras(live.path)}.items()}
     rows = tables["answers"].to_pylist()
     first = rows[0]
     first["winner_id"] = first["against_id"] if first["winner_id"] == first["new_id"] \

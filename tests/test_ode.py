@@ -89,7 +89,8 @@ def test_the_pose_row_gives_the_engine_s_leg_positions_through_the_kinematics():
             touching = robot.step(ODE.dt)
             robot.pose(pose)
             sensors.read(pose, touching, params, readings)
-            robot.command(controller.targets(w, readings, params[sensors.MOTOR_RANGE]),
+            robot.command(controller.targets(w, readings, params[sensors.MOTOR_RANGE],
+                                              params[sensors.HALF_PI]),
                           pose[7:], ODE.position_gain / ODE.dt, ODE.motor_force)
         engine = np.array([[ode._get_position(b)[k] for k in range(3)] for b in robot.bodies])
     finally:

@@ -32,3 +32,37 @@ def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys)
     assert text.splitlines()[2].startswith("| single | 1 | ")
     assert persistence.main([str(tmp_path / "none"), "quick", "10"]) == 2
     assert "no runs of profile 'quick'" in capsys.readouterr().err
+
+
+def _ending(generation, *, kept=0, nearest=True, fu=0.8, sigma=0.5, rival_fu=0.7,
+            rival_sigma=0.6, rival_ended=False):
+    return dict(generation=generation, holder_id=1, holder_fu=fu, holder_sigma=sigma,
+                holder_age=3, dominators=int(nearest), dominators_ended=int(rival_ended),
+                nearest_id=2 if nearest else None, nearest_fu=rival_fu if nearest else None,
+                nearest_sigma=rival_sigma if nearest else None, nearest_age=1 if nearest else None,
+                nearest_ended=rival_ended if nearest else None, holders_kept=kept)
+
+
+def test_streak_ends_are_the_last_holders_removals_and_say_what_beat_them():
+    ended = np.array([0, 1, 1, 0, 2, 0, 1])  # streaks end after generations 2 and 4
+    endings = [_ending(1, kept=1),  # inside a streak: another holder stayed
+               _ending(2),  # lower fu, higher sigma: the score beat it
+               _ending(4, rival_fu=0.9, rival_ended=True),  # a fitter rival, past the line too
+               _ending(4, nearest=False),  # nothing dominated it
+               _ending(6)]  # the last generation: no next one to tell
+    ends = persistence.streak_ends(ended, endings)
+    assert [e.by for e in ends] == ["sigma", "fu", "none"]
+    assert np.isclose(ends[0].fu_gap, -0.1) and np.isclose(ends[0].sigma_gap, 0.1)
+    assert ends[1].dominator_ended and not ends[0].dominator_ended
+    assert np.isnan(ends[2].fu_gap)
+
+
+def test_runs_without_endings_give_no_endings_table(tmp_path):
+    config = load_profile(QUICK)
+    run = store.run_dir(tmp_path, profile=config.name, cadence_s=config.clients.cadence_s,
+                        condition="single", index=1)
+    tables, provenance, timing = simulate(config, condition="single", index=1)
+    store.write_run(run, tables, provenance=provenance, timing=timing)
+    assert persistence.run_streak_ends(run) is None
+    assert persistence.endings_table(tmp_path, profile=config.name,
+                                     cadence_s=config.clients.cadence_s) is None

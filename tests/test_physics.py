@@ -221,7 +221,8 @@ def test_original_compass_follows_the_engines_part_positions(compass):
                                        physicsClientId=built.cid)
         (xa, ya, _), (xb, yb, _) = links[a - 1][0], links[b - 1][0]
         expected[t] = (math.atan2(yb - ya, xb - xa) / (2 * math.pi)) % 1.0
-        targets = controller.targets(w, behavior.sensors[t], math.radians(physics.motor_range_deg))
+        targets = controller.targets(w, behavior.sensors[t], math.radians(physics.motor_range_deg),
+                                     math.pi / 2.0)
         pybullet.setJointMotorControlArray(
             built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
             targetVelocities=[0.0] * 4, positionGains=[physics.position_gain] * 4,
@@ -268,7 +269,8 @@ def test_each_step_is_pybullets_python_api_step(controller_name):
         sensors.read(np.array([*position, *orientation, *angles]), touching, params, readings)
         assert position[:2] == tuple(b.xy[t]), f"step {t}"
         assert np.array_equal(readings, b.sensors[t]), f"step {t}"
-        targets = controller.targets(w, b.sensors[t], math.radians(PAPER.motor_range_deg))
+        targets = controller.targets(w, b.sensors[t], math.radians(PAPER.motor_range_deg),
+                                     math.pi / 2.0)
         pybullet.setJointMotorControlArray(
             built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
             targetVelocities=[0.0] * 4, positionGains=[PAPER.position_gain] * 4,

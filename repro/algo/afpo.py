@@ -9,6 +9,10 @@ the last slot. If the whole population is non-dominated, the last slot's (the le
 survivor) gives way to the random genome, as in the code. Random draws, in order: the
 parents' indices, the mutation noise, the random genome's weights.
 
+With ``evolution.weight_decimals = d >= 0`` (the original's ``RoundToDecimalPlace(6)``) every
+weight is cut to d decimals toward zero (``int(w 10^d) / 10^d``) where the code cut it: when a
+genome is created at random, when a parent is copied into a child, and after its mutation.
+
 Evaluation contract: a survivor keeps its id (and so its evaluation); every child and the
 random genome get fresh ids counting up from ``next_id``. The caller evaluates exactly the ids
 it has not evaluated before and passes the fitness of the whole population, in its order.
@@ -63,8 +67,16 @@ class Population:
         return int(self.ids.shape[0])
 
 
+def truncate(weights: np.ndarray, decimals: int) -> np.ndarray:
+    """Weights cut to ``decimals`` decimals toward zero, as the original did; as they are if < 0."""
+    if decimals < 0:
+        return weights
+    scale = 10.0 ** decimals
+    return np.trunc(weights * scale) / scale
+
+
 def random_population(*, size: int, init_range: float, rng: np.random.Generator,
-                      first_id: int) -> Population:
+                      first_id: int, decimals: int = -1) -> Population:
     """``size`` random controllers of age 0, weights uniform in [-init_range, init_range].
 
     Args:
@@ -72,6 +84,7 @@ def random_population(*, size: int, init_range: float, rng: np.random.Generator,
         init_range: half-width of the uniform weight distribution.
         rng: the evolution stream.
         first_id: the first controller's id; the others follow consecutively.
+        decimals: cut every weight to this many decimals (:func:`truncate`); -1: off.
 
     Returns:
         The population, ids ``first_id .. first_id + size - 1``.
@@ -79,7 +92,7 @@ def random_population(*, size: int, init_range: float, rng: np.random.Generator,
     """
     if size < 1:
         raise ValueError(f"population size must be >= 1, got {size}")
-    weights = rng.uniform(-init_range, init_range, size=(size, N_WEIGHTS))
+    weights = truncate(rng.uniform(-init_range, init_range, size=(size, N_WEIGHTS)), decimals)
     return Population(ids=np.arange(first_id, first_id + size), weights=weights,
                       ages=np.zeros(size, dtype=np.int64))
 
@@ -112,12 +125,17 @@ def pareto_front(*, fitness: np.ndarray, ages: np.ndarray, ids: np.ndarray) -> n
         A bool mask (N,), True where the controller is non-dominated.
 
     """
+    return ~dominance(fitness=fitness, ages=ages, ids=ids).any(axis=1)
+
+
+def dominance(*, fitness: np.ndarray, ages: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """The (N, N) bool matrix of :func:`pareto_front`'s rule: ``[a, b]`` if b dominates a."""
     fitness, ages, ids = _check_columns(fitness, ages, ids)
     fa, fb = fitness[:, None], fitness[None, :]  # row: A, column: B
     aa, ab = ages[:, None], ages[None, :]
     better = (fb >= fa) & (ab <= aa) & ((fb > fa) | (ab < aa))
     tie = (fb == fa) & (ab == aa) & (ids[:, None] < ids[None, :])
-    return ~(better | tie).any(axis=1)
+    return better | tie
 
 
 def next_generation(population: Population, *, fitness: np.ndarray, rng: np.random.Generator,
@@ -148,8 +166,10 @@ def next_generation(population: Population, *, fitness: np.ndarray, rng: np.rand
     choice = parents[rng.integers(0, parents.size, size=n_children)]
     child_ages = ages[choice]
     noise = rng.standard_normal((n_children, N_WEIGHTS))
-    children = population.weights[choice] + noise * (config.mutation_scale / child_ages[:, None])
-    newcomer = rng.uniform(-config.init_range, config.init_range, size=(1, N_WEIGHTS))
+    d = config.weight_decimals
+    copies = truncate(population.weights[choice], d)
+    children = truncate(copies + noise * (config.mutation_scale / child_ages[:, None]), d)
+    newcomer = truncate(rng.uniform(-config.init_range, config.init_range, size=(1, N_WEIGHTS)), d)
     new_ids = np.arange(next_id, next_id + n_children + 1)
     result = Population(
         ids=np.concatenate([ids[parents], new_ids]),

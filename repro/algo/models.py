@@ -17,6 +17,13 @@ succeeds when all agree and fails at the sweep cap (:func:`sweep_cap`). The mode
 ``error_one_table`` or ``error_two_tables`` on success (by the number of tables used) and
 ``error_failed`` on failure. Tables of fewer than 2 controllers have no entries and are left out.
 
+With ``ModelConfig.validation = "half"`` (the original's ``USER_MODEL::Evaluate``), after the
+weights every cell of each table draws a uniform number: cells below 0.5 are trained on (and
+checked) as above, the others are held out, and the model error is the held-out share wrong,
+``errors / sum n_k^2``, whether or not training succeeded (a held-out entry is wrong when the
+prediction is on the other side of 0.5 than its target; exactly 0.5 is not wrong, as in the
+code). Rules 2-3 of the coordinated score then compare these shares.
+
 The sequential loop is compiled with numba (``engine="numba"``): the first call in a fresh
 environment compiles it (about 2-3 s), later processes load the on-disk cache. ``engine="numpy"``
 is the plain per-sample reference with the same arithmetic in the same order: bitwise equal.
@@ -89,8 +96,8 @@ class TrainResult:
         sweeps: sweeps performed.
         updates: sample updates performed (``sweeps * n_entries``), charged as virtual time.
         checks: forward passes of the sign checks as described (every off-diagonal entry,
-            every sweep); the implementation stops a check at its first disagreement, which
-            changes nothing else.
+            every sweep; with held-out cells, one more pass over them); the implementation
+            stops a check at its first disagreement, which changes nothing else.
         n_controllers: controllers in the tables used.
         n_entries: entries trained on per sweep.
         cap: the sweep cap.
@@ -166,13 +173,19 @@ def _check_table(k: int, features: np.ndarray, p: np.ndarray) -> tuple[np.ndarra
     return features, p.astype(np.float64)
 
 
-def _samples(tables: list[tuple[np.ndarray, np.ndarray]], diagonal: str) -> tuple:
-    """Build the inputs (S, 13, bias last), the targets and the signs to check (0: none)."""
+def _samples(tables: list[tuple[np.ndarray, np.ndarray]], diagonal: str,
+             cells: Sequence[np.ndarray] | None = None) -> tuple:
+    """Build the inputs (S, 13, bias last), the targets and the signs to check (0: none).
+
+    ``cells``: per table an (n, n) bool mask of the cells to use (by default all).
+    """
     xs, targets, signs = [], [], []
-    for features, p in tables:
+    for k, (features, p) in enumerate(tables):
         n = features.shape[0]
         i, j = np.divmod(np.arange(n * n), n)  # row-major, the code's order
         keep = (i != j) | (diagonal == "half")
+        if cells is not None:
+            keep = keep & cells[k].ravel()
         i, j = i[keep], j[keep]
         xs.append(np.hstack([features[i], features[j], np.ones((i.size, 1))]))
         targets.append((p[i, j] + 1.0) / 2.0)
@@ -211,25 +224,44 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
         raise ValueError("no table has 2 or more controllers: nothing to train on")
     sizes = [t[0].shape[0] for t in used]
     cap = sweep_cap(sizes, config)
-    x, target, sign = _samples(used, config.diagonal)
     budget = np.iinfo(np.int64).max if max_updates is None else int(max_updates)
     params = init_params(hidden=config.hidden, init_range=config.init_range, rng=rng)
+    train_cells = None
+    if config.validation == "half":
+        train_cells = [rng.uniform(0.0, 1.0, size=(n, n)) < 0.5 for n in sizes]
+    x, target, sign = _samples(used, config.diagonal, train_cells)
     w1, w2 = params.w1.copy(), params.w2.copy()
-    kernel = ARITHMETICS[config.arithmetic][engine]
-    sweeps, success = kernel(x, target, sign, w1, w2, config.learning_rate, config.momentum,
-                             cap, budget)
+    if target.size == 0:  # every cell held out: nothing to learn, no error (the code's iter 0)
+        sweeps, success = 1, True
+    else:
+        kernel = ARITHMETICS[config.arithmetic][engine]
+        sweeps, success = kernel(x, target, sign, w1, w2, config.learning_rate,
+                                 config.momentum, cap, budget)
     n_entries = int(target.size)
     n_checked = int(np.count_nonzero(sign))
-    if success:
+    trained = ModelParams(w1=w1, w2=w2, arithmetic=config.arithmetic)
+    held_out_checks = 0
+    if train_cells is not None:
+        held_x, _, held_sign = _samples(used, "skip", [~c for c in train_cells])
+        held_out_checks = int(held_sign.size)
+        error = _held_out_errors(trained, held_x, held_sign) / sum(n * n for n in sizes)
+    elif success:
         error = config.error_one_table if len(used) == 1 else config.error_two_tables
     else:
         error = config.error_failed
     return TrainResult(
-        params=ModelParams(w1=w1, w2=w2, arithmetic=config.arithmetic), success=bool(success),
-        error=float(error),
-        sweeps=int(sweeps), updates=int(sweeps) * n_entries, checks=int(sweeps) * n_checked,
+        params=trained, success=bool(success), error=float(error), sweeps=int(sweeps),
+        updates=int(sweeps) * n_entries, checks=int(sweeps) * n_checked + held_out_checks,
         n_controllers=sum(sizes), n_entries=n_entries, cap=cap,
         truncated=not success and sweeps < cap)
+
+
+def _held_out_errors(params: ModelParams, x: np.ndarray, sign: np.ndarray) -> int:
+    """How many held-out entries the model puts on the wrong side of 0.5 (0.5 itself: not)."""
+    if sign.size == 0:
+        return 0
+    out = predict(params, x[:, :N_INPUTS])
+    return int(np.count_nonzero(((out < 0.5) & (sign > 0)) | ((out > 0.5) & (sign < 0))))
 
 
 @numba.njit(cache=True)

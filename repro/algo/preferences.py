@@ -25,7 +25,7 @@ whose archive is empty means: ``start_insertion(a)`` (just added, no question), 
 
 from __future__ import annotations
 
-from collections.abc import Collection, Sequence
+from collections.abc import Collection, Mapping, Sequence
 
 import numpy as np
 
@@ -216,6 +216,28 @@ def first_pairs(*, ranked_front_ids: Sequence[int], ranked_population_ids: Seque
         raise ValueError(f"{n_users} users need {2 * n_users} controllers, "
                          f"the population has {len(picks)}")
     return [(picks[2 * u], picks[2 * u + 1]) for u in range(n_users)]
+
+
+def pick_in_order(*, population_ids: Sequence[int], fu: Mapping[int, float],
+                  excluded: Collection[int]) -> int | None:
+    """The original's pick (``Genome_Get_Best_But_Not``): the first controller in population
+    order that is not ``excluded`` and whose fu differs from every excluded controller's.
+
+    The population's order is the last sort's (survivors best first, then the children, then
+    the random genome), so this is the best survivor of the previous generation's ranking.
+
+    Args:
+        population_ids: the population's ids in population order.
+        fu: the unscaled fitness of every id of the population and of ``excluded``.
+        excluded: the ids already in a user's archive (or otherwise ruled out).
+
+    Returns:
+        Its id, or None if no controller qualifies.
+
+    """
+    taken = {fu[int(c)] for c in excluded}
+    return next((int(c) for c in population_ids
+                 if int(c) not in excluded and fu[int(c)] not in taken), None)
 
 
 def pick_newcomer(*, ranked_population_ids: Sequence[int], seen: Collection[int]) -> int | None:

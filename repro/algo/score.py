@@ -24,6 +24,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from repro.algo import arith
 from repro.algo.models import N_FEATURES, ModelParams, predict
 
 MODELS = ("u0", "u1", "coll")
@@ -73,6 +74,27 @@ def oracle_scores(x_middle: np.ndarray, *, strategy: str) -> np.ndarray:
     x = np.asarray(x_middle, dtype=np.float64)
     sign = 1.0 if strategy == "rightmost" else -1.0
     return (0.5 + 0.5 * np.sign(sign * (x[:, None] - x[None, :]))).mean(axis=1)
+
+
+def graded_oracle_scores(x_middle: np.ndarray, *, strategy: str, scale: float) -> np.ndarray:
+    """A perfect model that is graded: ``sigma(j) = mean_i sigmoid(s (x_j - x_i) / scale)``.
+
+    ``s`` is +1 for a rightmost user, -1 for a leftmost one; i = j included (0.5). The
+    original's sigma is a sum of the network's sigmoid outputs, which are graded, not a share of
+    hard wins: a rival a little further along gains a little, not a whole rank. Portable: the
+    exponential is :func:`repro.algo.arith.exp_array` and the mean sums the columns in order.
+    """
+    if strategy not in ("rightmost", "leftmost"):
+        raise ValueError(f"unknown surrogate strategy {strategy!r}")
+    if not scale > 0:
+        raise ValueError(f"the graded oracle's scale must be > 0, got {scale!r}")
+    x = np.asarray(x_middle, dtype=np.float64)
+    sign = 1.0 if strategy == "rightmost" else -1.0
+    p = 1.0 / (1.0 + arith.exp_array(-(sign * (x[:, None] - x[None, :]) / scale)))
+    total = np.zeros(x.size)
+    for column in p.T:
+        total += column
+    return total / x.size
 
 
 def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, float | None],

@@ -1,4 +1,10 @@
-"""The run's schemas: its three logs, gathered as typed Arrow tables, and its one-row summary."""
+"""The run's schemas: its logs, gathered as typed Arrow tables, and its one-row summary.
+
+``endings`` is kept only with ``run.log_endings``: a row per controller that had ended its
+evaluation past the barrier line and left the population in a generation step, with the
+dominator nearest to it (the least fit of those that dominated it; none when the whole
+population was non-dominated and it was the least fit survivor, replaced by the random genome).
+"""
 
 from __future__ import annotations
 
@@ -25,6 +31,14 @@ SCHEMAS = {
         ("against_id", pa.int64()), ("winner_id", pa.int64()), ("inferred", pa.int64()),
         ("new_x_middle", pa.float64()), ("new_max_y", pa.float64()),
         ("against_x_middle", pa.float64()), ("against_max_y", pa.float64()),
+    ]),
+    "endings": pa.schema([
+        ("generation", pa.int64()), ("holder_id", pa.int64()), ("holder_fu", pa.float64()),
+        ("holder_sigma", pa.float64()), ("holder_age", pa.int64()),
+        ("dominators", pa.int64()), ("dominators_ended", pa.int64()),
+        ("nearest_id", pa.int64()), ("nearest_fu", pa.float64()),
+        ("nearest_sigma", pa.float64()), ("nearest_age", pa.int64()),
+        ("nearest_ended", pa.bool_()), ("holders_kept", pa.int64()),
     ]),
     "models": pa.schema([
         ("time_s", pa.float64()), ("model", pa.string()), ("controllers", pa.int64()),

@@ -77,10 +77,13 @@ def simulate(config: Config, *, condition: str, index: int,
                            start_us=to_us(user * config.clients.second_client_delay_s),
                            cadence_us=to_us(config.clients.cadence_s),
                            barrier_y=config.physics.barrier_y,
-                           stop_on_barrier=config.clients.stop_on_barrier))
+                           stop_on_barrier=config.clients.stop_on_barrier,
+                           judge_steps=config.clients.judge_steps))
     env.process(server.run())
     env.run(until=end_us)
     tables = recorder.tables()
+    if not config.run.log_endings:
+        del tables["endings"]
     tables["summary"] = _summary(config, condition, index, tables, server)
     provenance = _provenance(config, condition, index, seed)
     if humans:

@@ -31,7 +31,8 @@ class Server:
     models, so every ranking (breeding, newcomers, the first pairs, the log) uses the sigma of
     the population it ranks; the first breeding already uses the first model, as the original
     rescored before breeding. With ``score.source = "oracle"`` (a study switch) each model's
-    score is replaced by its surrogate's own rule on the population, the rest unchanged; with
+    score is replaced by its surrogate's own rule on the population, the rest unchanged
+    (``"graded_oracle"``: the same, graded by a sigmoid of the x difference); with
     ``"constant"`` no model's score is used (sigma stays ``score.initial``), so fitness alone
     selects, the models still trained and charged as before.
     """
@@ -55,10 +56,12 @@ class Server:
         self.goal_light = physics.goal_light(config.physics)
         size = config.evolution.population
         self.population = afpo.random_population(
-            size=size, init_range=config.evolution.init_range, rng=rngs["evolution"], first_id=0)
+            size=size, init_range=config.evolution.init_range, rng=rngs["evolution"], first_id=0,
+            decimals=config.evolution.weight_decimals)
         self.next_id = size
         self.evaluated: dict[int, tuple[Behavior, float]] = {}
         self.shown: dict[int, Behavior] = {}
+        self.shown_fu: dict[int, float] = {}
         self.tables = [preferences.UserTable() for _ in range(n_users)]
         self.waiting = [False] * n_users
         self.trained: dict[str, models.TrainResult] = {}
@@ -83,9 +86,12 @@ class Server:
         first = yield self.answers.get()
         yield from self._take_answers([first])
         while True:
+            before, fitness = self.population, self._fitness()
             self.population, self.next_id = afpo.next_generation(
-                self.population, fitness=self._fitness(), rng=self.rngs["evolution"],
+                before, fitness=fitness, rng=self.rngs["evolution"],
                 config=self.config.evolution, next_id=self.next_id)
+            if self.config.run.log_endings:
+                self._log_endings(before, fitness)
             self.generation += 1
             if not (yield from self._evaluate()):
                 return
@@ -147,30 +153,61 @@ class Server:
 
     def _start(self, user: int, new_id: int) -> None:
         """Show ``new_id`` to ``user``: add it to her archive and ask the first question."""
-        self.shown[new_id] = self.evaluated[new_id][0]
+        self.shown[new_id], self.shown_fu[new_id] = self.evaluated[new_id]
         against = self.tables[user].start_insertion(new_id, self.shown[new_id].features)
         if against is not None:
             self._send(user, new_id, against)
 
     def _send_first_pairs(self) -> None:
-        front = afpo.pareto_front(fitness=self._fitness(), ages=self.population.ages,
-                                  ids=self.population.ids)
-        pairs = preferences.first_pairs(ranked_front_ids=self._ranked_ids(front),
-                                        ranked_population_ids=self._ranked_ids(),
-                                        n_users=len(self.tables))
+        """Each user's first pair: the paper's (the front's best four) or the original's.
+
+        With ``clients.newcomer = "previous_sort"`` (``tau.cpp``), user 0 gets the random
+        population's first two and user 1 the next two of :func:`preferences.pick_in_order`.
+        """
+        if self.config.clients.newcomer == "previous_sort":
+            ids = [int(c) for c in self.population.ids]
+            pairs, taken = [(ids[0], ids[1])], {ids[0], ids[1]}
+            for _ in range(1, len(self.tables)):
+                pair = []
+                for _ in range(2):
+                    pick = self._pick_in_order(taken)
+                    if pick is None:
+                        raise RuntimeError("no controller left for a first pair")
+                    pair.append(pick)
+                    taken.add(pick)
+                pairs.append(tuple(pair))
+        else:
+            front = afpo.pareto_front(fitness=self._fitness(), ages=self.population.ages,
+                                      ids=self.population.ids)
+            pairs = preferences.first_pairs(ranked_front_ids=self._ranked_ids(front),
+                                            ranked_population_ids=self._ranked_ids(),
+                                            n_users=len(self.tables))
         for user, (a, b) in enumerate(pairs):
             self._start(user, a)
             self._start(user, b)
         for user in range(len(pairs), len(self.tables)):
             self.waiting[user] = True
 
+    def _pick_in_order(self, excluded: set[int] | dict) -> int | None:
+        """The original's pick over the population in its order (``Genome_Get_Best_But_Not``)."""
+        fu = {**self.shown_fu, **{c: f for c, (_, f) in self.evaluated.items()}}
+        return preferences.pick_in_order(population_ids=self.population.ids, fu=fu,
+                                         excluded=excluded)
+
     def _offer_newcomers(self) -> None:
-        """Give each user whose insertion is done the fittest controller nobody has seen."""
+        """Give each user whose insertion is done the next controller nobody has seen.
+
+        The paper's rule: the fittest by the current ranking; with ``clients.newcomer =
+        "previous_sort"`` the original's, :meth:`_pick_in_order`.
+        """
         for user, waiting in enumerate(self.waiting):
             if not waiting:
                 continue
-            newcomer = preferences.pick_newcomer(ranked_population_ids=self._ranked_ids(),
-                                                 seen=self.shown.keys())
+            if self.config.clients.newcomer == "previous_sort":
+                newcomer = self._pick_in_order(self.shown)
+            else:
+                newcomer = preferences.pick_newcomer(ranked_population_ids=self._ranked_ids(),
+                                                     seen=self.shown.keys())
             if newcomer is not None:
                 self.waiting[user] = False
                 self._start(user, newcomer)
@@ -240,13 +277,16 @@ class Server:
         size = len(features)
         self.predictions = {n: score.pair_predictions(self.trained[n].params, features)
                             for n in self.trained}
-        if self.config.score.source == "oracle":
+        source = self.config.score.source
+        if source in ("oracle", "graded_oracle"):
             x = np.array([b.x_middle for b in behaviors])
-            perfect = {u: score.oracle_scores(x, strategy=s) for u, s in
-                       zip(("u0", "u1"), self.strategies, strict=False)}
+            perfect = {u: score.oracle_scores(x, strategy=s) if source == "oracle" else
+                       score.graded_oracle_scores(x, strategy=s,
+                                                  scale=self.config.score.oracle_scale_m)
+                       for u, s in zip(("u0", "u1"), self.strategies, strict=False)}
             perfect["coll"] = np.mean(list(perfect.values()), axis=0)
             scores = {n: perfect[n] if n in self.trained else None for n in score.MODELS}
-        elif self.config.score.source == "constant":  # no model ever scores: fu alone selects
+        elif source == "constant":  # no model ever scores: fu alone selects
             scores = {n: None for n in score.MODELS}
         else:
             scores = {n: q.mean(axis=1) for n, q in self.predictions.items()}
@@ -281,6 +321,29 @@ class Server:
             front_size=int(front.sum()), evaluations=self.new_count,
             spearman_sigma_x=_or_null(diagnostics.spearman(self.sigma, x_middle)), **agree,
             best_weights=pop.weights[k].tolist())
+
+
+    def _log_endings(self, before: afpo.Population, fitness: np.ndarray) -> None:
+        """Log each controller that ended past the line and left in this step, and why."""
+        ended = np.array([self.evaluated[int(c)][0].xy[-1, 1] >= self._barrier_y
+                          for c in before.ids])
+        kept = np.isin(before.ids, self.population.ids)
+        dominated = afpo.dominance(fitness=fitness, ages=before.ages, ids=before.ids)
+        def described(k: int) -> dict:
+            return dict(id=int(before.ids[k]), fu=self.evaluated[int(before.ids[k])][1],
+                        sigma=float(self.sigma[k]), age=int(before.ages[k]))
+
+        for k in np.flatnonzero(ended & ~kept):
+            rivals = np.flatnonzero(dominated[k])
+            nearest = {"id": None, "fu": None, "sigma": None, "age": None, "ended": None}
+            if rivals.size:
+                j = rivals[np.lexsort((before.ids[rivals], fitness[rivals]))[0]]
+                nearest = {**described(j), "ended": bool(ended[j])}
+            self.log.add("endings", generation=self.generation,
+                         **{f"holder_{key}": v for key, v in described(k).items()},
+                         **{f"nearest_{key}": v for key, v in nearest.items()},
+                         dominators=int(rivals.size), dominators_ended=int(ended[rivals].sum()),
+                         holders_kept=int((ended & kept).sum()))
 
 
 def _or_null(value: float) -> float | None:

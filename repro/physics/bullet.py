@@ -321,7 +321,7 @@ def _closed_loop(handle: int, robot: int, w: np.ndarray, params: np.ndarray, tol
     info = np.zeros(2, dtype=np.int64)  # b3ContactInformation: count, pointer to the points
     points = np.empty(MAX_CONTACTS * _CONTACT_SIZE // 8)
     point_ints = points.view(np.int32)
-    motor_range = params[sensors.MOTOR_RANGE]
+    motor_range, half_pi = params[sensors.MOTOR_RANGE], params[sensors.HALF_PI]
     row_bytes = record.shape[1] * 8
     sent = np.full(geometry.N_LEGS, np.nan)
     for t in range(record.shape[0]):
@@ -348,7 +348,7 @@ def _closed_loop(handle: int, robot: int, w: np.ndarray, params: np.ndarray, tol
         pose = record[t, :kinematics.POSE_SIZE]
         readings = record[t, kinematics.POSE_SIZE:]
         sensors.read(pose, touching, params, readings)
-        targets = controller.targets(w, readings, motor_range)
+        targets = controller.targets(w, readings, motor_range, half_pi)
         if (targets[0] != sent[0] or targets[1] != sent[1] or targets[2] != sent[2]
                 or targets[3] != sent[3]):
             command = _motors(handle, robot, _POSITION_PD)

@@ -7,6 +7,9 @@ motor ``j`` (leg ``j`` of ``geometry``). No hidden layer and no bias (the origin
     output_j = atan(sum_i w[i, j] s_i) / (pi / 2)      in (-1, 1)
     target angle_j = output_j * motor_range_deg         (45 degrees: paper 3.2, code)
 
+with ``pi`` the config's ``physics.controller_pi`` (math.pi; the original code's 3.14159 lets
+an output reach 1.0000008).
+
 The sum runs over i = 0..10 in order, so the result is the same bits every time.
 """
 
@@ -42,12 +45,13 @@ def as_matrix(weights: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def targets(w: np.ndarray, s: np.ndarray, motor_range: float) -> tuple[float, float, float, float]:
-    """The 4 hinge target angles (radians) for sensor readings ``s`` (11,) and weights ``w``."""
+def targets(w: np.ndarray, s: np.ndarray, motor_range: float,
+            half_pi: float) -> tuple[float, float, float, float]:
+    """The 4 hinge target angles (radians) for readings ``s`` (11,), weights ``w``, pi / 2."""
     out = np.empty(N_MOTORS)
     for j in range(N_MOTORS):
         total = 0.0
         for i in range(N_SENSORS):
             total += w[i, j] * s[i]
-        out[j] = math.atan(total) / (math.pi / 2.0) * motor_range
+        out[j] = math.atan(total) / half_pi * motor_range
     return (out[0], out[1], out[2], out[3])

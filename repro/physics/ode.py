@@ -280,7 +280,7 @@ def simulate(w: np.ndarray, physics: PhysicsConfig, record: np.ndarray) -> None:
         record: T x 22, receives each step's pose row then its 11 readings.
     """
     params = sensors.parameters(physics)
-    motor_range = params[sensors.MOTOR_RANGE]
+    motor_range, half_pi = params[sensors.MOTOR_RANGE], params[sensors.HALF_PI]
     gain = physics.position_gain / physics.dt
     with _one_at_a_time:
         if not getattr(_thread, "ready", False):
@@ -295,7 +295,7 @@ def simulate(w: np.ndarray, physics: PhysicsConfig, record: np.ndarray) -> None:
                 readings = record[t, kinematics.POSE_SIZE:]
                 robot.pose(pose)
                 sensors.read(pose, touching, params, readings)
-                robot.command(controller.targets(w, readings, motor_range), pose[7:],
+                robot.command(controller.targets(w, readings, motor_range, half_pi), pose[7:],
                               gain, physics.motor_force)
         finally:
             robot.destroy()

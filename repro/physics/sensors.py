@@ -47,6 +47,7 @@ from repro.physics import geometry, kinematics
 _LIGHT_X, _LIGHT_Y, _LIGHT_Z, _RANGE, _SIGNED, _DROP, MOTOR_RANGE = range(7)
 _HINGES = 7
 _COMPASS_FROM, _COMPASS_TO = 15, 16  # the compass's parts; -1 for the heading
+HALF_PI = 17  # the controller's pi / 2 (``physics.controller_pi``)
 # The compass of each ``physics.compass`` choice: None for the heading, else the (from, to) parts
 # of the original's part vector (our numbering: 0 the body, 1-4 legs 0-3).
 COMPASS_PARTS: dict[str, tuple[int, int] | None] = {
@@ -64,14 +65,14 @@ def parameters(physics: PhysicsConfig) -> np.ndarray:
 
     Layout: light x, y, z; light range; 1.0 if the light scale is signed else 0.0; the distance
     from a hinge to its leg's centre; the motors' range in radians; the 4 hinges' (x, y); the
-    compass's from and to parts (-1, -1 for the heading).
+    compass's from and to parts (-1, -1 for the heading); the controller's pi / 2.
     """
     hinges = [c for xy in geometry.hinge_offsets(physics) for c in xy]
     compass = COMPASS_PARTS[physics.compass] or (-1, -1)
     params = np.array([*physics.light_position, physics.light_range,
                        1.0 if physics.light_scale == "signed" else 0.0,
                        physics.leg_length / 2.0, math.radians(physics.motor_range_deg), *hinges,
-                       *compass], dtype=np.float64)
+                       *compass, physics.controller_pi / 2.0], dtype=np.float64)
     params.setflags(write=False)
     return params
 

@@ -7,7 +7,14 @@ were past the line at some step; ``ended_above``: that ended past it) and says, 
 how often the population had such a controller, how many of the last generations had one, and
 the longest run of consecutive generations that had one.
 
-``python -m repro.stats.persistence ROOT PROFILE [CADENCE] [WINDOW]`` prints the table.
+Runs that log their endings (``run.log_endings``, ``endings.parquet``) also say how each streak
+ended (:func:`streak_ends`): in the step after its last generation, what removed the last
+controllers that had ended past the line. Each was dominated (a rival at least as fit, fu x
+sigma, and no older); its nearest dominator (the least fit of them) either had a higher fu
+(fitness beat it), or a lower fu and a higher sigma (the score beat it); or nothing dominated it
+and it was the least fit of an all-non-dominated population, replaced by the random genome.
+
+``python -m repro.stats.persistence ROOT PROFILE [CADENCE] [WINDOW]`` prints the tables.
 """
 
 from __future__ import annotations
@@ -62,6 +69,88 @@ def run_persistence(path: str | Path, *, window: int) -> Persistence:
                        generations["ended_above"].to_numpy(), window=window)
 
 
+@dataclass(frozen=True)
+class StreakEnd:
+    """How one removal ended a streak: the holder and its nearest dominator (None: none).
+
+    Attributes:
+        by: ``"fu"`` (the dominator was fitter unscaled), ``"sigma"`` (less fit, but scored
+            higher) or ``"none"`` (nothing dominated it).
+        fu_gap: the dominator's fu minus the holder's (NaN for ``"none"``).
+        sigma_gap: the dominator's sigma minus the holder's (NaN for ``"none"``).
+        dominator_ended: whether the dominator had ended past the line too.
+
+    """
+
+    by: str
+    fu_gap: float
+    sigma_gap: float
+    dominator_ended: bool
+
+
+def streak_ends(ended: np.ndarray, endings: list[dict]) -> list[StreakEnd]:
+    """The removals that ended each streak of generations with a controller past the line.
+
+    Args:
+        ended: per generation, how many controllers had ended past the line (oldest first).
+        endings: the run's ``endings`` rows.
+
+    Returns:
+        One :class:`StreakEnd` per holder removed in the step after a streak's last generation
+        (the streak's last holders), in order.
+
+    """
+    ended = np.asarray(ended) > 0
+    last = {g for g in range(ended.size - 1) if ended[g] and not ended[g + 1]}
+    out = []
+    for row in endings:
+        if row["generation"] not in last or row["holders_kept"]:
+            continue
+        if row["nearest_id"] is None:
+            out.append(StreakEnd("none", float("nan"), float("nan"), False))
+            continue
+        fu_gap = row["nearest_fu"] - row["holder_fu"]
+        out.append(StreakEnd("fu" if fu_gap >= 0 else "sigma", fu_gap,
+                             row["nearest_sigma"] - row["holder_sigma"],
+                             bool(row["nearest_ended"])))
+    return out
+
+
+def run_streak_ends(path: str | Path) -> list[StreakEnd] | None:
+    """The :func:`streak_ends` of a stored run, None if it did not log its endings."""
+    extras = store.read_extras(path)
+    if "endings" not in extras:
+        return None
+    generations = store.read_table(path, "generations")
+    return streak_ends(generations["ended_above"].to_numpy(), extras["endings"].to_pylist())
+
+
+def endings_table(root: str | Path, *, profile: str, cadence_s: float) -> str | None:
+    """A Markdown table of how streaks ended, per condition; None if no run logged endings."""
+    by_condition: dict[str, list[StreakEnd]] = {c: [] for c in CONDITIONS}
+    logged = False
+    for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
+        ends = run_streak_ends(path)
+        if ends is not None:
+            logged = True
+            by_condition[path.parent.name].extend(ends)
+    if not logged:
+        return None
+    rows = ["| condition | streak ends | by a fitter rival (fu) | by a better-scored rival "
+            "(lower fu, higher sigma) | by nothing (least fit, replaced) | rival past the line "
+            "| fu gap, median | sigma gap, median |", "|---|---|---|---|---|---|---|---|"]
+    for condition, ends in by_condition.items():
+        if not ends:
+            continue
+        count = {by: sum(e.by == by for e in ends) for by in ("fu", "sigma", "none")}
+        dominated = [e for e in ends if e.by != "none"]
+        gaps = (f"{np.median([e.fu_gap for e in dominated]):+.3g} "
+                f"| {np.median([e.sigma_gap for e in dominated]):+.3g}") if dominated else "- | -"
+        rows.append(f"| {condition} | {len(ends)} | {count['fu']} | {count['sigma']} "
+                    f"| {count['none']} | {sum(e.dominator_ended for e in dominated)} | {gaps} |")
+    return "\n".join(rows)
+
+
 def table(root: str | Path, *, profile: str, cadence_s: float, window: int) -> str:
     """A Markdown table, one row per condition with runs under ``root``.
 
@@ -100,6 +189,9 @@ def main(argv: list[str]) -> int:
         cadence = float(argv[2]) if len(argv) > 2 else 60.0
         window = int(argv[3]) if len(argv) > 3 else 20
         print(table(argv[0], profile=argv[1], cadence_s=cadence, window=window))
+        ends = endings_table(argv[0], profile=argv[1], cadence_s=cadence)
+        if ends is not None:
+            print(f"\nHow each streak ended:\n\n{ends}")
     except (ValueError, store.StoreError) as err:
         print(f"persistence: {err}", file=sys.stderr)
         return 2
