@@ -3,7 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-RUNS    ?= 300
+RUNS    ?= 30
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 CADENCE ?= 60
 PROFILE ?= paper
@@ -41,10 +41,11 @@ lint: $(STAMP) ## ruff check
 bench: $(STAMP) ## run the benchmarks (physics, training, one full run)
 	$(BIN)/python -m benchmarks
 
-table1: $(STAMP) ## the paper's Table 1 (RUNS=300 WORKERS=nproc CADENCE=60 PROFILE=paper RESULTS=results)
+table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CADENCE=60 PROFILE=paper RESULTS=results)
 	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS)
+	@[ $(RUNS) -ge 300 ] || echo "make table1 RUNS=300 runs only the missing seeds: the full table is about 39 CPU-hours (19 h on 2 cores) for the paper profile, resumable (docs/speed.md)"
 
-sweep: $(STAMP) ## cadence sensitivity (RUNS=300 WORKERS=nproc)
+sweep: $(STAMP) ## cadence sensitivity (RUNS=30 WORKERS=nproc)
 	$(BIN)/repro sweep cadence --values 15,30,60,120,240 --runs $(RUNS) --workers $(WORKERS) --profile $(PROFILE)
 
 clean: ## remove .venv and caches (never runs/)

@@ -181,10 +181,28 @@ def cmd_run(args: argparse.Namespace) -> int:
     with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
-        tables, provenance, timing = simulate(config, condition=run.condition, index=run.index)
+        with _progress(config) as shown:
+            tables, provenance, timing = simulate(config, condition=run.condition,
+                                                  index=run.index, on_generation=shown)
         store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
     _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
     return 0
+
+
+@contextlib.contextmanager
+def _progress(config: Config) -> Iterator:
+    """A bar on stderr of a run's virtual time, with its generations; yields its callback."""
+    from tqdm import tqdm
+
+    total = config.run.duration_s
+    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
+                         "{postfix}]") as bar:
+        def shown(generation: int, now_us: int) -> None:
+            bar.set_postfix_str(f"generation {generation}", refresh=False)
+            bar.update(min(now_us / 1e6, total) - bar.n)
+
+        yield shown
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -204,7 +222,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
             print(f"differs: answers ({' '.join(str(err).split())})")
             return 1
     else:
-        tables, replayed, _ = simulate(config, condition=run.condition, index=run.index)
+        with _progress(config) as shown:
+            tables, replayed, _ = simulate(config, condition=run.condition, index=run.index,
+                                           on_generation=shown)
     stored.update(store.read_extras(args.run_dir))
     differ = sorted(name for name in {*tables, *stored} if name not in tables
                     or name not in stored
@@ -298,7 +318,8 @@ def cmd_behavior(args: argparse.Namespace) -> int:
     config = load_profile(args.profile)
     if not args.weights:
         raise UsageError("behavior needs --weights FILE.npy (one or more)")
-    out = _figure_out(Path(args.out or "behavior.png"), force=args.force)
+    default = Path("runs") / f"{Path(args.weights[0]).stem}-topview.png"
+    out = _figure_out(Path(args.out) if args.out else default, force=args.force)
     weights, labels = [], []
     for file in args.weights:
         try:
@@ -337,8 +358,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     run_dir = Path(args.target)
     tables = store.read_run(run_dir)
     _, config, run = _recorded(run_dir)
-    out = _figure_out(Path(args.out or run_dir / "figure5.png"), force=args.force)
-    top = _figure_out(out.with_name(out.stem + "-topview.png"), force=args.force)
+    beside = run_dir.resolve()
+    default = beside.with_name(f"{beside.name}-figure5.png")  # beside the run, not inside it
+    out = _figure_out(Path(args.out) if args.out else default, force=args.force)
+    top = _figure_out(beside.with_name(f"{beside.name}-topview.png") if not args.out
+                      else out.with_name(out.stem + "-topview.png"), force=args.force)
     with _writing(out):
         figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
                      title=f"{run.condition} seed {run.index}")
@@ -406,8 +430,31 @@ def cmd_table1(args: argparse.Namespace) -> int:
                 store.save_summary(task.path(args.root), args.results)
     print(write_table1(args.root, profile=config.name, cadence_s=cadence_s,
                        success_rule=config.run.success_rule, results=args.results,
-                       runs=args.runs))
+                       runs=args.runs, conditions=args.conditions,
+                       out_dir=_table_dir(args, config)))
     return 0
+
+
+def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
+    """Where Table 1 goes: ``--out``; else beside the results only if it shows all of them.
+
+    A committed table stands for every summary saved under ``--results``; a table of fewer
+    runs or conditions goes under ``--root`` instead, and a line on stderr says so.
+    """
+    from repro import store
+
+    if args.out is not None or args.results is None:
+        return args.out
+    cadence_s = config.clients.cadence_s
+    saved = [store.read_result(f)[0] for f in
+             store.result_files(args.results, profile=config.name, cadence_s=cadence_s)]
+    if all(r["index"] < args.runs and r["condition"] in args.conditions for r in saved):
+        return None
+    out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
+    print(f"note: {store.cadence_dir(args.results, profile=config.name, cadence_s=cadence_s)} "
+          f"holds runs this table leaves out, so its table stays; this one goes to {out}",
+          file=sys.stderr)
+    return out
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -529,9 +576,20 @@ def _values(text: str) -> list[float]:
     return values
 
 
+def _probe_columns() -> str:
+    """The probe's columns, as its module docstring explains them."""
+    from repro import probe
+
+    text = probe.__doc__.split("how well the features predict x at T/2:", 1)[1]
+    return text.split("Everything is seeded", 1)[0].rstrip()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``repro`` argument parser with one sub-command per job."""
-    parser = _Parser(prog="repro", description=__doc__.split("\n")[0])
+    parser = _Parser(prog="repro", description=(
+        "Bernatskiy, Hornby & Bongard's crowd-guided robot evolution (ALife 2014), reproduced "
+        "as a pure function of (config, seed): runs, replays, Table 1, cadence sweeps, probes "
+        "and live sessions. Each command has --help."))
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                parser_class=_Parser)
 
@@ -540,11 +598,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
-    def common(p: argparse.ArgumentParser, *, cadence: bool = True) -> None:
+    def common(p: argparse.ArgumentParser, *, cadence: bool = True, root: bool = True) -> None:
         p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
-        p.add_argument("--root", type=Path, default=Path("runs"), help="output root (runs)")
+        if root:
+            p.add_argument("--root", type=Path, default=Path("runs"), help="output root (runs)")
         if cadence:
-            p.add_argument("--cadence", type=_positive, help="seconds between answers (60)")
+            p.add_argument("--cadence", type=_positive,
+                           help="seconds between answers (the profile's; paper: 60)")
 
     def batch(p: argparse.ArgumentParser) -> None:
         p.add_argument("--runs", type=_runs, default=300,
@@ -560,12 +620,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--condition", required=True, choices=seeding.CONDITIONS)
     p.add_argument("--seed", type=_run_index, required=True,
                    help=f"run index (0, 1, ... {MAX_RUNS - 1})")
-    p.add_argument("--duration", type=_positive, help="virtual seconds (profile: 1800)")
+    p.add_argument("--duration", type=_positive,
+                   help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
     common(p)
 
     p = add("replay", cmd_replay, "re-run a run directory and compare it with what is stored")
-    p.add_argument("run_dir", type=Path)
+    p.add_argument("run_dir", type=Path,
+                   help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
 
     p = add("serve", cmd_serve, "run the server in real time, answered by people from a "
                                 "browser page each (and surrogates)")
@@ -582,25 +644,27 @@ def build_parser() -> argparse.ArgumentParser:
                         "as this machine computes the physics")
     p.add_argument("--port", type=_whole(0, 65535), default=8000,
                    help="the pages' port, on 127.0.0.1 only (8000; 0: any free port)")
-    p.add_argument("--duration", type=_positive, help="virtual seconds (profile: 1800)")
+    p.add_argument("--duration", type=_positive,
+                   help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
     p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
     p.add_argument("--root", type=Path, default=Path("runs/live"),
                    help="output root (runs/live: live runs apart from simulated ones)")
     p.add_argument("--cadence", type=_positive,
-                   help="the surrogates' seconds between answers (60)")
+                   help="the surrogates' seconds between answers (the profile's; paper: 60)")
 
     p = add("plot", cmd_plot, "Figure 5 and the top view of a run directory")
     p.add_argument("target", help="a run directory (`behavior`: deprecated, see `behavior`)")
     p.add_argument("--weights", nargs="+", help=argparse.SUPPRESS)
-    p.add_argument("--out", help="the PNG to write")
+    p.add_argument("--out", help="the PNG to write (beside the run directory: "
+                                 "seed=NNNN-figure5.png; the top view: ...-topview.png)")
     p.add_argument("--profile", default="paper", help=argparse.SUPPRESS)
     p.add_argument("--force", action="store_true", help="replace existing figures")
 
     p = add("behavior", cmd_behavior, "a top view of given controllers' paths")
     p.add_argument("--weights", nargs="+", required=True, metavar="FILE.npy",
                    help="files of rows of 44 weights each")
-    p.add_argument("--out", help="the PNG to write (behavior.png)")
+    p.add_argument("--out", help="the PNG to write (runs/<first weights file>-topview.png)")
     p.add_argument("--profile", default="paper", help="the profile (paper)")
     p.add_argument("--force", action="store_true", help="replace an existing figure")
 
@@ -611,7 +675,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="committed run summaries: runs saved there are not redone, new runs "
                         "are saved there, and the table is written there")
     p.add_argument("--conditions", type=_conditions, default=list(seeding.CONDITIONS),
-                   metavar="LIST", help="run only these conditions, e.g. single (all three)")
+                   metavar="LIST", help="run and show only these conditions, e.g. single "
+                                        "(all three)")
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help="write table1.md, .csv, .png here (default: beside the runs, under "
+                        "--results when the table shows every run saved there)")
 
     p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences")
     p.add_argument("parameter", choices=["cadence"])
@@ -619,14 +687,18 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, cadence=False)
     batch(p)
 
-    p = add("calibrate", cmd_calibrate, "fit the cost model to the paper's generation counts")
-    common(p)
+    p = add("calibrate", cmd_calibrate, "fit the cost model to the paper's generation counts: "
+                                        "real runs (--runs per condition, single and allied, "
+                                        "each --rounds), then the profile's new [cost] table")
+    common(p, root=False)
     p.add_argument("--runs", type=_count, default=4, help="runs per condition per round (4)")
     p.add_argument("--rounds", type=_count, default=2, help="fixed-point rounds (2)")
     p.add_argument("--workers", type=_count, default=None, help="worker processes")
 
     p = add("probe", cmd_probe, "behaviour statistics of controllers, one row per physics "
                                 "variant: can the model features predict x at T/2?")
+    p.epilog = "columns:\n" + _probe_columns()
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE[,...]",
                    help="override the profile, e.g. physics.steps=500 (repeatable)")

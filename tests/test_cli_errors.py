@@ -99,7 +99,8 @@ def test_plot_refuses_an_unwritable_place_and_keeps_its_figures(quick_run, tmp_p
     assert exit_code(["plot", str(run), "--out", str(UNWRITABLE / "f.png")]) == 2
     _one_line(capsys, "cannot be written")
     assert main(["plot", str(run)]) == 0
-    figure = run / "figure5.png"
+    figure = tmp_path / "seed=0000-figure5.png"  # beside the run, which stays as it was
+    assert sorted(p.name for p in run.iterdir()) == sorted(p.name for p in quick_run.iterdir())
     before = figure.read_bytes()
     figure.write_bytes(b"mine")
     assert exit_code(["plot", str(run)]) == 2

@@ -25,7 +25,7 @@ from repro.seeding import Run
 
 QUICK = Path(__file__).parent / "data" / "quick.toml"
 USERS = ("human", "leftmost")  # opposing: a person as user 0, user 1's surrogate beside her
-FILES = (*store.TABLES, *store.EXTRA_TABLES)
+FILES = (*store.TABLES, "answers")
 
 
 def request(url, body=None, *, content_type="application/json"):

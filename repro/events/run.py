@@ -36,6 +36,7 @@ def simulate(config: Config, *, condition: str, index: int,
              env: simpy.Environment | None = None,
              humans: Mapping[int, HumanClient] | None = None,
              on_read: Callable[[Answer], None] | None = None,
+             on_generation: Callable[[int, int], None] | None = None,
              ) -> tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]:
     """Run the server and its clients for ``config.run.duration_s`` virtual seconds.
 
@@ -53,6 +54,8 @@ def simulate(config: Config, *, condition: str, index: int,
         humans: the users answered by people instead of their surrogates, each with the maker
             of her client process; the provenance then records ``users``, e.g. ``human,leftmost``.
         on_read: told of each answer as the server reads it, at the virtual time it reads it.
+        on_generation: told (generation, virtual microseconds) as each generation is logged,
+            e.g. to show progress.
     """
     seed = seeding.run_seed(profile=config.name, condition=condition,
                             cadence_s=config.clients.cadence_s, index=index)
@@ -67,7 +70,7 @@ def simulate(config: Config, *, condition: str, index: int,
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
                     inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
                     rngs=seeding.streams(seed), recorder=recorder, end_us=end_us,
-                    on_read=on_read)
+                    on_read=on_read, on_generation=on_generation)
     for user, strategy in enumerate(strategies):
         if user in humans:
             env.process(humans[user](inboxes[user], answers))

@@ -40,7 +40,8 @@ class Server:
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
                  strategies: tuple[str, ...], inboxes: list[simpy.Store], answers: simpy.Store,
                  costs: CostModel, rngs: dict[str, np.random.Generator], recorder: Recorder,
-                 end_us: int, on_read: Callable[[Answer], None] | None = None) -> None:
+                 end_us: int, on_read: Callable[[Answer], None] | None = None,
+                 on_generation: Callable[[int, int], None] | None = None) -> None:
         if len(strategies) != n_users:
             raise ValueError(f"{n_users} users need {n_users} strategies, got {strategies}")
         self.env = env
@@ -53,6 +54,7 @@ class Server:
         self.log = recorder
         self.end_us = end_us
         self.on_read = on_read  # told of each answer as it is read (a live run records when)
+        self.on_generation = on_generation  # told (generation, virtual us) of each logged one
         self.goal_light = physics.goal_light(config.physics)
         size = config.evolution.population
         self.population = afpo.random_population(
@@ -321,6 +323,8 @@ class Server:
             front_size=int(front.sum()), evaluations=self.new_count,
             spearman_sigma_x=_or_null(diagnostics.spearman(self.sigma, x_middle)), **agree,
             best_weights=pop.weights[k].tolist())
+        if self.on_generation is not None:
+            self.on_generation(self.generation, self.env.now)
 
 
     def _log_endings(self, before: afpo.Population, fitness: np.ndarray) -> None:

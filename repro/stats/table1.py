@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,16 +57,26 @@ class Test:
     key: str
     label: str
     reported: str
+    between: tuple[str, str]
 
 
 TESTS = (
-    Test("allied_gt_single", "success rate allied > single (one-tailed Z)", "p <= 7e-4"),
-    Test("single_gt_opposing", "success rate single > opposing (one-tailed Z)", "p <= 7e-4"),
-    Test("gens_single_allied", "generations single vs allied (two-tailed t)", "p < 1e-4"),
-    Test("gens_single_opposing", "generations single vs opposing (two-tailed t)", "p < 1e-4"),
+    Test("allied_gt_single", "success rate allied > single (one-tailed Z)", "p <= 7e-4",
+         ("allied", "single")),
+    Test("single_gt_opposing", "success rate single > opposing (one-tailed Z)", "p <= 7e-4",
+         ("single", "opposing")),
+    Test("gens_single_allied", "generations single vs allied (two-tailed t)", "p < 1e-4",
+         ("single", "allied")),
+    Test("gens_single_opposing", "generations single vs opposing (two-tailed t)", "p < 1e-4",
+         ("single", "opposing")),
     Test("collective_allied_gt_opposing", "collective share allied > opposing (one-tailed Z)",
-         "p < 1e-5"),
+         "p < 1e-5", ("allied", "opposing")),
 )
+
+
+def _tests_of(conditions: Sequence[str]) -> list[Test]:
+    """The tests between conditions that are all shown."""
+    return [t for t in TESTS if set(t.between) <= set(conditions)]
 
 
 def _paper_tests() -> dict[str, tuple[float, float]]:
@@ -122,10 +133,11 @@ def _stat_p(stat_p: tuple[float, float]) -> str:
     return _cell("{:.3g}, p = {:.2e}", *stat_p)
 
 
-def _csv_rows(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict) -> list[list]:
+def _csv_rows(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict,
+              conditions: Sequence[str]) -> list[list]:
     """Every cell of the tables as (quantity, condition, paper, paper_computed, ours)."""
     rows: list[list] = []
-    for c in CONDITIONS:
+    for c in conditions:
         p, s = PAPER[c], stats[c]
         paper_ci = wilson(p.wins, p.runs)
         rows += [
@@ -142,14 +154,14 @@ def _csv_rows(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict) -
             ["collective_share", c, "", fmt(p.generations_collective / p.generations_total,
                                              ".6g"), fmt(s.collective_share, ".6g")],
         ]
-    for test in TESTS:
+    for test in _tests_of(conditions):
         for i, what in enumerate(("statistic", "p")):
             rows.append([f"{test.key}_{what}", "", test.reported if what == "p" else "",
                          fmt(paper_tests[test.key][i], ".6g"), fmt(ours[test.key][i], ".6g")])
-    for side in ("right", "left", "none"):
+    for side in ("right", "left", "none") if "opposing" in conditions else ():
         rows.append([f"wins_{side}", "opposing", PAPER_SIDES.get(side, ""), "",
                      fmt(stats["opposing"].sides[side])])
-    for c in CONDITIONS:
+    for c in conditions:
         s = stats[c]
         rows += [[f"wins_{k}", c, "", "", fmt(s.wins_by_reading[k])] for k in READINGS]
         rows += [["dropped_by_alliedness", c, "", "", fmt(s.dropped)],
@@ -158,7 +170,8 @@ def _csv_rows(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict) -
     return rows
 
 
-def _readings(stats: dict[str, ConditionStats], success_rule: str) -> list[str]:
+def _readings(stats: dict[str, ConditionStats], success_rule: str,
+              conditions: Sequence[str]) -> list[str]:
     """Success under each reading of a win, and what the models know, per condition."""
     head = " | ".join(f"`{k}`" + (" (the rule above)" if k == success_rule else "")
                       for k in READINGS)
@@ -172,7 +185,7 @@ def _readings(stats: dict[str, ConditionStats], success_rule: str) -> list[str]:
         f"| u0 orders pairs as its surrogate |",
         "|---|---|" + "---|" * len(READINGS) + "---|---|---|",
     ]
-    for c in CONDITIONS:
+    for c in conditions:
         p, s = PAPER[c], stats[c]
         cells = " | ".join(f"{s.wins_by_reading[k]}/{s.runs}" for k in READINGS)
         lines.append(f"| {c} | {p.wins}/{p.runs} | {cells} | {s.dropped} "
@@ -182,7 +195,8 @@ def _readings(stats: dict[str, ConditionStats], success_rule: str) -> list[str]:
 
 
 def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *,
-              profile: str, cadence_s: float, success_rule: str) -> str:
+              profile: str, cadence_s: float, success_rule: str,
+              conditions: Sequence[str]) -> str:
     """Table 1 and its tests as Markdown, the paper's line above ours for every condition."""
     lines = [
         f"# Table 1: profile `{profile}`, cadence {format_cadence(cadence_s)} s",
@@ -193,7 +207,7 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *
         "| collective/total generations |",
         "|---|---|---|---|---|---|",
     ]
-    for c in CONDITIONS:
+    for c in conditions:
         p, s = PAPER[c], stats[c]
         paper_ci = wilson(p.wins, p.runs)
         lines.append(
@@ -208,20 +222,20 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *
             f"| {_cell('{:.3g} ± {:.3g}', s.generations_mean, s.generations_std)} "
             f"| {s.generations_collective}/{s.generations_total} "
             f"{_cell('({:.0%})', s.collective_share)} |")
-    lines += _readings(stats, success_rule)
-    lines += [
-        "",
-        "| test | paper reports | paper's counts give | ours |",
-        "|---|---|---|---|",
-    ]
-    for test in TESTS:
+    lines += _readings(stats, success_rule, conditions)
+    tests = _tests_of(conditions)
+    if tests or "opposing" in conditions:
+        lines += ["", "| test | paper reports | paper's counts give | ours |", "|---|---|---|---|"]
+    for test in tests:
         lines.append(f"| {test.label} | {test.reported} | {_stat_p(paper_tests[test.key])} "
                      f"| {_stat_p(ours[test.key])} |")
-    sides = stats["opposing"].sides
+    if "opposing" in conditions:
+        sides = stats["opposing"].sides
+        lines.append(
+            f"| opposing wins by side | {PAPER_SIDES['right']} right, {PAPER_SIDES['left']} "
+            f"left (of {PAPER['opposing'].wins}) | - | {sides['right']} right, {sides['left']} "
+            f"left, {sides['none']} none (of {stats['opposing'].wins}) |")
     lines += [
-        f"| opposing wins by side | {PAPER_SIDES['right']} right, {PAPER_SIDES['left']} left "
-        f"(of {PAPER['opposing'].wins}) | - | {sides['right']} right, {sides['left']} left, "
-        f"{sides['none']} none (of {stats['opposing'].wins}) |",
         "",
         "Z: pooled two-proportion Z-test (statsmodels `proportions_ztest`); t: Student's "
         "equal-variance t-test (scipy `ttest_ind`); intervals: Wilson score, 95%. The paper "
@@ -231,23 +245,24 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *
     return "\n".join(lines)
 
 
-def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str) -> None:
+def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str,
+          conditions: Sequence[str]) -> None:
     """Success rate with its Wilson interval per condition: the paper's, ours by each reading."""
-    series = [(-0.24, "paper", "tab:gray", [(p.wins, p.runs) for p in PAPER.values()])]
+    series = [(-0.24, "paper", "tab:gray", [(PAPER[c].wins, PAPER[c].runs) for c in conditions])]
     for k, (reading, color) in enumerate(zip(READINGS, ("tab:orange", "tab:green", "tab:blue"),
                                              strict=True)):
         series.append((-0.08 + 0.16 * k, f"ours, {reading}", color,
-                       [(stats[c].wins_by_reading[reading], stats[c].runs) for c in CONDITIONS]))
+                       [(stats[c].wins_by_reading[reading], stats[c].runs) for c in conditions]))
     with figure(width=7.0, height=4.0) as (fig, (ax,)):
         for offset, label, color, rows in series:
-            xs = [i + offset for i in range(len(CONDITIONS))]
+            xs = [i + offset for i in range(len(conditions))]
             rates = [w / n if n else math.nan for w, n in rows]
             cis = [wilson(w, n) for w, n in rows]
             errors = [[r - lo for r, (lo, _) in zip(rates, cis, strict=True)],
                       [hi - r for r, (_, hi) in zip(rates, cis, strict=True)]]
             ax.errorbar(xs, rates, yerr=errors, fmt="o", color=color, capsize=4, label=label)
-        ax.set_xticks(range(len(CONDITIONS)), CONDITIONS)
-        ax.set_xlim(-0.5, len(CONDITIONS) - 0.5)
+        ax.set_xticks(range(len(conditions)), conditions)
+        ax.set_xlim(-0.5, len(conditions) - 0.5)
         ax.set_ylim(bottom=0.0)
         ax.set_ylabel("success rate (95% Wilson interval)")
         ax.set_title(title)
@@ -257,7 +272,8 @@ def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str) -> None:
 
 def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_rule: str,
                  results: str | Path | None = None, runs: int | None = None,
-                 out_dir: str | Path | None = None) -> str:
+                 out_dir: str | Path | None = None,
+                 conditions: Sequence[str] = CONDITIONS) -> str:
     """Write ``table1.md``, ``table1.csv`` and ``table1.png`` from the runs of one cadence.
 
     Args:
@@ -268,6 +284,7 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_ru
         results: also the result files (committed summaries) under this root.
         runs: only run indices ``0 .. runs - 1`` of each condition (all by default).
         out_dir: where to write; by default ``<results or root>/<profile>/cadence=<s>/``.
+        conditions: the conditions to show (in paper order), and the tests between them.
 
     Returns:
         The Markdown text of ``table1.md``.
@@ -282,18 +299,19 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_ru
                          cadence_s=cadence_s)
     if not summaries:
         raise StoreError(f"no complete runs under {source}")
+    conditions = [c for c in CONDITIONS if c in conditions]
     stats = aggregate(summaries)
     paper_tests, ours = _paper_tests(), _our_tests(stats)
     out = Path(out_dir) if out_dir is not None else source
     out.mkdir(parents=True, exist_ok=True)
     text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s,
-                     success_rule=success_rule)
+                     success_rule=success_rule, conditions=conditions)
     (out / "table1.md").write_text(text)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["quantity", "condition", "paper", "paper_computed", "ours"])
-    writer.writerows(_csv_rows(stats, paper_tests, ours))
+    writer.writerows(_csv_rows(stats, paper_tests, ours, conditions))
     (out / "table1.csv").write_text(buffer.getvalue())
     _plot(stats, out / "table1.png",
-          title=f"{profile}, cadence {format_cadence(cadence_s)} s")
+          title=f"{profile}, cadence {format_cadence(cadence_s)} s", conditions=conditions)
     return text
