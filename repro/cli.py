@@ -19,9 +19,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from repro import seeding
 from repro.config import Config, ConfigError, from_dict, load_profile
-from repro.seeding import MAX_RUNS, Run
+from repro.experiment import CONDITIONS, MAX_RUNS, Run
 
 EXIT_USAGE = 2
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"  # in a source checkout only
@@ -464,7 +463,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     config = _config(args)
     _writable(args.root, "--root")
-    tasks = jobs.plan_sweep(root=args.root, config=config, conditions=seeding.CONDITIONS,
+    tasks = jobs.plan_sweep(root=args.root, config=config, conditions=CONDITIONS,
                             runs=args.runs, cadence_values=args.values)
     with _no_empty_leftovers(args.root / config.name):
         jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
@@ -558,9 +557,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _conditions(text: str) -> list[str]:
     names = [c.strip() for c in text.split(",") if c.strip()]
-    unknown = [c for c in names if c not in seeding.CONDITIONS]
+    unknown = [c for c in names if c not in CONDITIONS]
     if not names or unknown:
-        raise argparse.ArgumentTypeError(f"conditions are among {', '.join(seeding.CONDITIONS)}; "
+        raise argparse.ArgumentTypeError(f"conditions are among {', '.join(CONDITIONS)}; "
                                          f"got {text!r}")
     return names
 
@@ -617,7 +616,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--force", action="store_true", help="recompute complete runs")
 
     p = add("run", cmd_run, "run one condition and seed, write its directory")
-    p.add_argument("--condition", required=True, choices=seeding.CONDITIONS)
+    p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--seed", type=_run_index, required=True,
                    help=f"run index (0, 1, ... {MAX_RUNS - 1})")
     p.add_argument("--duration", type=_positive,
@@ -631,7 +630,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("serve", cmd_serve, "run the server in real time, answered by people from a "
                                 "browser page each (and surrogates)")
-    p.add_argument("--condition", required=True, choices=seeding.CONDITIONS)
+    p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--user", nargs="+", metavar="WHO",
                    help="who answers for each user of the condition, in order: human (a "
                         "person, on her page) or the condition's surrogate for that user, "
@@ -674,7 +673,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--results", type=Path, metavar="DIR",
                    help="committed run summaries: runs saved there are not redone, new runs "
                         "are saved there, and the table is written there")
-    p.add_argument("--conditions", type=_conditions, default=list(seeding.CONDITIONS),
+    p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
                    metavar="LIST", help="run and show only these conditions, e.g. single "
                                         "(all three)")
     p.add_argument("--out", type=Path, metavar="DIR",

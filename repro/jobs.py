@@ -10,7 +10,7 @@ loses only the runs in flight, and running it again does only what is missing. A
 directory counts as not done and is redone; a complete run made with another configuration
 stops the batch unless ``force`` is given.
 
-A task is a :class:`repro.seeding.Run`. A worker claims its run before computing it
+A task is a :class:`repro.experiment.Run`. A worker claims its run before computing it
 (:func:`repro.store.claim`): a run that another batch on the same root is computing is passed
 over at first and waited for at the end, so two batches share the work instead of both doing
 all of it. If the batch is interrupted (Ctrl-C, SIGTERM, any error), the local pool's workers
@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from repro import store
 from repro.config import Config
-from repro.seeding import CONDITIONS, MAX_RUNS, Run, RunError
+from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
 
 RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
 

@@ -2,7 +2,7 @@
 
 Layout: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/`` holding
 ``generations.parquet``, ``preferences.parquet``, ``models.parquet``, ``summary.parquet`` (one
-row, :data:`repro.events.records.SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a
+row, :data:`repro.experiment.SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a
 hidden temp directory beside its final place, fsynced, then renamed into place, so a directory
 under its final name is always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are
 ignored by readers; a run's ``.tmp-*`` are removed by the next write of that run, and every
@@ -47,8 +47,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from repro.events.records import SUMMARY_SCHEMA
-from repro.seeding import CONDITIONS, Run, RunError, format_cadence
+from repro.experiment import CONDITIONS, SUMMARY_SCHEMA, Run, RunError, format_cadence
 
 TABLES = ("generations", "preferences", "models", "summary")
 EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
@@ -242,7 +241,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         path: the run directory (:func:`run_dir`).
         tables: the four tables of :data:`TABLES` (and those of :data:`EXTRA_TABLES` the
             run makes, written the same way); ``summary`` must fit
-            :data:`repro.events.records.SUMMARY_SCHEMA` with one row (columns are reordered
+            :data:`repro.experiment.SUMMARY_SCHEMA` with one row (columns are reordered
             and safely cast to it; its values are the caller's to check).
         provenance: string metadata with at least :data:`PROVENANCE_KEYS`; keys starting
             with ``repro.`` or ``ARROW:`` are reserved.

@@ -1,6 +1,6 @@
 """Small, real, deterministic runs for testing the store, the statistics and the job machinery.
 
-The tables are synthetic but derived from the run's seed (repro.seeding), so the same task gives
+The tables are synthetic but derived from the run's seed (``Run.seed``), so the same task gives
 the same tables in any process, in any order.
 """
 
@@ -11,7 +11,7 @@ import numpy as np
 import pyarrow as pa
 
 from repro import seeding, store
-from repro.events.records import READINGS, SUMMARY_SCHEMA
+from repro.experiment import READINGS, SUMMARY_SCHEMA, Run
 
 RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
 
@@ -36,8 +36,7 @@ def provenance(config):
 
 def tables_for(*, profile, condition, cadence_s, index, **row):
     """Four tables of one run; summary fields in ``row`` override the seeded ones."""
-    seed = seeding.run_seed(profile=profile, condition=condition, cadence_s=cadence_s,
-                            index=index)
+    seed = Run(profile, cadence_s, condition, index).seed()
     rng = seeding.streams(seed)["evolution"]
     n = int(rng.integers(200, 320))
     success = bool(rng.random() < RATES[condition])

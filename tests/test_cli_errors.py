@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from command_line import exit_code
+from conftest import QUICK as QUICK_PATH
 
 from repro import jobs, store
 from repro.cli import main
 
-QUICK = str(Path(__file__).parent / "data" / "quick.toml")
+QUICK = str(QUICK_PATH)
 UNWRITABLE = Path("/proc/repro-no-such-place/runs")  # /proc takes no new entries, even as root
 
 

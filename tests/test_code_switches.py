@@ -3,11 +3,11 @@ none changes a run of a profile that leaves it at its default."""
 
 import dataclasses
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import simpy
+from conftest import QUICK, QUICK_CODE
 
 from repro import store
 from repro.algo import afpo, preferences, score
@@ -21,8 +21,6 @@ from repro.events.clients import Query, client
 from repro.events.records import SCHEMAS
 from repro.physics import controller
 
-DATA = Path(__file__).parent / "data"
-QUICK_CODE = DATA / "quick_code.toml"
 PAPER = load_profile("paper")
 CODE = load_profile("code")
 
@@ -211,7 +209,7 @@ def test_a_code_profile_run_replays_identical_with_its_endings(code_run, capsys)
 
 
 def test_a_paper_run_writes_no_endings():
-    config = load_profile(DATA / "quick.toml")
+    config = load_profile(QUICK)
     tables, _, _ = simulate(config, condition="single", index=0)
     assert "endings" not in tables
 

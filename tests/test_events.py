@@ -3,19 +3,18 @@
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from command_line import exit_code
+from conftest import QUICK
 
 from repro import store
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
 
-QUICK = Path(__file__).parent / "data" / "quick.toml"
 FILES = store.TABLES
 
 

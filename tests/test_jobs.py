@@ -11,7 +11,7 @@ import synthetic
 
 from repro import jobs, store
 from repro.config import load_profile
-from repro.seeding import CONDITIONS
+from repro.experiment import CONDITIONS
 from repro.stats import write_table1
 
 CONFIG = load_profile("paper").replace(name="synthetic")

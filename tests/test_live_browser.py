@@ -9,9 +9,9 @@ import shutil
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
+from conftest import QUICK
 
 from repro import store
 
@@ -23,7 +23,6 @@ webdriver = pytest.importorskip("selenium.webdriver")
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
-QUICK = Path(__file__).parent / "data" / "quick.toml"
 ROBOT_BLUE = (0x1F, 0x5F, 0xBF)  # page.js's colour of robot A
 
 

@@ -7,23 +7,22 @@ import threading
 import time
 import urllib.error
 import urllib.request
-from pathlib import Path
 from types import SimpleNamespace
 
 import pyarrow as pa
 import pytest
 from command_line import exit_code
+from conftest import QUICK
 
 from repro import store
 from repro.cli import main
 from repro.config import load_profile
+from repro.experiment import Run
 from repro.live import answers, session, web
 from repro.live.answers import ANSWERS_SCHEMA
 from repro.live.desk import Desk, Stale
 from repro.live.realtime import LiveEnvironment, Stopped
-from repro.seeding import Run
 
-QUICK = Path(__file__).parent / "data" / "quick.toml"
 USERS = ("human", "leftmost")  # opposing: a person as user 0, user 1's surrogate beside her
 FILES = (*store.TABLES, "answers")
 

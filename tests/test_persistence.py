@@ -1,11 +1,12 @@
 import numpy as np
+from conftest import QUICK as QUICK_PATH
 
 from repro import store
 from repro.config import load_profile
 from repro.events import simulate
 from repro.stats import persistence
 
-QUICK = "tests/data/quick.toml"
+QUICK = str(QUICK_PATH)
 
 
 def test_persistence_counts_shares_the_last_window_and_the_longest_streak():

@@ -12,6 +12,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
+from conftest import QUICK
 from test_algo_models import ordered_table, random_table
 
 from repro import store
@@ -21,7 +22,6 @@ from repro.cli import main
 from repro.config import ConfigError, load_profile
 
 PAPER = load_profile().models  # the paper profile trains in portable arithmetic
-QUICK = Path(__file__).parent / "data" / "quick.toml"
 
 
 @numba.njit(error_model="numpy")

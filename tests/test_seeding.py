@@ -1,7 +1,12 @@
 import numpy as np
 import pytest
 
-from repro.seeding import run_seed, streams
+from repro.experiment import Run
+from repro.seeding import streams
+
+
+def run_seed(*, profile, condition, cadence_s, index):
+    return Run(profile, cadence_s, condition, index).seed()
 
 
 def _draws(seed):
@@ -35,7 +40,7 @@ def test_bad_keys_are_errors():
 
 
 def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
-    from repro.seeding import Run
+    from repro.experiment import Run
 
     run = Run("paper", 60, "allied", 17)
     assert run.cadence_s == 60.0 and isinstance(run.cadence_s, float)
@@ -61,7 +66,7 @@ def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
     (("paper", 60.0, "single", True), "run index"),
 ])
 def test_a_bad_run_is_refused_when_made(key, message):
-    from repro.seeding import Run, RunError
+    from repro.experiment import Run, RunError
 
     with pytest.raises(RunError, match=message):
         Run(*key)

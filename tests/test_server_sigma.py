@@ -1,10 +1,10 @@
 """The server ranks every population with that population's own sigma (the sigma fix)."""
 
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pytest
+from conftest import QUICK
 
 from repro.algo import afpo, diagnostics, score
 from repro.algo.fitness import scaled_fitness
@@ -12,8 +12,6 @@ from repro.config import load_profile
 from repro.events import run as run_module
 from repro.events import server as server_module
 from repro.events import simulate
-
-QUICK = Path(__file__).parent / "data" / "quick.toml"
 
 
 def _fresh_sigma(server):

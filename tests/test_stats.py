@@ -9,7 +9,7 @@ from scipy.stats import norm
 
 from repro import store
 from repro.config import load_profile
-from repro.events.records import check_summary
+from repro.experiment import check_summary
 from repro.stats import (
     aggregate,
     ttest,

@@ -1,12 +1,12 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import synthetic
+from conftest import QUICK
 
 from repro import store
 from repro.config import load_profile
@@ -365,7 +365,7 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
 
 
 def test_a_run_process_imports_neither_pandas_nor_plotting_nor_statistics(tmp_path):
-    quick = Path(__file__).parent / "data" / "quick.toml"
+    quick = QUICK
     code = ("import sys; from repro.cli import main; "
             f"main(['run', '--condition', 'single', '--seed', '0', '--profile', '{quick}', "
             f"'--root', '{tmp_path}']); "

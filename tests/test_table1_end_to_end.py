@@ -3,10 +3,11 @@
 from pathlib import Path
 
 from command_line import exit_code
+from conftest import QUICK as QUICK_PATH
 
 from repro.cli import main
 
-QUICK = str(Path(__file__).parent / "data" / "quick.toml")
+QUICK = str(QUICK_PATH)
 
 
 def _table1(root, workers):

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from repro.algo.surrogates import direction
+
 
 def _ranks(values: np.ndarray) -> np.ndarray:
     """Average ranks (ties share the mean of their positions), 0-based."""
@@ -50,11 +52,10 @@ def pair_agreement(q: np.ndarray, x_middle: np.ndarray, *, strategy: str) -> flo
         matches the surrogate's; a model tie counts as a disagreement. NaN without such pairs.
 
     """
-    if strategy not in ("rightmost", "leftmost"):
-        raise ValueError(f"unknown surrogate strategy {strategy!r}")
+    sign = direction(strategy)
     x = np.asarray(x_middle, dtype=np.float64)
     j, i = np.triu_indices(len(x), k=1)
-    wants = np.sign(x[j] - x[i]) * (1.0 if strategy == "rightmost" else -1.0)
+    wants = np.sign(x[j] - x[i]) * sign
     says = np.sign(q[j, i] - q[i, j])
     asked = wants != 0
     if not asked.any():

@@ -220,8 +220,10 @@ def first_pairs(*, ranked_front_ids: Sequence[int], ranked_population_ids: Seque
 
 def pick_in_order(*, population_ids: Sequence[int], fu: Mapping[int, float],
                   excluded: Collection[int]) -> int | None:
-    """The original's pick (``Genome_Get_Best_But_Not``): the first controller in population
-    order that is not ``excluded`` and whose fu differs from every excluded controller's.
+    """The original's pick (``Genome_Get_Best_But_Not``): the first fit controller in order.
+
+    The first controller in population order that is not ``excluded`` and whose fu differs
+    from every excluded controller's.
 
     The population's order is the last sort's (survivors best first, then the children, then
     the random genome), so this is the best survivor of the previous generation's ranking.

@@ -26,6 +26,7 @@ import numpy as np
 
 from repro.algo import arith
 from repro.algo.models import N_FEATURES, ModelParams, predict
+from repro.algo.surrogates import direction
 
 MODELS = ("u0", "u1", "coll")
 
@@ -69,10 +70,8 @@ def oracle_scores(x_middle: np.ndarray, *, strategy: str) -> np.ndarray:
     ``sigma(j) = mean_i S[j, i]`` with ``S[j, i]`` 1 if the surrogate prefers j to i, 0.5 for
     equal x (i = j included, as in :func:`model_scores`), else 0.
     """
-    if strategy not in ("rightmost", "leftmost"):
-        raise ValueError(f"unknown surrogate strategy {strategy!r}")
     x = np.asarray(x_middle, dtype=np.float64)
-    sign = 1.0 if strategy == "rightmost" else -1.0
+    sign = direction(strategy)
     return (0.5 + 0.5 * np.sign(sign * (x[:, None] - x[None, :]))).mean(axis=1)
 
 
@@ -84,12 +83,10 @@ def graded_oracle_scores(x_middle: np.ndarray, *, strategy: str, scale: float) -
     hard wins: a rival a little further along gains a little, not a whole rank. Portable: the
     exponential is :func:`repro.algo.arith.exp_array` and the mean sums the columns in order.
     """
-    if strategy not in ("rightmost", "leftmost"):
-        raise ValueError(f"unknown surrogate strategy {strategy!r}")
+    sign = direction(strategy)
     if not scale > 0:
         raise ValueError(f"the graded oracle's scale must be > 0, got {scale!r}")
     x = np.asarray(x_middle, dtype=np.float64)
-    sign = 1.0 if strategy == "rightmost" else -1.0
     p = 1.0 / (1.0 + arith.exp_array(-(sign * (x[:, None] - x[None, :]) / scale)))
     total = np.zeros(x.size)
     for column in p.T:

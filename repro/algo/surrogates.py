@@ -12,7 +12,22 @@ from dataclasses import dataclass
 
 from repro.behavior import Behavior
 
-STRATEGIES = ("rightmost", "leftmost")
+STRATEGIES = {"rightmost": 1.0, "leftmost": -1.0}  # each rule's direction along x
+
+
+def direction(strategy: str) -> float:
+    """+1 for a user who prefers the larger x at the middle step, -1 for the smaller.
+
+    The one statement of the surrogates' rule: the clients, the oracles and the diagnostics
+    all order controllers by ``direction * x_middle``.
+
+    Raises:
+        ValueError: for an unknown strategy.
+    """
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown surrogate strategy {strategy!r} "
+                         f"(known: {', '.join(STRATEGIES)})")
+    return STRATEGIES[strategy]
 
 
 @dataclass(frozen=True)
@@ -27,15 +42,11 @@ class Surrogate:
     strategy: str
 
     def __post_init__(self) -> None:
-        if self.strategy not in STRATEGIES:
-            raise ValueError(f"unknown surrogate strategy {self.strategy!r} "
-                             f"(known: {', '.join(STRATEGIES)})")
+        direction(self.strategy)
 
     def prefers_first(self, a: Behavior, b: Behavior) -> bool:
         """Whether this user prefers ``a`` to ``b``, by x at the middle step; ties: ``a``."""
-        if self.strategy == "rightmost":
-            return a.x_middle >= b.x_middle
-        return a.x_middle <= b.x_middle
+        return direction(self.strategy) * (a.x_middle - b.x_middle) >= 0.0
 
     @staticmethod
     def stops(shown: Behavior, barrier_y: float) -> bool:

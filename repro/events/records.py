@@ -1,4 +1,4 @@
-"""The run's schemas: its logs, gathered as typed Arrow tables, and its one-row summary.
+"""The run's logs, gathered as typed Arrow tables (its summary's schema: :mod:`repro.experiment`).
 
 ``endings`` is kept only with ``run.log_endings``: a row per controller that had ended its
 evaluation past the barrier line and left the population in a generation step, with the
@@ -8,12 +8,9 @@ population was non-dominated and it was the least fit survivor, replaced by the 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import pyarrow as pa
-
-from repro.seeding import CONDITIONS
 
 SCHEMAS = {
     "generations": pa.schema([
@@ -46,47 +43,6 @@ SCHEMAS = {
         ("checks", pa.int64()), ("success", pa.bool_()), ("error", pa.float64()),
     ]),
 }
-
-SIDES = ("left", "right", "none")
-READINGS = ("any_step", "each_generation", "final_each_generation")
-SUMMARY_SCHEMA = pa.schema([
-    ("profile", pa.string()),
-    ("condition", pa.string()),
-    ("cadence_s", pa.float64()),
-    ("index", pa.int64()),
-    ("success", pa.bool_()),
-    ("success_any_step", pa.bool_()),
-    ("success_each_generation", pa.bool_()),
-    ("success_final_each_generation", pa.bool_()),
-    ("generations", pa.int64()),
-    ("generations_collective", pa.int64()),
-    ("side", pa.string()),
-    ("evaluations", pa.int64()),
-    ("preferences", pa.int64()),
-    ("shared_agree", pa.int64()),
-    ("shared_disagree", pa.int64()),
-    ("spearman_sigma_x_median", pa.float64()),
-    ("agree_u0_median", pa.float64()),
-])
-NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
-
-
-def check_summary(row: Mapping[str, object]) -> None:
-    """Raise ValueError unless a summary row (:data:`SUMMARY_SCHEMA`) holds values a run makes.
-
-    Args:
-        row: one summary row as a mapping of column names to Python values.
-
-    Raises:
-        ValueError: a column other than :data:`NULLABLE` is null, or the condition or side is
-            not one of :data:`repro.seeding.CONDITIONS` or :data:`SIDES`.
-    """
-    nulls = [key for key in SUMMARY_SCHEMA.names if key not in NULLABLE and row.get(key) is None]
-    if nulls:
-        raise ValueError(f"summary has nulls in {nulls}")
-    if row["condition"] not in CONDITIONS or row["side"] not in SIDES:
-        raise ValueError(f"summary has condition {row['condition']!r}, side {row['side']!r}")
-
 
 @dataclass
 class Recorder:

@@ -17,14 +17,10 @@ from repro.algo.surrogates import Surrogate
 from repro.config import Config
 from repro.events.clients import Answer, client
 from repro.events.costs import CostModel, to_us
-from repro.events.records import SUMMARY_SCHEMA, Recorder, check_summary
+from repro.events.records import Recorder
 from repro.events.server import Server
+from repro.experiment import SUMMARY_SCHEMA, USERS, Run, check_summary
 
-STRATEGIES = {
-    "single": ("rightmost",),
-    "allied": ("rightmost", "rightmost"),
-    "opposing": ("rightmost", "leftmost"),
-}
 PACKAGES = ("repro", "numpy", "scipy", "pybullet", "simpy", "numba", "pyarrow")
 HUMAN = "human"  # a user answered by a person (a live run), in the provenance's ``users``
 
@@ -48,7 +44,7 @@ def simulate(config: Config, *, condition: str, index: int,
 
     Args:
         config: the configuration.
-        condition: one of :data:`STRATEGIES`.
+        condition: one of :data:`repro.experiment.CONDITIONS`.
         index: the run index (its seed).
         env: the environment to run in; a new ``simpy.Environment`` by default.
         humans: the users answered by people instead of their surrogates, each with the maker
@@ -57,12 +53,11 @@ def simulate(config: Config, *, condition: str, index: int,
         on_generation: told (generation, virtual microseconds) as each generation is logged,
             e.g. to show progress.
     """
-    seed = seeding.run_seed(profile=config.name, condition=condition,
-                            cadence_s=config.clients.cadence_s, index=index)
+    seed = Run.of(config, condition, index).seed()
     cpu_start = time.process_time()
     env = simpy.Environment() if env is None else env
     humans = humans or {}
-    strategies = STRATEGIES[condition]
+    strategies = USERS[condition]
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
     recorder = Recorder()

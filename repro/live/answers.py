@@ -22,10 +22,10 @@ import pyarrow as pa
 import simpy
 
 from repro.config import Config
-from repro.events import STRATEGIES, simulate
+from repro.events import simulate
 from repro.events.clients import Answer, Query
 from repro.events.run import HUMAN
-from repro.seeding import Run
+from repro.experiment import USERS, Run
 
 ANSWERS_SCHEMA = pa.schema([
     ("user", pa.int64()), ("pair", pa.int64()), ("new_id", pa.int64()),
@@ -47,7 +47,7 @@ def check_users(condition: str, users: Sequence[str] | None) -> tuple[str, ...]:
         ValueError: the count is not the condition's, or a surrogate is not the condition's
             for its user (a surrogate keeps its condition's side; only people are added).
     """
-    strategies = STRATEGIES[condition]
+    strategies = USERS[condition]
     users = [HUMAN] * len(strategies) if users is None else users
     if len(users) != len(strategies):
         raise ValueError(f"the {condition} condition has {len(strategies)} user(s), "

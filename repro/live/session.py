@@ -27,11 +27,11 @@ from repro.config import Config
 from repro.events import simulate
 from repro.events.clients import Query
 from repro.events.run import HUMAN, HumanClient
+from repro.experiment import Run
 from repro.live import web
 from repro.live.answers import AnswerLog, check_users, person
 from repro.live.desk import Desk
 from repro.live.realtime import LiveEnvironment, Stopped
-from repro.seeding import Run
 
 Tables = dict[str, pa.Table]
 

@@ -8,8 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from repro.events.records import READINGS, SIDES, check_summary
-from repro.seeding import CONDITIONS
+from repro.experiment import CONDITIONS, READINGS, SIDES, check_summary
 from repro.stats.significance import wilson
 from repro.store import StoreError
 
@@ -75,7 +74,7 @@ class ConditionStats:
 
 
 def aggregate(summaries: Iterable[dict]) -> dict[str, ConditionStats]:
-    """Aggregate summary rows (``records.SUMMARY_SCHEMA``) per condition, in paper order.
+    """Aggregate summary rows (``experiment.SUMMARY_SCHEMA``) per condition, in paper order.
 
     Args:
         summaries: summary rows; only their condition, index, success, generations,
@@ -83,10 +82,10 @@ def aggregate(summaries: Iterable[dict]) -> dict[str, ConditionStats]:
             result does not depend on the order in which runs were produced.
 
     Returns:
-        One :class:`ConditionStats` per condition of :data:`repro.seeding.CONDITIONS`.
+        One :class:`ConditionStats` per condition of :data:`repro.experiment.CONDITIONS`.
 
     Raises:
-        StoreError: a row does not hold values a run makes (:func:`records.check_summary`).
+        StoreError: a row does not hold values a run makes (:func:`repro.experiment.check_summary`).
 
     """
     summaries = list(summaries)

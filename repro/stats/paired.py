@@ -20,7 +20,7 @@ import numpy as np
 from scipy import stats
 
 from repro import store
-from repro.seeding import CONDITIONS
+from repro.experiment import CONDITIONS
 
 
 def pairs(a: str | Path, b: str | Path, *, profile: str,

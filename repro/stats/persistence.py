@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
-from repro.seeding import CONDITIONS
+from repro.experiment import CONDITIONS
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from repro.seeding import CONDITIONS
+from repro.experiment import CONDITIONS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, save_png
 from repro.stats.table1 import fmt

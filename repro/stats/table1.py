@@ -21,8 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from repro.events.records import READINGS
-from repro.seeding import CONDITIONS
+from repro.experiment import CONDITIONS, READINGS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, save_png
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger

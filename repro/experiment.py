@@ -1,0 +1,155 @@
+"""The experiment's vocabulary, on the ground floor: its conditions, a run's key, its summary.
+
+- :data:`USERS` (and :data:`CONDITIONS`, its keys): the paper's three conditions and the
+  surrogate rule of each of their users; every other module reads the conditions from here.
+- :class:`Run`: (profile, cadence, condition, run index), checked once when it is made; its
+  seed (:meth:`Run.seed`), its directory under a runs root (:meth:`Run.path`) and the config
+  it runs with (:meth:`Run.config`) all come from it.
+- :data:`SUMMARY_SCHEMA` and :func:`check_summary`: the one-row summary every run stores, the
+  contract between a run, the store and the statistics.
+
+Words: the *run index* is the ``seed=NNNN`` of a run's directory and ``--seed`` on the command
+line; the run's *seed* is the ``SeedSequence`` of :meth:`Run.seed`, whose entropy words
+(:meth:`Run.entropy`) a run records under the provenance key ``seed``; the *generators* are the
+named streams :func:`repro.seeding.streams` derives from it. The seed key holds the cadence, so
+runs at different cadences draw independent random numbers (no common random numbers across a
+sweep): each cadence's runs are a sample of their own, and a sweep adds cadences to a root
+without changing the runs already there.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pyarrow as pa
+
+from repro.config import MAX_SECONDS, ConfigError, check_name
+
+if TYPE_CHECKING:
+    from repro.config import Config
+
+USERS = {  # each condition's users, by the rule of their surrogate (repro.algo.surrogates)
+    "single": ("rightmost",),
+    "allied": ("rightmost", "rightmost"),
+    "opposing": ("rightmost", "leftmost"),
+}
+CONDITIONS = tuple(USERS)
+MAX_RUNS = 1_000_000  # run indices are 0 .. MAX_RUNS - 1
+MIN_CADENCE_S = 1e-3
+
+
+class RunError(ConfigError):
+    """A run's key is malformed (an unknown condition, an index or cadence out of range)."""
+
+
+def format_cadence(cadence_s: float) -> str:
+    """Return the canonical text of a cadence in a directory name: ``60``, ``7.5``."""
+    return np.format_float_positional(float(cadence_s), trim="-")
+
+
+def check_cadence(cadence_s: object) -> float:
+    """Return a cadence as a float if it is finite and in range, else raise :class:`RunError`."""
+    if isinstance(cadence_s, bool) or not isinstance(cadence_s, int | float) \
+            or not math.isfinite(cadence_s) or not MIN_CADENCE_S <= cadence_s <= MAX_SECONDS:
+        raise RunError(f"a cadence is a number of seconds in [{MIN_CADENCE_S:g}, "
+                       f"{MAX_SECONDS:g}], got {cadence_s!r}")
+    return float(cadence_s)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run: (profile, cadence, condition, run index), validated when made."""
+
+    profile: str
+    cadence_s: float
+    condition: str
+    index: int
+
+    def __post_init__(self) -> None:  # noqa: D105
+        try:
+            check_name(self.profile, "a profile name")
+        except ConfigError as err:
+            raise RunError(str(err)) from None
+        object.__setattr__(self, "cadence_s", check_cadence(self.cadence_s))
+        if self.condition not in CONDITIONS:
+            raise RunError(f"unknown condition {self.condition!r} "
+                           f"(known: {', '.join(CONDITIONS)})")
+        if isinstance(self.index, bool) or not isinstance(self.index, int | np.integer) \
+                or not 0 <= self.index < MAX_RUNS:
+            raise RunError(f"run index must be >= 0 and < {MAX_RUNS}, got {self.index!r}")
+        object.__setattr__(self, "index", int(self.index))
+
+    @classmethod
+    def of(cls, config: Config, condition: str, index: int) -> Run:
+        """Return run ``index`` of ``condition`` under ``config`` (its name and cadence)."""
+        return cls(config.name, config.clients.cadence_s, condition, index)
+
+    def config(self, config: Config) -> Config:
+        """Return ``config`` at this run's cadence; its profile must be this run's."""
+        if config.name != self.profile:
+            raise RunError(f"run of profile {self.profile!r} given config {config.name!r}")
+        if config.clients.cadence_s == self.cadence_s:
+            return config
+        return config.replace(**{"clients.cadence_s": self.cadence_s})
+
+    def seed(self) -> np.random.SeedSequence:
+        """Return this run's SeedSequence (rebuildable alone)."""
+        words = [zlib.crc32(self.profile.encode()), CONDITIONS.index(self.condition),
+                 round(self.cadence_s * 1000), self.index]
+        return np.random.SeedSequence(words)
+
+    def entropy(self) -> str:
+        """Return the seed's entropy words as a run records them: ``"w1,w2,w3,w4"``."""
+        return ",".join(str(w) for w in self.seed().entropy)
+
+    def path(self, root: str | Path) -> Path:
+        """Return this run's directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>``."""
+        return (Path(root) / self.profile / f"cadence={format_cadence(self.cadence_s)}"
+                / self.condition / f"seed={self.index:04d}")
+
+
+SIDES = ("left", "right", "none")
+READINGS = ("any_step", "each_generation", "final_each_generation")
+SUMMARY_SCHEMA = pa.schema([
+    ("profile", pa.string()),
+    ("condition", pa.string()),
+    ("cadence_s", pa.float64()),
+    ("index", pa.int64()),
+    ("success", pa.bool_()),
+    ("success_any_step", pa.bool_()),
+    ("success_each_generation", pa.bool_()),
+    ("success_final_each_generation", pa.bool_()),
+    ("generations", pa.int64()),
+    ("generations_collective", pa.int64()),
+    ("side", pa.string()),
+    ("evaluations", pa.int64()),
+    ("preferences", pa.int64()),
+    ("shared_agree", pa.int64()),
+    ("shared_disagree", pa.int64()),
+    ("spearman_sigma_x_median", pa.float64()),
+    ("agree_u0_median", pa.float64()),
+])
+NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
+
+
+def check_summary(row: Mapping[str, object]) -> None:
+    """Raise ValueError unless a summary row (:data:`SUMMARY_SCHEMA`) holds values a run makes.
+
+    Args:
+        row: one summary row as a mapping of column names to Python values.
+
+    Raises:
+        ValueError: a column other than :data:`NULLABLE` is null, or the condition or side is
+            not one of :data:`CONDITIONS` or :data:`SIDES`.
+    """
+    nulls = [key for key in SUMMARY_SCHEMA.names if key not in NULLABLE and row.get(key) is None]
+    if nulls:
+        raise ValueError(f"summary has nulls in {nulls}")
+    if row["condition"] not in CONDITIONS or row["side"] not in SIDES:
+        raise ValueError(f"summary has condition {row['condition']!r}, side {row['side']!r}")
