@@ -17,7 +17,7 @@ from pathlib import Path
 
 from repro import store
 from repro.config import load_profile
-from repro.seeding import Run
+from repro.experiment import Run
 
 LIBM = 'extends = "paper"\n[models]\narithmetic = "libm"\n'
 

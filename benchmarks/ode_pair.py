@@ -93,7 +93,8 @@ def main(argv: list[str]) -> int:
     n = int(argv[0]) if argv else 20
     rng = np.random.default_rng(2014)
     worst = 0.0
-    print("| pair | largest difference, robot A | robot B | x at step 750, A alone | A in the pair |")
+    print("| pair | largest difference, robot A | robot B | x at step 750, A alone "
+          "| A in the pair |")
     print("|---|---|---|---|---|")
     for k in range(n):
         wa, wb = (controller.as_matrix(np.trunc(rng.uniform(-1, 1, 44) * 1e6) / 1e6)

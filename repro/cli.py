@@ -181,8 +181,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
         with _progress(config) as shown:
-            tables, provenance, timing = simulate(config, condition=run.condition,
-                                                  index=run.index, on_generation=shown)
+            tables, provenance, timing = simulate(config, run, on_generation=shown)
         store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
     _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
     return 0
@@ -222,7 +221,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             return 1
     else:
         with _progress(config) as shown:
-            tables, replayed, _ = simulate(config, condition=run.condition, index=run.index,
+            tables, replayed, _ = simulate(config, run,
                                            on_generation=shown)
     stored.update(store.read_extras(args.run_dir))
     differ = sorted(name for name in {*tables, *stored} if name not in tables
@@ -534,6 +533,38 @@ def cmd_probe(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_persistence(args: argparse.Namespace) -> int:
+    """How long runs keep a controller past the line, and how each streak ended."""
+    from repro import store
+    from repro.stats import persistence
+
+    config = _config(args)
+    name, cadence_s = config.name, config.clients.cadence_s
+    try:
+        print(persistence.table(args.root, profile=name, cadence_s=cadence_s,
+                                window=args.window))
+        ends = persistence.endings_table(args.root, profile=name, cadence_s=cadence_s)
+    except (ValueError, store.StoreError) as err:
+        raise UsageError(str(err)) from None
+    if ends is not None:
+        print(f"\nHow each streak ended:\n\n{ends}")
+    return 0
+
+
+def cmd_paired(args: argparse.Namespace) -> int:
+    """Two results roots compared seed by seed."""
+    from repro import store
+    from repro.stats import paired
+
+    config = _config(args)
+    try:
+        print(paired.table(args.a, args.b, profile=config.name,
+                           cadence_s=config.clients.cadence_s))
+    except (ValueError, store.StoreError) as err:
+        raise UsageError(str(err)) from None
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmarks of the source checkout this package runs from (``make bench``).
 
@@ -715,6 +746,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_index, default=0, help="seeds weights, folds and pairs (0)")
     p.add_argument("--out", type=Path, help="also write the Markdown table here")
 
+    p = add("persistence", cmd_persistence, "how long the runs under a root keep a controller "
+                                            "past the barrier line, and how each streak ended")
+    p.add_argument("root", type=Path, help="a runs root holding run directories (not results)")
+    common(p, root=False)
+    p.add_argument("--window", type=_count, default=20,
+                   help="the last generations counted (20, the paper's)")
+
+    p = add("paired", cmd_paired, "two results roots compared seed by seed (generations, "
+                                  "paired t-test, wins with Fisher's exact test)")
+    p.add_argument("a", type=Path, help="results root A, e.g. results")
+    p.add_argument("b", type=Path, help="results root B, e.g. results/libm")
+    common(p, root=False)
+
     p = add("bench", cmd_bench, "run the benchmarks (from a source checkout)")
     p.add_argument("names", nargs="*", help="benchmark modules (all)")
     return parser
@@ -741,6 +785,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("repro: interrupted; complete runs are kept, rerun to resume", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     finally:
         if installed:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)

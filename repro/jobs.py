@@ -67,7 +67,7 @@ def simulate_task(config: Config, task: Task) -> RunOutput:
     """Compute one real run with :func:`repro.events.simulate` (the default task function)."""
     from repro.events import simulate
 
-    return simulate(config, condition=task.condition, index=task.index)
+    return simulate(config, task)
 
 
 def task_config(config: Config, task: Task) -> Config:
@@ -122,8 +122,7 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> li
     """
     todo, stale = [], []
     for task in tasks:
-        file = store.result_file(results, profile=task.profile, cadence_s=task.cadence_s,
-                                 condition=task.condition, index=task.index)
+        file = store.result_file(results, task)
         if not file.exists():
             todo.append(task)
         elif not _made_by(store.read_result(file)[1], config, task):

@@ -113,15 +113,6 @@ def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:
     return Path(root) / profile / f"cadence={format_cadence(cadence_s)}"
 
 
-def run_dir(root: str | Path, *, profile: str, cadence_s: float, condition: str,
-            index: int) -> Path:
-    """Return the directory of run ``index`` of (profile, cadence, condition) (:class:`Run`)."""
-    try:
-        return Run(profile, cadence_s, condition, index).path(root)
-    except RunError as err:
-        raise StoreError(str(err)) from None
-
-
 def _line(err: BaseException) -> str:
     """Return an exception's message on one line."""
     return " ".join(str(err).split())
@@ -442,12 +433,18 @@ def cadences(root: str | Path, *, profile: str) -> list[float]:
     return sorted(values)
 
 
-def result_file(results: str | Path, *, profile: str, cadence_s: float, condition: str,
-                index: int) -> Path:
-    """Return the file holding run ``index``'s summary under a results root."""
-    path = run_dir(results, profile=profile, cadence_s=cadence_s, condition=condition,
-                   index=index)
+def result_file(results: str | Path, run: Run) -> Path:
+    """Return the file holding a run's summary under a results root."""
+    path = run.path(results)
     return path.with_name(path.name + ".parquet")
+
+
+def _run_of(row: Mapping[str, object]) -> Run:
+    """The run a summary row says it is, or StoreError."""
+    try:
+        return Run(row["profile"], row["cadence_s"], row["condition"], row["index"])
+    except RunError as err:
+        raise StoreError(str(err)) from None
 
 
 def save_summary(path: str | Path, results: str | Path) -> Path:
@@ -462,8 +459,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     """
     path = Path(path)
     row = read_run(path)["summary"].to_pylist()[0]
-    target = result_file(results, profile=row["profile"], cadence_s=row["cadence_s"],
-                         condition=row["condition"], index=row["index"])
+    target = result_file(results, _run_of(row))
     if target.exists():
         if read_result(target)[0] != row:
             raise StoreError(f"{target} holds another run than {path} (remove it to replace it)")
@@ -484,8 +480,7 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     file = Path(file)
     table = _read(file, "summary")
     row = _row(file, table)
-    expected = result_file(file.parents[3], profile=row["profile"], cadence_s=row["cadence_s"],
-                           condition=row["condition"], index=row["index"])
+    expected = result_file(file.parents[3], _run_of(row))
     if expected != file:
         raise StoreError(f"{file} belongs to {expected} (foreign file)")
     return row, _provenance_of(file, table.schema.metadata or {})
@@ -531,8 +526,7 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         if runs is not None and int(path.name.removeprefix("seed=")) >= runs:
             continue  # not asked for: not read, so a stray broken run is not in the way
         row = read_run(path)["summary"].to_pylist()[0]
-        expected = run_dir(root, profile=row["profile"], cadence_s=row["cadence_s"],
-                           condition=row["condition"], index=row["index"])
+        expected = _run_of(row).path(root)
         if expected != path:
             raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign file)")
         sources.append((path, row, read_provenance(path)))

@@ -58,8 +58,7 @@ def tables_for(*, profile, condition, cadence_s, index, **row):
 
 def write(root, config, *, condition, index, **row):
     """Write one synthetic run of ``config`` under ``root``; return its directory."""
-    path = store.run_dir(root, profile=config.name, cadence_s=config.clients.cadence_s,
-                         condition=condition, index=index)
+    path = Run(config.name, config.clients.cadence_s, condition, index).path(root)
     tables = tables_for(profile=config.name, condition=condition,
                         cadence_s=config.clients.cadence_s, index=index, **row)
     store.write_run(path, tables, provenance=provenance(config), timing={"cpu_s": 2.0})

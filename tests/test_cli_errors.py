@@ -12,6 +12,7 @@ from conftest import QUICK as QUICK_PATH
 
 from repro import jobs, store
 from repro.cli import main
+from repro.experiment import Run
 
 QUICK = str(QUICK_PATH)
 UNWRITABLE = Path("/proc/repro-no-such-place/runs")  # /proc takes no new entries, even as root
@@ -189,7 +190,7 @@ def test_a_failed_sweep_leaves_no_empty_directories(tmp_path, monkeypatch, capsy
 
 def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
     root = tmp_path / "runs"
-    path = store.run_dir(root, profile="quick", cadence_s=10.0, condition="single", index=0)
+    path = Run("quick", 10.0, "single", 0).path(root)
     with store.claim(path):
         assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
                      "--seed", "0"]) == 2

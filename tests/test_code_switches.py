@@ -19,6 +19,7 @@ from repro.config import ConfigError, load_profile
 from repro.events import simulate
 from repro.events.clients import Query, client
 from repro.events.records import SCHEMAS
+from repro.experiment import Run
 from repro.physics import controller
 
 PAPER = load_profile("paper")
@@ -191,8 +192,7 @@ def code_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK_CODE), "--root", str(root), "--condition",
                  "allied", "--seed", "1"]) == 0
-    return store.run_dir(root, profile="quick_code", cadence_s=10.0, condition="allied",
-                         index=1)
+    return Run("quick_code", 10.0, "allied", 1).path(root)
 
 
 def test_a_code_profile_run_replays_identical_with_its_endings(code_run, capsys):
@@ -201,7 +201,7 @@ def test_a_code_profile_run_replays_identical_with_its_endings(code_run, capsys)
     assert main(["replay", str(code_run)]) == 0
     assert capsys.readouterr().out.strip() == "identical"
     config = load_profile(QUICK_CODE)
-    tables, _, _ = simulate(config, condition="allied", index=1)
+    tables, _, _ = simulate(config, Run.of(config, "allied", 1))
     stored = {**store.read_run(code_run), **store.read_extras(code_run)}
     assert sorted(tables) == sorted(stored)
     for name, table in tables.items():
@@ -210,7 +210,7 @@ def test_a_code_profile_run_replays_identical_with_its_endings(code_run, capsys)
 
 def test_a_paper_run_writes_no_endings():
     config = load_profile(QUICK)
-    tables, _, _ = simulate(config, condition="single", index=0)
+    tables, _, _ = simulate(config, Run.of(config, "single", 0))
     assert "endings" not in tables
 
 
@@ -230,7 +230,7 @@ def test_endings_name_a_real_dominator(tmp_path):
     config = load_profile(QUICK_CODE).replace(**{  # a line near the start, no wall
         "physics.barrier_y": 0.3, "physics.barrier_width": 0.0,
         "clients.stop_on_barrier": False, "run.duration_s": 60.0})
-    tables, _, _ = simulate(config, condition="single", index=2)
+    tables, _, _ = simulate(config, Run.of(config, "single", 2))
     endings = tables["endings"].to_pylist()
     assert endings, "with the line at y = 0.3 some controller past it must leave"
     gens = tables["generations"].to_pylist()

@@ -14,6 +14,7 @@ from repro import store
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
+from repro.experiment import Run
 
 FILES = store.TABLES
 
@@ -28,8 +29,7 @@ def allied(config, tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
                  "--seed", "3"]) == 0
-    return store.run_dir(root, profile="quick", cadence_s=config.clients.cadence_s,
-                         condition="allied", index=3)
+    return Run("quick", config.clients.cadence_s, "allied", 3).path(root)
 
 
 def _bytes(path):
@@ -45,7 +45,7 @@ def test_same_run_in_another_process_gives_the_same_bytes(allied, tmp_path):
 
 
 def test_same_run_in_one_process_gives_the_same_tables(config, allied):
-    tables, provenance, _ = simulate(config, condition="allied", index=3)
+    tables, provenance, _ = simulate(config, Run.of(config, "allied", 3))
     stored = store.read_run(allied)
     for name in FILES:
         assert tables[name].equals(stored[name].replace_schema_metadata(None)), name
@@ -67,7 +67,7 @@ def test_replay_notices_a_changed_table(allied, tmp_path, capsys):
 
 
 def test_a_different_seed_differs(config, allied):
-    tables, _, _ = simulate(config, condition="allied", index=4)
+    tables, _, _ = simulate(config, Run.of(config, "allied", 4))
     stored = store.read_run(allied)
     assert not tables["generations"].equals(stored["generations"].replace_schema_metadata(None))
 
@@ -99,7 +99,7 @@ def test_the_logs_are_consistent(config, allied):
 
 
 def test_single_user_runs_use_one_model_only(config):
-    tables, _, _ = simulate(config, condition="single", index=0)
+    tables, _, _ = simulate(config, Run.of(config, "single", 0))
     rules = set(tables["generations"].column("rule").to_pylist())
     assert rules <= {"none", "u0"} and "u0" in rules
     assert set(tables["preferences"].column("user").to_pylist()) == {0}

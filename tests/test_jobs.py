@@ -11,7 +11,7 @@ import synthetic
 
 from repro import jobs, store
 from repro.config import load_profile
-from repro.experiment import CONDITIONS
+from repro.experiment import CONDITIONS, Run
 from repro.stats import write_table1
 
 CONFIG = load_profile("paper").replace(name="synthetic")
@@ -117,7 +117,7 @@ def test_a_dying_worker_breaks_the_batch_but_loses_nothing_written(tmp_path, ref
 def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
     script = (
         "import sys; from repro import jobs; from repro.config import load_profile; "
-        "from repro.seeding import CONDITIONS; import synthetic\n"
+        "from repro.experiment import CONDITIONS; import synthetic\n"
         "config = load_profile('paper').replace(name='synthetic')\n"
         f"tasks = jobs.plan(root=sys.argv[1], config=config, conditions=CONDITIONS, runs={RUNS})\n"
         "jobs.run_tasks(tasks, root=sys.argv[1], config=config, workers=2, progress=False, "
@@ -134,8 +134,7 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
     done = len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
     assert 4 <= done < 18
     # a writer killed mid-write leaves a hidden temp dir; it is ignored
-    leftover = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="opposing",
-                             index=5).parent / ".tmp-seed=0005-killed"
+    leftover = Run("synthetic", 60.0, "opposing", 5).path(tmp_path).parent / ".tmp-seed=0005-killed"
     leftover.mkdir(parents=True, exist_ok=True)
     (leftover / "summary.parquet").write_bytes(b"PAR1 half")
     assert _run(tmp_path).ran == 18 - done
@@ -145,8 +144,7 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
 
 def test_a_corrupt_run_is_redone(tmp_path, reference, capsys):
     _run(tmp_path)
-    path = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="single",
-                         index=2)
+    path = Run("synthetic", 60.0, "single", 2).path(tmp_path)
     (path / "preferences.parquet").write_bytes(b"garbage")
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=17, ran=1, redone=1)
@@ -239,8 +237,7 @@ def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
     import pyarrow.parquet as pq
 
     _run(tmp_path)
-    file = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="allied",
-                         index=1) / "summary.parquet"
+    file = Run("synthetic", 60.0, "allied", 1).path(tmp_path) / "summary.parquet"
     data = file.read_bytes()
     blob = pq.ParquetFile(file).metadata.metadata[b"ARROW:schema"]
     raw = base64.b64decode(blob).replace(b'"cadence_s":60.0', b'"cadence_s":61.0')

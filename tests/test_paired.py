@@ -2,6 +2,7 @@
 
 import numpy as np
 import synthetic
+from command_line import exit_code
 from scipy import stats
 
 from repro import store
@@ -16,6 +17,13 @@ def save(root, config, condition, index, generations, any_step):
     path = synthetic.write(root / "runs", config, condition=condition, index=index,
                            generations=generations, readings={"any_step": any_step})
     store.save_summary(path, root / "results")
+
+
+def _profile(tmp_path):
+    """A profile file of the synthetic runs' name (the paper's values)."""
+    path = tmp_path / "synthetic.toml"
+    path.write_text('extends = "paper"\nname = "synthetic"\n')
+    return str(path)
 
 
 def test_pairs_seeds_of_both_roots_and_tests_them(tmp_path, capsys):
@@ -33,13 +41,17 @@ def test_pairs_seeds_of_both_roots_and_tests_them(tmp_path, capsys):
     t, p = stats.ttest_rel(left, right)
     fisher = stats.fisher_exact([[3, 1], [1, 3]]).pvalue
     assert f"| {t:.2f} ({p:.2f}) | 1/4 | 3/4 / 1/4 ({fisher:.2f}) |" in lines[2]
-    assert paired.main([str(a / "results"), str(tmp_path / "none"), "synthetic"]) == 2
+    profile = _profile(tmp_path)
+    assert exit_code(["paired", str(a / "results"), str(tmp_path / "none"),
+                      "--profile", profile]) == 2
     assert "hold no run of profile 'synthetic'" in capsys.readouterr().err
+    assert exit_code(["paired", str(a / "results"), str(b / "results"), "--profile", profile]) == 0
+    assert capsys.readouterr().out.strip() == text
 
 
 def test_a_root_that_mixes_configurations_is_refused(tmp_path, capsys):
     save(tmp_path, CONFIG, "single", 0, 300, any_step=True)
     save(tmp_path, OTHER, "single", 1, 300, any_step=True)
     results = str(tmp_path / "results")
-    assert paired.main([results, results, "synthetic"]) == 2
+    assert exit_code(["paired", results, results, "--profile", _profile(tmp_path)]) == 2
     assert "come from 2 configurations" in capsys.readouterr().err

@@ -1,9 +1,11 @@
 import numpy as np
+from command_line import exit_code
 from conftest import QUICK as QUICK_PATH
 
 from repro import store
 from repro.config import load_profile
 from repro.events import simulate
+from repro.experiment import Run
 from repro.stats import persistence
 
 QUICK = str(QUICK_PATH)
@@ -20,9 +22,8 @@ def test_persistence_counts_shares_the_last_window_and_the_longest_streak():
 
 def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys):
     config = load_profile(QUICK)
-    run = store.run_dir(tmp_path, profile=config.name, cadence_s=config.clients.cadence_s,
-                        condition="single", index=0)
-    tables, provenance, timing = simulate(config, condition="single", index=0)
+    run = Run(config.name, config.clients.cadence_s, "single", 0).path(tmp_path)
+    tables, provenance, timing = simulate(config, Run.of(config, "single", 0))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     gens = tables["generations"]
     expected = persistence.persistence(gens["above_barrier"].to_numpy(),
@@ -31,8 +32,10 @@ def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys)
     text = persistence.table(tmp_path, profile=config.name,
                              cadence_s=config.clients.cadence_s, window=20)
     assert text.splitlines()[2].startswith("| single | 1 | ")
-    assert persistence.main([str(tmp_path / "none"), "quick", "10"]) == 2
+    assert exit_code(["persistence", str(tmp_path / "none"), "--profile", QUICK]) == 2
     assert "no runs of profile 'quick'" in capsys.readouterr().err
+    assert exit_code(["persistence", str(tmp_path), "--profile", QUICK]) == 0
+    assert "| single | 1 | " in capsys.readouterr().out
 
 
 def _ending(generation, *, kept=0, nearest=True, fu=0.8, sigma=0.5, rival_fu=0.7,
@@ -60,9 +63,8 @@ def test_streak_ends_are_the_last_holders_removals_and_say_what_beat_them():
 
 def test_runs_without_endings_give_no_endings_table(tmp_path):
     config = load_profile(QUICK)
-    run = store.run_dir(tmp_path, profile=config.name, cadence_s=config.clients.cadence_s,
-                        condition="single", index=1)
-    tables, provenance, timing = simulate(config, condition="single", index=1)
+    run = Run(config.name, config.clients.cadence_s, "single", 1).path(tmp_path)
+    tables, provenance, timing = simulate(config, Run.of(config, "single", 1))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     assert persistence.run_streak_ends(run) is None
     assert persistence.endings_table(tmp_path, profile=config.name,

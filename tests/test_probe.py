@@ -10,6 +10,7 @@ from command_line import exit_code
 
 from repro import cli, probe, store
 from repro.config import load_profile
+from repro.experiment import Run
 from repro.physics import evaluate
 
 CONFIG = load_profile("paper")
@@ -89,8 +90,7 @@ def _run_with_bests(tmp_path, bests):
                                   index=0, generations=len(bests))
     tables["generations"] = tables["generations"].append_column(
         "best_weights", pa.array([list(b) for b in bests], pa.list_(pa.float64())))
-    path = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="single",
-                         index=0)
+    path = Run("synthetic", 60.0, "single", 0).path(tmp_path)
     store.write_run(path, tables, provenance=synthetic.provenance(config),
                     timing={"cpu_s": 1.0})
     return path

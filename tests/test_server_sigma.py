@@ -12,6 +12,7 @@ from repro.config import load_profile
 from repro.events import run as run_module
 from repro.events import server as server_module
 from repro.events import simulate
+from repro.experiment import Run
 
 
 def _fresh_sigma(server):
@@ -57,7 +58,7 @@ def test_every_ranking_uses_the_sigma_of_the_population_it_ranks(condition, monk
     monkeypatch.setattr(server_module.Server, "_ranked_ids", ranked)
     monkeypatch.setattr(server_module.Server, "__init__", init)
     monkeypatch.setattr(server_module.afpo, "next_generation", breed)
-    simulate(load_profile(QUICK), condition=condition, index=1)
+    simulate(load_profile(QUICK), Run.of(load_profile(QUICK), condition, 1))
     assert checked["rankings"] > 10 and checked["breedings"] > 5
     # the first breeding comes after the first answer trained a model, and already uses it
     assert checked["breedings_with_a_model"] == checked["breedings"]
@@ -118,7 +119,7 @@ def test_pair_agreement_of_a_perfect_and_an_inverted_model():
 
 
 def test_the_generations_log_holds_what_the_models_know():
-    tables, _, _ = simulate(load_profile(QUICK), condition="allied", index=2)
+    tables, _, _ = simulate(load_profile(QUICK), Run.of(load_profile(QUICK), "allied", 2))
     gens = tables["generations"].to_pydict()
     assert gens["agree_u0"][0] is None and gens["spearman_sigma_x"][0] is None  # no model yet
     later = [v for v in gens["agree_u0"] if v is not None]
@@ -139,7 +140,7 @@ def test_oracle_scores_are_the_surrogates_own_shares():
 
 def test_an_oracle_run_ranks_the_population_as_its_surrogate_does():
     config = load_profile(QUICK).replace(**{"score.source": "oracle"})
-    gens = simulate(config, condition="single", index=0)[0]["generations"].to_pydict()
+    gens = simulate(config, Run.of(config, "single", 0))[0]["generations"].to_pydict()
     scored = [rho for rho, rule in zip(gens["spearman_sigma_x"], gens["rule"], strict=True)
               if rule == "u0"]
     assert scored and all(rho == pytest.approx(1.0) for rho in scored)
@@ -147,7 +148,7 @@ def test_an_oracle_run_ranks_the_population_as_its_surrogate_does():
 
 def test_a_constant_score_run_selects_by_fitness_alone_and_still_trains():
     config = load_profile(QUICK).replace(**{"score.source": "constant"})
-    tables = simulate(config, condition="allied", index=0)[0]
+    tables = simulate(config, Run.of(config, "allied", 0))[0]
     gens = tables["generations"].to_pydict()
     assert set(gens["rule"]) == {"none"}
     assert set(gens["best_sigma"]) == {config.score.initial}
@@ -158,7 +159,7 @@ def test_a_constant_score_run_selects_by_fitness_alone_and_still_trains():
 def test_figure5_shows_what_the_models_know(tmp_path):
     from repro.stats import figure5
 
-    tables, _, _ = simulate(load_profile(QUICK), condition="allied", index=2)
+    tables, _, _ = simulate(load_profile(QUICK), Run.of(load_profile(QUICK), "allied", 2))
     path = tmp_path / "figure5.png"
     figure5.plot(tables["generations"], barrier_y=3.0, path=path, title="allied seed 2")
     assert path.read_bytes()[:4] == b"\x89PNG"

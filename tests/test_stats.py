@@ -9,7 +9,7 @@ from scipy.stats import norm
 
 from repro import store
 from repro.config import load_profile
-from repro.experiment import check_summary
+from repro.experiment import Run, check_summary
 from repro.stats import (
     aggregate,
     ttest,
@@ -128,8 +128,7 @@ def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
 
 def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
-    path = store.run_dir(tmp_path, profile="synthetic", cadence_s=60.0, condition="allied",
-                         index=2)
+    path = Run("synthetic", 60.0, "allied", 2).path(tmp_path)
     (path / "models.parquet").write_bytes(b"garbage")
     with pytest.raises(store.StoreError, match="allied/seed=0002/models.parquet"):
         write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)

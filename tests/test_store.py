@@ -10,6 +10,7 @@ from conftest import QUICK
 
 from repro import store
 from repro.config import load_profile
+from repro.experiment import Run, RunError
 
 CONFIG = load_profile("paper").replace(name="synthetic")
 
@@ -20,8 +21,7 @@ def _tables(index=0, condition="allied"):
 
 
 def _path(root, index=0, condition="allied"):
-    return store.run_dir(root, profile="synthetic", cadence_s=60.0, condition=condition,
-                         index=index)
+    return Run("synthetic", 60.0, condition, index).path(root)
 
 
 def _bytes(path):
@@ -29,15 +29,15 @@ def _bytes(path):
 
 
 def test_run_dir_layout_is_canonical(tmp_path):
-    assert store.run_dir(tmp_path, profile="paper", cadence_s=60.0, condition="single",
-                         index=3) == tmp_path / "paper" / "cadence=60" / "single" / "seed=0003"
+    assert Run("paper", 60.0, "single", 3).path(tmp_path) == \
+        tmp_path / "paper" / "cadence=60" / "single" / "seed=0003"
     assert store.format_cadence(7.5) == "7.5"
     assert store.format_cadence(0.001) == "0.001"
     assert store.format_cadence(240) == "240"
-    assert store.run_dir(tmp_path, profile="p", cadence_s=7.5, condition="allied",
-                         index=12345).parts[-3:] == ("cadence=7.5", "allied", "seed=12345")
-    with pytest.raises(store.StoreError, match="unknown condition"):
-        store.run_dir(tmp_path, profile="p", cadence_s=1, condition="both", index=0)
+    assert Run("p", 7.5, "allied", 12345).path(tmp_path).parts[-3:] == \
+        ("cadence=7.5", "allied", "seed=12345")
+    with pytest.raises(RunError, match="unknown condition"):
+        Run("p", 1, "both", 0).path(tmp_path)
 
 
 def test_round_trip_keeps_tables_provenance_and_timing(tmp_path):
@@ -345,11 +345,10 @@ def test_a_run_dir_under_a_plain_file_is_one_store_error(tmp_path):
 
 
 def test_unsafe_profile_names_are_refused_by_the_layout(tmp_path):
-    with pytest.raises(store.StoreError, match="profile name"):
-        store.run_dir(tmp_path, profile="../../x", cadence_s=60.0, condition="single", index=0)
-    with pytest.raises(store.StoreError, match="cadence"):
-        store.run_dir(tmp_path, profile="p", cadence_s=float("inf"), condition="single",
-                      index=0)
+    with pytest.raises(RunError, match="profile name"):
+        Run("../../x", 60.0, "single", 0).path(tmp_path)
+    with pytest.raises(RunError, match="cadence"):
+        Run("p", float("inf"), "single", 0).path(tmp_path)
 
 
 def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):

@@ -27,6 +27,7 @@ import numpy as np
 from repro.algo import arith
 from repro.algo.models import N_FEATURES, ModelParams, predict
 from repro.algo.surrogates import direction
+from repro.config import ScoreConfig
 
 MODELS = ("u0", "u1", "coll")
 
@@ -92,6 +93,34 @@ def graded_oracle_scores(x_middle: np.ndarray, *, strategy: str, scale: float) -
     for column in p.T:
         total += column
     return total / x.size
+
+
+def source_scores(config: ScoreConfig, *, predictions: Mapping[str, np.ndarray],
+                  x_middle: np.ndarray,
+                  strategies: tuple[str, ...]) -> dict[str, np.ndarray | None]:
+    """Each existing model's scores of the population, by ``score.source``.
+
+    ``"models"``: what each model predicts (``mean_i Q[j, i]``); ``"oracle"`` and
+    ``"graded_oracle"``: what a perfect model of its user would (:func:`oracle_scores`,
+    :func:`graded_oracle_scores`; the collective: the mean of both users'); ``"constant"``: no
+    model scores, so sigma stays ``score.initial`` and fu alone selects. A model that does not
+    exist yet (not in ``predictions``) scores nothing in every source.
+
+    Args:
+        config: the score's config.
+        predictions: each existing model's prediction table ``Q`` over the population.
+        x_middle: (N,) each controller's body x at T/2.
+        strategies: each user's surrogate rule.
+    """
+    if config.source == "models":
+        return {name: q.mean(axis=1) for name, q in predictions.items()}
+    if config.source == "constant":
+        return {name: None for name in MODELS}
+    perfect = {user: oracle_scores(x_middle, strategy=s) if config.source == "oracle" else
+               graded_oracle_scores(x_middle, strategy=s, scale=config.oracle_scale_m)
+               for user, s in zip(("u0", "u1"), strategies, strict=False)}
+    perfect["coll"] = np.mean(list(perfect.values()), axis=0)
+    return {name: perfect[name] if name in predictions else None for name in MODELS}
 
 
 def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, float | None],

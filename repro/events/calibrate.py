@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from repro.config import Config
 from repro.events.run import simulate
+from repro.experiment import Run
 
 TARGETS = {"single": 312.0, "allied": 259.0}
 FIRST_INDEX = 9000  # calibration runs use their own seeds, apart from Table 1's 0..299
@@ -33,7 +34,7 @@ FIRST_INDEX = 9000  # calibration runs use their own seeds, apart from Table 1's
 def _one(args: tuple[Config, str, int]) -> dict[str, float]:
     """The per-run counts the fit needs."""
     config, condition, index = args
-    tables, _, _ = simulate(config, condition=condition, index=index)
+    tables, _, _ = simulate(config, Run.of(config, condition, index))
     gens = tables["generations"]
     models = tables["models"]
     times = np.asarray(gens.column("time_s"))

@@ -12,7 +12,7 @@ couple the two robots through its solver, an artefact the original did not have.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
 import simpy
@@ -30,6 +30,10 @@ class Query:
     against_id: int
     new: Behavior
     against: Behavior
+
+
+ClientMaker = Callable[[simpy.Store, simpy.Store], Generator]
+"""Makes a user's client process from her (inbox, outbox): a surrogate's, or a person's."""
 
 
 @dataclass(frozen=True)

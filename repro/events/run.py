@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib.metadata
 import subprocess
 import time
-from collections.abc import Callable, Generator, Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -15,22 +15,18 @@ import simpy
 from repro import seeding
 from repro.algo.surrogates import Surrogate
 from repro.config import Config
-from repro.events.clients import Answer, client
+from repro.events.clients import Answer, ClientMaker, client
 from repro.events.costs import CostModel, to_us
 from repro.events.records import Recorder
 from repro.events.server import Server
 from repro.experiment import SUMMARY_SCHEMA, USERS, Run, check_summary
 
 PACKAGES = ("repro", "numpy", "scipy", "pybullet", "simpy", "numba", "pyarrow")
-HUMAN = "human"  # a user answered by a person (a live run), in the provenance's ``users``
-
-HumanClient = Callable[[simpy.Store, simpy.Store], Generator]
-"""Makes a person's client process from her (inbox, outbox), as :func:`client` a surrogate's."""
 
 
-def simulate(config: Config, *, condition: str, index: int,
+def simulate(config: Config, run: Run, *,
              env: simpy.Environment | None = None,
-             humans: Mapping[int, HumanClient] | None = None,
+             clients: Mapping[int, ClientMaker] | None = None,
              on_read: Callable[[Answer], None] | None = None,
              on_generation: Callable[[int, int], None] | None = None,
              ) -> tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]:
@@ -40,23 +36,25 @@ def simulate(config: Config, *, condition: str, index: int,
     store with them, and the real CPU seconds spent in all, in physics and in training (which
     vary from run to run and are kept apart from the logs).
 
-    A live run (:mod:`repro.live`) passes the three optional arguments; a simulated run none.
+    A live run (:mod:`repro.live`) passes its clock, its people's clients and an observer;
+    a simulated run none of them.
 
     Args:
-        config: the configuration.
-        condition: one of :data:`repro.experiment.CONDITIONS`.
-        index: the run index (its seed).
+        config: the configuration (of the run's profile; the run's cadence applies).
+        run: which run (its condition, its index and so its seed).
         env: the environment to run in; a new ``simpy.Environment`` by default.
-        humans: the users answered by people instead of their surrogates, each with the maker
-            of her client process; the provenance then records ``users``, e.g. ``human,leftmost``.
+        clients: the makers of some users' client processes, by user; every other user is
+            answered by her condition's surrogate.
         on_read: told of each answer as the server reads it, at the virtual time it reads it.
         on_generation: told (generation, virtual microseconds) as each generation is logged,
             e.g. to show progress.
     """
-    seed = Run.of(config, condition, index).seed()
+    config = run.config(config)
+    condition, index = run.condition, run.index
+    seed = run.seed()
     cpu_start = time.process_time()
     env = simpy.Environment() if env is None else env
-    humans = humans or {}
+    clients = clients or {}
     strategies = USERS[condition]
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
@@ -67,8 +65,8 @@ def simulate(config: Config, *, condition: str, index: int,
                     rngs=seeding.streams(seed), recorder=recorder, end_us=end_us,
                     on_read=on_read, on_generation=on_generation)
     for user, strategy in enumerate(strategies):
-        if user in humans:
-            env.process(humans[user](inboxes[user], answers))
+        if user in clients:
+            env.process(clients[user](inboxes[user], answers))
             continue
         env.process(client(env, surrogate=Surrogate(strategy), inbox=inboxes[user],
                            outbox=answers,
@@ -84,9 +82,6 @@ def simulate(config: Config, *, condition: str, index: int,
         del tables["endings"]
     tables["summary"] = _summary(config, condition, index, tables, server)
     provenance = _provenance(config, condition, index, seed)
-    if humans:
-        provenance["users"] = ",".join(HUMAN if user in humans else strategy
-                                       for user, strategy in enumerate(strategies))
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
 
 

@@ -30,11 +30,9 @@ class Server:
     Invariant: ``sigma`` is always the score of the current population under the current
     models, so every ranking (breeding, newcomers, the first pairs, the log) uses the sigma of
     the population it ranks; the first breeding already uses the first model, as the original
-    rescored before breeding. With ``score.source = "oracle"`` (a study switch) each model's
-    score is replaced by its surrogate's own rule on the population, the rest unchanged
-    (``"graded_oracle"``: the same, graded by a sigmoid of the x difference); with
-    ``"constant"`` no model's score is used (sigma stays ``score.initial``), so fitness alone
-    selects, the models still trained and charged as before.
+    rescored before breeding. ``score.source`` (a study switch) says where each model's scores
+    come from (:func:`repro.algo.score.source_scores`); the models are trained and charged the
+    same in every source.
     """
 
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
@@ -279,19 +277,9 @@ class Server:
         size = len(features)
         self.predictions = {n: score.pair_predictions(self.trained[n].params, features)
                             for n in self.trained}
-        source = self.config.score.source
-        if source in ("oracle", "graded_oracle"):
-            x = np.array([b.x_middle for b in behaviors])
-            perfect = {u: score.oracle_scores(x, strategy=s) if source == "oracle" else
-                       score.graded_oracle_scores(x, strategy=s,
-                                                  scale=self.config.score.oracle_scale_m)
-                       for u, s in zip(("u0", "u1"), self.strategies, strict=False)}
-            perfect["coll"] = np.mean(list(perfect.values()), axis=0)
-            scores = {n: perfect[n] if n in self.trained else None for n in score.MODELS}
-        elif source == "constant":  # no model ever scores: fu alone selects
-            scores = {n: None for n in score.MODELS}
-        else:
-            scores = {n: q.mean(axis=1) for n, q in self.predictions.items()}
+        scores = score.source_scores(
+            self.config.score, predictions=self.predictions,
+            x_middle=np.array([b.x_middle for b in behaviors]), strategies=self.strategies)
         errors = {n: self.trained[n].error if n in self.trained else None for n in score.MODELS}
         self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
                                                  initial=self.config.score.initial, size=size)

@@ -24,7 +24,6 @@ import simpy
 from repro.config import Config
 from repro.events import simulate
 from repro.events.clients import Answer, Query
-from repro.events.run import HUMAN
 from repro.experiment import USERS, Run
 
 ANSWERS_SCHEMA = pa.schema([
@@ -36,6 +35,14 @@ ANSWERS_SCHEMA = pa.schema([
 
 class ReplayError(ValueError):
     """The recorded answers do not fit the run being replayed (it asked other pairs)."""
+
+
+HUMAN = "human"  # a user answered by a person, in the provenance's ``users``
+
+
+def users_label(users: Sequence[str]) -> str:
+    """The provenance's ``users`` of a live run, e.g. ``human,leftmost``."""
+    return ",".join(users)
 
 
 def check_users(condition: str, users: Sequence[str] | None) -> tuple[str, ...]:
@@ -175,7 +182,9 @@ def replay(config: Config, *, run: Run, users: Sequence[str], answers: pa.Table,
     humans = {user: lambda inbox, outbox: person(env, inbox=inbox, outbox=outbox,
                                                  choose=recorded.choose)
               for user, who in enumerate(users) if who == HUMAN}
-    tables, provenance, _ = simulate(config, condition=run.condition, index=run.index,
-                                     env=env, humans=humans, on_read=log.read)
+    tables, provenance, _ = simulate(config, run,
+                                     env=env, clients=humans, on_read=log.read)
+    if humans:
+        provenance["users"] = users_label(users)
     tables["answers"] = log.table()
     return tables, provenance

@@ -25,11 +25,10 @@ from repro import physics, store
 from repro.behavior import N_WEIGHTS
 from repro.config import Config
 from repro.events import simulate
-from repro.events.clients import Query
-from repro.events.run import HUMAN, HumanClient
+from repro.events.clients import ClientMaker, Query
 from repro.experiment import Run
 from repro.live import web
-from repro.live.answers import AnswerLog, check_users, person
+from repro.live.answers import HUMAN, AnswerLog, check_users, person, users_label
 from repro.live.desk import Desk
 from repro.live.realtime import LiveEnvironment, Stopped
 
@@ -132,17 +131,17 @@ class Session:
         physics.evaluate(np.zeros(N_WEIGHTS), self.config.physics)  # compiles the loop
         self.env.sync()  # the clock starts now
         wall_start = time.monotonic()
-        tables, provenance, timing = simulate(self.config, condition=self.run.condition,
-                                              index=self.run.index, env=self.env,
-                                              humans=humans, on_read=self.log.read)
+        tables, provenance, timing = simulate(self.config, self.run, env=self.env,
+                                              clients=humans, on_read=self.log.read)
         if humans:
+            provenance["users"] = users_label(self.users)
             tables["answers"] = self.log.table()
         timing = {**timing, "wall_s": time.monotonic() - wall_start, "lag_s": self.env.lag_s}
         store.write_run(self.path, tables, provenance=provenance, timing=timing,
                         force=self.force)
         return tables
 
-    def _client(self, user: int) -> HumanClient:
+    def _client(self, user: int) -> ClientMaker:
         """The maker of ``user``'s client process: a person, answering at her seat."""
         def client(inbox: simpy.Store, outbox: simpy.Store) -> Generator:
             return person(self.env, inbox=inbox, outbox=outbox,

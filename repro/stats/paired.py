@@ -7,13 +7,12 @@ condition and seed and says, per condition: the generations of each (mean and st
 deviation), a paired t-test on them, how many pairs ran exactly as many generations, and the
 wins under the loosest reading (``any_step``) of each with Fisher's exact test.
 
-``python -m repro.stats.paired RESULTS_A RESULTS_B [PROFILE=paper] [CADENCE=60]`` prints the
-table, e.g. ``results results/libm``.
+``repro paired RESULTS_A RESULTS_B`` prints the table, e.g. ``repro paired results
+results/libm``.
 """
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -70,22 +69,3 @@ def table(a: str | Path, b: str | Path, *, profile: str, cadence_s: float) -> st
 def _mean_std(values: np.ndarray) -> str:
     return f"{values.mean():.1f} ± {values.std(ddof=1) if values.size > 1 else 0.0:.1f}"
 
-
-def main(argv: list[str]) -> int:
-    """Print :func:`table` for ``RESULTS_A RESULTS_B [PROFILE] [CADENCE]``; bad input: exit 2."""
-    if len(argv) not in (2, 3, 4):
-        print("usage: python -m repro.stats.paired RESULTS_A RESULTS_B [PROFILE=paper] "
-              "[CADENCE=60]", file=sys.stderr)
-        return 2
-    try:
-        cadence = float(argv[3]) if len(argv) > 3 else 60.0
-        print(table(argv[0], argv[1], profile=argv[2] if len(argv) > 2 else "paper",
-                    cadence_s=cadence))
-    except (ValueError, store.StoreError) as err:
-        print(f"paired: {err}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

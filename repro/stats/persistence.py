@@ -14,12 +14,11 @@ sigma, and no older); its nearest dominator (the least fit of them) either had a
 (fitness beat it), or a lower fu and a higher sigma (the score beat it); or nothing dominated it
 and it was the least fit of an all-non-dominated population, replaced by the random genome.
 
-``python -m repro.stats.persistence ROOT PROFILE [CADENCE] [WINDOW]`` prints the tables.
+``repro persistence ROOT --profile P`` prints the tables.
 """
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -178,25 +177,3 @@ def table(root: str | Path, *, profile: str, cadence_s: float, window: int) -> s
                     f"| {np.median(streak):g} ({max(streak)}) |")
     return "\n".join(rows)
 
-
-def main(argv: list[str]) -> int:
-    """Print :func:`table` for ``ROOT PROFILE [CADENCE] [WINDOW]``; bad input: exit status 2."""
-    if len(argv) not in (2, 3, 4):
-        print("usage: python -m repro.stats.persistence ROOT PROFILE [CADENCE=60] [WINDOW=20]",
-              file=sys.stderr)
-        return 2
-    try:
-        cadence = float(argv[2]) if len(argv) > 2 else 60.0
-        window = int(argv[3]) if len(argv) > 3 else 20
-        print(table(argv[0], profile=argv[1], cadence_s=cadence, window=window))
-        ends = endings_table(argv[0], profile=argv[1], cadence_s=cadence)
-        if ends is not None:
-            print(f"\nHow each streak ended:\n\n{ends}")
-    except (ValueError, store.StoreError) as err:
-        print(f"persistence: {err}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
