@@ -28,6 +28,10 @@ from typing import Any
 
 PROFILE_DIR = resources.files("repro") / "profiles"
 MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of its own
+# What a run may allocate: the sizes are bounded so that its largest arrays (an evaluation's
+# T x 22 record, a model's N x N x 12 pair inputs, its hidden weights) stay within about 1 GB.
+MAX_STEPS, MAX_POPULATION, MAX_HIDDEN = 100_000, 1_000, 1_024
+MAX_EXTENDS = 32  # the longest chain of ``extends`` a profile may have
 MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside int64
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 
@@ -74,7 +78,7 @@ def _canonical(value: Any) -> Any:
 class PhysicsConfig:
     """The PyBullet world, the robot, its sensors and its controller (paper 3.2)."""
 
-    steps: int = _spec(lo=2)
+    steps: int = _spec(lo=2, hi=MAX_STEPS)
     middle_step: int = _spec(lo=0)
     dt: float = _spec(lo=1e-4, hi=1.0)
     gravity: float = _spec(lo=-100.0, hi=0.0)
@@ -82,7 +86,7 @@ class PhysicsConfig:
     friction: float = _spec(lo=0.0)
     damping: float = _spec(lo=0.0)
     touch_tolerance: float = _spec(lo=0.0)
-    body_size: tuple[float, ...] = _spec(length=3)
+    body_size: tuple[float, ...] = _spec(length=3, lo=1e-3)
     body_mass: float = _spec(lo=1e-6)
     leg_radius: float = _spec(lo=1e-3)
     leg_length: float = _spec(lo=1e-3)
@@ -118,7 +122,7 @@ class FitnessConfig:
 class EvolutionConfig:
     """Age-Fitness Pareto Optimization (paper 3.3.1)."""
 
-    population: int = _spec(lo=2)
+    population: int = _spec(lo=2, hi=MAX_POPULATION)
     init_range: float = _spec(lo=0.0)
     mutation_scale: float = _spec(lo=0.0)
     weight_decimals: int = _switch(-1, lo=-1, hi=15)
@@ -128,7 +132,7 @@ class EvolutionConfig:
 class ModelConfig:
     """The 12-12-1 user models and their training (paper 3.3.3)."""
 
-    hidden: int = _spec(lo=1)
+    hidden: int = _spec(lo=1, hi=MAX_HIDDEN)
     learning_rate: float = _spec(lo=0.0)
     momentum: float = _spec(lo=0.0, hi=1.0)
     init_range: float = _spec(lo=0.0)
@@ -230,6 +234,8 @@ def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
             raise ConfigError(f"{key} must be a list of finite numbers, got {value!r}")
         if meta["length"] is not None and len(value) != meta["length"]:
             raise ConfigError(f"{key} must have {meta['length']} numbers, got {len(value)}")
+        if meta["lo"] is not None and min(value) < meta["lo"]:
+            raise ConfigError(f"{key} must hold numbers >= {meta['lo']}, got {list(value)!r}")
         return tuple(float(v) for v in value)
     if hint is bool:
         if not isinstance(value, bool):
@@ -298,6 +304,10 @@ def _check_consistency(config: Config) -> None:
     p = config.physics
     if p.middle_step >= p.steps:
         raise ConfigError(f"physics.middle_step must be < physics.steps ({p.steps})")
+    cost = config.cost
+    if cost.evaluation_s <= 0 and cost.generation_s <= 0:
+        raise ConfigError("cost.evaluation_s or cost.generation_s must be > 0: a generation "
+                          "must take virtual time, or a run never ends")
     judge = config.clients.judge_steps
     if judge and not p.middle_step < judge <= p.steps:
         raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}]: "
@@ -325,13 +335,15 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
         if not resource.is_file():
             known = sorted(p.name[:-5] for p in PROFILE_DIR.iterdir() if p.name.endswith(".toml"))
             raise ConfigError(f"unknown profile {source!r} (known: {', '.join(known)})")
-        text = resource.read_text()
+        raw = resource.read_bytes()
     else:
         if not path.is_file():
             raise ConfigError(f"profile file {str(path)!r} does not exist")
-        text = path.read_text()
+        raw = path.read_bytes()
     try:
-        data = tomllib.loads(text)
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"profile {str(source)!r} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"profile {str(source)!r} is not valid TOML: {err}") from None
     parent = data.pop("extends", None)
@@ -339,6 +351,9 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
         return data
     if parent in seen:
         raise ConfigError(f"profile {str(source)!r} extends itself through {parent!r}")
+    if len(seen) >= MAX_EXTENDS:
+        raise ConfigError(f"profile {str(source)!r} is more than {MAX_EXTENDS} profiles deep "
+                          f"in extends")
     return _merge(_read_profile(parent, (*seen, str(source))), data)
 
 

@@ -47,7 +47,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from repro.experiment import CONDITIONS, SUMMARY_SCHEMA, Run, RunError, format_cadence
+from repro.experiment import CONDITIONS, SCHEMAS, SUMMARY_SCHEMA, Run, RunError, format_cadence
 
 TABLES = ("generations", "preferences", "models", "summary")
 EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
@@ -169,6 +169,20 @@ def _provenance_of(file: Path, meta: Mapping[bytes, bytes]) -> dict[str, str]:
                 if not k.startswith((b"repro.", b"ARROW:"))}
     except UnicodeDecodeError as err:
         raise StoreError(f"{file} has corrupt provenance (not UTF-8: {_line(err)})") from None
+
+
+_TYPES = {**SCHEMAS, "summary": SUMMARY_SCHEMA}  # the tables whose column types are known
+
+
+def _check_types(file: Path, name: str, schema: pa.Schema) -> None:
+    """Raise StoreError unless a known table's columns have the types a run writes."""
+    expected = _TYPES.get(name)
+    if expected is None:
+        return
+    found = {f.name: f.type for f in schema}
+    wrong = [f.name for f in expected if f.name in found and found[f.name] != f.type]
+    if wrong:
+        raise StoreError(f"{file} has columns of the wrong type ({', '.join(wrong)}): corrupt")
 
 
 def _verify(file: Path, name: str, columns: list[str], meta: Mapping[bytes, bytes]) -> None:
@@ -301,10 +315,11 @@ def _open(file: Path, name: str) -> pq.ParquetFile:
         raise StoreError(f"{file} is missing")
     try:
         parquet = pq.ParquetFile(file, page_checksum_verification=True)
-    except (OSError, pa.ArrowException) as err:
-        raise StoreError(f"{file} is not a readable Parquet file: {_line(err)}") from None
-    schema = parquet.schema_arrow
+        schema = parquet.schema_arrow
+    except (OSError, pa.ArrowException, UnicodeDecodeError, ValueError) as err:
+        raise StoreError(f"{file} is not a readable Parquet file (corrupt): {_line(err)}") from None
     _verify(file, name, schema.names, schema.metadata or {})
+    _check_types(file, name, schema)
     return parquet
 
 
@@ -312,10 +327,11 @@ def _read(file: Path, name: str) -> pa.Table:
     """Read ``file``, this store's table ``name``, whole, verifying its page checksums."""
     try:
         table = _open(file, name).read()
-    except (OSError, pa.ArrowException) as err:
+    except (OSError, pa.ArrowException, UnicodeDecodeError, ValueError) as err:
         raise StoreError(f"{file} is corrupt: {_line(err)}") from None
     # the footer holds the metadata twice (plain and in ARROW:schema); readers see either
     _verify(file, name, table.column_names, table.schema.metadata or {})
+    _check_types(file, name, table.schema)
     if name == "summary":
         _check_summary(file, table)
     return table
@@ -343,7 +359,21 @@ def read_run(path: str | Path) -> dict[str, pa.Table]:
         StoreError: the directory or a file is missing, corrupt or foreign.
 
     """
-    return {name: read_table(path, name) for name in TABLES}
+    return _one_run(path, {name: read_table(path, name) for name in TABLES})
+
+
+def _one_run(path: str | Path, tables: dict[str, pa.Table]) -> dict[str, pa.Table]:
+    """``tables`` if each carries the same run's provenance (seed, config, condition, index)."""
+    keys = ("config_sha256", "seed", "condition", "index")
+    seen = {}
+    for name, table in tables.items():
+        meta = table.schema.metadata or {}
+        seen[name] = tuple(meta.get(k.encode()) for k in keys)
+    if len(set(seen.values())) > 1:
+        odd = sorted(seen, key=lambda n: list(seen.values()).count(seen[n]))[0]
+        raise StoreError(f"{Path(path) / (odd + '.parquet')} belongs to another run than the "
+                         f"rest of {path} (foreign file)")
+    return tables
 
 
 def read_extras(path: str | Path) -> dict[str, pa.Table]:
@@ -354,8 +384,11 @@ def read_extras(path: str | Path) -> dict[str, pa.Table]:
 
     """
     path = Path(path)
-    return {name: read_table(path, name) for name in EXTRA_TABLES
-            if (path / f"{name}.parquet").exists()}
+    extras = {name: read_table(path, name) for name in EXTRA_TABLES
+              if (path / f"{name}.parquet").exists()}
+    if extras:
+        _one_run(path, {"summary": read_table(path, "summary"), **extras})
+    return extras
 
 
 def _check_summary(file: Path, table: pa.Table) -> None:

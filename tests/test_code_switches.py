@@ -18,8 +18,7 @@ from repro.cli import main
 from repro.config import ConfigError, load_profile
 from repro.events import simulate
 from repro.events.clients import Query, client
-from repro.events.records import SCHEMAS
-from repro.experiment import Run
+from repro.experiment import SCHEMAS, Run
 from repro.physics import controller
 
 PAPER = load_profile("paper")

@@ -62,7 +62,15 @@ def test_extends_overrides_one_field(tmp_path):
     ('extends = "paper"\n[models]\nerror_failed = -inf\n', "models.error_failed must be a finite"),
     ('extends = "paper"\n[physics]\nstart_xy = [0.0, nan]\n', "list of finite numbers"),
     ('extends = "paper"\n[evolution]\npopulation = 100000000000\n',
-     "evolution.population must be <= 1e+09"),
+     "evolution.population must be <= 1000"),
+    ('extends = "paper"\n[physics]\nsteps = 1000000000\n', "physics.steps must be <= 100000"),
+    ('extends = "paper"\n[models]\nhidden = 1000000000\n', "models.hidden must be <= 1024"),
+    ('extends = "paper"\n[physics]\nbody_size = [1.0, 0.0, 0.1]\n',
+     "physics.body_size must hold numbers >= 0.001"),
+    ('extends = "paper"\n[physics]\nbody_size = [-1.0, 1.0, 0.1]\n',
+     "physics.body_size must hold numbers >= 0.001"),
+    ('extends = "paper"\n[cost]\nevaluation_s = 0.0\nupdate_s = 0.0\nforward_s = 0.0\n',
+     "cost.evaluation_s or cost.generation_s must be > 0"),
     ('extends = "paper"\nname = "../../x"\n', "name must be 1-64 letters"),
     ('extends = "paper"\nname = ".."\n', "name must be 1-64 letters"),
     ('extends = "paper"\nname = "a/b"\n', "name must be 1-64 letters"),
@@ -74,6 +82,24 @@ def test_extends_overrides_one_field(tmp_path):
 def test_bad_profiles_name_the_key(tmp_path, text, message):
     with pytest.raises(ConfigError, match=re.escape(message)):
         load_profile(_write(tmp_path, text))
+
+
+def test_a_profile_that_is_not_utf8_is_one_error(tmp_path):
+    path = tmp_path / "latin.toml"
+    path.write_bytes('extends = "paper"\nname = "caf\u00e9"\n'.encode("latin-1"))
+    with pytest.raises(ConfigError, match="is not UTF-8 text"):
+        load_profile(path)
+
+
+def test_a_long_chain_of_extends_is_one_error(tmp_path):
+    previous = "paper"
+    for k in range(40):
+        path = tmp_path / f"p{k}.toml"
+        path.write_text(f'extends = "{previous}"\nname = "p{k}"\n')
+        previous = str(path)
+    assert load_profile(tmp_path / "p30.toml").name == "p30"  # 31 deep: fine
+    with pytest.raises(ConfigError, match="more than 32 profiles deep"):
+        load_profile(tmp_path / "p39.toml")
 
 
 def test_replace_checks_keys_and_values():

@@ -380,3 +380,50 @@ def test_keeping_pandas_out_leaves_statistics_working():
             "pa.Table.from_pylist([{'a': 1.0}]); assert 'pandas' not in sys.modules; "
             "import statsmodels.stats.proportion; assert 'pandas' in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+
+
+def test_every_bit_flip_of_a_footer_is_a_store_error_or_changes_nothing(tmp_path):
+    path = _path(tmp_path)
+    store.write_run(path, _tables(), provenance=synthetic.provenance(CONFIG), timing={})
+    original = store.read_run(path)
+    file = path / "summary.parquet"
+    data = file.read_bytes()
+    footer = int.from_bytes(data[-8:-4], "little") + 8  # the footer, its length and the magic
+    outcomes = {"error": 0, "same": 0}
+    for position in range(len(data) - footer, len(data)):
+        flipped = bytearray(data)
+        flipped[position] ^= 1 << (position % 8)
+        file.write_bytes(bytes(flipped))
+        try:
+            back = store.read_table(path, "summary")
+        except store.StoreError as err:
+            assert "\n" not in str(err)
+            outcomes["error"] += 1
+            continue
+        assert back.equals(original["summary"]), f"byte {position} changed the summary silently"
+        outcomes["same"] += 1
+    assert outcomes["error"] > 0 and sum(outcomes.values()) == footer
+
+
+def test_a_column_of_another_type_is_corrupt(tmp_path):
+    path = _path(tmp_path)
+    store.write_run(path, _tables(), provenance=synthetic.provenance(CONFIG), timing={})
+    file = path / "generations.parquet"
+    table = pq.read_table(file)
+    k = table.schema.get_field_index("best_fu")
+    changed = table.set_column(k, pa.field("best_fu", pa.float32()),
+                               table.column(k).cast(pa.float32()))
+    pq.write_table(changed.replace_schema_metadata(table.schema.metadata), file)
+    with pytest.raises(store.StoreError, match="wrong type \\(best_fu\\)"):
+        store.read_run(path)
+
+
+def test_a_file_of_another_run_in_a_run_directory_is_foreign(tmp_path):
+    a, b = _path(tmp_path, index=1), _path(tmp_path, index=2)
+    store.write_run(a, _tables(index=1), provenance=synthetic.provenance(CONFIG), timing={})
+    other = {**synthetic.provenance(CONFIG), "seed": "4,5,6"}
+    store.write_run(b, _tables(index=2), provenance=other, timing={})
+    (a / "generations.parquet").write_bytes((b / "generations.parquet").read_bytes())
+    with pytest.raises(store.StoreError, match="generations.parquet belongs to another run"):
+        store.read_run(a)
+    assert not store.is_complete(a)
