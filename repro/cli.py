@@ -551,6 +551,19 @@ def cmd_persistence(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_learning(args: argparse.Namespace) -> int:
+    """What the user models learn: their archives, and the population."""
+    from repro import store
+    from repro.stats import learning
+
+    config = _config(args)
+    try:
+        print(learning.table(args.root, profile=config.name, cadence_s=config.clients.cadence_s))
+    except (ValueError, store.StoreError) as err:
+        raise UsageError(str(err)) from None
+    return 0
+
+
 def cmd_paired(args: argparse.Namespace) -> int:
     """Two results roots compared seed by seed."""
     from repro import store
@@ -752,6 +765,11 @@ def build_parser() -> argparse.ArgumentParser:
     common(p, root=False)
     p.add_argument("--window", type=_count, default=20,
                    help="the last generations counted (20, the paper's)")
+
+    p = add("learning", cmd_learning, "what the user models of the runs under a root learn: "
+                                      "their fit to their archives, and to the population")
+    p.add_argument("root", type=Path, help="a runs root holding run directories (not results)")
+    common(p, root=False)
 
     p = add("paired", cmd_paired, "two results roots compared seed by seed (generations, "
                                   "paired t-test, wins with Fisher's exact test)")

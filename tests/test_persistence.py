@@ -69,3 +69,21 @@ def test_runs_without_endings_give_no_endings_table(tmp_path):
     assert persistence.run_streak_ends(run) is None
     assert persistence.endings_table(tmp_path, profile=config.name,
                                      cadence_s=config.clients.cadence_s) is None
+
+
+def test_learning_says_how_the_models_fit_and_refuses_an_empty_root(tmp_path, capsys):
+    from repro.stats import learning
+
+    config = load_profile(QUICK)
+    run = Run(config.name, config.clients.cadence_s, "allied", 2).path(tmp_path)
+    tables, provenance, timing = simulate(config, Run.of(config, "allied", 2))
+    store.write_run(run, tables, provenance=provenance, timing=timing)
+    models = tables["models"].to_pylist()
+    text = learning.table(tmp_path, profile=config.name, cadence_s=config.clients.cadence_s)
+    row = text.splitlines()[2]
+    success = np.mean([m["success"] for m in models])
+    assert row.startswith(f"| allied | 1 | {len(models)} | {success:.0%} | ")
+    agree = tables["summary"].to_pylist()[0]["agree_u0_median"]
+    assert row.endswith(f"| {agree:.2f} |")
+    assert exit_code(["learning", str(tmp_path / "none"), "--profile", QUICK]) == 2
+    assert "no runs of profile 'quick'" in capsys.readouterr().err
