@@ -46,6 +46,13 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+def _root(text: str) -> Path:
+    """``--root``: a directory path, never empty (that would be the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must be a directory path, got an empty one")
+    return Path(text)
+
+
 def _positive(text: str) -> float:
     try:
         value = float(text)
@@ -177,6 +184,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if store.is_complete(path) and not args.force:
         raise UsageError(f"{path} exists already (use --force to replace it)")
     _writable(args.root, "--root")
+    if os.path.lexists(path):  # --force: the old run must be replaceable before it is redone
+        if not path.is_dir():
+            raise UsageError(f"{path} is not a run directory; it cannot be replaced")
+        _writable(path.parent, "the directory of")
     with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
@@ -330,6 +341,8 @@ def cmd_behavior(args: argparse.Namespace) -> int:
                              f"shape {w.shape} of {w.dtype}"
                              + ("" if w.dtype.kind not in "iuf" or np.isfinite(w).all()
                                 else " with NaN or infinite values"))
+        if w.shape[0] == 0:
+            raise UsageError(f"{file} holds no controllers (shape {w.shape})")
         weights.append(w.astype(float))
         labels += [Path(file).stem] * len(weights[-1])
     behaviors = physics.evaluate_many(np.vstack(weights), config.physics)
@@ -376,10 +389,19 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 def _figure_out(path: Path, *, force: bool) -> Path:
     """Return a figure's path once it is known to be writable and not in the way."""
+    if path.suffix.lower() != ".png":
+        raise UsageError(f"{path}: figures are PNG files, name it *.png")
+    return _file_out(path, force=force)
+
+
+def _file_out(path: Path, *, force: bool) -> Path:
+    """Return an output file's path once its place is writable and nothing is in the way."""
+    if path.is_dir():
+        raise UsageError(f"{path} is a directory, not a file")
     if path.exists() and not force:
         raise UsageError(f"{path} exists already (use --force to replace it)")
-    if path.is_dir():
-        raise UsageError(f"{path} is a directory, not a PNG file")
+    if not path.parent.is_dir():
+        raise UsageError(f"{path} cannot be written: {path.parent} is not a directory")
     _writable(path.parent, "the directory of")
     return path
 
@@ -510,6 +532,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
 
     if args.n < 2 * args.folds:
         raise UsageError(f"--n must be at least 2 x --folds ({2 * args.folds}), got {args.n}")
+    if args.out is not None:
+        _file_out(args.out, force=args.force)
     base = load_profile(args.profile)
     for text in args.set or []:
         base = base.replace(**_overrides(text))
@@ -528,7 +552,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
             for label, config in variants for name, weights in sets]
     text = probe.table(rows, seed=args.seed, folds=args.folds)
     if args.out:
-        Path(args.out).write_text(text + "\n")
+        with _writing(args.out):
+            args.out.write_text(text + "\n")
     print(text)
     return 0
 
@@ -590,7 +615,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
             and (BENCHMARKS.parent / "pyproject.toml").is_file()):
         raise UsageError(f"no benchmarks at {BENCHMARKS}: they live in the source checkout, "
                          "run `make bench` there")
-    unknown = [n for n in args.names if not (BENCHMARKS / f"{n}.py").is_file()]
+    unknown = [n for n in args.names
+               if not n.isidentifier() or not (BENCHMARKS / f"{n}.py").is_file()]
     if unknown:
         raise UsageError(f"no benchmark module {', '.join(unknown)} in {BENCHMARKS}")
     return subprocess.run([sys.executable, "-m", "benchmarks", *args.names],
@@ -644,7 +670,7 @@ def build_parser() -> argparse.ArgumentParser:
     def common(p: argparse.ArgumentParser, *, cadence: bool = True, root: bool = True) -> None:
         p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
         if root:
-            p.add_argument("--root", type=Path, default=Path("runs"), help="output root (runs)")
+            p.add_argument("--root", type=_root, default=Path("runs"), help="output root (runs)")
         if cadence:
             p.add_argument("--cadence", type=_positive,
                            help="seconds between answers (the profile's; paper: 60)")
@@ -691,7 +717,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
     p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
-    p.add_argument("--root", type=Path, default=Path("runs/live"),
+    p.add_argument("--root", type=_root, default=Path("runs/live"),
                    help="output root (runs/live: live runs apart from simulated ones)")
     p.add_argument("--cadence", type=_positive,
                    help="the surrogates' seconds between answers (the profile's; paper: 60)")
@@ -714,13 +740,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table")
     common(p)
     batch(p)
-    p.add_argument("--results", type=Path, metavar="DIR",
+    p.add_argument("--results", type=_root, metavar="DIR",
                    help="committed run summaries: runs saved there are not redone, new runs "
                         "are saved there, and the table is written there")
     p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
                    metavar="LIST", help="run and show only these conditions, e.g. single "
                                         "(all three)")
-    p.add_argument("--out", type=Path, metavar="DIR",
+    p.add_argument("--out", type=_root, metavar="DIR",
                    help="write table1.md, .csv, .png here (default: beside the runs, under "
                         "--results when the table shows every run saved there)")
 
@@ -757,7 +783,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --run: the mutants' weight noise, standard deviation (0.05)")
     p.add_argument("--folds", type=_whole(2), default=5, help="cross-validation folds (5)")
     p.add_argument("--seed", type=_index, default=0, help="seeds weights, folds and pairs (0)")
-    p.add_argument("--out", type=Path, help="also write the Markdown table here")
+    p.add_argument("--out", type=Path, help="also write the Markdown table to this file")
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
 
     p = add("persistence", cmd_persistence, "how long the runs under a root keep a controller "
                                             "past the barrier line, and how each streak ended")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import json
 import multiprocessing
 import sys
 import time
@@ -259,6 +260,18 @@ def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
             f"~{tqdm.format_interval(total / slots)} on {slots} worker slots")
 
 
+def _check_scheduler_file(path: Path) -> None:
+    """Raise JobError unless ``path`` is a Dask scheduler file (JSON with an address)."""
+    if not path.is_file():
+        raise JobError(f"no Dask scheduler file at {path} (or give tcp://host:port)")
+    try:
+        address = json.loads(path.read_text()).get("address")
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        address = None
+    if not isinstance(address, str):
+        raise JobError(f"{path} is not a Dask scheduler file (JSON with an \"address\")")
+
+
 @contextlib.contextmanager
 def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Executor, int]]:
     """Yield an executor and its number of worker slots: a local pool or a Dask cluster."""
@@ -280,13 +293,14 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
     except ImportError:
         raise JobError("a Dask cluster needs the 'cluster' extra: "
                        "pip install 'repro[cluster]'") from None
-    if "://" not in dask_address and not Path(dask_address).is_file():
-        raise JobError(f"no Dask scheduler file at {dask_address} (or give tcp://host:port)")
+    if "://" not in dask_address:
+        _check_scheduler_file(Path(dask_address))
     try:
         client = (Client(dask_address, timeout=30) if "://" in dask_address
                   else Client(scheduler_file=dask_address, timeout=30))
-    except (OSError, ValueError) as err:
-        raise JobError(f"cannot reach the Dask scheduler at {dask_address}: {err}") from None
+    except Exception as err:  # noqa: BLE001 (Dask raises many kinds; each means "unreachable")
+        raise JobError(f"cannot reach the Dask scheduler at {dask_address}: "
+                       f"{' '.join(str(err).split()) or type(err).__name__}") from None
     with client:
         # A run holds the GIL nearly all the time, so a worker process is one slot whatever
         # its threads (they stay correct: their evaluations take turns with the physics).

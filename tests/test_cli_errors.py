@@ -195,3 +195,53 @@ def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
         assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
                      "--seed", "0"]) == 2
     _one_line(capsys, "being computed by another writer")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "--condition", "single", "--seed", "0", "--root", ""], "empty"),
+    (["table1", "--runs", "1", "--root", " "], "empty"),
+    (["table1", "--runs", "1", "--dask", "README.md"], "not a Dask scheduler file"),
+    (["bench", "../repro/cli"], "no benchmark module ../repro/cli"),
+])
+def test_bad_places_and_names_are_one_line(argv, message, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(Path(__file__).parents[1])  # README.md is a file, not a scheduler file
+    before = sorted(p.name for p in Path.cwd().iterdir())
+    assert exit_code([*argv[:1], *argv[1:], "--profile", QUICK][: None if argv[0] != "bench"
+                                                                   else len(argv)]) == 2
+    _one_line(capsys, message)
+    assert sorted(p.name for p in Path.cwd().iterdir()) == before
+
+
+@pytest.mark.parametrize("out, message", [
+    ("figure.txt", "name it *.png"), ("missing/figure.png", "is not a directory"),
+    ("d.png", "is a directory"),
+])
+def test_a_figure_goes_only_where_it_can(out, message, tmp_path, capsys):
+    weights = tmp_path / "w.npy"
+    np.save(weights, np.zeros((2, 44)))
+    (tmp_path / "d.png").mkdir()
+    target = tmp_path / out
+    assert exit_code(["behavior", "--weights", str(weights), "--out", str(target)]) == 2
+    _one_line(capsys, message)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.png", "w.npy"]
+
+
+def test_behavior_refuses_an_empty_set_of_controllers(tmp_path, capsys):
+    weights = tmp_path / "none.npy"
+    np.save(weights, np.zeros((0, 44)))
+    assert exit_code(["behavior", "--weights", str(weights), "--out",
+                      str(tmp_path / "f.png")]) == 2
+    _one_line(capsys, "holds no controllers")
+
+
+@pytest.mark.parametrize("where", ["missing", "directory", "existing"])
+def test_probe_checks_its_out_file_before_it_computes(where, tmp_path, capsys):
+    out = {"missing": tmp_path / "no" / "t.md", "directory": tmp_path,
+           "existing": tmp_path / "t.md"}[where]
+    if where == "existing":
+        out.write_text("mine")
+    assert exit_code(["probe", "--n", "10", "--folds", "2", "--out", str(out)]) == 2
+    _one_line(capsys, {"missing": "is not a directory", "directory": "is a directory",
+                       "existing": "--force"}[where])
+    if where == "existing":
+        assert out.read_text() == "mine"
