@@ -448,10 +448,12 @@ def cmd_table1(args: argparse.Namespace) -> int:
         for task in tasks if args.results is not None else ():
             if store.is_complete(task.path(args.root)):
                 store.save_summary(task.path(args.root), args.results)
-    print(write_table1(args.root, profile=config.name, cadence_s=cadence_s,
-                       success_rule=config.run.success_rule, results=args.results,
-                       runs=args.runs, conditions=args.conditions,
-                       out_dir=_table_dir(args, config)))
+    out_dir = _table_dir(args, config)
+    with _writing(out_dir or "Table 1's files"):
+        text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
+                            success_rule=config.run.success_rule, results=args.results,
+                            runs=args.runs, conditions=args.conditions, out_dir=out_dir)
+    print(text)
     return 0
 
 
@@ -489,7 +491,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     with _no_empty_leftovers(args.root / config.name):
         jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
                        dask_address=args.dask, force=args.force)
-        text = write_sweep(args.root, profile=config.name, cadence_values=args.values)
+        with _writing("the sweep's files"):
+            text = write_sweep(args.root, profile=config.name, cadence_values=args.values)
     print(text)
     return 0
 

@@ -132,6 +132,28 @@ def _canonical(name: str, table: pa.Table, schema: pa.Schema) -> pa.Table:
         raise StoreError(f"{name} table does not fit its schema: {_line(err)}") from None
 
 
+def write_atomic(path: str | Path, data: bytes | str) -> None:
+    """Write a whole file or nothing: a hidden temp file beside it, fsynced, then renamed.
+
+    A crash or a full disk leaves the old file (or none), never a torn one.
+
+    Raises:
+        OSError: the write failed (the temp file is removed).
+    """
+    path = Path(path)
+    tmp = path.with_name(f".tmp-{path.name}-{uuid.uuid4().hex}")
+    try:
+        with open(tmp, "wb") as file:
+            file.write(data.encode() if isinstance(data, str) else data)
+            file.flush()
+            os.fsync(file.fileno())
+        os.rename(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 def _fsync(path: Path) -> None:
     """Flush a file or directory to disk."""
     fd = os.open(path, os.O_RDONLY)

@@ -427,3 +427,18 @@ def test_a_file_of_another_run_in_a_run_directory_is_foreign(tmp_path):
     with pytest.raises(store.StoreError, match="generations.parquet belongs to another run"):
         store.read_run(a)
     assert not store.is_complete(a)
+
+
+def test_an_atomic_write_that_fails_leaves_the_old_file_and_no_temp(tmp_path, monkeypatch):
+    target = tmp_path / "table1.md"
+    store.write_atomic(target, "old")
+    assert target.read_text() == "old"
+
+    def full(fd):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(store.os, "fsync", full)
+    with pytest.raises(OSError, match="No space"):
+        store.write_atomic(target, "new " * 1000)
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.md"]

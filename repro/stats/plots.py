@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import contextlib
+import io
 from collections.abc import Iterator
 from pathlib import Path
 
 import matplotlib.style
 from matplotlib.figure import Figure
+
+from repro.store import write_atomic
 
 
 @contextlib.contextmanager
@@ -19,6 +22,8 @@ def figure(*, width: float, height: float, ncols: int = 1) -> Iterator[tuple[Fig
 
 
 def save_png(fig: Figure, path: Path) -> None:
-    """Save ``fig`` as a PNG with fixed resolution and no software/time metadata."""
+    """Save ``fig`` as a PNG with fixed resolution and no software/time metadata, atomically."""
+    buffer = io.BytesIO()
     with matplotlib.style.context("default"):
-        fig.savefig(path, format="png", dpi=100, metadata={"Software": None})
+        fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
+    write_atomic(path, buffer.getvalue())

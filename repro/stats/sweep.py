@@ -17,7 +17,7 @@ from repro.experiment import CONDITIONS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, save_png
 from repro.stats.table1 import fmt
-from repro.store import StoreError, cadences, format_cadence, load_summaries
+from repro.store import StoreError, cadences, format_cadence, load_summaries, write_atomic
 
 COLUMNS = ("cadence_s", "condition", "runs", "wins", "rate", "rate_ci_low", "rate_ci_high",
            "generations_mean", "generations_std", "generations_collective", "generations_total")
@@ -104,7 +104,7 @@ def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[floa
                 f"| {fmt(s.generations_mean) or '-'} ± {fmt(s.generations_std) or '-'} "
                 f"| {s.generations_collective}/{s.generations_total} |")
     text = "\n".join([*lines, ""])
-    (out / "sweep.md").write_text(text)
-    (out / "sweep.csv").write_text(buffer.getvalue())
+    write_atomic(out / "sweep.md", text)
+    write_atomic(out / "sweep.csv", buffer.getvalue())
     _plot(table, out / "sweep.png", title=f"cadence sweep, profile {profile}")
     return text

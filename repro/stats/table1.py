@@ -25,7 +25,7 @@ from repro.experiment import CONDITIONS, READINGS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, save_png
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.store import StoreError, cadence_dir, format_cadence, load_summaries
+from repro.store import StoreError, cadence_dir, format_cadence, load_summaries, write_atomic
 
 
 @dataclass(frozen=True)
@@ -305,12 +305,12 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_ru
     out.mkdir(parents=True, exist_ok=True)
     text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s,
                      success_rule=success_rule, conditions=conditions)
-    (out / "table1.md").write_text(text)
+    write_atomic(out / "table1.md", text)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["quantity", "condition", "paper", "paper_computed", "ours"])
     writer.writerows(_csv_rows(stats, paper_tests, ours, conditions))
-    (out / "table1.csv").write_text(buffer.getvalue())
+    write_atomic(out / "table1.csv", buffer.getvalue())
     _plot(stats, out / "table1.png",
           title=f"{profile}, cadence {format_cadence(cadence_s)} s", conditions=conditions)
     return text
