@@ -21,8 +21,11 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import ctypes
 import json
 import multiprocessing
+import os
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -272,6 +275,23 @@ def _check_scheduler_file(path: Path) -> None:
         raise JobError(f"{path} is not a Dask scheduler file (JSON with an \"address\")")
 
 
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _worker_start() -> None:
+    """A pool worker's first step: die with its parent, and keep pandas out (store).
+
+    On Linux the kernel sends the worker SIGKILL when the batch that started it dies, even by
+    kill -9, so no worker is left running for nobody; elsewhere this part does nothing.
+    """
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() == 1:  # the parent died before the call: go now
+            os._exit(1)
+    store.keep_pandas_out()
+
+
 @contextlib.contextmanager
 def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Executor, int]]:
     """Yield an executor and its number of worker slots: a local pool or a Dask cluster."""
@@ -281,7 +301,7 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
         context = multiprocessing.get_context("spawn")
         before = set(multiprocessing.active_children())
         with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                    initializer=store.keep_pandas_out) as pool:
+                                    initializer=_worker_start) as pool:
             try:
                 yield pool, workers
             except BaseException:  # Ctrl-C, SIGTERM, any error: stop the runs in flight

@@ -154,3 +154,39 @@ def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, ca
     assert "3 saved results were made with another configuration of profile quick" in err
     assert "\n" not in err
     assert {p: p.read_bytes() for p in sorted(results.rglob("seed=*.parquet"))} == saved
+
+
+def test_kill_9_of_a_batch_leaves_no_worker_behind(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = (
+        "import sys; from repro import jobs; from repro.config import load_profile; "
+        "from repro.experiment import CONDITIONS; import synthetic\n"
+        "config = load_profile('paper').replace(name='synthetic')\n"
+        "tasks = jobs.plan(root=sys.argv[1], config=config, conditions=CONDITIONS, runs=20)\n"
+        "jobs.run_tasks(tasks, root=sys.argv[1], config=config, workers=2, progress=False, "
+        "compute=synthetic.compute_slow)\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], env=env,
+                            start_new_session=True, stderr=subprocess.DEVNULL)
+    workers = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 or not list(tmp_path.rglob("summary.parquet")):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+            workers = _pool_workers(proc.pid)
+        os.kill(proc.pid, signal.SIGKILL)  # the batch alone, not its process group
+        proc.wait()
+        deadline = time.monotonic() + 20
+        while any(_alive(pid) for pid in workers):
+            assert time.monotonic() < deadline, "a worker outlived its batch"
+            time.sleep(0.05)
+    finally:
+        for pid in workers:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
