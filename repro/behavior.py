@@ -82,6 +82,10 @@ class Behavior:
         """Whether the body reached y >= ``barrier_y`` at some step (around the barrier)."""
         return self.max_y >= barrier_y
 
+    def ended(self, barrier_y: float) -> bool:
+        """Whether the body ended its evaluation at y >= ``barrier_y`` (what Table 1 counted)."""
+        return bool(self.xy[-1, 1] >= barrier_y)
+
     def side(self, barrier_y: float) -> str:
         """``"left"``/``"right"``: the sign of x where y first reaches the line; else ``"none"``."""
         above = np.flatnonzero(self.xy[:, 1] >= barrier_y)

@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from repro.config import Config, ConfigError, from_dict, load_profile
@@ -200,11 +200,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 @contextlib.contextmanager
 def _progress(config: Config) -> Iterator:
-    """A bar on stderr of a run's virtual time, with its generations; yields its callback."""
+    """A bar on stderr of a run's virtual time, with its generations; yields its callback.
+
+    Shown on a terminal only (``disable=None``): in a log it would be a line per generation.
+    """
     from tqdm import tqdm
 
     total = config.run.duration_s
-    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False,
+    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False, disable=None,
               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
                          "{postfix}]") as bar:
         def shown(generation: int, now_us: int) -> None:
@@ -220,7 +223,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from repro.events import simulate
 
     store.keep_pandas_out()
-    stored = store.read_run(args.run_dir)
+    stored = {**store.read_run(args.run_dir), **store.read_extras(args.run_dir)}
     provenance, config, run = _recorded(args.run_dir)
     if "users" in provenance:  # a live run (repro serve): its people's answers are fed back
         from repro.live.answers import ReplayError
@@ -234,7 +237,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
         with _progress(config) as shown:
             tables, replayed, _ = simulate(config, run,
                                            on_generation=shown)
-    stored.update(store.read_extras(args.run_dir))
     differ = sorted(name for name in {*tables, *stored} if name not in tables
                     or name not in stored
                     or not tables[name].equals(stored[name].replace_schema_metadata(None)))
@@ -250,20 +252,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def _replay_live(run_dir: Path, provenance: dict[str, str], config: Config, run: Run,
                  stored: dict) -> tuple[dict, dict[str, str]]:
-    """Replay a live run from its ``answers.parquet`` (added to ``stored``, to compare too)."""
-    from repro import store
+    """Replay a live run from its ``answers.parquet`` (among the ``stored`` tables)."""
     from repro.live import answers
 
-    live = store.read_extras(run_dir)
-    if "answers" not in live:
+    if "answers" not in stored:
         raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
                          f"answers.parquet")
-    stored.update(live)
     try:
         users = answers.check_users(run.condition, provenance["users"].split(","))
     except ValueError as err:
         raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
-    return answers.replay(config, run=run, users=users, answers=live["answers"])
+    return answers.replay(config, run=run, users=users, answers=stored["answers"])
 
 
 # -- serve --------------------------------------------------------------------------------------
@@ -468,9 +467,10 @@ def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
     if args.out is not None or args.results is None:
         return args.out
     cadence_s = config.clients.cadence_s
-    saved = [store.read_result(f)[0] for f in
-             store.result_files(args.results, profile=config.name, cadence_s=cadence_s)]
-    if all(r["index"] < args.runs and r["condition"] in args.conditions for r in saved):
+    saved = store.result_files(args.results, profile=config.name, cadence_s=cadence_s)
+    # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
+    if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
+           for f in saved):
         return None
     out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
     print(f"note: {store.cadence_dir(args.results, profile=config.name, cadence_s=cadence_s)} "
@@ -561,49 +561,48 @@ def cmd_probe(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_persistence(args: argparse.Namespace) -> int:
-    """How long runs keep a controller past the line, and how each streak ended."""
+def _report(*tables: Callable[[str, float], str | None], args: argparse.Namespace) -> int:
+    """Print what ``table(profile, cadence_s)`` makes for each table (None: left out).
+
+    Bad input (no runs there, a corrupt run) is one line.
+    """
     from repro import store
-    from repro.stats import persistence
 
     config = _config(args)
-    name, cadence_s = config.name, config.clients.cadence_s
     try:
-        print(persistence.table(args.root, profile=name, cadence_s=cadence_s,
-                                window=args.window))
-        ends = persistence.endings_table(args.root, profile=name, cadence_s=cadence_s)
+        texts = [table(config.name, config.clients.cadence_s) for table in tables]
     except (ValueError, store.StoreError) as err:
         raise UsageError(str(err)) from None
-    if ends is not None:
-        print(f"\nHow each streak ended:\n\n{ends}")
+    print("\n\n".join(text for text in texts if text is not None))
     return 0
+
+
+def cmd_persistence(args: argparse.Namespace) -> int:
+    """How long runs keep a controller past the line, and how each streak ended."""
+    from repro.stats import persistence
+
+    def ends(profile: str, cadence_s: float) -> str | None:
+        table = persistence.endings_table(args.root, profile=profile, cadence_s=cadence_s)
+        return None if table is None else f"How each streak ended:\n\n{table}"
+
+    return _report(lambda profile, cadence_s: persistence.table(
+        args.root, profile=profile, cadence_s=cadence_s, window=args.window), ends, args=args)
 
 
 def cmd_learning(args: argparse.Namespace) -> int:
     """What the user models learn: their archives, and the population."""
-    from repro import store
     from repro.stats import learning
 
-    config = _config(args)
-    try:
-        print(learning.table(args.root, profile=config.name, cadence_s=config.clients.cadence_s))
-    except (ValueError, store.StoreError) as err:
-        raise UsageError(str(err)) from None
-    return 0
+    return _report(lambda profile, cadence_s: learning.table(
+        args.root, profile=profile, cadence_s=cadence_s), args=args)
 
 
 def cmd_paired(args: argparse.Namespace) -> int:
     """Two results roots compared seed by seed."""
-    from repro import store
     from repro.stats import paired
 
-    config = _config(args)
-    try:
-        print(paired.table(args.a, args.b, profile=config.name,
-                           cadence_s=config.clients.cadence_s))
-    except (ValueError, store.StoreError) as err:
-        raise UsageError(str(err)) from None
-    return 0
+    return _report(lambda profile, cadence_s: paired.table(
+        args.a, args.b, profile=profile, cadence_s=cadence_s), args=args)
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -265,7 +265,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     """Write a run directory whole, atomically.
 
     Args:
-        path: the run directory (:func:`run_dir`).
+        path: the run directory (:meth:`repro.experiment.Run.path`).
         tables: the four tables of :data:`TABLES` (and those of :data:`EXTRA_TABLES` the
             run makes, written the same way); ``summary`` must fit
             :data:`repro.experiment.SUMMARY_SCHEMA` with one row (columns are reordered
@@ -282,8 +282,8 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
 
     """
     path = Path(path)
-    live = [name for name in EXTRA_TABLES if name in tables]
-    if sorted(tables) != sorted((*TABLES, *live)):
+    extra = [name for name in EXTRA_TABLES if name in tables]
+    if sorted(tables) != sorted((*TABLES, *extra)):
         raise StoreError(f"{path}: a run needs exactly the tables {', '.join(TABLES)} "
                          f"(some runs also {', '.join(EXTRA_TABLES)}); "
                          f"got {', '.join(sorted(tables))}")
@@ -293,7 +293,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         raise StoreError(f"{path}: provenance lacks {missing} or uses reserved keys {reserved}")
     if not force and is_complete(path):
         raise RunExistsError(f"{path} is already a complete run (use force to replace it)")
-    canonical = {name: tables[name] for name in (*TABLES, *live)}
+    canonical = {name: tables[name] for name in (*TABLES, *extra)}
     canonical["summary"] = _canonical("summary", tables["summary"], SUMMARY_SCHEMA)
     provenance = {k: str(provenance[k]) for k in sorted(provenance)}
     meta = {k.encode(): v.encode() for k, v in provenance.items()}
@@ -473,6 +473,15 @@ def run_dirs(root: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
     return [entry for *_, entry in sorted(found)]
 
 
+def runs_by_condition(root: str | Path, *, profile: str,
+                      cadence_s: float) -> dict[str, list[Path]]:
+    """:func:`run_dirs` grouped by condition, every condition a key (in paper order)."""
+    grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
+    for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
+        grouped[path.parent.name].append(path)
+    return grouped
+
+
 def cadences(root: str | Path, *, profile: str) -> list[float]:
     """Return the cadences with a ``cadence=<s>`` directory under ``<root>/<profile>``."""
     values = []
@@ -521,10 +530,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
         return target
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = target.with_name(f".tmp-{target.name}-{uuid.uuid4().hex}")
-        shutil.copyfile(path / "summary.parquet", tmp)
-        _fsync(tmp)
-        os.rename(tmp, target)
+        write_atomic(target, (path / "summary.parquet").read_bytes())
     except OSError as err:
         raise StoreError(f"{target}: saving the summary failed: {_line(err)}") from None
     return target

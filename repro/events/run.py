@@ -51,7 +51,6 @@ def simulate(config: Config, run: Run, *,
     """
     config = run.config(config)
     condition, index = run.condition, run.index
-    seed = run.seed()
     cpu_start = time.process_time()
     env = simpy.Environment() if env is None else env
     clients = clients or {}
@@ -62,7 +61,7 @@ def simulate(config: Config, run: Run, *,
     end_us = to_us(config.run.duration_s)
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
                     inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
-                    rngs=seeding.streams(seed), recorder=recorder, end_us=end_us,
+                    rngs=seeding.streams(run.seed()), recorder=recorder, end_us=end_us,
                     on_read=on_read, on_generation=on_generation)
     for user, strategy in enumerate(strategies):
         if user in clients:
@@ -81,7 +80,7 @@ def simulate(config: Config, run: Run, *,
     if not config.run.log_endings:
         del tables["endings"]
     tables["summary"] = _summary(config, condition, index, tables, server)
-    provenance = _provenance(config, condition, index, seed)
+    provenance = _provenance(config, run)
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
 
 
@@ -156,13 +155,11 @@ def _git_commit() -> str:
     return out.stdout.strip()
 
 
-def _provenance(config: Config, condition: str, index: int,
-                seed: np.random.SeedSequence) -> dict[str, str]:
+def _provenance(config: Config, run: Run) -> dict[str, str]:
     versions = {name: importlib.metadata.version(name) for name in PACKAGES}
     return {
         "config": config.to_json(), "config_sha256": config.sha256(),
-        "condition": condition, "index": str(index),
-        "seed": ",".join(str(w) for w in seed.entropy),
+        "condition": run.condition, "index": str(run.index), "seed": run.entropy(),
         "versions": ",".join(f"{k}={v}" for k, v in versions.items()),
         "git_commit": _git_commit(),
     }

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Generator
+from collections.abc import Callable, Collection, Generator
 
 import numpy as np
 import simpy
@@ -188,7 +188,7 @@ class Server:
         for user in range(len(pairs), len(self.tables)):
             self.waiting[user] = True
 
-    def _pick_in_order(self, excluded: set[int] | dict) -> int | None:
+    def _pick_in_order(self, excluded: Collection[int]) -> int | None:
         """The original's pick over the population in its order (``Genome_Get_Best_But_Not``)."""
         fu = {**self.shown_fu, **{c: f for c, (_, f) in self.evaluated.items()}}
         return preferences.pick_in_order(population_ids=self.population.ids, fu=fu,
@@ -307,20 +307,19 @@ class Server:
             best_fu=fu, best_sigma=float(self.sigma[k]), best_fitness=float(f[k]),
             best_age=int(pop.ages[k]), best_max_y=behavior.max_y, rule=self.rule,
             above_barrier=sum(b.reached(self._barrier_y) for b in behaviors),
-            ended_above=sum(bool(b.xy[-1, 1] >= self._barrier_y) for b in behaviors),
+            ended_above=sum(b.ended(self._barrier_y) for b in behaviors),
             front_size=int(front.sum()), evaluations=self.new_count,
             spearman_sigma_x=_or_null(diagnostics.spearman(self.sigma, x_middle)), **agree,
             best_weights=pop.weights[k].tolist())
         if self.on_generation is not None:
             self.on_generation(self.generation, self.env.now)
 
-
     def _log_endings(self, before: afpo.Population, fitness: np.ndarray) -> None:
         """Log each controller that ended past the line and left in this step, and why."""
-        ended = np.array([self.evaluated[int(c)][0].xy[-1, 1] >= self._barrier_y
-                          for c in before.ids])
+        ended = np.array([self.evaluated[int(c)][0].ended(self._barrier_y) for c in before.ids])
         kept = np.isin(before.ids, self.population.ids)
         dominated = afpo.dominance(fitness=fitness, ages=before.ages, ids=before.ids)
+
         def described(k: int) -> dict:
             return dict(id=int(before.ids[k]), fu=self.evaluated[int(before.ids[k])][1],
                         sigma=float(self.sigma[k]), age=int(before.ages[k]))

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
-from repro.experiment import CONDITIONS
 
 
 def table(root: str | Path, *, profile: str, cadence_s: float) -> str:
@@ -31,9 +30,7 @@ def table(root: str | Path, *, profile: str, cadence_s: float) -> str:
     rows = ["| condition | runs | trainings | trained to no error | error, median (u0 / "
             "collective) | u0 orders the population's pairs as its surrogate (median) |",
             "|---|---|---|---|---|---|"]
-    by_condition: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
-    for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        by_condition[path.parent.name].append(path)
+    by_condition = store.runs_by_condition(root, profile=profile, cadence_s=cadence_s)
     if not any(by_condition.values()):
         raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}")
     for condition, paths in by_condition.items():

@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
-from repro.experiment import CONDITIONS
 
 
 @dataclass(frozen=True)
@@ -126,15 +125,12 @@ def run_streak_ends(path: str | Path) -> list[StreakEnd] | None:
 
 def endings_table(root: str | Path, *, profile: str, cadence_s: float) -> str | None:
     """A Markdown table of how streaks ended, per condition; None if no run logged endings."""
-    by_condition: dict[str, list[StreakEnd]] = {c: [] for c in CONDITIONS}
-    logged = False
-    for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        ends = run_streak_ends(path)
-        if ends is not None:
-            logged = True
-            by_condition[path.parent.name].extend(ends)
-    if not logged:
-        return None
+    runs = {c: [run_streak_ends(path) for path in paths] for c, paths in
+            store.runs_by_condition(root, profile=profile, cadence_s=cadence_s).items()}
+    if all(ends is None for found in runs.values() for ends in found):
+        return None  # no run logged its endings
+    by_condition = {c: [e for ends in found if ends is not None for e in ends]
+                    for c, found in runs.items()}
     rows = ["| condition | streak ends | by a fitter rival (fu) | by a better-scored rival "
             "(lower fu, higher sigma) | by nothing (least fit, replaced) | rival past the line "
             "| fu gap, median | sigma gap, median |", "|---|---|---|---|---|---|---|---|"]
@@ -160,9 +156,9 @@ def table(root: str | Path, *, profile: str, cadence_s: float, window: int) -> s
     rows = ["| condition | runs | generations with a controller past the line (mean) "
             f"| ... that ended past it | of the last {window}: ended past (median, range) "
             "| longest streak of generations (median, max) |", "|---|---|---|---|---|---|"]
-    by_condition: dict[str, list[Persistence]] = {c: [] for c in CONDITIONS}
-    for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        by_condition[path.parent.name].append(run_persistence(path, window=window))
+    by_condition = {c: [run_persistence(path, window=window) for path in paths]
+                    for c, paths in store.runs_by_condition(
+                        root, profile=profile, cadence_s=cadence_s).items()}
     if not any(by_condition.values()):
         raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}")
     for condition, found in by_condition.items():
