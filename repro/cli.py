@@ -25,6 +25,7 @@ from repro.experiment import CONDITIONS, MAX_RUNS, Run
 EXIT_USAGE = 2
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"  # in a source checkout only
 EXIT_TERMINATED = 128 + signal.SIGTERM
+RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
 
 
 class UsageError(Exception):
@@ -502,7 +503,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from repro.events import calibrate
 
     config = _config(args)
-    print(calibrate.calibrate(config, runs=args.runs, workers=args.workers,
+    print(calibrate.calibrate(config, runs=args.runs, workers=_workers(args),
                               rounds=args.rounds))
     return 0
 
@@ -664,9 +665,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                parser_class=_Parser)
 
-    def add(name: str, func, help_: str) -> argparse.ArgumentParser:
+    def add(name: str, func, help_: str, *, kept: str = "nothing was written"
+            ) -> argparse.ArgumentParser:
+        """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves."""
         p = sub.add_parser(name, help=help_, description=help_)
-        p.set_defaults(func=func)
+        p.set_defaults(func=func, kept=kept)
         return p
 
     def common(p: argparse.ArgumentParser, *, cadence: bool = True, root: bool = True) -> None:
@@ -687,7 +690,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "its workers with --nthreads 1: one run per process and core)")
         p.add_argument("--force", action="store_true", help="recompute complete runs")
 
-    p = add("run", cmd_run, "run one condition and seed, write its directory")
+    p = add("run", cmd_run, "run one condition and seed, write its directory",
+            kept="the run was not written (a run is saved whole, at its end)")
     p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--seed", type=_run_index, required=True,
                    help=f"run index (0, 1, ... {MAX_RUNS - 1})")
@@ -701,7 +705,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
 
     p = add("serve", cmd_serve, "run the server in real time, answered by people from a "
-                                "browser page each (and surrogates)")
+                                "browser page each (and surrogates)",
+            kept="the session was not saved (a live run is saved whole, at its end) and its "
+                 "answers are lost")
     p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--user", nargs="+", metavar="WHO",
                    help="who answers for each user of the condition, in order: human (a "
@@ -739,7 +745,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", default="paper", help="the profile (paper)")
     p.add_argument("--force", action="store_true", help="replace an existing figure")
 
-    p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table")
+    p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table",
+            kept=RESUMABLE)
     common(p)
     batch(p)
     p.add_argument("--results", type=_root, metavar="DIR",
@@ -752,7 +759,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write table1.md, .csv, .png here (default: beside the runs, under "
                         "--results when the table shows every run saved there)")
 
-    p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences")
+    p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences", kept=RESUMABLE)
     p.add_argument("parameter", choices=["cadence"])
     p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
     common(p, cadence=False)
@@ -760,7 +767,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("calibrate", cmd_calibrate, "fit the cost model to the paper's generation counts: "
                                         "real runs (--runs per condition, single and allied, "
-                                        "each --rounds), then the profile's new [cost] table")
+                                        "each --rounds), then the profile's new [cost] table",
+            kept="nothing was fitted")
     common(p, root=False)
     p.add_argument("--runs", type=_count, default=4, help="runs per condition per round (4)")
     p.add_argument("--rounds", type=_count, default=2, help="fixed-point rounds (2)")
@@ -826,11 +834,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_USAGE
     except Terminated:
-        print("repro: terminated (SIGTERM); complete runs are kept, rerun to resume",
-              file=sys.stderr)
+        print(f"repro: terminated (SIGTERM); {args.kept}", file=sys.stderr)
         return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("repro: interrupted; complete runs are kept, rerun to resume", file=sys.stderr)
+        print(f"repro: interrupted; {args.kept}", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

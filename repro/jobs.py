@@ -2,8 +2,8 @@
 
 :func:`plan` lists the tasks of one cadence (:func:`plan_sweep` of several); :func:`run_tasks`
 skips the complete runs, estimates the CPU time from the ``timing.json`` of those already done,
-and runs the rest through one ``concurrent.futures.Executor`` interface: a spawn-based
-``ProcessPoolExecutor`` or ``distributed.Client.get_executor()``. Each task computes one run
+and runs the rest through one ``concurrent.futures.Executor`` interface: the local
+:class:`repro.pool.Pool` or ``distributed.Client.get_executor()``. Each task computes one run
 and writes its own directory with :func:`repro.store.write_run`, so a task is idempotent (a
 second writer finding the run complete leaves it), an interrupted batch (Ctrl-C, ``kill -9``)
 loses only the runs in flight, and running it again does only what is missing. A corrupt run
@@ -13,19 +13,16 @@ stops the batch unless ``force`` is given.
 A task is a :class:`repro.experiment.Run`. A worker claims its run before computing it
 (:func:`repro.store.claim`): a run that another batch on the same root is computing is passed
 over at first and waited for at the end, so two batches share the work instead of both doing
-all of it. If the batch is interrupted (Ctrl-C, SIGTERM, any error), the local pool's workers
-are stopped with it, not left running.
+all of it. A local worker that dies (kill -9, out of memory) costs its run one more try in a
+new worker, not the batch. If the batch is interrupted (Ctrl-C, SIGTERM, any error), the local
+pool's workers are stopped with it, not left running.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import ctypes
 import json
-import multiprocessing
-import os
-import signal
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -35,7 +32,7 @@ from pathlib import Path
 import pyarrow as pa
 from tqdm import tqdm
 
-from repro import store
+from repro import pool, store
 from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
 
@@ -275,38 +272,15 @@ def _check_scheduler_file(path: Path) -> None:
         raise JobError(f"{path} is not a Dask scheduler file (JSON with an \"address\")")
 
 
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
-
-
-def _worker_start() -> None:
-    """A pool worker's first step: die with its parent, and keep pandas out (store).
-
-    On Linux the kernel sends the worker SIGKILL when the batch that started it dies, even by
-    kill -9, so no worker is left running for nobody; elsewhere this part does nothing.
-    """
-    with contextlib.suppress(OSError, AttributeError):
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        if os.getppid() == 1:  # the parent died before the call: go now
-            os._exit(1)
-    store.keep_pandas_out()
-
-
 @contextlib.contextmanager
-def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Executor, int]]:
+def _executor(*, workers: int, dask_address: str | None,
+              on_death: Callable[[tuple], None]) -> Iterator[tuple[cf.Executor, int]]:
     """Yield an executor and its number of worker slots: a local pool or a Dask cluster."""
     if dask_address is None:
         if workers < 1:
             raise JobError(f"workers must be >= 1, got {workers}")
-        context = multiprocessing.get_context("spawn")
-        before = set(multiprocessing.active_children())
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context,
-                                    initializer=_worker_start) as pool:
-            try:
-                yield pool, workers
-            except BaseException:  # Ctrl-C, SIGTERM, any error: stop the runs in flight
-                _stop(pool, [p for p in multiprocessing.active_children() if p not in before])
-                raise
+        with pool.Pool(workers, on_death=on_death) as local:
+            yield local, workers
         return
     try:
         from distributed import Client
@@ -327,19 +301,6 @@ def _executor(*, workers: int, dask_address: str | None) -> Iterator[tuple[cf.Ex
         slots = len(client.scheduler_info()["workers"])
         with client.get_executor() as executor:
             yield executor, max(slots, 1)
-
-
-def _stop(pool: cf.ProcessPoolExecutor, workers: list[multiprocessing.process.BaseProcess],
-          ) -> None:
-    """Cancel a pool's pending tasks and terminate its workers (their runs are lost whole)."""
-    pool.shutdown(wait=False, cancel_futures=True)
-    for worker in workers:
-        worker.terminate()
-    for worker in workers:
-        worker.join(timeout=10)
-        if worker.is_alive():
-            worker.kill()
-            worker.join()
 
 
 def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
@@ -378,7 +339,11 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
     failures: list[str] = []
     ran = 0
-    with _executor(workers=workers, dask_address=dask_address) as (executor, slots):
+    def redo(args: tuple) -> None:
+        _say(f"a worker died computing {args[0].path(root)}; computing it again in a new one")
+
+    with _executor(workers=workers, dask_address=dask_address, on_death=redo) as (executor,
+                                                                                  slots):
         known = {*done, *todo}
         timed = [*done, *(t for t in measured
                           if t not in known and _run_of(t, root=root, config=config))]

@@ -5,7 +5,9 @@ the same tables in any process, in any order.
 """
 
 import os
+import signal
 import time
+from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -80,7 +82,19 @@ def compute_failing_on_3(config, task):
 
 def compute_dying_on_3(config, task):
     if task.index == 3:
-        os._exit(9)  # like kill -9 of the worker
+        os.kill(os.getpid(), signal.SIGKILL)  # kill -9 of the worker, each time
+    return compute(config, task)
+
+
+def compute_dying_once_on_3(config, task):
+    """Kill -9 of the worker computing index 3 of a condition, the first time only.
+
+    The first deaths are marked in the directory ``$SYNTHETIC_MARKS`` (workers inherit it).
+    """
+    mark = Path(os.environ["SYNTHETIC_MARKS"]) / f"{task.condition}-{task.index}"
+    if task.index == 3 and not mark.exists():
+        mark.touch()
+        os.kill(os.getpid(), signal.SIGKILL)
     return compute(config, task)
 
 

@@ -105,12 +105,25 @@ def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
     assert set(seen) == {t for t in _plan(tmp_path) if store.is_complete(t.path(tmp_path))}
 
 
-def test_a_dying_worker_breaks_the_batch_but_loses_nothing_written(tmp_path, reference):
-    with pytest.raises(jobs.JobError, match="runs failed"):
+def test_a_worker_killed_once_costs_its_run_one_redo(tmp_path, reference, monkeypatch,
+                                                     capsys):
+    marks = tmp_path / "marks"
+    marks.mkdir()
+    monkeypatch.setenv("SYNTHETIC_MARKS", str(marks))
+    root = tmp_path / "runs"
+    assert _run(root, compute=synthetic.compute_dying_once_on_3).ran == 18
+    assert len(list(marks.iterdir())) == 3  # three workers were killed, one per condition
+    assert capsys.readouterr().err.count("a worker died computing") == 3
+    assert _outputs(root) == reference
+
+
+def test_a_run_whose_worker_dies_twice_fails_alone(tmp_path, reference):
+    with pytest.raises(jobs.JobError, match="3 of 18 runs failed.*WorkerDied"):
         _run(tmp_path, compute=synthetic.compute_dying_on_3)
-    before = len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
-    assert before < 18
-    assert _run(tmp_path).ran == 18 - before
+    done = {p.parent.name + p.name for p in
+            store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)}
+    assert done == {f"{c}seed={i:04d}" for c in CONDITIONS for i in range(RUNS) if i != 3}
+    assert _run(tmp_path).ran == 3
     assert _outputs(tmp_path) == reference
 
 

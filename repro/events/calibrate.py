@@ -18,11 +18,10 @@ previous round's constants.
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
-
 import numpy as np
 from tqdm import tqdm
 
+from repro import pool
 from repro.config import Config
 from repro.events.run import simulate
 from repro.experiment import Run
@@ -51,12 +50,12 @@ def _one(args: tuple[Config, str, int]) -> dict[str, float]:
             "checks": float(np.sum(models.column("checks")))}
 
 
-def _measure(config: Config, runs: int, workers: int | None,
+def _measure(config: Config, runs: int, workers: int,
              label: str) -> dict[str, dict[str, float]]:
     """Mean counts per condition over ``runs`` runs (a progress bar on stderr)."""
     tasks = [(config, c, FIRST_INDEX + i) for c in TARGETS for i in range(runs)]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        results = list(tqdm(pool.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
+    with pool.Pool(workers) as local:
+        results = list(tqdm(local.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
     means = {}
     for c in TARGETS:
         rows = [r for (_, cond, _), r in zip(tasks, results, strict=True) if cond == c]
@@ -82,7 +81,7 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
     return float(e), float(u), float(ratio * u)
 
 
-def calibrate(config: Config, *, runs: int, workers: int | None, rounds: int) -> str:
+def calibrate(config: Config, *, runs: int, workers: int, rounds: int) -> str:
     """Fixed-point rounds of measure-and-solve; returns the profile's new ``[cost]`` table."""
     lines = []
     for r in range(rounds):

@@ -1,0 +1,173 @@
+"""The local worker pool: a worker that dies costs the call it held, not the whole pool.
+
+A ``concurrent.futures.ProcessPoolExecutor`` breaks whole when one of its workers dies (kill
+-9, the OOM killer, a crash in native code): every call in flight or waiting fails with it.
+:class:`Pool` gives each worker an executor of its own and hands the calls out one at a time,
+so a death loses only the call that worker held: a new worker takes its place and the call is
+made once more (a second death is that call's failure, :class:`WorkerDied`). Workers are
+spawned, die with the process that started them (Linux), and keep pandas out
+(:func:`repro.store.keep_pandas_out`). Leaving the pool on an exception (Ctrl-C, SIGTERM, any
+error) stops its workers and what they were computing.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures as cf
+import contextlib
+import ctypes
+import functools
+import multiprocessing
+import os
+import signal
+import threading
+from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from repro import store
+
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+class WorkerDied(RuntimeError):
+    """The worker computing a call died each time the call was made."""
+
+
+def _start() -> None:
+    """A worker's first step: die with its parent, and keep pandas out.
+
+    On Linux the kernel sends the worker SIGKILL when the process that started it dies, even by
+    kill -9, so no worker is left running for nobody; elsewhere this part does nothing.
+    """
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() == 1:  # the parent died before the call: go now
+            os._exit(1)
+    store.keep_pandas_out()
+
+
+@dataclass
+class _Call:
+    future: cf.Future
+    fn: Callable[..., Any]
+    args: tuple
+    kwargs: dict
+    started: bool = False
+    deaths: int = 0
+
+
+class Pool(cf.Executor):
+    """``workers`` spawned processes, each making one submitted call at a time.
+
+    Args:
+        workers: how many processes (at least 1).
+        on_death: told the arguments of a call whose worker died, when the call is made again.
+
+    """
+
+    def __init__(self, workers: int, *, on_death: Callable[[tuple], None] | None = None):
+        if workers < 1:
+            raise ValueError(f"a pool needs at least 1 worker, got {workers}")
+        self._context = multiprocessing.get_context("spawn")
+        self._lock = threading.RLock()
+        self._waiting: collections.deque[_Call] = collections.deque()
+        self._pending: set[cf.Future] = set()
+        self._before = set(multiprocessing.active_children())
+        self._workers = [self._worker() for _ in range(workers)]
+        self._free = list(self._workers)
+        self._on_death = on_death
+        self._closed = self._cancelled = False
+
+    def _worker(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context,
+                                      initializer=_start)
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
+        """Queue ``fn(*args, **kwargs)`` for the next free worker."""
+        future: cf.Future = cf.Future()
+        with self._lock:
+            if self._closed:
+                raise RuntimeError("cannot submit to a pool that is shut down")
+            self._waiting.append(_Call(future, fn, args, kwargs))
+            self._pending.add(future)
+            future.add_done_callback(self._pending.discard)
+            self._hand_out()
+        return future
+
+    def _hand_out(self) -> None:
+        """Give waiting calls to free workers (under the lock)."""
+        while self._free and self._waiting:
+            call = self._waiting.popleft()
+            if not call.started and not call.future.set_running_or_notify_cancel():
+                continue  # cancelled while it waited
+            call.started = True
+            worker = self._free.pop()
+            inner = worker.submit(call.fn, *call.args, **call.kwargs)
+            inner.add_done_callback(functools.partial(self._finished, worker, call))
+
+    def _finished(self, worker: cf.ProcessPoolExecutor, call: _Call, inner: cf.Future) -> None:
+        """A worker's call ended: pass its outcome on, or replace a dead worker and retry."""
+        error = inner.exception() if not inner.cancelled() else cf.CancelledError()
+        with self._lock:
+            if isinstance(error, BrokenProcessPool):
+                worker.shutdown(wait=False)
+                self._workers.remove(worker)
+                call.deaths += 1
+                if self._cancelled:
+                    call.future.set_exception(cf.CancelledError())
+                    return
+                worker = self._worker()
+                self._workers.append(worker)
+                if call.deaths == 1:
+                    self._waiting.appendleft(call)
+                    if self._on_death is not None:
+                        self._on_death(call.args)
+                else:
+                    call.future.set_exception(WorkerDied(
+                        "its worker died both times it was made (killed, or out of memory?)"))
+            elif error is not None:
+                call.future.set_exception(error)
+            else:
+                call.future.set_result(inner.result())
+            self._free.append(worker)
+            self._hand_out()
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        """Finish (``wait``) or drop (``cancel_futures``) the calls, then stop the workers."""
+        with self._lock:
+            self._closed = True
+            if cancel_futures:
+                self._cancelled = True
+                for call in self._waiting:
+                    if not call.future.cancel():
+                        call.future.set_exception(cf.CancelledError())
+                self._waiting.clear()
+            pending = list(self._pending)
+        if wait:
+            cf.wait(pending)
+        with self._lock:
+            workers = list(self._workers)
+        for worker in workers:
+            worker.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+    def stop(self) -> None:
+        """Drop every call and terminate the workers now (their calls are lost whole)."""
+        self.shutdown(wait=False, cancel_futures=True)
+        workers = [p for p in multiprocessing.active_children() if p not in self._before]
+        for worker in workers:
+            worker.terminate()
+        for worker in workers:
+            worker.join(timeout=10)
+            if worker.is_alive():
+                worker.kill()
+                worker.join()
+
+    def __exit__(self, kind: type[BaseException] | None, *_: object) -> bool:
+        if kind is None:
+            self.shutdown(wait=True)
+        else:  # Ctrl-C, SIGTERM, any error: stop the calls in flight
+            self.stop()
+        return False

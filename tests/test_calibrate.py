@@ -1,0 +1,43 @@
+import tomllib
+
+import pytest
+from command_line import exit_code
+from conftest import QUICK
+
+from repro.config import load_profile
+from repro.events import calibrate
+
+MEANS = {"single": {"generations": 300.0, "evaluations": 9000.0, "updates": 2e6,
+                    "scoring": 3e5, "checks": 1e4},
+         "allied": {"generations": 250.0, "evaluations": 7500.0, "updates": 2e7,
+                    "scoring": 5e5, "checks": 1e5}}
+
+
+def test_the_solution_gives_each_condition_its_target_generations():
+    config = load_profile("paper")
+    e, u, f = calibrate.solve(MEANS, config=config)
+    assert f == pytest.approx(u * config.cost.forward_s / config.cost.update_s)
+    for condition, target in calibrate.TARGETS.items():
+        m = MEANS[condition]
+        forwards = m["checks"] + target * m["scoring"] / m["generations"]
+        spent = (target * (e * m["evaluations"] / m["generations"] + config.cost.generation_s)
+                 + u * m["updates"] + f * forwards)
+        assert spent == pytest.approx(config.run.duration_s)
+
+
+def test_no_positive_cost_model_is_an_error():
+    means = {c: dict(m) for c, m in MEANS.items()}
+    means["allied"]["updates"] = 0.0  # allied then needs fewer generations for the same cost
+    with pytest.raises(ValueError, match="no positive cost model"):
+        calibrate.solve(means, config=load_profile("paper"))
+
+
+def test_calibrate_prints_a_cost_table_the_same_from_1_or_2_workers(capsys):
+    printed = []
+    for workers in ("1", "2"):
+        assert exit_code(["calibrate", "--profile", str(QUICK), "--runs", "1", "--rounds", "1",
+                          "--workers", workers]) == 0
+        printed.append(capsys.readouterr().out)
+    assert printed[0] == printed[1]
+    cost = tomllib.loads(printed[0][printed[0].index("[cost]"):])["cost"]
+    assert cost["evaluation_s"] > 0 and cost["update_s"] > 0 and cost["forward_s"] > 0
