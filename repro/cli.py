@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import signal
@@ -19,7 +18,7 @@ import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from repro.config import Config, ConfigError, from_dict, load_profile
+from repro.config import Config, ConfigError, load_profile
 from repro.experiment import CONDITIONS, MAX_RUNS, Run
 
 EXIT_USAGE = 2
@@ -120,8 +119,10 @@ def _no_empty_leftovers(directory: Path) -> Iterator[None]:
 
 
 def _config(args: argparse.Namespace) -> Config:
-    """The profile with the command line's overrides."""
+    """The profile with the command line's overrides (``--set``, then the named options)."""
     config = load_profile(args.profile)
+    for text in getattr(args, "set", None) or []:
+        config = config.replace(**_overrides(text))
     overrides = {}
     if getattr(args, "cadence", None) is not None:
         overrides["clients.cadence_s"] = args.cadence
@@ -140,35 +141,6 @@ def _print_summary(summary: dict, cpu_s: float | None) -> None:
         print(f"{key:>24}: {value}")
     if cpu_s is not None:
         print(f"{'cpu_s':>24}: {cpu_s:.1f}")
-
-
-def _recorded(run_dir: Path) -> tuple[dict[str, str], Config, Run]:
-    """A run directory's provenance, and the config and run it records, checked.
-
-    The config must match its recorded sha256, the recorded seed entropy must be the run's
-    and the summary row must name the same run.
-    """
-    from repro import store
-
-    provenance = store.read_provenance(run_dir)
-    try:
-        config = from_dict(json.loads(provenance["config"]))
-        run = Run.of(config, provenance["condition"], int(provenance["index"]))
-    except (KeyError, ValueError) as err:
-        raise UsageError(f"{run_dir}: provenance is incomplete or malformed ({err})") from None
-    if config.sha256() != provenance.get("config_sha256"):
-        raise UsageError(f"{run_dir}: the recorded config does not match its recorded sha256 "
-                         f"(corrupt)")
-    if provenance.get("seed") != run.entropy():
-        raise UsageError(f"{run_dir}: the recorded seed {provenance.get('seed')} is not the seed "
-                         f"of {run} ({run.entropy()})")
-    row = store.read_summary(run_dir)
-    if (row["profile"], row["cadence_s"], row["condition"], row["index"]) != (
-            run.profile, run.cadence_s, run.condition, run.index):
-        raise UsageError(f"{run_dir}: the summary names another run than the provenance "
-                         f"({row['profile']}, {row['cadence_s']}, {row['condition']}, "
-                         f"{row['index']})")
-    return provenance, config, run
 
 
 # -- run, replay --------------------------------------------------------------------------------
@@ -222,10 +194,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Re-run a run directory from its recorded config and seed; compare every table."""
     from repro import store
     from repro.events import simulate
+    from repro.provenance import recorded
 
     store.keep_pandas_out()
     stored = {**store.read_run(args.run_dir), **store.read_extras(args.run_dir)}
-    provenance, config, run = _recorded(args.run_dir)
+    provenance, config, run = recorded(args.run_dir)
     if "users" in provenance:  # a live run (repro serve): its people's answers are fed back
         from repro.live.answers import ReplayError
 
@@ -324,7 +297,7 @@ def cmd_behavior(args: argparse.Namespace) -> int:
     from repro.physics.controller import N_WEIGHTS
     from repro.stats.topview import plot_topview
 
-    config = load_profile(args.profile)
+    config = _config(args)
     if not args.weights:
         raise UsageError("behavior needs --weights FILE.npy (one or more)")
     default = Path("runs") / f"{Path(args.weights[0]).stem}-topview.png"
@@ -364,11 +337,12 @@ def cmd_plot(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return cmd_behavior(args)
     from repro import store
+    from repro.provenance import recorded
     from repro.stats import figure5
 
     run_dir = Path(args.target)
     tables = store.read_run(run_dir)
-    _, config, run = _recorded(run_dir)
+    _, config, run = recorded(run_dir)
     beside = run_dir.resolve()
     default = beside.with_name(f"{beside.name}-figure5.png")  # beside the run, not inside it
     out = _figure_out(Path(args.out) if args.out else default, force=args.force)
@@ -538,23 +512,21 @@ def cmd_probe(args: argparse.Namespace) -> int:
         raise UsageError(f"--n must be at least 2 x --folds ({2 * args.folds}), got {args.n}")
     if args.out is not None:
         _file_out(args.out, force=args.force)
-    base = load_profile(args.profile)
-    for text in args.set or []:
-        base = base.replace(**_overrides(text))
+    base = _config(args)
     variants = [("profile" + "".join(f" {t}" for t in args.set or []), base)]
     variants += [(text, base.replace(**_overrides(text))) for text in args.variant or []]
-    sets = [("random", probe.random_weights(args.n, seed=args.seed,
+    sets = [("random", probe.random_weights(args.n, seed=args.draw,
                                             init_range=base.evolution.init_range))]
     if args.run:
         evolved = probe.evolved_weights(args.run, mutants=args.mutants, scale=args.mutation,
-                                        seed=args.seed)
+                                        seed=args.draw)
         if len(evolved) < 2 * args.folds:
             raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
                              f"fewer than 2 x --folds; raise --mutants")
         sets.append((f"evolved ({len(evolved)})", evolved))
     rows = [(label, name, weights, config.physics)
             for label, config in variants for name, weights in sets]
-    text = probe.table(rows, seed=args.seed, folds=args.folds)
+    text = probe.table(rows, seed=args.draw, folds=args.folds)
     if args.out:
         with _writing(args.out):
             args.out.write_text(text + "\n")
@@ -656,58 +628,61 @@ def _probe_columns() -> str:
     return text.split("Everything is seeded", 1)[0].rstrip()
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``repro`` argument parser with one sub-command per job."""
-    parser = _Parser(prog="repro", description=(
-        "Bernatskiy, Hornby & Bongard's crowd-guided robot evolution (ALife 2014), reproduced "
-        "as a pure function of (config, seed): runs, replays, Table 1, cadence sweeps, probes "
-        "and live sessions. Each command has --help."))
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
-                               parser_class=_Parser)
+def _add(sub: argparse._SubParsersAction, name: str, func: Callable[[argparse.Namespace], int],
+         help_: str, *, kept: str = "nothing was written") -> argparse.ArgumentParser:
+    """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves."""
+    p = sub.add_parser(name, help=help_, description=help_)
+    p.set_defaults(func=func, kept=kept)
+    return p
 
-    def add(name: str, func, help_: str, *, kept: str = "nothing was written"
-            ) -> argparse.ArgumentParser:
-        """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves."""
-        p = sub.add_parser(name, help=help_, description=help_)
-        p.set_defaults(func=func, kept=kept)
-        return p
 
-    def common(p: argparse.ArgumentParser, *, cadence: bool = True, root: bool = True) -> None:
-        p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
-        if root:
-            p.add_argument("--root", type=_root, default=Path("runs"), help="output root (runs)")
-        if cadence:
-            p.add_argument("--cadence", type=_positive,
-                           help="seconds between answers (the profile's; paper: 60)")
+def _common(p: argparse.ArgumentParser, *, cadence: bool = True,
+            root: Path | None = Path("runs"), root_help: str = "output root (runs)") -> None:
+    """The options every command with a profile takes: --profile, --set, --root, --cadence."""
+    p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE[,...]",
+                   help="override the profile, e.g. physics.steps=500 (repeatable; runs of a "
+                        "changed profile need a name of their own: name=...)")
+    if root is not None:
+        p.add_argument("--root", type=_root, default=root, help=root_help)
+    if cadence:
+        p.add_argument("--cadence", type=_positive,
+                       help="seconds between answers (the profile's; paper: 60)")
 
-    def batch(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--runs", type=_runs, default=300,
-                       help=f"runs per condition (300; at most {MAX_RUNS})")
-        p.add_argument("--workers", type=_count, default=None,
-                       help="local worker processes (one per core)")
-        p.add_argument("--dask", metavar="ADDRESS",
-                       help="a Dask scheduler tcp://host:port or scheduler file (start "
-                            "its workers with --nthreads 1: one run per process and core)")
-        p.add_argument("--force", action="store_true", help="recompute complete runs")
 
-    p = add("run", cmd_run, "run one condition and seed, write its directory",
-            kept="the run was not written (a run is saved whole, at its end)")
+def _batch(p: argparse.ArgumentParser) -> None:
+    """The options of a batch of runs: how many, where computed, and --force."""
+    p.add_argument("--runs", type=_runs, default=300,
+                   help=f"runs per condition (300; at most {MAX_RUNS})")
+    p.add_argument("--workers", type=_count, default=None,
+                   help="local worker processes (one per core)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="a Dask scheduler tcp://host:port or scheduler file (start "
+                        "its workers with --nthreads 1: one run per process and core)")
+    p.add_argument("--force", action="store_true", help="recompute complete runs")
+
+
+def _run_commands(sub: argparse._SubParsersAction) -> None:
+    """run, replay, serve, plot and behavior: one run (or controller set) at a time."""
+    p = _add(sub, "run", cmd_run, "run one condition and seed, write its directory",
+             kept="the run was not written (a run is saved whole, at its end)")
     p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--seed", type=_run_index, required=True,
                    help=f"run index (0, 1, ... {MAX_RUNS - 1})")
     p.add_argument("--duration", type=_positive,
                    help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
-    common(p)
+    _common(p)
 
-    p = add("replay", cmd_replay, "re-run a run directory and compare it with what is stored")
+    p = _add(sub, "replay", cmd_replay,
+             "re-run a run directory and compare it with what is stored")
     p.add_argument("run_dir", type=Path,
                    help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
 
-    p = add("serve", cmd_serve, "run the server in real time, answered by people from a "
-                                "browser page each (and surrogates)",
-            kept="the session was not saved (a live run is saved whole, at its end) and its "
-                 "answers are lost")
+    p = _add(sub, "serve", cmd_serve, "run the server in real time, answered by people from a "
+                                      "browser page each (and surrogates)",
+             kept="the session was not saved (a live run is saved whole, at its end) and its "
+                  "answers are lost")
     p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--user", nargs="+", metavar="WHO",
                    help="who answers for each user of the condition, in order: human (a "
@@ -724,13 +699,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=_positive,
                    help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
-    p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
-    p.add_argument("--root", type=_root, default=Path("runs/live"),
-                   help="output root (runs/live: live runs apart from simulated ones)")
-    p.add_argument("--cadence", type=_positive,
-                   help="the surrogates' seconds between answers (the profile's; paper: 60)")
+    _common(p, root=Path("runs/live"),
+            root_help="output root (runs/live: live runs apart from simulated ones)")
 
-    p = add("plot", cmd_plot, "Figure 5 and the top view of a run directory")
+    p = _add(sub, "plot", cmd_plot, "Figure 5 and the top view of a run directory")
     p.add_argument("target", help="a run directory (`behavior`: deprecated, see `behavior`)")
     p.add_argument("--weights", nargs="+", help=argparse.SUPPRESS)
     p.add_argument("--out", help="the PNG to write (beside the run directory: "
@@ -738,17 +710,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", default="paper", help=argparse.SUPPRESS)
     p.add_argument("--force", action="store_true", help="replace existing figures")
 
-    p = add("behavior", cmd_behavior, "a top view of given controllers' paths")
+    p = _add(sub, "behavior", cmd_behavior, "a top view of given controllers' paths")
     p.add_argument("--weights", nargs="+", required=True, metavar="FILE.npy",
                    help="files of rows of 44 weights each")
     p.add_argument("--out", help="the PNG to write (runs/<first weights file>-topview.png)")
-    p.add_argument("--profile", default="paper", help="the profile (paper)")
     p.add_argument("--force", action="store_true", help="replace an existing figure")
+    _common(p, cadence=False, root=None)
 
-    p = add("table1", cmd_table1, "run what is missing of Table 1, then write the table",
-            kept=RESUMABLE)
-    common(p)
-    batch(p)
+
+def _batch_commands(sub: argparse._SubParsersAction) -> None:
+    """table1, sweep and calibrate: many runs, on a pool or a cluster."""
+    p = _add(sub, "table1", cmd_table1, "run what is missing of Table 1, then write the table",
+             kept=RESUMABLE)
+    _common(p)
+    _batch(p)
     p.add_argument("--results", type=_root, metavar="DIR",
                    help="committed run summaries: runs saved there are not redone, new runs "
                         "are saved there, and the table is written there")
@@ -759,28 +734,31 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write table1.md, .csv, .png here (default: beside the runs, under "
                         "--results when the table shows every run saved there)")
 
-    p = add("sweep", cmd_sweep, "Table 1's conditions over several cadences", kept=RESUMABLE)
+    p = _add(sub, "sweep", cmd_sweep, "Table 1's conditions over several cadences",
+             kept=RESUMABLE)
     p.add_argument("parameter", choices=["cadence"])
     p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
-    common(p, cadence=False)
-    batch(p)
+    _common(p, cadence=False)
+    _batch(p)
 
-    p = add("calibrate", cmd_calibrate, "fit the cost model to the paper's generation counts: "
-                                        "real runs (--runs per condition, single and allied, "
-                                        "each --rounds), then the profile's new [cost] table",
-            kept="nothing was fitted")
-    common(p, root=False)
+    p = _add(sub, "calibrate", cmd_calibrate, "fit the cost model to the paper's generation "
+                                              "counts: real runs (--runs per condition, single "
+                                              "and allied, each --rounds), then the profile's "
+                                              "new [cost] table", kept="nothing was fitted")
+    _common(p, root=None)
     p.add_argument("--runs", type=_count, default=4, help="runs per condition per round (4)")
     p.add_argument("--rounds", type=_count, default=2, help="fixed-point rounds (2)")
     p.add_argument("--workers", type=_count, default=None, help="worker processes")
 
-    p = add("probe", cmd_probe, "behaviour statistics of controllers, one row per physics "
-                                "variant: can the model features predict x at T/2?")
+
+def _study_commands(sub: argparse._SubParsersAction) -> None:
+    """probe, persistence, learning, paired and bench: studies of runs and of the code."""
+    p = _add(sub, "probe", cmd_probe, "behaviour statistics of controllers, one row per "
+                                      "physics variant: can the model features predict x at "
+                                      "T/2?")
     p.epilog = "columns:\n" + _probe_columns()
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE[,...]",
-                   help="override the profile, e.g. physics.steps=500 (repeatable)")
+    _common(p, cadence=False, root=None)
     p.add_argument("--variant", action="append", metavar="KEY=VALUE[,...]",
                    help="one more row with these overrides, e.g. physics.compass=parts_1_2_x "
                         "(repeatable)")
@@ -792,30 +770,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--mutation", type=_positive, default=0.05,
                    help="with --run: the mutants' weight noise, standard deviation (0.05)")
     p.add_argument("--folds", type=_whole(2), default=5, help="cross-validation folds (5)")
-    p.add_argument("--seed", type=_index, default=0, help="seeds weights, folds and pairs (0)")
+    p.add_argument("--draw", type=_index, default=0,
+                   help="which draw of random weights, mutants, folds and pairs: the "
+                        "generator's seed (0)")
     p.add_argument("--out", type=Path, help="also write the Markdown table to this file")
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
 
-    p = add("persistence", cmd_persistence, "how long the runs under a root keep a controller "
-                                            "past the barrier line, and how each streak ended")
+    p = _add(sub, "persistence", cmd_persistence, "how long the runs under a root keep a "
+                                                  "controller past the barrier line, and how "
+                                                  "each streak ended")
     p.add_argument("root", type=Path, help="a runs root holding run directories (not results)")
-    common(p, root=False)
+    _common(p, root=None)
     p.add_argument("--window", type=_count, default=20,
                    help="the last generations counted (20, the paper's)")
 
-    p = add("learning", cmd_learning, "what the user models of the runs under a root learn: "
-                                      "their fit to their archives, and to the population")
+    p = _add(sub, "learning", cmd_learning, "what the user models of the runs under a root "
+                                            "learn: their fit to their archives, and to the "
+                                            "population")
     p.add_argument("root", type=Path, help="a runs root holding run directories (not results)")
-    common(p, root=False)
+    _common(p, root=None)
 
-    p = add("paired", cmd_paired, "two results roots compared seed by seed (generations, "
-                                  "paired t-test, wins with Fisher's exact test)")
+    p = _add(sub, "paired", cmd_paired, "two results roots compared seed by seed (generations, "
+                                        "paired t-test, wins with Fisher's exact test)")
     p.add_argument("a", type=Path, help="results root A, e.g. results")
     p.add_argument("b", type=Path, help="results root B, e.g. results/libm")
-    common(p, root=False)
+    _common(p, root=None)
 
-    p = add("bench", cmd_bench, "run the benchmarks (from a source checkout)")
+    p = _add(sub, "bench", cmd_bench, "run the benchmarks (from a source checkout)")
     p.add_argument("names", nargs="*", help="benchmark modules (all)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``repro`` argument parser with one sub-command per job."""
+    parser = _Parser(prog="repro", description=(
+        "Bernatskiy, Hornby & Bongard's crowd-guided robot evolution (ALife 2014), reproduced "
+        "as a pure function of (config, seed): runs, replays, Table 1, cadence sweeps, probes "
+        "and live sessions. Each command has --help."))
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                               parser_class=_Parser)
+    _run_commands(sub)
+    _batch_commands(sub)
+    _study_commands(sub)
     return parser
 
 

@@ -103,7 +103,7 @@ class Run:
             return config
         return config.replace(**{"clients.cadence_s": self.cadence_s})
 
-    def seed(self) -> np.random.SeedSequence:
+    def seed_sequence(self) -> np.random.SeedSequence:
         """Return this run's SeedSequence (rebuildable alone)."""
         words = [zlib.crc32(self.profile.encode()), CONDITIONS.index(self.condition),
                  round(self.cadence_s * 1000), self.index]
@@ -111,7 +111,7 @@ class Run:
 
     def entropy(self) -> str:
         """Return the seed's entropy words as a run records them: ``"w1,w2,w3,w4"``."""
-        return ",".join(str(w) for w in self.seed().entropy)
+        return ",".join(str(w) for w in self.seed_sequence().entropy)
 
     def path(self, root: str | Path) -> Path:
         """Return this run's directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>``."""

@@ -32,7 +32,7 @@ from pathlib import Path
 import pyarrow as pa
 from tqdm import tqdm
 
-from repro import pool, store
+from repro import pool, provenance, store
 from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
 
@@ -108,11 +108,6 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
         raise JobError(str(err)) from None
 
 
-def _made_by(provenance: dict[str, str], config: Config, task: Task) -> bool:
-    """Whether a run's or result's provenance is that of ``task`` under ``config`` (its sha)."""
-    return provenance.get("config_sha256") == task_config(config, task).sha256()
-
-
 def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> list[Task]:
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
 
@@ -126,7 +121,7 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> li
         file = store.result_file(results, task)
         if not file.exists():
             todo.append(task)
-        elif not _made_by(store.read_result(file)[1], config, task):
+        elif not provenance.made_by(store.read_result(file)[1], config, task):
             stale.append(file)
     if stale:
         raise JobError(f"{len(stale)} saved results were made with another configuration of "
@@ -199,7 +194,8 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
             todo.append(task)
             corrupt += 1
             continue
-        (done if _made_by(store.read_provenance(path), config, task) else stale).append(task)
+        made = provenance.made_by(store.read_provenance(path), config, task)
+        (done if made else stale).append(task)
     if stale:
         raise JobError(f"{len(stale)} complete runs were made with another configuration, "
                        f"e.g. {stale[0].path(root)}; use --force to replace them")
@@ -209,7 +205,7 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
 def _run_of(task: Task, *, root: str | Path, config: Config) -> bool:
     """Whether ``root`` holds a run of ``task`` made under ``config`` (by its provenance)."""
     with contextlib.suppress(store.StoreError):
-        return _made_by(store.read_provenance(task.path(root)), config, task)
+        return provenance.made_by(store.read_provenance(task.path(root)), config, task)
     return False
 
 

@@ -38,7 +38,7 @@ def provenance(config):
 
 def tables_for(*, profile, condition, cadence_s, index, **row):
     """Four tables of one run; summary fields in ``row`` override the seeded ones."""
-    seed = Run(profile, cadence_s, condition, index).seed()
+    seed = Run(profile, cadence_s, condition, index).seed_sequence()
     rng = seeding.streams(seed)["evolution"]
     n = int(rng.integers(200, 320))
     success = bool(rng.random() < RATES[condition])

@@ -6,7 +6,7 @@ from repro.seeding import streams
 
 
 def run_seed(*, profile, condition, cadence_s, index):
-    return Run(profile, cadence_s, condition, index).seed()
+    return Run(profile, cadence_s, condition, index).seed_sequence()
 
 
 def _draws(seed):
@@ -46,7 +46,7 @@ def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
     assert run.cadence_s == 60.0 and isinstance(run.cadence_s, float)
     assert run == Run("paper", 60.0, "allied", np.int64(17))
     seed = run_seed(profile="paper", condition="allied", cadence_s=60.0, index=17)
-    assert run.seed().entropy == seed.entropy
+    assert run.seed_sequence().entropy == seed.entropy
     assert run.entropy() == ",".join(str(w) for w in seed.entropy)
     assert run.path(tmp_path) == tmp_path / "paper" / "cadence=60" / "allied" / "seed=0017"
     assert Run("p", 7.5, "single", 12345).path("r").parts == (

@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import importlib.metadata
-import subprocess
 import time
 from collections.abc import Callable, Mapping
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
@@ -20,8 +17,7 @@ from repro.events.costs import CostModel, to_us
 from repro.events.records import Recorder
 from repro.events.server import Server
 from repro.experiment import SUMMARY_SCHEMA, USERS, Run, check_summary
-
-PACKAGES = ("repro", "numpy", "scipy", "pybullet", "simpy", "numba", "pyarrow")
+from repro.provenance import make as provenance_of
 
 
 def simulate(config: Config, run: Run, *,
@@ -61,7 +57,7 @@ def simulate(config: Config, run: Run, *,
     end_us = to_us(config.run.duration_s)
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
                     inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
-                    rngs=seeding.streams(run.seed()), recorder=recorder, end_us=end_us,
+                    rngs=seeding.streams(run.seed_sequence()), recorder=recorder, end_us=end_us,
                     on_read=on_read, on_generation=on_generation)
     for user, strategy in enumerate(strategies):
         if user in clients:
@@ -80,7 +76,7 @@ def simulate(config: Config, run: Run, *,
     if not config.run.log_endings:
         del tables["endings"]
     tables["summary"] = _summary(config, condition, index, tables, server)
-    provenance = _provenance(config, run)
+    provenance = provenance_of(config, run)
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
 
 
@@ -143,23 +139,3 @@ def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Ta
                agree_u0_median=_median(generations.column("agree_u0")))
     check_summary(row)
     return pa.Table.from_pylist([row], schema=SUMMARY_SCHEMA)
-
-
-def _git_commit() -> str:
-    """The commit of the code that ran, or ``unknown`` outside a git checkout."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
-                             capture_output=True, text=True, timeout=10, check=True)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip()
-
-
-def _provenance(config: Config, run: Run) -> dict[str, str]:
-    versions = {name: importlib.metadata.version(name) for name in PACKAGES}
-    return {
-        "config": config.to_json(), "config_sha256": config.sha256(),
-        "condition": run.condition, "index": str(run.index), "seed": run.entropy(),
-        "versions": ",".join(f"{k}={v}" for k, v in versions.items()),
-        "git_commit": _git_commit(),
-    }

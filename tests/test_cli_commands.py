@@ -1,0 +1,57 @@
+import argparse
+import signal
+import subprocess
+import sys
+import time
+
+from command_line import exit_code
+from conftest import QUICK
+
+from repro import store
+from repro.cli import build_parser
+from repro.experiment import Run
+from repro.provenance import recorded
+
+
+def _commands():
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return sub.choices
+
+
+def test_every_command_with_a_shown_profile_takes_set():
+    for name, command in _commands().items():
+        options = {o: a for a in command._actions for o in a.option_strings}
+        if "--profile" in options and options["--profile"].help != argparse.SUPPRESS:
+            assert "--set" in options, name
+
+
+def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, capsys):
+    argv = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
+            "--root", str(tmp_path), "--set", "name=quick_short,run.duration_s=30"]
+    assert exit_code(argv) == 0
+    path = Run("quick_short", 10.0, "single", 0).path(tmp_path)
+    _, config, run = recorded(path)
+    assert (config.name, config.run.duration_s, run.index) == ("quick_short", 30.0, 0)
+    assert store.read_summary(path)["profile"] == "quick_short"
+    assert exit_code(["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
+                      "--root", str(tmp_path), "--set", "physics.nope=1"]) == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == (
+        "repro: error: unknown config key 'physics.nope'")
+
+
+def test_a_stopped_run_says_it_was_not_written(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "repro", "run", "--profile", str(QUICK), "--condition",
+         "allied", "--seed", "0", "--root", str(tmp_path), "--duration", "3000"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    line = proc.stderr.readline()  # "running ...": the run has started
+    assert line.startswith("running allied seed 0"), line
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert err.strip().splitlines()[-1] == (
+        "repro: terminated (SIGTERM); the run was not written (a run is saved whole, at its "
+        "end)")
+    assert not store.is_complete(Run("quick", 10.0, "allied", 0).path(tmp_path))
