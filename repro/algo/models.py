@@ -289,7 +289,7 @@ def _output(a, w2, h):  # pragma: no cover
     return 1.0 / (1.0 + math.exp(-o))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # the live pages answer while it trains
 def _train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
     """Run the compiled loop, updating w1, w2 in place; return (sweeps, success).
 

@@ -67,7 +67,7 @@ def _hidden_inputs(x, s, wt, a):  # pragma: no cover
             a[k] += wt[d, k] * xd
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy")  # see models._train_numba
 def train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
     """Run the compiled loop, updating w1, w2 in place; return (sweeps, success)."""
     n_samples, n_in = x.shape

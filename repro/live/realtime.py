@@ -11,6 +11,11 @@ strictly before the next event due, as near the wall clock's virtual time as tha
 call waits for a step whose gap has room. Since no
 other event shares its instant, a replay that makes the same thing happen at the same virtual
 time, in an ordinary ``simpy.Environment``, sees the same order of events.
+
+:meth:`LiveEnvironment.hold` stands the clock still until the next call comes: events of the
+current instant still run, later ones wait. When the call comes the clock goes on from that
+instant, as if it were the wall clock's now, and the call is placed as any other. The wall time
+held is no virtual time, so a replay is unchanged by it.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ class LiveEnvironment(simpy.rt.RealtimeEnvironment):
         self._calls: queue.SimpleQueue = queue.SimpleQueue()
         self._waiting: deque[Callable[[], None]] = deque()
         self._last_placed = -1
+        self._held = False
 
     def submit(self, call: Callable[[], None]) -> None:
         """Have ``call()`` run in the run's thread at a virtual instant of its own (thread-safe)."""
@@ -60,18 +66,28 @@ class LiveEnvironment(simpy.rt.RealtimeEnvironment):
         """Make the run raise :class:`Stopped` at its next step (thread-safe)."""
         self._calls.put(_STOP)
 
+    def hold(self) -> None:
+        """Stand the clock still at the current instant until the next call comes (run's thread)."""
+        self._held = True
+
     def step(self) -> None:
         """Wait until the next event is due, placing submitted calls meanwhile; process it."""
         while True:
             self._take_calls()
+            if self._held and self._waiting:  # the call came: the clock goes on from now
+                self._held = False
+                self.env_start, self.real_start = self.now, monotonic()
             self._place()
             due = self.peek()
-            wait = (self.real_start + (due - self.env_start) * self.factor - monotonic()
-                    if due != simpy.core.Infinity else 0.0)
+            if self._held:
+                wait = 0.0 if due <= self.now else math.inf
+            else:
+                wait = (self.real_start + (due - self.env_start) * self.factor - monotonic()
+                        if due != simpy.core.Infinity else 0.0)
             if wait <= 0:
                 break
             try:
-                self._take(self._calls.get(timeout=wait))
+                self._take(self._calls.get(timeout=None if wait == math.inf else wait))
             except queue.Empty:
                 break
         self.lag_s = max(self.lag_s, -wait)

@@ -14,7 +14,11 @@ Routes, ``<u>`` being a user answered by a person:
   answer changes nothing.
 
 Only JSON bodies are taken, so a page of another site cannot post an answer without a CORS
-preflight, which this app never grants.
+preflight, which this app never grants. Only requests addressed to this server are answered:
+one whose ``Host`` is not 127.0.0.1, localhost or [::1] at its port is refused with 421, so a
+page of another site whose name a DNS rebinding points at 127.0.0.1 can neither read a view nor
+post an answer. What cannot be read is refused with 400, never a 500: a body nested too deeply
+for the JSON parser, a user number of more than :data:`USER_DIGITS` digits.
 """
 
 from __future__ import annotations
@@ -37,6 +41,8 @@ ADDRESS = "127.0.0.1"
 STATIC = Path(__file__).parent / "static"
 PING_S = 15.0  # a comment line on an idle event stream, so a closed page is noticed
 LINGER_S = 0.5  # after the run, time for every open page to be told it ended
+USER_DIGITS = 9  # the longest user number read; a longer one is refused, not converted
+LOOPBACK = ("127.0.0.1", "localhost", "[::1]")  # the names a page of this server is at
 
 
 def listen(port: int) -> list[socket.socket]:
@@ -47,6 +53,12 @@ def listen(port: int) -> list[socket.socket]:
 def port_of(sockets: list[socket.socket]) -> int:
     """The port the sockets of :func:`listen` are bound to."""
     return sockets[0].getsockname()[1]
+
+
+def hosts(port: int) -> frozenset[str]:
+    """The ``Host`` headers of a request to this server at ``port`` (lower case)."""
+    names = {f"{name}:{port}" for name in LOOPBACK}
+    return frozenset(names | set(LOOPBACK) if port == 80 else names)  # :80 may go unsaid
 
 
 class _Changes:
@@ -67,21 +79,37 @@ class _Changes:
         self.event.clear()
 
 
-class _Person(tornado.web.RequestHandler):
-    """A handler of ``/user/<u>...``: 404 unless ``u`` is answered by a person."""
-
-    def initialize(self, desk: Desk, changes: _Changes) -> None:
-        self.desk, self.changes = desk, changes
+class _Local(tornado.web.RequestHandler):
+    """A handler answering only requests addressed to this server (421 else)."""
 
     def prepare(self) -> None:
-        self.user = int(self.path_args[0])
-        if self.user not in self.desk.users:
-            self.refuse(404, f"user {self.user} is not answered by a person in this run")
+        if self.request.host.lower() not in self.settings["hosts"]:
+            return self.refuse(421, "this server answers requests to 127.0.0.1, localhost "
+                                    "or [::1] at its port only")
+        self.admit()
+
+    def admit(self) -> None:
+        """Check the request further, its host being right (refuse it to end it)."""
 
     def refuse(self, status: int, message: str) -> None:
         """End the request with ``status`` and ``{"error": message}``."""
         self.set_status(status)
         self.finish({"error": message})
+
+
+class _Person(_Local):
+    """A handler of ``/user/<u>...``: 404 unless ``u`` is answered by a person."""
+
+    def initialize(self, desk: Desk, changes: _Changes) -> None:
+        self.desk, self.changes = desk, changes
+
+    def admit(self) -> None:
+        digits = self.path_args[0]
+        if len(digits) > USER_DIGITS:
+            return self.refuse(400, f"a user number has at most {USER_DIGITS} digits")
+        self.user = int(digits)
+        if self.user not in self.desk.users:
+            self.refuse(404, f"user {self.user} is not answered by a person in this run")
 
     def set_default_headers(self) -> None:
         self.set_header("Cache-Control", "no-store")
@@ -141,8 +169,8 @@ class _Answer(_Person):
             return self.refuse(400, "send the answer as JSON (Content-Type: application/json)")
         try:
             body = json.loads(self.request.body)
-        except (ValueError, UnicodeDecodeError):
-            return self.refuse(400, "the answer is not valid JSON")
+        except (ValueError, RecursionError):  # RecursionError: nested too deeply to read
+            return self.refuse(400, "the answer is not valid JSON, or is nested too deeply")
         if not isinstance(body, dict) or sorted(body) != ["pair", "winner"]:
             return self.refuse(400, "an answer is {\"pair\": <pair number>, "
                                     "\"winner\": <robot id>}, nothing else")
@@ -156,7 +184,7 @@ class _Answer(_Person):
         self.finish({"answers": count})
 
 
-class _Index(tornado.web.RequestHandler):
+class _Index(_Local):
     def initialize(self, desk: Desk) -> None:
         self.desk = desk
 
@@ -166,8 +194,12 @@ class _Index(tornado.web.RequestHandler):
                     + (f"<ul>{links}</ul>" if links else "<p>No user is a person in this run."))
 
 
-def app(desk: Desk, changes: _Changes) -> tornado.web.Application:
-    """The application in front of ``desk``."""
+class _Static(_Local, tornado.web.StaticFileHandler):
+    """The page's script."""
+
+
+def app(desk: Desk, changes: _Changes, *, port: int) -> tornado.web.Application:
+    """The application in front of ``desk``, served at ``port``."""
     person = {"desk": desk, "changes": changes}
     return tornado.web.Application([
         (r"/", _Index, {"desk": desk}),
@@ -175,8 +207,8 @@ def app(desk: Desk, changes: _Changes) -> tornado.web.Application:
         (r"/user/([0-9]+)/view", _View, person),
         (r"/user/([0-9]+)/events", _Events, person),
         (r"/user/([0-9]+)/answer", _Answer, person),
-        (r"/static/(page\.js)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
-    ], log_function=_quiet)
+        (r"/static/(page\.js)", _Static, {"path": str(STATIC)}),
+    ], log_function=_quiet, hosts=hosts(port))
 
 
 def _quiet(handler: tornado.web.RequestHandler) -> None:
@@ -211,7 +243,8 @@ class Site:
         self._loop, self._closing = asyncio.get_running_loop(), asyncio.Event()
         changes = _Changes(self._loop)
         self.desk.watch(changes)
-        server = tornado.httpserver.HTTPServer(app(self.desk, changes))
+        server = tornado.httpserver.HTTPServer(app(self.desk, changes,
+                                                   port=port_of(self.sockets)))
         server.add_sockets(self.sockets)
         self._ready.set()
         await self._closing.wait()
