@@ -3,7 +3,7 @@
 import importlib
 import sys
 
-MODULES = ("bench_physics", "bench_training", "bench_run")
+MODULES = ("bench_physics", "bench_training", "bench_run", "bench_jobs")
 
 
 def main(names: list[str]) -> None:

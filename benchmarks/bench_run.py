@@ -1,6 +1,6 @@
 """Real CPU seconds and peak memory of full runs: single and allied, then allied in libm.
 
-Each run is one ``repro run`` of the paper profile (the last one with
+Each run is one ``repro run --jobs 1`` of the paper profile (the last one with
 ``models.arithmetic = "libm"``, as every run before session 5, the same seed) in a process of
 its own, as a user or a batch worker runs it; its peak resident memory is that process's
 ``ru_maxrss`` (``os.wait4``).
@@ -25,7 +25,8 @@ LIBM = 'extends = "paper"\n[models]\narithmetic = "libm"\n'
 def _run(profile: str, condition: str, root: str) -> tuple[dict, dict, float]:
     """One ``repro run`` in a child process: its summary, its timing and its peak RSS (MB)."""
     child = subprocess.Popen([sys.executable, "-m", "repro", "run", "--profile", profile,
-                              "--condition", condition, "--seed", "0", "--root", root],
+                              "--condition", condition, "--seed", "0", "--root", root,
+                              "--jobs", "1"],
                              stdout=subprocess.DEVNULL)
     _, status, usage = os.wait4(child.pid, 0)
     child.returncode = os.waitstatus_to_exitcode(status)

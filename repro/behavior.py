@@ -48,6 +48,10 @@ class Behavior:
         object.__setattr__(self, "sensors", sensors)
         object.__setattr__(self, "xy", xy)
 
+    def __reduce__(self) -> tuple:
+        """Pickled (to and from worker processes) through the constructor: read-only again."""
+        return Behavior, (self.sensors, self.xy, self.middle_step)
+
     @property
     def steps(self) -> int:
         """T, the number of steps."""

@@ -132,8 +132,18 @@ def _config(args: argparse.Namespace) -> Config:
 
 
 def _workers(args: argparse.Namespace) -> int:
-    """``--workers``, or one per core."""
-    return args.workers or os.cpu_count() or 1
+    """``--workers``, or one per core available."""
+    from repro.pool import cores
+
+    return args.workers or cores()
+
+
+def _evaluations(args: argparse.Namespace):  # -> repro.evaluations.Evaluations
+    """Where a run's physics goes: ``--jobs`` processes, or one per core available."""
+    from repro.evaluations import Evaluations
+    from repro.pool import cores
+
+    return Evaluations(args.jobs or cores())
 
 
 def _print_summary(summary: dict, cpu_s: float | None) -> None:
@@ -164,8 +174,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
-        with _progress(config) as shown:
-            tables, provenance, timing = simulate(config, run, on_generation=shown)
+        with _progress(config) as shown, _evaluations(args) as evaluations:
+            tables, provenance, timing = simulate(config, run, on_generation=shown,
+                                                  evaluations=evaluations)
         store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
     _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
     return 0
@@ -203,14 +214,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
         from repro.live.answers import ReplayError
 
         try:
-            tables, replayed = _replay_live(args.run_dir, provenance, config, run, stored)
+            tables, replayed = _replay_live(args, provenance, config, run, stored)
         except ReplayError as err:
             print(f"differs: answers ({' '.join(str(err).split())})")
             return 1
     else:
-        with _progress(config) as shown:
-            tables, replayed, _ = simulate(config, run,
-                                           on_generation=shown)
+        with _progress(config) as shown, _evaluations(args) as evaluations:
+            tables, replayed, _ = simulate(config, run, on_generation=shown,
+                                           evaluations=evaluations)
     differ = sorted(name for name in {*tables, *stored} if name not in tables
                     or name not in stored
                     or not tables[name].equals(stored[name].replace_schema_metadata(None)))
@@ -224,10 +235,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replay_live(run_dir: Path, provenance: dict[str, str], config: Config, run: Run,
-                 stored: dict) -> tuple[dict, dict[str, str]]:
+def _replay_live(args: argparse.Namespace, provenance: dict[str, str], config: Config,
+                 run: Run, stored: dict) -> tuple[dict, dict[str, str]]:
     """Replay a live run from its ``answers.parquet`` (among the ``stored`` tables)."""
     from repro.live import answers
+
+    run_dir = args.run_dir
 
     if "answers" not in stored:
         raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
@@ -236,7 +249,9 @@ def _replay_live(run_dir: Path, provenance: dict[str, str], config: Config, run:
         users = answers.check_users(run.condition, provenance["users"].split(","))
     except ValueError as err:
         raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
-    return answers.replay(config, run=run, users=users, answers=stored["answers"])
+    with _evaluations(args) as evaluations:
+        return answers.replay(config, run=run, users=users, answers=stored["answers"],
+                              evaluations=evaluations)
 
 
 # -- serve --------------------------------------------------------------------------------------
@@ -271,12 +286,14 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except OSError as err:
         raise UsageError(f"cannot serve on {web.ADDRESS}:{args.port}: "
                          f"{err.strerror or err}") from None
-    speed = session.machine_speed(config) if args.speed is None else args.speed
+    evaluations = _evaluations(args)
+    speed = session.machine_speed(config, evaluations) if args.speed is None else args.speed
     live = session.Session(config, run=run, users=users, speed=speed, path=path,
-                           force=args.force)
+                           force=args.force, evaluations=evaluations)
     pace = f"{speed:.3g} virtual s per wall s" + (", machine speed" if args.speed is None
                                                   else "")
-    with _no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
+    with (evaluations, _no_empty_leftovers(args.root / config.name),
+          store.claim(path, wait=False)):
         print(f"serving {run.condition} seed {run.index} ({config.run.duration_s:g} virtual s "
               f"at {pace}) -> {path}", file=sys.stderr)
         for user in live.desk.users:
@@ -478,7 +495,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     config = _config(args)
     print(calibrate.calibrate(config, runs=args.runs, workers=_workers(args),
-                              rounds=args.rounds))
+                              rounds=args.rounds, jobs=args.jobs))
     return 0
 
 
@@ -526,7 +543,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
         sets.append((f"evolved ({len(evolved)})", evolved))
     rows = [(label, name, weights, config.physics)
             for label, config in variants for name, weights in sets]
-    text = probe.table(rows, seed=args.draw, folds=args.folds)
+    with _evaluations(args) as evaluations:
+        text = probe.table(rows, seed=args.draw, folds=args.folds, evaluations=evaluations)
     if args.out:
         with _writing(args.out):
             args.out.write_text(text + "\n")
@@ -650,6 +668,15 @@ def _common(p: argparse.ArgumentParser, *, cadence: bool = True,
                        help="seconds between answers (the profile's; paper: 60)")
 
 
+def _jobs(p: argparse.ArgumentParser) -> None:
+    """--jobs: the processes a run's evaluations are spread over (the same bytes)."""
+    from repro.pool import cores
+
+    p.add_argument("--jobs", type=_count, default=None,
+                   help=f"processes evaluating each generation's controllers, the same bytes "
+                        f"with any (the cores available: {cores()})")
+
+
 def _batch(p: argparse.ArgumentParser) -> None:
     """The options of a batch of runs: how many, where computed, and --force."""
     p.add_argument("--runs", type=_runs, default=300,
@@ -672,12 +699,14 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=_positive,
                    help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
+    _jobs(p)
     _common(p)
 
     p = _add(sub, "replay", cmd_replay,
              "re-run a run directory and compare it with what is stored")
     p.add_argument("run_dir", type=Path,
                    help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
+    _jobs(p)
 
     p = _add(sub, "serve", cmd_serve, "run the server in real time, answered by people from a "
                                       "browser page each (and surrogates)",
@@ -699,6 +728,7 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=_positive,
                    help="virtual seconds (the profile's; paper: 1800)")
     p.add_argument("--force", action="store_true", help="replace an existing run")
+    _jobs(p)
     _common(p, root=Path("runs/live"),
             root_help="output root (runs/live: live runs apart from simulated ones)")
 
@@ -748,7 +778,11 @@ def _batch_commands(sub: argparse._SubParsersAction) -> None:
     _common(p, root=None)
     p.add_argument("--runs", type=_count, default=4, help="runs per condition per round (4)")
     p.add_argument("--rounds", type=_count, default=2, help="fixed-point rounds (2)")
-    p.add_argument("--workers", type=_count, default=None, help="worker processes")
+    p.add_argument("--workers", type=_count, default=None,
+                   help="worker processes, one run each (one per core)")
+    p.add_argument("--jobs", type=_count, default=None,
+                   help="processes evaluating each run's controllers (the workers a round "
+                        "leaves idle)")
 
 
 def _study_commands(sub: argparse._SubParsersAction) -> None:
@@ -775,6 +809,7 @@ def _study_commands(sub: argparse._SubParsersAction) -> None:
                         "generator's seed (0)")
     p.add_argument("--out", type=Path, help="also write the Markdown table to this file")
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
+    _jobs(p)
 
     p = _add(sub, "persistence", cmd_persistence, "how long the runs under a root keep a "
                                                   "controller past the barrier line, and how "

@@ -64,11 +64,17 @@ class JobReport:
     redone: int
 
 
-def simulate_task(config: Config, task: Task) -> RunOutput:
-    """Compute one real run with :func:`repro.events.simulate` (the default task function)."""
+def simulate_task(config: Config, task: Task, jobs: int = 1) -> RunOutput:
+    """Compute one real run with :func:`repro.events.simulate` (the default task function).
+
+    Its evaluations are spread over ``jobs`` processes (:mod:`repro.evaluations`): the same
+    bytes whatever ``jobs``.
+    """
+    from repro.evaluations import Evaluations
     from repro.events import simulate
 
-    return simulate(config, task)
+    with Evaluations(jobs) as evaluations:
+        return simulate(config, task, evaluations=evaluations)
 
 
 def task_config(config: Config, task: Task) -> Config:
@@ -139,7 +145,8 @@ def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], r
 
 
 def execute(task: Task, *, root: str | Path, config: Config, force: bool,
-            compute: Callable[[Config, Task], RunOutput], wait: bool = True) -> bool:
+            compute: Callable[[Config, Task, int], RunOutput], wait: bool = True,
+            jobs: int = 1) -> bool:
     """Claim one task's run, compute it and write its run directory; runs in a worker.
 
     Args:
@@ -147,9 +154,11 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
         root: the runs root.
         config: the batch's configuration (adjusted to the task's cadence here).
         force: replace a complete run.
-        compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+        compute: module-level callable ``(config, task, jobs) -> (tables, provenance,
+            timing)``.
         wait: if another writer holds the run's claim, wait for it (then the run is usually
             complete and left); else raise :class:`repro.store.RunBusyError` at once.
+        jobs: the processes the run may spread its evaluations over.
 
     Returns:
         Whether this call wrote the run (False if it found it complete, e.g. a Dask retry or
@@ -163,7 +172,7 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
         if not force and store.is_complete(path):
             return False
         wall, cpu = time.perf_counter(), time.process_time()
-        tables, provenance, timing = compute(task_config(config, task), task)
+        tables, provenance, timing = compute(task_config(config, task), task, jobs)
         timing = {"cpu_s": time.process_time() - cpu, "wall_s": time.perf_counter() - wall,
                   **timing}
         try:
@@ -209,23 +218,16 @@ def _run_of(task: Task, *, root: str | Path, config: Config) -> bool:
     return False
 
 
-def _probe(config: Config, evaluations: int = 4) -> float:
+def _probe(config: Config) -> float:
     """A run's CPU seconds from a quick probe: physics time of the evaluations it can afford.
 
     A run has room for at most duration / evaluation_s evaluations, less what training takes,
-    and training's real CPU time comes on top, so this is rough. The loop is compiled (about
-    1.4 s, once per process) before the probe is timed.
+    and training's real CPU time comes on top, so this is rough.
     """
-    import numpy as np
+    from repro.evaluations import Evaluations
 
-    from repro import physics
-    from repro.behavior import N_WEIGHTS
-
-    weights = np.random.default_rng(0).uniform(-1, 1, size=(evaluations, N_WEIGHTS))
-    physics.evaluate(weights[0], config.physics)  # compile first: a worker does it once
-    start = time.process_time()
-    physics.evaluate_many(weights, config.physics)
-    per_evaluation = (time.process_time() - start) / evaluations
+    with Evaluations() as evaluations:
+        _, per_evaluation = evaluations.timed(config.physics)
     return per_evaluation * config.run.duration_s / max(config.cost.evaluation_s, 1e-9)
 
 
@@ -301,7 +303,7 @@ def _executor(*, workers: int, dask_address: str | None,
 
 def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
               dask_address: str | None = None, force: bool = False, progress: bool = True,
-              compute: Callable[[Config, Task], RunOutput] = simulate_task,
+              compute: Callable[[Config, Task, int], RunOutput] = simulate_task,
               on_done: Callable[[Task], None] | None = None,
               measured: Sequence[Task] = ()) -> JobReport:
     """Run the tasks whose run is not complete yet, in parallel, with a progress bar.
@@ -314,7 +316,9 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         dask_address: a Dask scheduler, ``tcp://host:port`` or the path of a scheduler file.
         force: redo and replace complete runs too.
         progress: show a tqdm progress bar with ETA on stderr.
-        compute: module-level callable ``(config, task) -> (tables, provenance, timing)``.
+        compute: module-level callable ``(config, task, jobs) -> (tables, provenance,
+            timing)``; with fewer runs to do than local worker slots, each run gets ``jobs``
+            > 1, the slots it leaves idle.
         on_done: called here, in this process, with each task as soon as its run is complete.
         measured: more tasks, not to run (e.g. those whose summaries are saved elsewhere):
             those with a run of this configuration under ``root`` give the estimate their
@@ -345,13 +349,15 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
                           if t not in known and _run_of(t, root=root, config=config))]
         _say(_estimate(timed, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
+        jobs = slots // len(todo) if dask_address is None and len(todo) < slots else 1
         with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
                   smoothing=0.05) as bar:
             # first what nobody else is computing, then wait for the runs others hold
             busy = todo
             for wait in (False, True):
                 futures = {executor.submit(execute, task, root=where, config=config,
-                                           force=force, compute=compute, wait=wait): task
+                                           force=force, compute=compute, wait=wait,
+                                           jobs=jobs): task
                            for task in busy}
                 busy = []
                 try:

@@ -26,8 +26,6 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
-from repro import store
-
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
@@ -46,7 +44,17 @@ def _start() -> None:
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         if os.getppid() == 1:  # the parent died before the call: go now
             os._exit(1)
+    from repro import store
+
     store.keep_pandas_out()
+
+
+def cores() -> int:
+    """The cores this process may use (its CPU affinity where the system tells it)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 @dataclass

@@ -33,7 +33,8 @@ import numpy as np
 from scipy import optimize
 
 from repro.config import PhysicsConfig
-from repro.physics import controller, kinematics, simulation
+from repro.evaluations import Evaluations
+from repro.physics import controller, kinematics
 
 _TIP_COS = 0.5  # cos 60 degrees: the body's up axis is tipped beyond this
 _RIDGE = 1e-3  # ridge penalty of the quadratic fits (standardised features)
@@ -46,7 +47,8 @@ COLUMNS = ("variant", "controllers", "n", "tipped", "upside down",
 
 
 def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
-            folds: int = 5, shift: float = 1e-6) -> dict[str, float]:
+            folds: int = 5, shift: float = 1e-6,
+            evaluations: Evaluations | None = None) -> dict[str, float]:
     """The statistics of the module docstring for one set of controllers under ``physics``.
 
     Args:
@@ -55,6 +57,7 @@ def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
         seed: seeds the folds, the pairs and the perturbed weights.
         folds: k of the k-fold cross-validation.
         shift: the size of the weight change of the sensitivity column.
+        evaluations: where the physics runs (in this process by default): the same values.
 
     Returns:
         One value per column of :data:`COLUMNS` after the first two (``n`` included).
@@ -71,8 +74,8 @@ def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
     tipped, upside, turn = np.empty(n, bool), np.empty(n, bool), np.empty(n)
     net, path, final_y, reached = np.empty(n), np.empty(n), np.empty(n), np.empty(n, bool)
     finals = np.empty((n, 2))
-    for i, w in enumerate(weights):
-        behavior, poses = simulation.evaluate_with_poses(w, physics)
+    evaluations = Evaluations() if evaluations is None else evaluations
+    for i, (behavior, poses) in enumerate(evaluations.with_poses(weights, physics)):
         features[i], x_mid[i] = behavior.features, behavior.x_middle
         up_z = 1.0 - 2.0 * (poses[:, 3] ** 2 + poses[:, 4] ** 2)  # R[2, 2] of the body
         tipped[i], upside[i] = up_z.min() < _TIP_COS, up_z[-1] < 0.0
@@ -85,7 +88,7 @@ def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
     moved = weights.copy()
     index = rng.integers(0, controller.N_WEIGHTS, n)
     moved[np.arange(n), index] += shift * rng.choice([-1.0, 1.0], n)
-    shifted = simulation.evaluate_many(moved, physics)
+    shifted = evaluations(moved, physics)
     displacement = np.array([math.hypot(*(b.xy[-1] - f)) for b, f in zip(shifted, finals,
                                                                            strict=True)])
     fold_of = rng.permutation(n) % folds
@@ -242,7 +245,7 @@ def evolved_weights(run_dirs: Sequence[str | Path], *, mutants: int, scale: floa
 
 
 def table(rows: Sequence[tuple[str, str, np.ndarray, PhysicsConfig]], *, seed: int = 0,
-          folds: int = 5) -> str:
+          folds: int = 5, evaluations: Evaluations | None = None) -> str:
     """The Markdown table of :func:`measure`, one row per (variant, controllers) pair.
 
     Args:
@@ -250,13 +253,14 @@ def table(rows: Sequence[tuple[str, str, np.ndarray, PhysicsConfig]], *, seed: i
         seed: passed to :func:`measure` (the same for every row, so rows of the same
             controllers perturb the same weights).
         folds: k of the cross-validation.
+        evaluations: passed to :func:`measure`.
 
     Returns:
         The table, header included, one line per row.
     """
     lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     for variant, label, weights, physics in rows:
-        stats = measure(weights, physics, seed=seed, folds=folds)
+        stats = measure(weights, physics, seed=seed, folds=folds, evaluations=evaluations)
         cells = [variant, label] + [_cell(stats[c]) for c in COLUMNS[2:]]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -67,26 +67,26 @@ def write(root, config, *, condition, index, **row):
     return path
 
 
-def compute(config, task):
+def compute(config, task, jobs=1):
     """A deterministic task function for repro.jobs."""
     tables = tables_for(profile=task.profile, condition=task.condition,
                         cadence_s=task.cadence_s, index=task.index)
     return tables, provenance(config), {"cpu_s": 1.5}
 
 
-def compute_failing_on_3(config, task):
+def compute_failing_on_3(config, task, jobs=1):
     if task.index == 3:
         raise RuntimeError("synthetic failure")
     return compute(config, task)
 
 
-def compute_dying_on_3(config, task):
+def compute_dying_on_3(config, task, jobs=1):
     if task.index == 3:
         os.kill(os.getpid(), signal.SIGKILL)  # kill -9 of the worker, each time
     return compute(config, task)
 
 
-def compute_dying_once_on_3(config, task):
+def compute_dying_once_on_3(config, task, jobs=1):
     """Kill -9 of the worker computing index 3 of a condition, the first time only.
 
     The first deaths are marked in the directory ``$SYNTHETIC_MARKS`` (workers inherit it).
@@ -98,6 +98,6 @@ def compute_dying_once_on_3(config, task):
     return compute(config, task)
 
 
-def compute_slow(config, task):
+def compute_slow(config, task, jobs=1):
     time.sleep(0.15)
     return compute(config, task)

@@ -32,12 +32,12 @@ def test_no_positive_cost_model_is_an_error():
         calibrate.solve(means, config=load_profile("paper"))
 
 
-def test_calibrate_prints_a_cost_table_the_same_from_1_or_2_workers(capsys):
+def test_calibrate_prints_a_cost_table_the_same_from_any_workers_or_jobs(capsys):
     printed = []
-    for workers in ("1", "2"):
+    for workers, jobs in (("1", "1"), ("2", "1"), ("1", "2")):
         assert exit_code(["calibrate", "--profile", str(QUICK), "--runs", "1", "--rounds", "1",
-                          "--workers", workers]) == 0
+                          "--workers", workers, "--jobs", jobs]) == 0
         printed.append(capsys.readouterr().out)
-    assert printed[0] == printed[1]
+    assert printed[0] == printed[1] == printed[2]
     cost = tomllib.loads(printed[0][printed[0].index("[cost]"):])["cost"]
     assert cost["evaluation_s"] > 0 and cost["update_s"] > 0 and cost["forward_s"] > 0

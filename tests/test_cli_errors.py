@@ -172,7 +172,7 @@ def test_replay_of_a_flipped_provenance_is_one_line(quick_run, tmp_path, capsys)
     _one_line(capsys, "summary.parquet fails its integrity check")
 
 
-def _always_fails(config, task):
+def _always_fails(config, task, jobs=1):
     raise RuntimeError("no")
 
 

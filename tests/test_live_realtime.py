@@ -339,11 +339,12 @@ def test_an_answer_counts_once_it_entered_the_queue_and_the_end_overtakes_the_re
 # -- the command line -----------------------------------------------------------------------------
 
 def test_machine_speed_is_the_cost_models_evaluation_over_this_machines(monkeypatch):
+    from repro import evaluations
+
     config = load_profile(QUICK)
-    monkeypatch.setattr(session.physics, "evaluate", lambda weights, physics: None)
-    monkeypatch.setattr(session.physics, "evaluate_many",
+    monkeypatch.setattr(evaluations.physics, "evaluate_many",
                         lambda weights, physics: time.sleep(0.02 * len(weights)))
-    speed = session.machine_speed(config)
+    speed = session.machine_speed(config, evaluations.Evaluations())
     assert 0.6 * config.cost.evaluation_s / 0.02 < speed <= config.cost.evaluation_s / 0.02
 
 

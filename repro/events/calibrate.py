@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from repro import pool
 from repro.config import Config
+from repro.evaluations import Evaluations
 from repro.events.run import simulate
 from repro.experiment import Run
 
@@ -30,10 +31,12 @@ TARGETS = {"single": 312.0, "allied": 259.0}
 FIRST_INDEX = 9000  # calibration runs use their own seeds, apart from Table 1's 0..299
 
 
-def _one(args: tuple[Config, str, int]) -> dict[str, float]:
-    """The per-run counts the fit needs."""
-    config, condition, index = args
-    tables, _, _ = simulate(config, Run.of(config, condition, index))
+def _one(args: tuple[Config, str, int, int]) -> dict[str, float]:
+    """The per-run counts the fit needs (its evaluations spread over ``jobs`` processes)."""
+    config, condition, index, jobs = args
+    with Evaluations(jobs) as evaluations:
+        tables, _, _ = simulate(config, Run.of(config, condition, index),
+                                evaluations=evaluations)
     gens = tables["generations"]
     models = tables["models"]
     times = np.asarray(gens.column("time_s"))
@@ -50,15 +53,22 @@ def _one(args: tuple[Config, str, int]) -> dict[str, float]:
             "checks": float(np.sum(models.column("checks")))}
 
 
-def _measure(config: Config, runs: int, workers: int,
+def _measure(config: Config, runs: int, workers: int, jobs: int | None,
              label: str) -> dict[str, dict[str, float]]:
-    """Mean counts per condition over ``runs`` runs (a progress bar on stderr)."""
-    tasks = [(config, c, FIRST_INDEX + i) for c in TARGETS for i in range(runs)]
+    """Mean counts per condition over ``runs`` runs (a progress bar on stderr).
+
+    Each run spreads its evaluations over ``jobs`` processes; by default (None) over the
+    workers its round leaves idle, if it has fewer runs than workers.
+    """
+    count = len(TARGETS) * runs
+    if jobs is None:
+        jobs = workers // count if count < workers else 1
+    tasks = [(config, c, FIRST_INDEX + i, jobs) for c in TARGETS for i in range(runs)]
     with pool.Pool(workers) as local:
         results = list(tqdm(local.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
     means = {}
     for c in TARGETS:
-        rows = [r for (_, cond, _), r in zip(tasks, results, strict=True) if cond == c]
+        rows = [r for (_, cond, _, _), r in zip(tasks, results, strict=True) if cond == c]
         means[c] = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
     return means
 
@@ -81,11 +91,12 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
     return float(e), float(u), float(ratio * u)
 
 
-def calibrate(config: Config, *, runs: int, workers: int, rounds: int) -> str:
+def calibrate(config: Config, *, runs: int, workers: int, rounds: int,
+              jobs: int | None = None) -> str:
     """Fixed-point rounds of measure-and-solve; returns the profile's new ``[cost]`` table."""
     lines = []
     for r in range(rounds):
-        means = _measure(config, runs, workers, f"calibration round {r + 1}/{rounds}")
+        means = _measure(config, runs, workers, jobs, f"calibration round {r + 1}/{rounds}")
         e, u, f = solve(means, config=config)
         lines.append(f"# round {r + 1}: " + "; ".join(
             f"{c} {m['generations']:.1f} gens" for c, m in means.items())

@@ -12,6 +12,7 @@ import simpy
 from repro import seeding
 from repro.algo.surrogates import Surrogate
 from repro.config import Config
+from repro.evaluations import Evaluations
 from repro.events.clients import Answer, ClientMaker, client
 from repro.events.costs import CostModel, to_us
 from repro.events.records import Recorder
@@ -25,12 +26,13 @@ def simulate(config: Config, run: Run, *,
              clients: Mapping[int, ClientMaker] | None = None,
              on_read: Callable[[Answer], None] | None = None,
              on_generation: Callable[[int, int], None] | None = None,
+             evaluations: Evaluations | None = None,
              ) -> tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]:
     """Run the server and its clients for ``config.run.duration_s`` virtual seconds.
 
     Returns the four logs (generations, preferences, models, summary), the provenance to
-    store with them, and the real CPU seconds spent in all, in physics and in training (which
-    vary from run to run and are kept apart from the logs).
+    store with them, and the real CPU seconds spent in all (worker processes included), in
+    physics and in training (which vary from run to run and are kept apart from the logs).
 
     A live run (:mod:`repro.live`) passes its clock, its people's clients and an observer;
     a simulated run none of them.
@@ -44,6 +46,8 @@ def simulate(config: Config, run: Run, *,
         on_read: told of each answer as the server reads it, at the virtual time it reads it.
         on_generation: told (generation, virtual microseconds) as each generation is logged,
             e.g. to show progress.
+        evaluations: where the physics runs (:class:`repro.evaluations.Evaluations`); in this
+            process by default. It cannot change a byte of the logs.
     """
     config = run.config(config)
     condition, index = run.condition, run.index
@@ -54,11 +58,13 @@ def simulate(config: Config, run: Run, *,
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
     recorder = Recorder()
+    evaluations = Evaluations() if evaluations is None else evaluations
+    physics_before, elsewhere_before = evaluations.cpu_s, evaluations.elsewhere_s
     end_us = to_us(config.run.duration_s)
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
                     inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
                     rngs=seeding.streams(run.seed_sequence()), recorder=recorder, end_us=end_us,
-                    on_read=on_read, on_generation=on_generation)
+                    evaluations=evaluations, on_read=on_read, on_generation=on_generation)
     for user, strategy in enumerate(strategies):
         if user in clients:
             env.process(clients[user](inboxes[user], answers))
@@ -77,7 +83,10 @@ def simulate(config: Config, run: Run, *,
         del tables["endings"]
     tables["summary"] = _summary(config, condition, index, tables, server)
     provenance = provenance_of(config, run)
-    return tables, provenance, {"cpu_s": time.process_time() - cpu_start, **server.cpu_s}
+    elsewhere_s = evaluations.elsewhere_s - elsewhere_before
+    return tables, provenance, {"cpu_s": time.process_time() - cpu_start + elsewhere_s,
+                                "physics_s": evaluations.cpu_s - physics_before,
+                                "training_s": server.training_s, "jobs": evaluations.jobs}
 
 
 def success_readings(generations: pa.Table, *, window: int) -> dict[str, bool]:

@@ -13,6 +13,7 @@ from repro import physics
 from repro.algo import afpo, diagnostics, fitness, models, preferences, score
 from repro.behavior import Behavior
 from repro.config import Config
+from repro.evaluations import Evaluations
 from repro.events.clients import Answer, Query
 from repro.events.costs import CostModel
 from repro.events.records import Recorder
@@ -38,7 +39,8 @@ class Server:
     def __init__(self, env: simpy.Environment, *, config: Config, n_users: int,
                  strategies: tuple[str, ...], inboxes: list[simpy.Store], answers: simpy.Store,
                  costs: CostModel, rngs: dict[str, np.random.Generator], recorder: Recorder,
-                 end_us: int, on_read: Callable[[Answer], None] | None = None,
+                 end_us: int, evaluations: Evaluations,
+                 on_read: Callable[[Answer], None] | None = None,
                  on_generation: Callable[[int, int], None] | None = None) -> None:
         if len(strategies) != n_users:
             raise ValueError(f"{n_users} users need {n_users} strategies, got {strategies}")
@@ -51,6 +53,7 @@ class Server:
         self.rngs = rngs
         self.log = recorder
         self.end_us = end_us
+        self.evaluations = evaluations  # where the physics runs: here or in worker processes
         self.on_read = on_read  # told of each answer as it is read (a live run records when)
         self.on_generation = on_generation  # told (generation, virtual us) of each logged one
         self.goal_light = physics.goal_light(config.physics)
@@ -72,7 +75,7 @@ class Server:
         self.generation = 0
         self.new_count = 0
         self.first_past_barrier: Behavior | None = None
-        self.cpu_s = {"physics_s": 0.0, "training_s": 0.0}
+        self.training_s = 0.0
 
     # -- the process ------------------------------------------------------------------------
 
@@ -112,9 +115,7 @@ class Server:
         if self.env.now + cost > self.end_us:
             return False
         self.evaluated = {int(c): self.evaluated[int(c)] for c in ids if int(c) in self.evaluated}
-        start = time.process_time()
-        behaviors = physics.evaluate_many(self.population.weights[new], self.config.physics)
-        self.cpu_s["physics_s"] += time.process_time() - start
+        behaviors = self.evaluations(self.population.weights[new], self.config.physics)
         for k, behavior in zip(new, behaviors, strict=True):
             fu = fitness.unscaled_fitness(behavior.light, self.goal_light,
                                           config=self.config.fitness)
@@ -253,7 +254,7 @@ class Server:
             result = models.train_model(tables=tables, config=self.config.models,
                                         rng=self.rngs["models"],
                                         max_updates=self._updates_left(cost))
-            self.cpu_s["training_s"] += time.process_time() - start
+            self.training_s += time.process_time() - start
             self.trained[name] = result
             cost += self.costs.training(result.updates) + self.costs.scoring(result.checks)
             self.log.add("models", time_s=self.env.now / 1e6, model=name,

@@ -22,6 +22,7 @@ import pyarrow as pa
 import simpy
 
 from repro.config import Config
+from repro.evaluations import Evaluations
 from repro.events import simulate
 from repro.events.clients import Answer, Query
 from repro.experiment import USERS, Run
@@ -164,8 +165,11 @@ class Recorded:
 
 
 def replay(config: Config, *, run: Run, users: Sequence[str], answers: pa.Table,
+           evaluations: Evaluations | None = None,
            ) -> tuple[dict[str, pa.Table], dict[str, str]]:
     """Recompute a live run in SimPy's ordinary environment from its recorded answers.
+
+    Its physics runs where ``evaluations`` says (in this process by default): the same bytes.
 
     Returns:
         Its five tables (``answers`` with the recorded wall clock times, which no replay
@@ -182,8 +186,8 @@ def replay(config: Config, *, run: Run, users: Sequence[str], answers: pa.Table,
     humans = {user: lambda inbox, outbox: person(env, inbox=inbox, outbox=outbox,
                                                  choose=recorded.choose)
               for user, who in enumerate(users) if who == HUMAN}
-    tables, provenance, _ = simulate(config, run,
-                                     env=env, clients=humans, on_read=log.read)
+    tables, provenance, _ = simulate(config, run, env=env, clients=humans, on_read=log.read,
+                                     evaluations=evaluations)
     if humans:
         provenance["users"] = users_label(users)
     tables["answers"] = log.table()

@@ -1,12 +1,17 @@
 """One live run (``repro serve``): the run in a thread of its own, its people's pages beside it.
 
 The run is :func:`repro.events.simulate` on a :class:`~repro.live.realtime.LiveEnvironment`,
-with a :func:`~repro.live.answers.person` client for each user answered by a person; its clock
-starts once the physics loop is compiled, so the first generation is not late. Her pair
+with a :func:`~repro.live.answers.person` client for each user answered by a person. Her pair
 goes to her seat at the :class:`~repro.live.desk.Desk`; her accepted choice comes back as a
 call the environment places at a virtual instant of its own, where it is logged and her answer
 enters the server's queue. When the run ends its directory is written as a simulated run's,
 plus ``answers.parquet``; a stopped run writes nothing.
+
+When the clock runs: it starts once the physics loop is compiled (so the first generation is
+not late); when the first pair is shown to a person it stands still until a person answers
+(:meth:`~repro.live.realtime.LiveEnvironment.hold`), then runs to the end. So a session with
+people never ends before one of them answered, at any speed; the wall time waited is no virtual
+time, so the replay is the same. A session without people never waits.
 """
 
 from __future__ import annotations
@@ -21,9 +26,10 @@ import numpy as np
 import pyarrow as pa
 import simpy
 
-from repro import physics, store
+from repro import store
 from repro.behavior import N_WEIGHTS
 from repro.config import Config
+from repro.evaluations import Evaluations
 from repro.events import simulate
 from repro.events.clients import ClientMaker, Query
 from repro.experiment import Run
@@ -35,19 +41,17 @@ from repro.live.realtime import LiveEnvironment, Stopped
 Tables = dict[str, pa.Table]
 
 
-def machine_speed(config: Config, *, evaluations: int = 4) -> float:
+def machine_speed(config: Config, evaluations: Evaluations) -> float:
     """The speed at which this machine keeps up: virtual seconds of evaluation per wall second.
 
-    Times ``evaluations`` random controllers (after one that compiles the physics loop) and
-    divides the cost model's seconds per evaluation by the wall seconds they took: the speed
-    at which a live run's generations go as fast as this machine computes them. Training may
-    still take longer than its virtual cost; the clock then catches up after it.
+    Times a generation's worth of random controllers spread as ``evaluations`` spreads them
+    (:meth:`~repro.evaluations.Evaluations.timed`) and divides the cost model's seconds per
+    evaluation by the wall seconds each took: the speed at which a live run's generations go
+    as fast as this machine computes them. Training may still take longer than its virtual
+    cost; the clock then catches up after it.
     """
-    weights = np.random.default_rng(0).uniform(-1.0, 1.0, size=(evaluations + 1, N_WEIGHTS))
-    physics.evaluate(weights[0], config.physics)
-    start = time.perf_counter()
-    physics.evaluate_many(weights[1:], config.physics)
-    return config.cost.evaluation_s * evaluations / (time.perf_counter() - start)
+    wall_s, _ = evaluations.timed(config.physics, count=max(4, 2 * evaluations.jobs))
+    return config.cost.evaluation_s / wall_s
 
 
 def _arena(config: Config) -> dict:
@@ -76,11 +80,14 @@ class Session:
         speed: virtual seconds per wall second (:func:`machine_speed`: this machine's own).
         path: the run directory to write.
         force: replace a complete run there.
+        evaluations: where the physics runs (in the run's thread by default).
     """
 
     def __init__(self, config: Config, *, run: Run, users: Sequence[str], speed: float,
-                 path: Path, force: bool = False) -> None:
+                 path: Path, force: bool = False, evaluations: Evaluations | None = None,
+                 ) -> None:
         self.config, self.run, self.path, self.force = config, run, path, force
+        self.evaluations = Evaluations() if evaluations is None else evaluations
         self.users = check_users(run.condition, users)
         self.env = LiveEnvironment(speed=speed)
         self.log = AnswerLog(self.env)
@@ -90,6 +97,7 @@ class Session:
         self.tables: Tables | None = None
         self.error: BaseException | None = None
         self._thread: threading.Thread | None = None
+        self._shown = False  # a person was shown a pair
 
     def start(self) -> None:
         """Start the run in its thread."""
@@ -128,11 +136,13 @@ class Session:
 
     def _run(self) -> Tables:
         humans = {user: self._client(user) for user in self.desk.users}
-        physics.evaluate(np.zeros(N_WEIGHTS), self.config.physics)  # compiles the loop
+        jobs = self.evaluations.jobs  # one controller per process compiles its loop
+        self.evaluations(np.zeros((jobs, N_WEIGHTS)), self.config.physics)
         self.env.sync()  # the clock starts now
         wall_start = time.monotonic()
         tables, provenance, timing = simulate(self.config, self.run, env=self.env,
-                                              clients=humans, on_read=self.log.read)
+                                              clients=humans, on_read=self.log.read,
+                                              evaluations=self.evaluations)
         if humans:
             provenance["users"] = users_label(self.users)
             tables["answers"] = self.log.table()
@@ -163,6 +173,9 @@ class Session:
                     entered: Callable[[], None]) -> None:  # the web's thread
             self.env.submit(lambda: enter(pair, new_won, wall_us, entered))
 
+        if not self._shown:  # the first pair shown: the clock waits for the first answer
+            self._shown = True
+            self.env.hold()
         self.desk.show(user, robots=[(query.new_id, _path(query.new.xy)),
                                      (query.against_id, _path(query.against.xy))],
                        deliver=deliver)

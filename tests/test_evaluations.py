@@ -1,0 +1,77 @@
+"""The evaluations of a generation spread over processes give the same bytes (issue: --jobs)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from command_line import exit_code
+from conftest import QUICK
+
+from repro import physics, store
+from repro.config import load_profile
+from repro.evaluations import Evaluations
+from repro.experiment import Run
+
+
+def _files(root):
+    return {str(f.relative_to(root)): f.read_bytes() for f in sorted(Path(root).rglob("*"))
+            if f.is_file() and f.name != "timing.json"}
+
+
+def test_spread_evaluations_are_bitwise_those_made_here(quick_config):
+    weights = np.random.default_rng(5).uniform(-1, 1, size=(7, 44))
+    alone = physics.evaluate_many(weights, quick_config.physics)
+    for jobs in (1, 2, 3):
+        with Evaluations(jobs) as evaluations:
+            got = evaluations(weights, quick_config.physics)
+            assert evaluations.cpu_s > 0
+            assert (evaluations.elsewhere_s > 0) == (jobs > 1)
+        assert len(got) == len(alone)
+        for a, b in zip(alone, got, strict=True):
+            assert np.array_equal(a.sensors, b.sensors) and np.array_equal(a.xy, b.xy)
+            assert not b.sensors.flags.writeable and not b.xy.flags.writeable
+
+
+def test_jobs_must_be_positive():
+    with pytest.raises(ValueError, match="jobs must be >= 1"):
+        Evaluations(0)
+
+
+@pytest.mark.parametrize("profile, duration", [(str(QUICK), None), ("paper", "40")])
+def test_a_run_is_the_same_bytes_with_1_2_or_3_jobs_and_replays_with_any(tmp_path, capsys,
+                                                                       profile, duration):
+    made = {}
+    for jobs in ("1", "2", "3"):
+        argv = ["run", "--profile", profile, "--condition", "allied", "--seed", "2", "--root",
+                str(tmp_path / jobs), "--jobs", jobs]
+        assert exit_code(argv + (["--duration", duration] if duration else [])) == 0
+        made[jobs] = _files(tmp_path / jobs)
+    assert made["1"] and made["1"] == made["2"] == made["3"]
+    config = load_profile(profile)
+    if duration:
+        config = config.replace(**{"run.duration_s": float(duration)})
+    path = Run.of(config, "allied", 2).path(tmp_path / "1")
+    capsys.readouterr()
+    assert exit_code(["replay", str(path), "--jobs", "2"]) == 0
+    assert capsys.readouterr().out.strip().endswith("identical")
+
+
+def test_a_batch_with_fewer_runs_than_workers_spreads_them_the_same_bytes(tmp_path):
+    argv = ["--profile", str(QUICK), "--condition", "single", "--seed", "0"]
+    assert exit_code(["run", *argv, "--root", str(tmp_path / "alone"), "--jobs", "1"]) == 0
+    assert exit_code(["table1", "--profile", str(QUICK), "--conditions", "single", "--runs",
+                      "1", "--workers", "2", "--root", str(tmp_path / "batch")]) == 0
+    alone = _files(tmp_path / "alone")
+    batch = {k: v for k, v in _files(tmp_path / "batch").items() if k in alone}
+    assert alone and batch == alone
+    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path / "batch")
+    assert store.read_timing(path)["jobs"] == 2  # the idle worker slot evaluated too
+
+
+def test_the_probe_is_the_same_table_from_spread_evaluations(quick_config):
+    from repro import probe
+
+    rows = [("profile", "random", probe.random_weights(10, seed=1), quick_config.physics)]
+    with Evaluations(2) as evaluations:
+        spread = probe.table(rows, seed=3, folds=2, evaluations=evaluations)
+    assert spread == probe.table(rows, seed=3, folds=2)
