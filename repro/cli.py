@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.metadata
 import math
 import os
 import signal
@@ -25,6 +26,7 @@ EXIT_USAGE = 2
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"  # in a source checkout only
 EXIT_TERMINATED = 128 + signal.SIGTERM
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
+MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
 
 
 class UsageError(Exception):
@@ -120,9 +122,12 @@ def _no_empty_leftovers(directory: Path) -> Iterator[None]:
 
 def _config(args: argparse.Namespace) -> Config:
     """The profile with the command line's overrides (``--set``, then the named options)."""
-    config = load_profile(args.profile)
+    profile = config = load_profile(args.profile)
     for text in getattr(args, "set", None) or []:
         config = config.replace(**_overrides(text))
+    if args.writes and config.name == profile.name and config.sha256() != profile.sha256():
+        raise UsageError(f"--set changes profile {profile.name}: runs of a changed profile need "
+                         f"a name of their own (add name=...), or they would mix with its runs")
     overrides = {}
     if getattr(args, "cadence", None) is not None:
         overrides["clients.cadence_s"] = args.cadence
@@ -166,6 +171,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     path = run.path(args.root)
     if store.is_complete(path) and not args.force:
         raise UsageError(f"{path} exists already (use --force to replace it)")
+    if not args.force and (odd := store.foreign_files(path)):
+        raise UsageError(f"{path} holds files a run does not write ({', '.join(odd)}): move "
+                         f"them away, or use --force to replace the directory")
     _writable(args.root, "--root")
     if os.path.lexists(path):  # --force: the old run must be replaceable before it is redone
         if not path.is_dir():
@@ -322,8 +330,8 @@ def cmd_behavior(args: argparse.Namespace) -> int:
     weights, labels = [], []
     for file in args.weights:
         try:
-            w = np.atleast_2d(np.load(file))
-        except (OSError, ValueError) as err:
+            w = np.atleast_2d(np.load(file, mmap_mode="r"))  # a header's shape costs nothing
+        except (OSError, ValueError, EOFError) as err:
             raise UsageError(f"cannot read {file}: {' '.join(str(err).split())}") from None
         if w.ndim != 2 or w.shape[1] != N_WEIGHTS or w.dtype.kind not in "iuf" \
                 or not np.isfinite(w).all():
@@ -518,6 +526,8 @@ def _overrides(text: str) -> dict[str, object]:
             overrides[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             overrides[key.strip()] = value.strip()
+        except RecursionError:
+            raise UsageError(f"{key.strip()}: the value nests too deeply") from None
     return overrides
 
 
@@ -647,10 +657,11 @@ def _probe_columns() -> str:
 
 
 def _add(sub: argparse._SubParsersAction, name: str, func: Callable[[argparse.Namespace], int],
-         help_: str, *, kept: str = "nothing was written") -> argparse.ArgumentParser:
-    """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves."""
+         help_: str, *, kept: str = "nothing was written",
+         writes: bool = False) -> argparse.ArgumentParser:
+    """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves; ``writes``: runs."""
     p = sub.add_parser(name, help=help_, description=help_)
-    p.set_defaults(func=func, kept=kept)
+    p.set_defaults(func=func, kept=kept, writes=writes)
     return p
 
 
@@ -692,7 +703,7 @@ def _batch(p: argparse.ArgumentParser) -> None:
 def _run_commands(sub: argparse._SubParsersAction) -> None:
     """run, replay, serve, plot and behavior: one run (or controller set) at a time."""
     p = _add(sub, "run", cmd_run, "run one condition and seed, write its directory",
-             kept="the run was not written (a run is saved whole, at its end)")
+             kept="the run was not written (a run is saved whole, at its end)", writes=True)
     p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--seed", type=_run_index, required=True,
                    help=f"run index (0, 1, ... {MAX_RUNS - 1})")
@@ -711,7 +722,7 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
     p = _add(sub, "serve", cmd_serve, "run the server in real time, answered by people from a "
                                       "browser page each (and surrogates)",
              kept="the session was not saved (a live run is saved whole, at its end) and its "
-                  "answers are lost")
+                  "answers are lost", writes=True)
     p.add_argument("--condition", required=True, choices=CONDITIONS)
     p.add_argument("--user", nargs="+", metavar="WHO",
                    help="who answers for each user of the condition, in order: human (a "
@@ -751,7 +762,7 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
 def _batch_commands(sub: argparse._SubParsersAction) -> None:
     """table1, sweep and calibrate: many runs, on a pool or a cluster."""
     p = _add(sub, "table1", cmd_table1, "run what is missing of Table 1, then write the table",
-             kept=RESUMABLE)
+             kept=RESUMABLE, writes=True)
     _common(p)
     _batch(p)
     p.add_argument("--results", type=_root, metavar="DIR",
@@ -765,7 +776,7 @@ def _batch_commands(sub: argparse._SubParsersAction) -> None:
                         "--results when the table shows every run saved there)")
 
     p = _add(sub, "sweep", cmd_sweep, "Table 1's conditions over several cadences",
-             kept=RESUMABLE)
+             kept=RESUMABLE, writes=True)
     p.add_argument("parameter", choices=["cadence"])
     p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
     _common(p, cadence=False)
@@ -796,11 +807,12 @@ def _study_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--variant", action="append", metavar="KEY=VALUE[,...]",
                    help="one more row with these overrides, e.g. physics.compass=parts_1_2_x "
                         "(repeatable)")
-    p.add_argument("--n", type=_count, default=200, help="random controllers (200)")
+    p.add_argument("--n", type=_whole(1, MAX_PROBE), default=200,
+                   help=f"random controllers (200; at most {MAX_PROBE})")
     p.add_argument("--run", nargs="+", type=Path, metavar="RUN_DIR",
                    help="also the best controller of each generation of these runs")
-    p.add_argument("--mutants", type=_index, default=4,
-                   help="with --run: mutants per distinct best (4)")
+    p.add_argument("--mutants", type=_whole(0, MAX_MUTANTS), default=4,
+                   help=f"with --run: mutants per distinct best (4; at most {MAX_MUTANTS})")
     p.add_argument("--mutation", type=_positive, default=0.05,
                    help="with --run: the mutants' weight noise, standard deviation (0.05)")
     p.add_argument("--folds", type=_whole(2), default=5, help="cross-validation folds (5)")
@@ -841,6 +853,8 @@ def build_parser() -> argparse.ArgumentParser:
         "Bernatskiy, Hornby & Bongard's crowd-guided robot evolution (ALife 2014), reproduced "
         "as a pure function of (config, seed): runs, replays, Table 1, cadence sweeps, probes "
         "and live sessions. Each command has --help."))
+    parser.add_argument("--version", action="version",
+                        version=f"repro {importlib.metadata.version('repro')}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                parser_class=_Parser)
     _run_commands(sub)
@@ -872,6 +886,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as err:  # a path the system refuses (too long, no space left on stdout...)
+        where = f" ({err.filename})" if err.filename else ""
+        print(f"repro: error: {err.strerror or err}{where}", file=sys.stderr)
+        return EXIT_USAGE
     finally:
         if installed:
             signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)

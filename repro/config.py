@@ -31,6 +31,7 @@ MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of it
 # What a run may allocate: the sizes are bounded so that its largest arrays (an evaluation's
 # T x 22 record, a model's N x N x 12 pair inputs, its hidden weights) stay within about 1 GB.
 MAX_STEPS, MAX_POPULATION, MAX_HIDDEN = 100_000, 1_000, 1_024
+MAX_WEIGHT = 1e3  # init ranges, mutation scale, learning rate: far past use, finite weights
 MAX_EXTENDS = 32  # the longest chain of ``extends`` a profile may have
 MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside int64
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
@@ -123,8 +124,8 @@ class EvolutionConfig:
     """Age-Fitness Pareto Optimization (paper 3.3.1)."""
 
     population: int = _spec(lo=2, hi=MAX_POPULATION)
-    init_range: float = _spec(lo=0.0)
-    mutation_scale: float = _spec(lo=0.0)
+    init_range: float = _spec(lo=0.0, hi=MAX_WEIGHT)
+    mutation_scale: float = _spec(lo=0.0, hi=MAX_WEIGHT)
     weight_decimals: int = _switch(-1, lo=-1, hi=15)
 
 
@@ -133,9 +134,9 @@ class ModelConfig:
     """The 12-12-1 user models and their training (paper 3.3.3)."""
 
     hidden: int = _spec(lo=1, hi=MAX_HIDDEN)
-    learning_rate: float = _spec(lo=0.0)
+    learning_rate: float = _spec(lo=0.0, hi=MAX_WEIGHT)
     momentum: float = _spec(lo=0.0, hi=1.0)
-    init_range: float = _spec(lo=0.0)
+    init_range: float = _spec(lo=0.0, hi=MAX_WEIGHT)
     sweep_factor: float = _spec(lo=0.0)
     sweep_rule: str = _spec(choices=("paper", "code"))
     min_sweeps: int = _spec(lo=1)
@@ -271,7 +272,7 @@ def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
 def _build(cls: type, data: Any, prefix: str) -> Any:
     """Build dataclass ``cls`` from a mapping, naming any bad key by its dotted path."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{prefix or 'profile'} must be a table")
+        raise ConfigError(f"{prefix.rstrip('.') or 'profile'} must be a table")
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
@@ -305,9 +306,10 @@ def _check_consistency(config: Config) -> None:
     if p.middle_step >= p.steps:
         raise ConfigError(f"physics.middle_step must be < physics.steps ({p.steps})")
     cost = config.cost
-    if cost.evaluation_s <= 0 and cost.generation_s <= 0:
-        raise ConfigError("cost.evaluation_s or cost.generation_s must be > 0: a generation "
-                          "must take virtual time, or a run never ends")
+    if round(cost.evaluation_s * 1e6) < 1 and round(cost.generation_s * 1e6) < 1:
+        raise ConfigError("cost.evaluation_s or cost.generation_s must be at least 1e-6 (the "
+                          "clock's microsecond): a generation must take virtual time, or a "
+                          "run never ends")
     judge = config.clients.judge_steps
     if judge and not p.middle_step < judge <= p.steps:
         raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}]: "
@@ -346,9 +348,13 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
         raise ConfigError(f"profile {str(source)!r} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"profile {str(source)!r} is not valid TOML: {err}") from None
+    except RecursionError:
+        raise ConfigError(f"profile {str(source)!r} nests arrays or tables too deeply") from None
     parent = data.pop("extends", None)
     if parent is None:
         return data
+    if path is not None and isinstance(parent, str) and parent.endswith(".toml"):
+        parent = str(path.parent / parent)  # a file beside this one (an absolute path stays)
     if parent in seen:
         raise ConfigError(f"profile {str(source)!r} extends itself through {parent!r}")
     if len(seen) >= MAX_EXTENDS:

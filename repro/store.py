@@ -273,12 +273,15 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         provenance: string metadata with at least :data:`PROVENANCE_KEYS`; keys starting
             with ``repro.`` or ``ARROW:`` are reserved.
         timing: real seconds spent (e.g. CPU, wall), written to ``timing.json``.
-        force: replace a complete run. The old directory stays in place until the new one is
-            written whole; it is then swapped out by two renames and removed.
+        force: replace a complete run, or a directory holding files a run does not write
+            (:func:`foreign_files`; without force they stop the write). The old directory
+            stays in place until the new one is written whole; it is then swapped out by two
+            renames and removed.
 
     Raises:
         RunExistsError: the run is complete and ``force`` is false.
-        StoreError: the tables or provenance are malformed, or the write failed.
+        StoreError: the tables or provenance are malformed, the directory holds files that
+            are not a run's (without ``force``), or the write failed.
 
     """
     path = Path(path)
@@ -293,6 +296,9 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         raise StoreError(f"{path}: provenance lacks {missing} or uses reserved keys {reserved}")
     if not force and is_complete(path):
         raise RunExistsError(f"{path} is already a complete run (use force to replace it)")
+    if not force and (odd := foreign_files(path)):
+        raise StoreError(f"{path} holds files a run does not write ({', '.join(odd)}): move "
+                         f"them away, or use force to replace the directory")
     canonical = {name: tables[name] for name in (*TABLES, *extra)}
     canonical["summary"] = _canonical("summary", tables["summary"], SUMMARY_SCHEMA)
     provenance = {k: str(provenance[k]) for k in sorted(provenance)}
@@ -329,6 +335,15 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
             raise RunExistsError(f"{path} was completed by another writer") from None
         raise StoreError(f"{path}: writing the run failed: {_line(err)}") from None
     _clean_leftovers(path)
+
+
+def foreign_files(path: str | Path) -> list[str]:
+    """The names in a run directory that no run writes (a directory not there: none)."""
+    ours = {*(f"{name}.parquet" for name in (*TABLES, *EXTRA_TABLES)), TIMING}
+    try:
+        return sorted(entry.name for entry in Path(path).iterdir() if entry.name not in ours)
+    except (FileNotFoundError, NotADirectoryError):
+        return []
 
 
 def _open(file: Path, name: str) -> pq.ParquetFile:
@@ -475,11 +490,29 @@ def run_dirs(root: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
 
 def runs_by_condition(root: str | Path, *, profile: str,
                       cadence_s: float) -> dict[str, list[Path]]:
-    """:func:`run_dirs` grouped by condition, every condition a key (in paper order)."""
+    """:func:`run_dirs` grouped by condition, every condition a key (in paper order).
+
+    Raises:
+        StoreError: a run is corrupt or foreign (each is read whole), or the runs were made
+            with different configurations.
+
+    """
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
+    shas: dict[str, Path] = {}
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
+        read_run(path)
+        shas.setdefault(read_provenance(path).get("config_sha256", "none"), path)
         grouped[path.parent.name].append(path)
+    _one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return grouped
+
+
+def _one_configuration(shas: Mapping[str, Path], *, profile: str, cadence_s: float) -> None:
+    """Raise StoreError if runs (a path each, by config sha256) come from several configs."""
+    if len(shas) > 1:
+        examples = " and ".join(map(str, list(shas.values())[:2]))
+        raise StoreError(f"runs of {profile} at cadence {format_cadence(cadence_s)} come from "
+                         f"{len(shas)} configurations, e.g. {examples}")
 
 
 def cadences(root: str | Path, *, profile: str) -> list[float]:
@@ -596,8 +629,5 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
             continue
         found.setdefault((row["condition"], row["index"]), row)
         shas.setdefault(provenance.get("config_sha256", "none"), path)
-    if len(shas) > 1:
-        examples = " and ".join(map(str, list(shas.values())[:2]))
-        raise StoreError(f"runs of {profile} at cadence {format_cadence(cadence_s)} come from "
-                         f"{len(shas)} configurations, e.g. {examples}")
+    _one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

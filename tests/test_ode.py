@@ -170,7 +170,8 @@ def test_without_libode_pybullet_still_runs_and_ode_fails_with_one_line(tmp_path
         evaluate(np.zeros(44), load_profile("paper").physics)
         from repro.cli import main
         sys.exit(main(["run", "--profile", "ode", "--condition", "single", "--seed", "0",
-                       "--duration", "60", "--root", {str(tmp_path)!r}]))
+                       "--duration", "60", "--root", {str(tmp_path)!r},
+                       "--jobs", "1"]))  # libode is hidden in this process only
     """)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert done.returncode == 2, done.stderr

@@ -1,0 +1,152 @@
+"""Bad input, round three: each cause found by trying new inputs gets one line and exit 2."""
+
+import shutil
+
+import numpy as np
+import pytest
+from command_line import exit_code
+from conftest import QUICK
+
+from repro.config import load_profile
+from repro.experiment import Run
+
+RUN = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0"]
+
+
+def _one_line(capsys, message):
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("repro: error") and message in err, err
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A root with two quick runs (single seeds 0 and 1), each 25 virtual seconds."""
+    root = tmp_path_factory.mktemp("runs")
+    for seed in ("0", "1"):
+        assert exit_code([*RUN[:-1], seed, "--root", str(root), "--duration", "25"]) == 0
+    return root
+
+
+def _copy(runs, tmp_path):
+    root = tmp_path / "copy"
+    shutil.copytree(runs, root)
+    return root
+
+
+def _run_dir(root, seed=0):
+    config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
+    return Run.of(config, "single", seed).path(root)
+
+
+@pytest.mark.parametrize("argv", [
+    [*RUN, "--profile", "/tmp/" + "a" * 300 + ".toml"],
+    [*RUN, "--root", "/tmp/" + "a" * 300],
+    ["replay", "/tmp/" + "a" * 300],
+    ["learning", "/tmp/" + "a" * 300, "--profile", str(QUICK)],
+])
+def test_a_name_the_system_refuses_is_one_line(argv, capsys):
+    assert exit_code(argv) == 2
+    _one_line(capsys, "File name too long")
+
+
+def test_a_full_stdout_is_one_line(runs, capsys):
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "repro", "persistence", str(runs),
+                               "--profile", str(QUICK)], stdout=full, stderr=subprocess.PIPE,
+                              text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip() == "repro: error: No space left on device", done.stderr
+
+
+@pytest.mark.parametrize("text, message", [
+    ("foo = " + "[" * 5000 + "]" * 5000, "nests arrays or tables too deeply"),
+    ("foo = " + "{a=" * 3000 + "1" + "}" * 3000, "nests arrays or tables too deeply"),
+    ("[evolution]\nmutation_scale = 1e308", "evolution.mutation_scale must be <= 1000"),
+    ("[models]\nlearning_rate = 1e308", "models.learning_rate must be <= 1000"),
+    ("[cost]\nevaluation_s = 1e-9\ngeneration_s = 0.0", "at least 1e-6"),
+    ("physics = 5", "physics must be a table"),
+])
+def test_a_profile_that_cannot_run_is_refused_before_it_runs(tmp_path, capsys, text, message):
+    profile = tmp_path / "bad.toml"
+    profile.write_text(f'extends = "{QUICK}"\nname = "bad"\n{text}\n')
+    assert exit_code([*RUN, "--profile", str(profile), "--root", str(tmp_path)]) == 2
+    _one_line(capsys, message)
+    assert not (tmp_path / "bad").exists()
+
+
+def test_a_deep_set_value_is_one_line(tmp_path, capsys):
+    deep = "[" * 3000 + "]" * 3000
+    assert exit_code([*RUN, "--root", str(tmp_path), "--set", f"physics.steps={deep}"]) == 2
+    _one_line(capsys, "nests too deeply")
+
+
+def test_extends_of_a_relative_file_is_beside_the_profile(tmp_path, monkeypatch):
+    (tmp_path / "p").mkdir()
+    (tmp_path / "p" / "base.toml").write_text(f'extends = "{QUICK}"\nname = "base"\n')
+    (tmp_path / "p" / "child.toml").write_text('extends = "base.toml"\nname = "child"\n')
+    monkeypatch.chdir(tmp_path)  # not the profiles' directory
+    assert load_profile(tmp_path / "p" / "child.toml").physics == load_profile(QUICK).physics
+
+
+def test_set_that_changes_a_profile_under_its_own_name_is_refused(tmp_path, capsys):
+    assert exit_code([*RUN, "--root", str(tmp_path), "--set", "evolution.population=12"]) == 2
+    _one_line(capsys, "runs of a changed profile need a name of their own")
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_directory_with_someone_elses_files_is_not_replaced(tmp_path, capsys):
+    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path)
+    path.mkdir(parents=True)
+    (path / "notes.txt").write_text("mine")
+    assert exit_code([*RUN, "--root", str(tmp_path)]) == 2
+    _one_line(capsys, "holds files a run does not write (notes.txt)")
+    assert (path / "notes.txt").read_text() == "mine"
+
+
+def test_studies_refuse_corrupt_runs_and_mixed_configurations(runs, tmp_path, capsys):
+    root = _copy(runs, tmp_path)
+    summary = _run_dir(root) / "summary.parquet"
+    summary.unlink()
+    summary.mkdir()
+    assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
+    _one_line(capsys, "summary.parquet")
+    shutil.rmtree(root)
+    root = _copy(runs, tmp_path)
+    (_run_dir(root) / "generations.parquet").write_bytes(b"")
+    assert exit_code(["learning", str(root), "--profile", str(QUICK)]) == 2
+    _one_line(capsys, "generations.parquet")
+    shutil.rmtree(root)
+    root = _copy(runs, tmp_path)
+    shutil.rmtree(_run_dir(root, 1))
+    assert exit_code([*RUN[:-1], "1", "--root", str(root), "--duration", "20"]) == 0
+    capsys.readouterr()
+    assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
+    _one_line(capsys, "come from 2 configurations")
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda f: f.write_bytes(b""), "cannot read"),
+    (lambda f: f.write_bytes(np.lib.format.magic(1, 0) + b"{'descr': '<f8', 'fortran_order': "
+                             b"False, 'shape': (99999999999, 44), }".ljust(117) + b"\n"),
+     "cannot read"),
+])
+def test_behavior_refuses_an_unreadable_weights_file(tmp_path, capsys, make, message):
+    weights = tmp_path / "w.npy"
+    make(weights)
+    assert exit_code(["behavior", "--profile", str(QUICK), "--weights", str(weights), "--out",
+                      str(tmp_path / "top.png")]) == 2
+    _one_line(capsys, message)
+
+
+def test_the_probe_bounds_what_it_would_allocate(capsys):
+    assert exit_code(["probe", "--n", "100000000000"]) == 2
+    assert "must be <= 100000" in capsys.readouterr().err
+
+
+def test_version(capsys):
+    assert exit_code(["--version"]) in (0, None)
+    assert capsys.readouterr().out.startswith("repro ")
