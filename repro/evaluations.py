@@ -2,11 +2,11 @@
 
 An evaluation is a pure function of the weights and the physics config (the world is rebuilt
 for each), so where it runs cannot change its bytes. :class:`Evaluations` with ``jobs`` > 1
-cuts the controllers it is given into ``jobs`` contiguous parts, evaluates them at once in its
-worker processes (:class:`repro.pool.Pool`: each with its own engine and compiled loop, started
-once, on the first generation) and returns the behaviours in row order. Training, the clients
-and the server stay in the calling process; the virtual clock charges the evaluations' cost
-whatever the wall clock does.
+cuts the controllers it is given into ``jobs`` contiguous parts, evaluates the first here and
+the others at once in its ``jobs`` - 1 worker processes (:class:`repro.pool.Pool`: each with its
+own engine and compiled loop, started once, on the first generation) and returns the behaviours
+in row order. Training, the clients and the server stay in the calling process; the virtual
+clock charges the evaluations' cost whatever the wall clock does.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def _timed(weights: np.ndarray, config: PhysicsConfig, poses: bool) -> tuple[lis
 
 
 class Evaluations:
-    """Evaluate controllers in this process (``jobs`` = 1) or in ``jobs`` worker processes.
+    """Evaluate controllers in ``jobs`` processes: this one and ``jobs`` - 1 workers.
 
     Attributes:
         jobs: how many processes evaluate.
@@ -47,7 +47,7 @@ class Evaluations:
             raise ValueError(f"jobs must be >= 1, got {jobs}")
         self.jobs = jobs
         self.cpu_s = self.elsewhere_s = 0.0
-        self._workers = pool.Pool(jobs) if jobs > 1 else None
+        self._workers = pool.Pool(jobs - 1) if jobs > 1 else None
 
     def __call__(self, weights: np.ndarray, config: PhysicsConfig) -> list[Behavior]:
         """The behaviours of the rows of ``weights`` (k x 44), in row order."""
@@ -75,9 +75,10 @@ class Evaluations:
             done, cpu_s = _timed(weights, config, poses)
             self.cpu_s += cpu_s
             return done
-        parts = np.array_split(np.asarray(weights), min(self.jobs, max(len(weights), 1)))
-        futures = [self._workers.submit(_timed, part, config, poses) for part in parts]
-        done = []
+        here, *there = np.array_split(np.asarray(weights), min(self.jobs, max(len(weights), 1)))
+        futures = [self._workers.submit(_timed, part, config, poses) for part in there]
+        done, cpu_s = _timed(here, config, poses)  # the first part, meanwhile
+        self.cpu_s += cpu_s
         for future in futures:
             some, cpu_s = future.result()
             done += some
