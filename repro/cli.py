@@ -865,24 +865,25 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
-    from repro.jobs import JobError
-    from repro.store import StoreError
-
-    args = build_parser().parse_args(argv)
     previous, installed = signal.SIG_DFL, False
     with contextlib.suppress(ValueError):  # only the main thread can take signals
         previous, installed = signal.signal(signal.SIGTERM, _on_sigterm), True
+    args = argparse.Namespace(kept="nothing was written")  # until the command is known
     try:
+        from repro.jobs import JobError
+        from repro.store import StoreError
+
+        args = build_parser().parse_args(argv)
         return args.func(args)
-    except (UsageError, ConfigError, StoreError, JobError) as err:
-        print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
-        return EXIT_USAGE
-    except Terminated:
+    except Terminated:  # first: a stop during the imports above leaves their names unbound
         print(f"repro: terminated (SIGTERM); {args.kept}", file=sys.stderr)
         return EXIT_TERMINATED
     except KeyboardInterrupt:
         print(f"repro: interrupted; {args.kept}", file=sys.stderr)
         return 130
+    except (UsageError, ConfigError, StoreError, JobError) as err:
+        print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return EXIT_USAGE
     except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
