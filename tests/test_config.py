@@ -70,7 +70,7 @@ def test_extends_overrides_one_field(tmp_path):
     ('extends = "paper"\n[physics]\nbody_size = [-1.0, 1.0, 0.1]\n',
      "physics.body_size must hold numbers >= 0.001"),
     ('extends = "paper"\n[cost]\nevaluation_s = 0.0\nupdate_s = 0.0\nforward_s = 0.0\n',
-     "cost.evaluation_s or cost.generation_s must be > 0"),
+     "cost.evaluation_s or cost.generation_s must be at least 1e-6"),
     ('extends = "paper"\nname = "../../x"\n', "name must be 1-64 letters"),
     ('extends = "paper"\nname = ".."\n', "name must be 1-64 letters"),
     ('extends = "paper"\nname = "a/b"\n', "name must be 1-64 letters"),
