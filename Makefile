@@ -45,8 +45,8 @@ table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CAD
 	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS)
 	@[ $(RUNS) -ge 300 ] || echo "make table1 RUNS=300 runs only the missing seeds: the full table is about 39 CPU-hours (19 h on 2 cores) for the paper profile, resumable (docs/speed.md)"
 
-sweep: $(STAMP) ## cadence sensitivity (RUNS=30 WORKERS=nproc)
-	$(BIN)/repro sweep cadence --values 15,30,60,120,240 --runs $(RUNS) --workers $(WORKERS) --profile $(PROFILE)
+sweep: $(STAMP) ## cadence sensitivity, resumable, saved in results/ (RUNS=30 WORKERS=nproc PROFILE=paper RESULTS=results)
+	$(BIN)/repro sweep cadence --values 15,30,60,120,240 --runs $(RUNS) --workers $(WORKERS) --profile $(PROFILE) --results $(RESULTS)
 
 clean: ## remove .venv and caches (never runs/)
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis *.egg-info

@@ -418,7 +418,7 @@ def _writing(path: Path) -> Iterator[None]:
 
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
-    from repro import jobs, store
+    from repro import jobs
     from repro.stats import write_table1
 
     config = _config(args)
@@ -426,14 +426,32 @@ def cmd_table1(args: argparse.Namespace) -> int:
     _writable(args.root, "--root")
     if args.results is not None:
         _writable(args.results, "--results")
-    planned = jobs.plan(root=args.root, config=config, conditions=args.conditions,
-                        runs=args.runs)
+    _run_batch(args, config, jobs.plan(root=args.root, config=config,
+                                       conditions=args.conditions, runs=args.runs))
+    out_dir = _table_dir(args, config)
+    with _writing(out_dir or "Table 1's files"):
+        text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
+                            success_rule=config.run.success_rule, results=args.results,
+                            runs=args.runs, conditions=args.conditions, out_dir=out_dir)
+    print(text)
+    return 0
+
+
+def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run]) -> None:
+    """Run what ``planned`` lacks; with ``--results``, skip what it holds and save there.
+
+    Each summary is saved as soon as its run is complete, and what is complete is saved even
+    after a failure or a stop.
+    """
+    from repro import jobs, store
+
     tasks = planned
     if args.results is not None and not args.force:
         tasks = jobs.unsaved(planned, results=args.results, config=config)
         if len(planned) > len(tasks):
             print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
                   f"{args.results}", file=sys.stderr)
+
     def save(task: jobs.Task) -> None:
         store.save_summary(task.path(args.root), args.results)
 
@@ -443,17 +461,10 @@ def cmd_table1(args: argparse.Namespace) -> int:
                            dask_address=args.dask, force=args.force,
                            on_done=save if args.results is not None else None,
                            measured=planned)
-    finally:  # even after a failure or Ctrl-C, what is complete is saved
+    finally:
         for task in tasks if args.results is not None else ():
             if store.is_complete(task.path(args.root)):
-                store.save_summary(task.path(args.root), args.results)
-    out_dir = _table_dir(args, config)
-    with _writing(out_dir or "Table 1's files"):
-        text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
-                            success_rule=config.run.success_rule, results=args.results,
-                            runs=args.runs, conditions=args.conditions, out_dir=out_dir)
-    print(text)
-    return 0
+                save(task)
 
 
 def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
@@ -480,19 +491,22 @@ def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """Table 1's three conditions at each cadence, then the sweep's table and plot."""
+    """Table 1's conditions at each cadence, then the sweep's table and plot."""
     from repro import jobs
     from repro.stats import write_sweep
 
     config = _config(args)
     _writable(args.root, "--root")
-    tasks = jobs.plan_sweep(root=args.root, config=config, conditions=CONDITIONS,
-                            runs=args.runs, cadence_values=args.values)
-    with _no_empty_leftovers(args.root / config.name):
-        jobs.run_tasks(tasks, root=args.root, config=config, workers=_workers(args),
-                       dask_address=args.dask, force=args.force)
-        with _writing("the sweep's files"):
-            text = write_sweep(args.root, profile=config.name, cadence_values=args.values)
+    if args.results is not None:
+        _writable(args.results, "--results")
+    _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
+                                             conditions=args.conditions, runs=args.runs,
+                                             cadence_values=args.values))
+    out_dir = args.out or (args.results / config.name if args.results is not None else None)
+    with _writing(out_dir or "the sweep's files"):
+        text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
+                           results=args.results, runs=args.runs, conditions=args.conditions,
+                           out_dir=out_dir)
     print(text)
     return 0
 
@@ -781,6 +795,15 @@ def _batch_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
     _common(p, cadence=False)
     _batch(p)
+    p.add_argument("--results", type=_root, metavar="DIR",
+                   help="committed run summaries: runs saved there are not redone, new runs "
+                        "are saved there, and the sweep is written under DIR/<profile>")
+    p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
+                   metavar="LIST", help="run and show only these conditions, e.g. "
+                                        "single,allied (all three)")
+    p.add_argument("--out", type=_root, metavar="DIR",
+                   help="write sweep.md, .csv, .png here (default: under --results, else "
+                        "beside the runs)")
 
     p = _add(sub, "calibrate", cmd_calibrate, "fit the cost model to the paper's generation "
                                               "counts: real runs (--runs per condition, single "

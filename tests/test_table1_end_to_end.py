@@ -190,3 +190,21 @@ def test_kill_9_of_a_batch_leaves_no_worker_behind(tmp_path):
         for pid in workers:
             if _alive(pid):
                 os.kill(pid, signal.SIGKILL)
+
+
+def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys):
+    results = tmp_path / "results"
+    argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--runs", "1",
+            "--conditions", "single", "--workers", "2", "--results", str(results)]
+    assert main([*argv, "--root", str(tmp_path / "runs")]) == 0
+    sweep = results / "quick"
+    made = {name: (sweep / name).read_bytes() for name in ("sweep.md", "sweep.csv", "sweep.png")}
+    assert "| single |" in made["sweep.md"].decode() and "allied" not in made["sweep.md"].decode()
+    saved = sorted(p.relative_to(results) for p in results.rglob("seed=*.parquet"))
+    assert [str(p) for p in saved] == ["quick/cadence=10/single/seed=0000.parquet",
+                                       "quick/cadence=5/single/seed=0000.parquet"]
+    capsys.readouterr()
+    assert main([*argv, "--root", str(tmp_path / "fresh")]) == 0  # a fresh clone: no runs
+    assert "2 of 2 runs are saved" in capsys.readouterr().err
+    assert not (tmp_path / "fresh" / "quick").exists()
+    assert {name: (sweep / name).read_bytes() for name in made} == made

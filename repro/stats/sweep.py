@@ -1,8 +1,9 @@
 """The cadence sweep: success rate and generations per run against the clients' cadence.
 
-Reads every ``cadence=<s>`` directory under ``<root>/<profile>/`` (or the ones asked for) and
-writes ``sweep.md``, ``sweep.csv`` and ``sweep.png`` (two panels: success rate with its Wilson
-95% interval, and mean generations per run with its standard deviation, one line per condition).
+Reads every ``cadence=<s>`` directory under ``<root>/<profile>/`` (or the ones asked for), and
+the summaries saved under a results root if one is given, and writes ``sweep.md``,
+``sweep.csv`` and ``sweep.png`` (two panels: success rate with its Wilson 95% interval, and
+mean generations per run with its standard deviation, one line per condition).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ def _plot(table: dict[float, dict[str, ConditionStats]], path: Path, *, title: s
     """Success rate and mean generations against cadence, one line per condition."""
     xs = list(table)
     with figure(width=10.0, height=4.0, ncols=2) as (fig, (rate_ax, gens_ax)):
-        for k, condition in enumerate(CONDITIONS):
+        for k, condition in enumerate(table[xs[0]]):
             rows = [table[x][condition] for x in xs]
             dodged = [x * 2 ** (0.04 * (k - 1)) for x in xs]  # side by side on the log axis
             rates = [s.rate for s in rows]
@@ -59,14 +60,19 @@ def _plot(table: dict[float, dict[str, ConditionStats]], path: Path, *, title: s
 
 
 def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[float] | None = None,
-                out_dir: str | Path | None = None) -> str:
+                out_dir: str | Path | None = None, results: str | Path | None = None,
+                runs: int | None = None, conditions: Sequence[str] = CONDITIONS) -> str:
     """Write ``sweep.md``, ``sweep.csv`` and ``sweep.png`` for the runs of several cadences.
 
     Args:
         root: the runs root (e.g. ``runs``).
         profile: the profile name.
-        cadence_values: the cadences to include; by default every ``cadence=<s>`` directory.
+        cadence_values: the cadences to include; by default every ``cadence=<s>`` directory
+            under the runs root and the results root.
         out_dir: where to write; by default ``<root>/<profile>/``.
+        results: also the summaries saved under this results root (a run in both counts once).
+        runs: only run indices ``0 .. runs - 1`` (all by default).
+        conditions: the conditions shown, in paper order.
 
     Returns:
         The Markdown text of ``sweep.md``.
@@ -75,15 +81,23 @@ def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[floa
         StoreError: a cadence has no runs, or a run is corrupt, foreign or of another config.
 
     """
-    values = sorted(cadence_values) if cadence_values is not None else cadences(
-        root, profile=profile)
+    if cadence_values is None:
+        found = {*cadences(root, profile=profile)}
+        found |= {*cadences(results, profile=profile)} if results is not None else set()
+        values = sorted(found)
+    else:
+        values = sorted(cadence_values)
+    shown = [c for c in CONDITIONS if c in conditions]
     table = {}
     for cadence_s in values:
-        summaries = load_summaries(root, profile=profile, cadence_s=cadence_s)
+        summaries = [row for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
+                                                   results=results, runs=runs)
+                     if row["condition"] in shown]
         if not summaries:
             raise StoreError(f"no complete runs of profile {profile!r} at cadence "
-                             f"{format_cadence(cadence_s)} s under {root}")
-        table[cadence_s] = aggregate(summaries)
+                             f"{format_cadence(cadence_s)} s under {root}"
+                             + (f" or {results}" if results is not None else ""))
+        table[cadence_s] = {c: s for c, s in aggregate(summaries).items() if c in shown}
     if not table:
         raise StoreError(f"no cadence directories under {Path(root) / profile}")
     out = Path(out_dir) if out_dir is not None else Path(root) / profile
