@@ -675,7 +675,7 @@ def _add(sub: argparse._SubParsersAction, name: str, func: Callable[[argparse.Na
          writes: bool = False) -> argparse.ArgumentParser:
     """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves; ``writes``: runs."""
     p = sub.add_parser(name, help=help_, description=help_)
-    p.set_defaults(func=func, kept=kept, writes=writes)
+    p.set_defaults(func=func, kept=kept, writes=writes, command_parser=p)
     return p
 
 
@@ -896,7 +896,9 @@ def main(argv: list[str] | None = None) -> int:
         from repro.jobs import JobError
         from repro.store import StoreError
 
-        args = build_parser().parse_args(argv)
+        args, extra = build_parser().parse_known_args(argv)
+        if extra:  # said by the command's own parser, so that it points to its own --help
+            args.command_parser.error(f"unrecognized arguments: {' '.join(extra)}")
         return args.func(args)
     except Terminated:  # first: a stop during the imports above leaves their names unbound
         print(f"repro: terminated (SIGTERM); {args.kept}", file=sys.stderr)

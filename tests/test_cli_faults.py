@@ -150,3 +150,10 @@ def test_the_probe_bounds_what_it_would_allocate(capsys):
 def test_version(capsys):
     assert exit_code(["--version"]) in (0, None)
     assert capsys.readouterr().out.startswith("repro ")
+
+
+def test_an_unknown_option_points_to_its_commands_help(capsys):
+    assert exit_code(["table1", "--duration", "40"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("repro table1: error: unrecognized arguments: --duration 40 "
+                   "(see repro table1 --help)")
