@@ -702,8 +702,8 @@ def _jobs(p: argparse.ArgumentParser) -> None:
                         f"with any (the cores available: {cores()})")
 
 
-def _batch(p: argparse.ArgumentParser) -> None:
-    """The options of a batch of runs: how many, where computed, and --force."""
+def _batch(p: argparse.ArgumentParser, *, files: str, saved: str, out: str) -> None:
+    """The options of a batch of runs: how many, where computed and saved, what is shown."""
     p.add_argument("--runs", type=_runs, default=300,
                    help=f"runs per condition (300; at most {MAX_RUNS})")
     p.add_argument("--workers", type=_count, default=None,
@@ -712,6 +712,14 @@ def _batch(p: argparse.ArgumentParser) -> None:
                    help="a Dask scheduler tcp://host:port or scheduler file (start "
                         "its workers with --nthreads 1: one run per process and core)")
     p.add_argument("--force", action="store_true", help="recompute complete runs")
+    p.add_argument("--results", type=_root, metavar="DIR",
+                   help=f"committed run summaries: runs saved there are not redone, new runs "
+                        f"are saved there, and {saved}")
+    p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
+                   metavar="LIST", help="run and show only these conditions, e.g. single "
+                                        "(all three)")
+    p.add_argument("--out", type=_root, metavar="DIR",
+                   help=f"write {files} here (default: {out})")
 
 
 def _run_commands(sub: argparse._SubParsersAction) -> None:
@@ -778,32 +786,16 @@ def _batch_commands(sub: argparse._SubParsersAction) -> None:
     p = _add(sub, "table1", cmd_table1, "run what is missing of Table 1, then write the table",
              kept=RESUMABLE, writes=True)
     _common(p)
-    _batch(p)
-    p.add_argument("--results", type=_root, metavar="DIR",
-                   help="committed run summaries: runs saved there are not redone, new runs "
-                        "are saved there, and the table is written there")
-    p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
-                   metavar="LIST", help="run and show only these conditions, e.g. single "
-                                        "(all three)")
-    p.add_argument("--out", type=_root, metavar="DIR",
-                   help="write table1.md, .csv, .png here (default: beside the runs, under "
-                        "--results when the table shows every run saved there)")
+    _batch(p, files="table1.md, .csv, .png", saved="the table is written there",
+           out="beside the runs, under --results when the table shows every run saved there")
 
     p = _add(sub, "sweep", cmd_sweep, "Table 1's conditions over several cadences",
              kept=RESUMABLE, writes=True)
     p.add_argument("parameter", choices=["cadence"])
     p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
     _common(p, cadence=False)
-    _batch(p)
-    p.add_argument("--results", type=_root, metavar="DIR",
-                   help="committed run summaries: runs saved there are not redone, new runs "
-                        "are saved there, and the sweep is written under DIR/<profile>")
-    p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
-                   metavar="LIST", help="run and show only these conditions, e.g. "
-                                        "single,allied (all three)")
-    p.add_argument("--out", type=_root, metavar="DIR",
-                   help="write sweep.md, .csv, .png here (default: under --results, else "
-                        "beside the runs)")
+    _batch(p, files="sweep.md, .csv, .png", saved="the sweep is written under DIR/<profile>",
+           out="under --results, else beside the runs")
 
     p = _add(sub, "calibrate", cmd_calibrate, "fit the cost model to the paper's generation "
                                               "counts: real runs (--runs per condition, single "
