@@ -349,7 +349,7 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
                           if t not in known and _run_of(t, root=root, config=config))]
         _say(_estimate(timed, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
-        jobs = slots // len(todo) if dask_address is None and len(todo) < slots else 1
+        jobs = pool.share(slots, len(todo)) if dask_address is None else 1
         with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
                   smoothing=0.05) as bar:
             # first what nobody else is computing, then wait for the runs others hold

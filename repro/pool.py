@@ -57,6 +57,11 @@ def cores() -> int:
         return os.cpu_count() or 1
 
 
+def share(workers: int, calls: int) -> int:
+    """The processes each of ``calls`` may use: with fewer calls than workers, the idle split."""
+    return workers // calls if 0 < calls < workers else 1
+
+
 @dataclass
 class _Call:
     future: cf.Future

@@ -60,9 +60,8 @@ def _measure(config: Config, runs: int, workers: int, jobs: int | None,
     Each run spreads its evaluations over ``jobs`` processes; by default (None) over the
     workers its round leaves idle, if it has fewer runs than workers.
     """
-    count = len(TARGETS) * runs
     if jobs is None:
-        jobs = workers // count if count < workers else 1
+        jobs = pool.share(workers, len(TARGETS) * runs)
     tasks = [(config, c, FIRST_INDEX + i, jobs) for c in TARGETS for i in range(runs)]
     with pool.Pool(workers) as local:
         results = list(tqdm(local.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
