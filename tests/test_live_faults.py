@@ -134,7 +134,8 @@ def test_a_held_clock_waits_for_the_next_call_and_goes_on_from_its_instant():
     threading.Timer(0.5, env.submit, args=(lambda: ran.append(("call", env.now)),)).start()
     env.run(until=2_000_000)  # without the hold: over in a few ms, the call never run
     (call, at), later = ran
-    assert call == "call" and 10 < at < 1_000_010 and later == ("later", 1_000_010)
+    assert (call, at) == ("call", 11)  # the first instant after the held one, at any speed
+    assert later == ("later", 1_000_010)
     assert env.lag_s < 0.25  # the time held is not lag
 
 

@@ -13,9 +13,10 @@ other event shares its instant, a replay that makes the same thing happen at the
 time, in an ordinary ``simpy.Environment``, sees the same order of events.
 
 :meth:`LiveEnvironment.hold` stands the clock still until the next call comes: events of the
-current instant still run, later ones wait. When the call comes the clock goes on from that
-instant, as if it were the wall clock's now, and the call is placed as any other. The wall time
-held is no virtual time, so a replay is unchanged by it.
+current instant still run, later ones wait. When the call comes it is placed at the first free
+instant after the held one (not where the wall clock says: at a high speed a microsecond of
+the wall is seconds of the run), and the clock goes on from there. The wall time held is no
+virtual time, so a replay is unchanged by it.
 """
 
 from __future__ import annotations
@@ -74,8 +75,9 @@ class LiveEnvironment(simpy.rt.RealtimeEnvironment):
         """Wait until the next event is due, placing submitted calls meanwhile; process it."""
         while True:
             self._take_calls()
-            if self._held and self._waiting:  # the call came: the clock goes on from now
+            if self._held and self._waiting:  # the call came: placed first, the clock goes on
                 self._held = False
+                self._place(at_once=True)
                 self.env_start, self.real_start = self.now, monotonic()
             self._place()
             due = self.peek()
@@ -105,15 +107,19 @@ class LiveEnvironment(simpy.rt.RealtimeEnvironment):
             raise Stopped
         self._waiting.append(call)
 
-    def _place(self) -> None:
-        """Schedule the first waiting call alone in the gap before the next event, if any."""
+    def _place(self, *, at_once: bool = False) -> None:
+        """Schedule the first waiting call alone in the gap before the next event, if any.
+
+        At the wall clock's virtual time if the gap allows; at the gap's first instant if
+        ``at_once`` or the wall clock is behind.
+        """
         if not self._waiting:
             return
         first = max(self.now, self._last_placed) + 1
         last = self.peek() - 1
         if first > last:
             return
-        at = min(max(first, self._wall_now_us()), last)
+        at = first if at_once else min(max(first, self._wall_now_us()), last)
         call = self._waiting.popleft()
         self._last_placed = int(at)
         self.timeout(int(at) - self.now).callbacks.append(lambda _event: call())
