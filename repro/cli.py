@@ -437,17 +437,19 @@ def cmd_table1(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run]) -> None:
+def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
+               older_too: bool = False) -> None:
     """Run what ``planned`` lacks; with ``--results``, skip what it holds and save there.
 
     Each summary is saved as soon as its run is complete, and what is complete is saved even
-    after a failure or a stop.
+    after a failure or a stop. With ``older_too`` a result saved before the summary's later
+    columns existed counts as lacking (:func:`repro.jobs.unsaved`).
     """
     from repro import jobs, store
 
     tasks = planned
     if args.results is not None and not args.force:
-        tasks = jobs.unsaved(planned, results=args.results, config=config)
+        tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
         if len(planned) > len(tasks):
             print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
                   f"{args.results}", file=sys.stderr)
@@ -501,7 +503,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         _writable(args.results, "--results")
     _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
                                              conditions=args.conditions, runs=args.runs,
-                                             cadence_values=args.values))
+                                             cadence_values=args.values), older_too=True)
     out_dir = args.out or (args.results / config.name if args.results is not None else None)
     with _writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, cadence_values=args.values,

@@ -171,8 +171,16 @@ SUMMARY_SCHEMA = pa.schema([
     ("shared_disagree", pa.int64()),
     ("spearman_sigma_x_median", pa.float64()),
     ("agree_u0_median", pa.float64()),
+    ("training_share", pa.float64()),
+    ("ended_share", pa.float64()),
+    ("longest_streak", pa.int64()),
 ])
 NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
+# The last columns, for the cadence study: the share of the run's virtual time spent training
+# models, the share of generations with a controller that ended past the line, and the most
+# consecutive such generations. Summaries made before they existed lack them; the store reads
+# those as null (see repro.store).
+LATER = ("training_share", "ended_share", "longest_streak")
 
 
 def check_summary(row: Mapping[str, object]) -> None:
@@ -182,10 +190,11 @@ def check_summary(row: Mapping[str, object]) -> None:
         row: one summary row as a mapping of column names to Python values.
 
     Raises:
-        ValueError: a column other than :data:`NULLABLE` is null, or the condition or side is
-            not one of :data:`CONDITIONS` or :data:`SIDES`.
+        ValueError: a column other than :data:`NULLABLE` or :data:`LATER` is null, or the
+            condition or side is not one of :data:`CONDITIONS` or :data:`SIDES`.
     """
-    nulls = [key for key in SUMMARY_SCHEMA.names if key not in NULLABLE and row.get(key) is None]
+    nulls = [key for key in SUMMARY_SCHEMA.names
+             if key not in NULLABLE + LATER and row.get(key) is None]
     if nulls:
         raise ValueError(f"summary has nulls in {nulls}")
     if row["condition"] not in CONDITIONS or row["side"] not in SIDES:

@@ -114,8 +114,12 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
         raise JobError(str(err)) from None
 
 
-def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> list[Task]:
+def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
+            older_too: bool = False) -> list[Task]:
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
+
+    With ``older_too`` a result saved before the summary's later columns existed
+    (:data:`repro.experiment.LATER`) is not done either: its run is made again to fill them.
 
     Raises:
         JobError: a saved result was made with another configuration than its task's (the
@@ -127,8 +131,12 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config) -> li
         file = store.result_file(results, task)
         if not file.exists():
             todo.append(task)
-        elif not provenance.made_by(store.read_result(file)[1], config, task):
+            continue
+        row, made = store.read_result(file)
+        if not provenance.made_by(made, config, task):
             stale.append(file)
+        elif older_too and store.older(row):
+            todo.append(task)
     if stale:
         raise JobError(f"{len(stale)} saved results were made with another configuration of "
                        f"profile {tasks[0].profile}, e.g. {stale[0]}; rename the changed "

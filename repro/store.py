@@ -47,7 +47,15 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from repro.experiment import CONDITIONS, SCHEMAS, SUMMARY_SCHEMA, Run, RunError, format_cadence
+from repro.experiment import (
+    CONDITIONS,
+    LATER,
+    SCHEMAS,
+    SUMMARY_SCHEMA,
+    Run,
+    RunError,
+    format_cadence,
+)
 
 TABLES = ("generations", "preferences", "models", "summary")
 EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
@@ -369,9 +377,7 @@ def _read(file: Path, name: str) -> pa.Table:
     # the footer holds the metadata twice (plain and in ARROW:schema); readers see either
     _verify(file, name, table.column_names, table.schema.metadata or {})
     _check_types(file, name, table.schema)
-    if name == "summary":
-        _check_summary(file, table)
-    return table
+    return _summary_table(file, table) if name == "summary" else table
 
 
 def read_table(path: str | Path, name: str) -> pa.Table:
@@ -428,10 +434,28 @@ def read_extras(path: str | Path) -> dict[str, pa.Table]:
     return extras
 
 
-def _check_summary(file: Path, table: pa.Table) -> None:
-    """Raise StoreError unless the summary table fits :data:`SUMMARY_SCHEMA` with one row."""
-    if not table.schema.remove_metadata().equals(SUMMARY_SCHEMA) or table.num_rows != 1:
+_OLDER_SUMMARY = pa.schema([f for f in SUMMARY_SCHEMA if f.name not in LATER])
+
+
+def _summary_table(file: Path, table: pa.Table) -> pa.Table:
+    """The summary table in :data:`SUMMARY_SCHEMA`: an older one's :data:`LATER` columns null.
+
+    Raises:
+        StoreError: it is neither layout, or has other than one row.
+    """
+    schema = table.schema.remove_metadata()
+    if table.num_rows != 1 or not (schema.equals(SUMMARY_SCHEMA) or schema.equals(_OLDER_SUMMARY)):
         raise StoreError(f"{file} does not hold one summary row")
+    for name in LATER:
+        if name not in schema.names:
+            field = SUMMARY_SCHEMA.field(name)
+            table = table.append_column(field, pa.nulls(1, field.type))
+    return table
+
+
+def older(row: Mapping[str, object]) -> bool:
+    """Whether a summary row was made before its :data:`LATER` columns existed."""
+    return all(row[name] is None for name in LATER)
 
 
 def _row(file: Path, table: pa.Table) -> dict:
@@ -547,6 +571,9 @@ def _run_of(row: Mapping[str, object]) -> Run:
 def save_summary(path: str | Path, results: str | Path) -> Path:
     """Copy a complete run's summary into ``results``; a result already there is kept.
 
+    Unless that result is the same run's, saved before its :data:`LATER` columns existed:
+    then the fuller summary replaces it.
+
     Returns:
         The result file.
 
@@ -558,9 +585,11 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     row = read_run(path)["summary"].to_pylist()[0]
     target = result_file(results, _run_of(row))
     if target.exists():
-        if read_result(target)[0] != row:
+        saved = read_result(target)[0]
+        if {**saved, **dict.fromkeys(LATER)} != {**row, **dict.fromkeys(LATER)}:
             raise StoreError(f"{target} holds another run than {path} (remove it to replace it)")
-        return target
+        if not older(saved) or older(row):
+            return target
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(target, (path / "summary.parquet").read_bytes())
@@ -627,7 +656,9 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     for path, row, provenance in sources:
         if runs is not None and row["index"] >= runs:
             continue
-        found.setdefault((row["condition"], row["index"]), row)
+        key = (row["condition"], row["index"])
+        if key not in found or (older(found[key]) and not older(row)):
+            found[key] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
     _one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

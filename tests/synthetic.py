@@ -19,8 +19,12 @@ RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
 
 
 def summary(*, profile, condition, cadence_s, index, success, generations, collective=0,
-            side="none", evaluations=None, preferences=7, readings=None, shared=(0, 0)):
-    """One summary row; every reading of a win is ``success`` unless ``readings`` says."""
+            side="none", evaluations=None, preferences=7, readings=None, shared=(0, 0),
+            training_share=None, ended_share=None, longest_streak=None):
+    """One summary row; every reading of a win is ``success`` unless ``readings`` says.
+
+    The later columns (``LATER``) are null unless given, as in a summary made before them.
+    """
     wins = {reading: success for reading in READINGS} | (readings or {})
     return pa.Table.from_pylist([dict(
         profile=profile, condition=condition, cadence_s=float(cadence_s), index=index,
@@ -28,7 +32,8 @@ def summary(*, profile, condition, cadence_s, index, success, generations, colle
         generations=generations, generations_collective=collective, side=side,
         evaluations=generations * 30 if evaluations is None else evaluations,
         preferences=preferences, shared_agree=shared[0], shared_disagree=shared[1],
-        spearman_sigma_x_median=None, agree_u0_median=None)], schema=SUMMARY_SCHEMA)
+        spearman_sigma_x_median=None, agree_u0_median=None, training_share=training_share,
+        ended_share=ended_share, longest_streak=longest_streak)], schema=SUMMARY_SCHEMA)
 
 
 def provenance(config):

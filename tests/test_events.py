@@ -14,6 +14,7 @@ from repro import store
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
+from repro.events.costs import CostModel, to_us
 from repro.experiment import Run
 
 FILES = store.TABLES
@@ -96,6 +97,14 @@ def test_the_logs_are_consistent(config, allied):
     assert summary["generations"] == len(times)
     assert summary["generations_collective"] == gens["rule"].count("coll")
     assert summary["preferences"] == len(prefs["time_s"])
+    ended = [n > 0 for n in gens["ended_above"]]
+    streaks = "".join("x" if e else " " for e in ended).split()
+    assert summary["ended_share"] == sum(ended) / len(ended)
+    assert summary["longest_streak"] == max(map(len, streaks), default=0)
+    costs = CostModel(config.cost)  # each training's updates and checks, at the model's cost
+    blocked_us = sum(costs.training(u) + costs.scoring(c)
+                     for u, c in zip(models["updates"], models["checks"], strict=True))
+    assert 0 < summary["training_share"] == blocked_us / to_us(config.run.duration_s) < 1
 
 
 def test_single_user_runs_use_one_model_only(config):

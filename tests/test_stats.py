@@ -19,6 +19,7 @@ from repro.stats import (
     write_table1,
     ztest_larger,
 )
+from repro.stats.measures import MEASURES
 from repro.stats.table1 import PAPER
 
 CONFIG = load_profile("paper").replace(name="synthetic")
@@ -172,12 +173,16 @@ def test_sweep_over_cadences(tmp_path):
     text = write_sweep(tmp_path, profile="synthetic")
     out = tmp_path / "synthetic"
     rows = list(csv.DictReader(io.StringIO((out / "sweep.csv").read_text())))
-    assert [(r["cadence_s"], r["condition"]) for r in rows][:4] == [
+    assert [(r["cadence_s"], r["condition"]) for r in rows][::len(MEASURES)][:4] == [
         ("7.5", "single"), ("7.5", "allied"), ("7.5", "opposing"), ("30", "single")]
-    assert len(rows) == 9 and all(r["runs"] == "3" for r in rows)
+    assert len(rows) == 9 * len(MEASURES) and all(r["runs"] == "3" for r in rows)
+    generations = {(r["cadence_s"], r["condition"]): r for r in rows
+                   if r["measure"] == "generations"}
     expected = aggregate(store.load_summaries(tmp_path, profile="synthetic", cadence_s=30.0))
-    assert rows[3]["generations_mean"] == format(expected["single"].generations_mean, ".6g")
-    assert text.count("\n| ") == 10  # the header line and nine rows
+    assert generations["30", "single"]["mean"] == format(expected["single"].generations_mean,
+                                                         ".6g")
+    assert text.count("## ") == 4  # three conditions and the trends
+    assert "training" not in text  # no run has the later columns: their rows are left out
     png = (out / "sweep.png").read_bytes()
     write_sweep(tmp_path, profile="synthetic", cadence_values=[60.0, 7.5, 30.0])
     assert (out / "sweep.png").read_bytes() == png

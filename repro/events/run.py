@@ -89,6 +89,13 @@ def simulate(config: Config, run: Run, *,
                                 "training_s": server.training_s, "jobs": evaluations.jobs}
 
 
+def longest_streak(flags: np.ndarray) -> int:
+    """The most consecutive True values in ``flags`` (e.g. generations past the line)."""
+    flags = np.concatenate([[False], np.asarray(flags, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(flags.astype(np.int8)))
+    return int(np.max(edges[1::2] - edges[::2])) if edges.size else 0
+
+
 def success_readings(generations: pa.Table, *, window: int) -> dict[str, bool]:
     """Whether the run won, under each reading of a win over its last ``window`` generations.
 
@@ -136,6 +143,7 @@ def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Ta
     side = first.side(config.physics.barrier_y) if first is not None else "none"
     rules = generations.column("rule").to_pylist()
     readings = success_readings(generations, window=config.run.success_window)
+    ended = np.asarray(generations.column("ended_above")) > 0
     agree, disagree = shared_pairs(tables["preferences"])
     row = dict(profile=config.name, condition=condition, cadence_s=config.clients.cadence_s,
                index=index, success=readings[config.run.success_rule],
@@ -145,6 +153,9 @@ def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Ta
                preferences=tables["preferences"].num_rows,
                shared_agree=agree, shared_disagree=disagree,
                spearman_sigma_x_median=_median(generations.column("spearman_sigma_x")),
-               agree_u0_median=_median(generations.column("agree_u0")))
+               agree_u0_median=_median(generations.column("agree_u0")),
+               training_share=min(server.training_us, server.end_us) / server.end_us,
+               ended_share=float(np.mean(ended)) if ended.size else 0.0,
+               longest_streak=longest_streak(ended))
     check_summary(row)
     return pa.Table.from_pylist([row], schema=SUMMARY_SCHEMA)

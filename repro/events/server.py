@@ -75,7 +75,8 @@ class Server:
         self.generation = 0
         self.new_count = 0
         self.first_past_barrier: Behavior | None = None
-        self.training_s = 0.0
+        self.training_s = 0.0  # real CPU seconds of training
+        self.training_us = 0  # virtual microseconds the server was blocked training
 
     # -- the process ------------------------------------------------------------------------
 
@@ -261,6 +262,7 @@ class Server:
                          controllers=result.n_controllers, entries=result.n_entries,
                          sweeps=result.sweeps, updates=result.updates, checks=result.checks,
                          success=result.success, error=result.error)
+        self.training_us += cost
         yield self.env.timeout(cost)
         yield from self._rescore()
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
+from repro.events.run import longest_streak
 
 
 @dataclass(frozen=True)
@@ -51,13 +52,9 @@ def persistence(above: np.ndarray, ended: np.ndarray, *, window: int) -> Persist
     """One run's :class:`Persistence` from its per-generation counts (oldest first)."""
     above = np.asarray(above) > 0
     ended = np.asarray(ended) > 0
-    streak = longest = 0
-    for flag in ended:
-        streak = streak + 1 if flag else 0
-        longest = max(longest, streak)
     return Persistence(generations=int(ended.size), above_share=float(above.mean()),
                        ended_share=float(ended.mean()), ended_last=int(ended[-window:].sum()),
-                       longest_streak=longest)
+                       longest_streak=longest_streak(ended))
 
 
 def run_persistence(path: str | Path, *, window: int) -> Persistence:

@@ -14,11 +14,12 @@ from repro.store import write_atomic
 
 
 @contextlib.contextmanager
-def figure(*, width: float, height: float, ncols: int = 1) -> Iterator[tuple[Figure, list]]:
-    """Yield a new figure and its axes drawn in matplotlib's default style, whatever the rc."""
+def figure(*, width: float, height: float, ncols: int = 1,
+           nrows: int = 1) -> Iterator[tuple[Figure, list]]:
+    """Yield a new figure and its axes, row by row, in matplotlib's default style (any rc)."""
     with matplotlib.style.context("default"):
         fig = Figure(figsize=(width, height), layout="constrained")
-        yield fig, list(fig.subplots(1, ncols, squeeze=False)[0])
+        yield fig, list(fig.subplots(nrows, ncols, squeeze=False).flat)
 
 
 def save_png(fig: Figure, path: Path) -> None:

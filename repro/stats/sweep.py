@@ -1,9 +1,14 @@
-"""The cadence sweep: success rate and generations per run against the clients' cadence.
+"""The cadence sweep: what each measure of a run does as the users answer faster or slower.
 
 Reads every ``cadence=<s>`` directory under ``<root>/<profile>/`` (or the ones asked for), and
-the summaries saved under a results root if one is given, and writes ``sweep.md``,
-``sweep.csv`` and ``sweep.png`` (two panels: success rate with its Wilson 95% interval, and
-mean generations per run with its standard deviation, one line per condition).
+the summaries saved under a results root if one is given, and writes:
+
+- ``sweep.md``: per condition, each measure of :data:`repro.stats.measures.MEASURES` at each
+  cadence (mean and 95% interval), then each measure's trend against log2 of the cadence;
+- ``sweep.csv``: the same cells, one row per cadence, condition and measure;
+- ``trend.csv``: the trends, one row per measure and condition;
+- ``sweep.png``: one panel per measure against the cadence on a log axis, one line per
+  condition, the paper's 60 s marked.
 """
 
 from __future__ import annotations
@@ -15,54 +20,126 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from repro.experiment import CONDITIONS
-from repro.stats.conditions import ConditionStats, aggregate
+from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
 from repro.stats.plots import figure, save_png
 from repro.stats.table1 import fmt
 from repro.store import StoreError, cadences, format_cadence, load_summaries, write_atomic
 
-COLUMNS = ("cadence_s", "condition", "runs", "wins", "rate", "rate_ci_low", "rate_ci_high",
-           "generations_mean", "generations_std", "generations_collective", "generations_total")
+PAPER_CADENCE_S = 60.0
+COLUMNS = ("cadence_s", "condition", "measure", "n", "runs", "mean", "low", "high")
+TREND_COLUMNS = ("measure", "condition", "n", "slope_per_doubling", "low", "high", "p")
+
+Rows = dict[float, dict[str, list[dict]]]  # summary rows by cadence, then condition
 
 
-def _row(cadence_s: float, s: ConditionStats) -> list[str]:
-    """One CSV row of the sweep."""
-    return [format_cadence(cadence_s), s.condition, fmt(s.runs), fmt(s.wins),
-            fmt(s.rate, ".6g"), fmt(s.ci[0], ".6g"), fmt(s.ci[1], ".6g"),
-            fmt(s.generations_mean, ".6g"), fmt(s.generations_std, ".6g"),
-            fmt(s.generations_collective), fmt(s.generations_total)]
+def _number(value: float) -> str:
+    """A table's number: 3 significant digits, at most 3 decimals."""
+    return fmt(value, ".3g") if abs(value) >= 1e-3 or value == 0 else format(value, ".1e")
 
 
-def _plot(table: dict[float, dict[str, ConditionStats]], path: Path, *, title: str) -> None:
-    """Success rate and mean generations against cadence, one line per condition."""
-    xs = list(table)
-    with figure(width=10.0, height=4.0, ncols=2) as (fig, (rate_ax, gens_ax)):
-        for k, condition in enumerate(table[xs[0]]):
-            rows = [table[x][condition] for x in xs]
-            dodged = [x * 2 ** (0.04 * (k - 1)) for x in xs]  # side by side on the log axis
-            rates = [s.rate for s in rows]
-            rate_err = [[r - s.ci[0] for r, s in zip(rates, rows, strict=True)],
-                        [s.ci[1] - r for r, s in zip(rates, rows, strict=True)]]
-            rate_ax.errorbar(dodged, rates, yerr=rate_err, marker="o", capsize=3, label=condition)
-            gens_ax.errorbar(dodged, [s.generations_mean for s in rows],
-                             yerr=[0.0 if math.isnan(s.generations_std) else s.generations_std
-                                   for s in rows], marker="o", capsize=3, label=condition)
-        for ax, label in ((rate_ax, "success rate (95% Wilson interval)"),
-                          (gens_ax, "generations per run (mean ± std)")):
+def _cell_text(c: Cell) -> str:
+    if c.n == 0:
+        return "-"
+    text = _number(c.mean)
+    if not math.isnan(c.low):
+        text += f" [{_number(c.low)}, {_number(c.high)}]"
+    return text + (f" (n={c.n})" if c.n < c.runs else "")
+
+
+def _trend_text(t: Trend) -> str:
+    if math.isnan(t.slope):
+        return "-"
+    if math.isnan(t.p):
+        return "0 (all equal)"
+    return f"{_number(t.slope)} [{_number(t.low)}, {_number(t.high)}], p = {t.p:.2g}"
+
+
+def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
+    """One panel per measure against the cadence (log axis), one line per condition."""
+    xs = list(rows)
+    conditions = [c for c in CONDITIONS if any(c in rows[x] for x in xs)]
+    ncols = 4
+    nrows = math.ceil(len(MEASURES) / ncols)
+    with figure(width=4.0 * ncols, height=3.2 * nrows, ncols=ncols, nrows=nrows) as (fig, axes):
+        for ax, measure in zip(axes, MEASURES, strict=False):
+            for k, condition in enumerate(conditions):
+                points = [(x * 2 ** (0.04 * (k - 1)), cells[x, condition, measure.name])
+                          for x in xs if (x, condition, measure.name) in cells]
+                points = [(x, c) for x, c in points if c.n]
+                if not points:
+                    continue
+                means = [c.mean for _, c in points]
+                err = [[0.0 if math.isnan(c.low) else max(0.0, c.mean - c.low) for _, c in points],
+                       [0.0 if math.isnan(c.high) else max(0.0, c.high - c.mean)
+                        for _, c in points]]
+                ax.errorbar([x for x, _ in points], means, yerr=err, marker="o", capsize=3,
+                            label=condition)
+            ax.axvline(PAPER_CADENCE_S, color="0.6", linestyle=":", zorder=0)
             ax.set_xscale("log")
             ax.set_xticks(xs, [format_cadence(x) for x in xs])
             ax.minorticks_off()
-            ax.set_xlabel("cadence (s)")
-            ax.set_ylabel(label)
-            ax.legend()
-        rate_ax.set_ylim(bottom=0.0)
+            ax.set_xlabel("cadence (s); dotted: the paper's 60 s")
+            ax.set_title(measure.label, fontsize=10)
+        for ax in axes[len(MEASURES):]:
+            ax.set_axis_off()
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower right", title="condition (95% intervals)")
         fig.suptitle(title)
         save_png(fig, path)
+
+
+def _read(root: str | Path, *, profile: str, values: Sequence[float],
+          results: str | Path | None, runs: int | None, shown: list[str]) -> Rows:
+    rows: Rows = {}
+    for cadence_s in values:
+        summaries = [row for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
+                                                   results=results, runs=runs)
+                     if row["condition"] in shown]
+        if not summaries:
+            raise StoreError(f"no complete runs of profile {profile!r} at cadence "
+                             f"{format_cadence(cadence_s)} s under {root}"
+                             + (f" or {results}" if results is not None else ""))
+        rows[cadence_s] = {c: [r for r in summaries if r["condition"] == c] for c in shown}
+        rows[cadence_s] = {c: found for c, found in rows[cadence_s].items() if found}
+    return rows
+
+
+def _markdown(profile: str, rows: Rows, cells: dict, trends: dict) -> str:
+    lines = [f"# Cadence sweep: profile `{profile}`", "",
+             "Each cell: the mean over the runs, its 95% interval (Wilson's for a win rate, "
+             "Student's t otherwise), and n where fewer runs than all have the measure.", ""]
+    conditions = [c for c in CONDITIONS if any(c in per for per in rows.values())]
+    for condition in conditions:
+        lines += [f"## {condition}", "", "| measure | "
+                  + " | ".join(f"{format_cadence(x)} s" for x in rows) + " |",
+                  "|---|" + "---|" * len(rows)]
+        for measure in MEASURES:
+            texts = [_cell_text(cells[x, condition, measure.name])
+                     if (x, condition, measure.name) in cells else "-" for x in rows]
+            if all(t == "-" for t in texts):
+                continue
+            lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
+        lines += ["| runs | " + " | ".join(str(len(rows[x].get(condition, ()))) for x in rows)
+                  + " |", ""]
+    lines += ["## Trend: change per doubling of the cadence", "",
+              "Least squares on log2(cadence) over the runs, HC3 standard errors "
+              "(`repro.stats.measures`): slope [95% interval], two-sided p.", "",
+              "| measure | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
+    for measure in MEASURES:
+        texts = [_trend_text(trends[measure.name, c]) for c in conditions]
+        if not all(t == "-" for t in texts):
+            lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
+    return "\n".join([*lines, ""])
+
+
+def _label(measure: Measure) -> str:
+    return measure.label.replace("\n", " ")
 
 
 def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[float] | None = None,
                 out_dir: str | Path | None = None, results: str | Path | None = None,
                 runs: int | None = None, conditions: Sequence[str] = CONDITIONS) -> str:
-    """Write ``sweep.md``, ``sweep.csv`` and ``sweep.png`` for the runs of several cadences.
+    """Write ``sweep.md``, ``sweep.csv``, ``trend.csv`` and ``sweep.png`` for several cadences.
 
     Args:
         root: the runs root (e.g. ``runs``).
@@ -87,38 +164,31 @@ def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[floa
         values = sorted(found)
     else:
         values = sorted(cadence_values)
-    shown = [c for c in CONDITIONS if c in conditions]
-    table = {}
-    for cadence_s in values:
-        summaries = [row for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
-                                                   results=results, runs=runs)
-                     if row["condition"] in shown]
-        if not summaries:
-            raise StoreError(f"no complete runs of profile {profile!r} at cadence "
-                             f"{format_cadence(cadence_s)} s under {root}"
-                             + (f" or {results}" if results is not None else ""))
-        table[cadence_s] = {c: s for c, s in aggregate(summaries).items() if c in shown}
-    if not table:
+    if not values:
         raise StoreError(f"no cadence directories under {Path(root) / profile}")
+    shown = [c for c in CONDITIONS if c in conditions]
+    rows = _read(root, profile=profile, values=values, results=results, runs=runs, shown=shown)
+    cells = {(x, c, m.name): cell(m, found) for x, per in rows.items()
+             for c, found in per.items() for m in MEASURES}
+    trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()})
+              for m in MEASURES for c in shown}
     out = Path(out_dir) if out_dir is not None else Path(root) / profile
     out.mkdir(parents=True, exist_ok=True)
+    text = _markdown(profile, rows, cells, trends)
+    write_atomic(out / "sweep.md", text)
+    write_atomic(out / "sweep.csv", _csv(COLUMNS, (
+        [format_cadence(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"), fmt(v.low, ".6g"),
+         fmt(v.high, ".6g")] for (x, c, m), v in cells.items())))
+    write_atomic(out / "trend.csv", _csv(TREND_COLUMNS, (
+        [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
+         fmt(t.p, ".6g")] for (m, c), t in trends.items())))
+    _plot(rows, cells, out / "sweep.png", title=f"cadence sweep, profile {profile}")
+    return text
+
+
+def _csv(header: Sequence[str], rows) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(COLUMNS)
-    lines = [f"# Cadence sweep: profile `{profile}`", "",
-             "| cadence (s) | condition | wins/runs | rate [95% Wilson] "
-             "| generations/run, mean ± std | collective/total generations |",
-             "|---|---|---|---|---|---|"]
-    for cadence_s, per_condition in table.items():
-        for s in per_condition.values():
-            writer.writerow(_row(cadence_s, s))
-            lines.append(
-                f"| {format_cadence(cadence_s)} | {s.condition} | {s.wins}/{s.runs} "
-                f"| {fmt(s.rate) or '-'} [{fmt(s.ci[0])}, {fmt(s.ci[1])}] "
-                f"| {fmt(s.generations_mean) or '-'} ± {fmt(s.generations_std) or '-'} "
-                f"| {s.generations_collective}/{s.generations_total} |")
-    text = "\n".join([*lines, ""])
-    write_atomic(out / "sweep.md", text)
-    write_atomic(out / "sweep.csv", buffer.getvalue())
-    _plot(table, out / "sweep.png", title=f"cadence sweep, profile {profile}")
-    return text
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buffer.getvalue()

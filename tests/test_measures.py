@@ -1,0 +1,138 @@
+"""The cadence sweep's measures: intervals, the trend test, the summary's later columns."""
+
+import csv
+import io
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import synthetic
+from scipy import stats
+
+from repro import jobs, store
+from repro.config import load_profile
+from repro.events.run import longest_streak
+from repro.experiment import LATER, Run
+from repro.stats import write_sweep
+from repro.stats.measures import MEASURES, cell, trend
+
+CONFIG = load_profile("paper").replace(name="synthetic")
+BY_NAME = {m.name: m for m in MEASURES}
+COMMITTED = Path(__file__).parents[1] / "results" / "paper" / "cadence=60" / "single"
+
+
+def row(condition="single", **fields):
+    summary = synthetic.summary(profile="synthetic", condition=condition, cadence_s=60.0,
+                                index=0, success=False, generations=300, **fields)
+    return summary.to_pylist()[0]
+
+
+def test_a_mean_has_students_interval_and_a_win_rate_wilsons():
+    rows = [row(preferences=p) for p in (20, 24, 31, 25)]
+    c = cell(BY_NAME["answers"], rows)
+    low, high = stats.t.interval(0.95, 3, loc=25.0, scale=stats.sem([20, 24, 31, 25]))
+    assert (c.n, c.runs, c.mean) == (4, 4, 25.0)
+    assert math.isclose(c.low, low) and math.isclose(c.high, high)
+    wins = [row(readings={"any_step": k < 3}) for k in range(10)]
+    c = cell(BY_NAME["win_any_step"], wins)
+    assert c.mean == 0.3 and math.isclose(c.low, 0.1078, abs_tol=1e-4)  # Wilson, 3 of 10
+
+
+def test_runs_without_a_measure_are_counted_apart():
+    rows = [row(training_share=0.2), row(training_share=0.3), row()]
+    c = cell(BY_NAME["training_share"], rows)
+    assert (c.n, c.runs) == (2, 3) and math.isclose(c.mean, 0.25)
+    assert cell(BY_NAME["collective_share"], rows).n == 0  # a single user has no collective
+    allied = row("allied", collective=75)
+    assert cell(BY_NAME["collective_share"], [allied]).mean == 0.25
+    assert cell(BY_NAME["answers_per_user"], [row("allied", preferences=50)]).mean == 25.0
+
+
+def test_the_trend_is_the_slope_per_doubling_and_finds_a_real_one():
+    rng = np.random.default_rng(0)
+    by_cadence = {c: [row(preferences=int(1800 / c + rng.integers(0, 3))) for _ in range(10)]
+                  for c in (15.0, 30.0, 60.0, 120.0)}
+    t = trend(BY_NAME["answers"], by_cadence)
+    assert t.n == 40 and t.slope < 0 and t.high < 0 and t.p < 1e-6
+    rejected = [trend(BY_NAME["answers"],
+                      {c: [row(preferences=int(rng.integers(20, 30))) for _ in range(10)]
+                       for c in (15.0, 60.0, 240.0)}).p < 0.05 for _ in range(200)]
+    assert 0.01 <= np.mean(rejected) <= 0.10  # no trend: rejected about 5% of the time
+    none = trend(BY_NAME["win_any_step"], by_cadence)  # nothing wins anywhere
+    assert none.slope == 0 and math.isnan(none.p)
+    assert math.isnan(trend(BY_NAME["answers"], {60.0: by_cadence[60.0]}).slope)
+
+
+def test_longest_streak():
+    assert [longest_streak(np.array(f, dtype=bool)) for f in
+            ([], [0, 0], [1], [1, 1, 0, 1, 1, 1, 0], [0, 1, 1, 1])] == [0, 0, 1, 3, 3]
+
+
+def test_a_summary_saved_before_the_later_columns_reads_them_as_null(tmp_path):
+    committed = sorted(COMMITTED.glob("seed=*.parquet"))[0]
+    older, _ = store.read_result(committed)
+    assert all(older[name] is None for name in LATER) and store.older(older)
+    assert older["generations"] > 0
+
+
+def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
+    results = tmp_path / "results"
+    path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
+    old = store.save_summary(path, results)
+    before = old.read_bytes()
+    assert store.older(store.read_result(old)[0])
+    tables = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
+                                  index=0, training_share=0.25, ended_share=0.1,
+                                  longest_streak=4)
+    fuller = tmp_path / "fuller" / path.relative_to(tmp_path / "runs")
+    store.write_run(fuller, tables, provenance=synthetic.provenance(CONFIG), timing={})
+    task = Run.of(CONFIG, "single", 0)
+    assert jobs.unsaved([task], results=results, config=CONFIG) == []
+    assert jobs.unsaved([task], results=results, config=CONFIG, older_too=True) == [task]
+    assert store.save_summary(fuller, results) == old and old.read_bytes() != before
+    assert store.read_result(old)[0]["longest_streak"] == 4
+    assert jobs.unsaved([task], results=results, config=CONFIG, older_too=True) == []
+    assert store.save_summary(path, results) == old  # the older one does not come back
+    assert store.read_result(old)[0]["longest_streak"] == 4
+    other = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
+                                 index=0, generations=7, training_share=0.5, ended_share=0.0,
+                                 longest_streak=0)
+    shutil.rmtree(fuller)
+    store.write_run(fuller, other, provenance=synthetic.provenance(CONFIG), timing={})
+    with pytest.raises(store.StoreError, match="holds another run"):
+        store.save_summary(fuller, results)
+
+
+def test_load_summaries_prefers_the_fuller_of_a_run_saved_twice(tmp_path):
+    results = tmp_path / "results"
+    store.save_summary(synthetic.write(tmp_path / "old", CONFIG, condition="single", index=0),
+                       results)
+    synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0,
+                    training_share=0.5, ended_share=0.2, longest_streak=9)
+    rows = store.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+                                results=results)
+    assert [r["longest_streak"] for r in rows] == [9]
+
+
+def test_a_sweep_shows_every_measure_the_runs_have(tmp_path):
+    for cadence in (15.0, 60.0):
+        config = CONFIG.replace(**{"clients.cadence_s": cadence})
+        for condition in ("single", "allied"):
+            for index in range(3):
+                synthetic.write(tmp_path, config, condition=condition, index=index,
+                                preferences=int(1800 / cadence) + index,
+                                training_share=0.1 * index, ended_share=0.05,
+                                longest_streak=index)
+    text = write_sweep(tmp_path, profile="synthetic", conditions=("single", "allied"))
+    out = tmp_path / "synthetic"
+    for measure in MEASURES:  # synthetic runs have no models: no agreement, no Spearman
+        shown = measure.label.replace("\n", " ") in text
+        assert shown == (measure.name not in ("agreement", "spearman")), measure.name
+    trends = {(r["measure"], r["condition"]): r
+              for r in csv.DictReader(io.StringIO((out / "trend.csv").read_text()))}
+    assert float(trends["answers", "single"]["slope_per_doubling"]) < 0
+    assert float(trends["answers", "single"]["p"]) < 1e-3
+    assert trends["collective_share", "single"]["slope_per_doubling"] == ""
+    assert (out / "sweep.png").read_bytes()[:4] == b"\x89PNG"
