@@ -213,6 +213,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Re-run a run directory from its recorded config and seed; compare every table."""
     from repro import store
     from repro.events import simulate
+    from repro.experiment import LATER
     from repro.provenance import recorded
 
     store.keep_pandas_out()
@@ -230,6 +231,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         with _progress(config) as shown, _evaluations(args) as evaluations:
             tables, replayed, _ = simulate(config, run, on_generation=shown,
                                            evaluations=evaluations)
+    if store.older(stored["summary"].to_pylist()[0]):
+        tables["summary"] = store.without_later(tables["summary"])
+        print(f"note: the stored summary was made before its columns {', '.join(LATER)}; "
+              "compared without them", file=sys.stderr)
     differ = sorted(name for name in {*tables, *stored} if name not in tables
                     or name not in stored
                     or not tables[name].equals(stored[name].replace_schema_metadata(None)))

@@ -453,6 +453,14 @@ def _summary_table(file: Path, table: pa.Table) -> pa.Table:
     return table
 
 
+def without_later(summary: pa.Table) -> pa.Table:
+    """A summary table as one made before its :data:`LATER` columns existed (them null)."""
+    for name in LATER:
+        k = summary.schema.get_field_index(name)
+        summary = summary.set_column(k, summary.schema.field(k), pa.nulls(1, summary.field(k).type))
+    return summary
+
+
 def older(row: Mapping[str, object]) -> bool:
     """Whether a summary row was made before its :data:`LATER` columns existed."""
     return all(row[name] is None for name in LATER)
