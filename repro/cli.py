@@ -512,8 +512,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out_dir = args.out or (args.results / config.name if args.results is not None else None)
     with _writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
-                           results=args.results, runs=args.runs, conditions=args.conditions,
-                           out_dir=out_dir)
+                           results=args.results, conditions=args.conditions,
+                           out_dir=out_dir)  # every run saved at a cadence: 60 s has Table 1's
     print(text)
     return 0
 
