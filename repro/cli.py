@@ -895,6 +895,8 @@ def main(argv: list[str] | None = None) -> int:
         from repro.jobs import JobError
         from repro.store import StoreError
 
+        if sys.stdout is None:  # started with its stdout closed (`>&-`): what it says is lost
+            raise UsageError("standard output is closed; give it a file (> FILE) or /dev/null")
         args, extra = build_parser().parse_known_args(argv)
         if extra:  # said by the command's own parser, so that it points to its own --help
             args.command_parser.error(f"unrecognized arguments: {' '.join(extra)}")

@@ -147,6 +147,18 @@ def test_the_probe_bounds_what_it_would_allocate(capsys):
     assert "must be <= 100000" in capsys.readouterr().err
 
 
+def test_a_closed_stdout_is_one_line():
+    import os
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "repro", "--version"], text=True,
+                          stderr=subprocess.PIPE, preexec_fn=lambda: os.close(1))
+    assert done.returncode == 2
+    assert done.stderr == ("repro: error: standard output is closed; give it a file (> FILE) "
+                           "or /dev/null\n")
+
+
 def test_version(capsys):
     assert exit_code(["--version"]) in (0, None)
     assert capsys.readouterr().out.startswith("repro ")
