@@ -3,7 +3,8 @@
 - :mod:`significance`: one-tailed pooled Z-tests, Student's t-tests, Wilson intervals.
 - :mod:`conditions`: per-condition aggregates of run summaries.
 - :mod:`table1`: the paper's Table 1 and its p-values, ours beside the paper's.
-- :mod:`sweep`: success rate and generations against the clients' cadence.
+- :mod:`measures`: what a run did, as numbers with intervals, and their trend over cadences.
+- :mod:`sweep`: every measure against the clients' cadence (tables, trends, a figure).
 - :mod:`plots`: deterministic figure helpers.
 - :mod:`figure5`: the paper's Figure 5 for one run.
 - :mod:`topview`: robots' paths seen from above (given behaviours).
