@@ -796,12 +796,16 @@ def _batch_commands(sub: argparse._SubParsersAction) -> None:
     _batch(p, files="table1.md, .csv, .png", saved="the table is written there",
            out="beside the runs, under --results when the table shows every run saved there")
 
-    p = _add(sub, "sweep", cmd_sweep, "Table 1's conditions over several cadences",
+    p = _add(sub, "sweep", cmd_sweep, "Table 1's conditions over several cadences: each "
+                                      "measure of a run per cadence with 95% intervals, its "
+                                      "trend per doubling, one panel each (docs/cadence.md)",
              kept=RESUMABLE, writes=True)
     p.add_argument("parameter", choices=["cadence"])
     p.add_argument("--values", type=_values, required=True, help="e.g. 15,30,60,120,240")
     _common(p, cadence=False)
-    _batch(p, files="sweep.md, .csv, .png", saved="the sweep is written under DIR/<profile>",
+    _batch(p, files="sweep.md, sweep.csv, trend.csv, sweep.png",
+           saved="the sweep is written under DIR/<profile>; a result saved before the "
+                 "summary's later columns is made again to fill them",
            out="under --results, else beside the runs")
 
     p = _add(sub, "calibrate", cmd_calibrate, "fit the cost model to the paper's generation "
