@@ -62,18 +62,23 @@ def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
     nrows = math.ceil(len(MEASURES) / ncols)
     with figure(width=4.0 * ncols, height=3.2 * nrows, ncols=ncols, nrows=nrows) as (fig, axes):
         for ax, measure in zip(axes, MEASURES, strict=False):
+            drawn = False
             for k, condition in enumerate(conditions):
                 points = [(x * 2 ** (0.04 * (k - 1)), cells[x, condition, measure.name])
                           for x in xs if (x, condition, measure.name) in cells]
                 points = [(x, c) for x, c in points if c.n]
                 if not points:
                     continue
+                drawn = True
                 means = [c.mean for _, c in points]
                 err = [[0.0 if math.isnan(c.low) else max(0.0, c.mean - c.low) for _, c in points],
                        [0.0 if math.isnan(c.high) else max(0.0, c.high - c.mean)
                         for _, c in points]]
                 ax.errorbar([x for x, _ in points], means, yerr=err, marker="o", capsize=3,
-                            label=condition)
+                            label=condition, color=f"C{CONDITIONS.index(condition)}")
+            if not drawn:
+                ax.text(0.5, 0.5, "no run has it", transform=ax.transAxes, ha="center",
+                        color="0.5")
             ax.axvline(PAPER_CADENCE_S, color="0.6", linestyle=":", zorder=0)
             ax.set_xscale("log")
             ax.set_xticks(xs, [format_cadence(x) for x in xs])
@@ -83,7 +88,8 @@ def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
         for ax in axes[len(MEASURES):]:
             ax.set_axis_off()
         handles, labels = axes[0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="lower right", title="condition (95% intervals)")
+        fig.legend(handles, labels, loc="outside upper right", ncols=len(labels),
+                   title="condition (95% intervals)")
         fig.suptitle(title)
         save_png(fig, path)
 
