@@ -48,10 +48,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _root(text: str) -> Path:
-    """``--root``: a directory path, never empty (that would be the current directory)."""
+def _path(text: str) -> Path:
+    """A path argument, never empty (that would be the current directory)."""
     if not text.strip():
-        raise argparse.ArgumentTypeError("must be a directory path, got an empty one")
+        raise argparse.ArgumentTypeError("must be a path, got an empty one")
     return Path(text)
 
 
@@ -362,7 +362,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from repro import physics
     from repro.stats.topview import plot_topview
 
-    if args.target == "behavior":
+    if args.target == Path("behavior"):
         print("repro: `plot behavior` is deprecated, use `repro behavior --weights ...`",
               file=sys.stderr)
         return cmd_behavior(args)
@@ -370,7 +370,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from repro.provenance import recorded
     from repro.stats import figure5
 
-    run_dir = Path(args.target)
+    run_dir = args.target
     tables = store.read_run(run_dir)
     _, config, run = recorded(run_dir)
     beside = run_dir.resolve()
@@ -694,7 +694,7 @@ def _common(p: argparse.ArgumentParser, *, cadence: bool = True,
                    help="override the profile, e.g. physics.steps=500 (repeatable; runs of a "
                         "changed profile need a name of their own: name=...)")
     if root is not None:
-        p.add_argument("--root", type=_root, default=root, help=root_help)
+        p.add_argument("--root", type=_path, default=root, help=root_help)
     if cadence:
         p.add_argument("--cadence", type=_positive,
                        help="seconds between answers (the profile's; paper: 60)")
@@ -719,13 +719,13 @@ def _batch(p: argparse.ArgumentParser, *, files: str, saved: str, out: str) -> N
                    help="a Dask scheduler tcp://host:port or scheduler file (start "
                         "its workers with --nthreads 1: one run per process and core)")
     p.add_argument("--force", action="store_true", help="recompute complete runs")
-    p.add_argument("--results", type=_root, metavar="DIR",
+    p.add_argument("--results", type=_path, metavar="DIR",
                    help=f"committed run summaries: runs saved there are not redone, new runs "
                         f"are saved there, and {saved}")
     p.add_argument("--conditions", type=_conditions, default=list(CONDITIONS),
                    metavar="LIST", help="run and show only these conditions, e.g. single "
                                         "(all three)")
-    p.add_argument("--out", type=_root, metavar="DIR",
+    p.add_argument("--out", type=_path, metavar="DIR",
                    help=f"write {files} here (default: {out})")
 
 
@@ -744,7 +744,7 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
 
     p = _add(sub, "replay", cmd_replay,
              "re-run a run directory and compare it with what is stored")
-    p.add_argument("run_dir", type=Path,
+    p.add_argument("run_dir", type=_path,
                    help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
     _jobs(p)
 
@@ -773,7 +773,8 @@ def _run_commands(sub: argparse._SubParsersAction) -> None:
             root_help="output root (runs/live: live runs apart from simulated ones)")
 
     p = _add(sub, "plot", cmd_plot, "Figure 5 and the top view of a run directory")
-    p.add_argument("target", help="a run directory (`behavior`: deprecated, see `behavior`)")
+    p.add_argument("target", type=_path,
+                   help="a run directory (`behavior`: deprecated, see `behavior`)")
     p.add_argument("--weights", nargs="+", help=argparse.SUPPRESS)
     p.add_argument("--out", help="the PNG to write (beside the run directory: "
                                  "seed=NNNN-figure5.png; the top view: ...-topview.png)")
@@ -835,7 +836,7 @@ def _study_commands(sub: argparse._SubParsersAction) -> None:
                         "(repeatable)")
     p.add_argument("--n", type=_whole(1, MAX_PROBE), default=200,
                    help=f"random controllers (200; at most {MAX_PROBE})")
-    p.add_argument("--run", nargs="+", type=Path, metavar="RUN_DIR",
+    p.add_argument("--run", nargs="+", type=_path, metavar="RUN_DIR",
                    help="also the best controller of each generation of these runs")
     p.add_argument("--mutants", type=_whole(0, MAX_MUTANTS), default=4,
                    help=f"with --run: mutants per distinct best (4; at most {MAX_MUTANTS})")
@@ -845,14 +846,14 @@ def _study_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--draw", type=_index, default=0,
                    help="which draw of random weights, mutants, folds and pairs: the "
                         "generator's seed (0)")
-    p.add_argument("--out", type=Path, help="also write the Markdown table to this file")
+    p.add_argument("--out", type=_path, help="also write the Markdown table to this file")
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
     _jobs(p)
 
     p = _add(sub, "persistence", cmd_persistence, "how long the runs under a root keep a "
                                                   "controller past the barrier line, and how "
                                                   "each streak ended")
-    p.add_argument("root", type=Path, help="a runs root holding run directories (not results)")
+    p.add_argument("root", type=_path, help="a runs root holding run directories (not results)")
     _common(p, root=None)
     p.add_argument("--window", type=_count, default=20,
                    help="the last generations counted (20, the paper's)")
@@ -860,13 +861,13 @@ def _study_commands(sub: argparse._SubParsersAction) -> None:
     p = _add(sub, "learning", cmd_learning, "what the user models of the runs under a root "
                                             "learn: their fit to their archives, and to the "
                                             "population")
-    p.add_argument("root", type=Path, help="a runs root holding run directories (not results)")
+    p.add_argument("root", type=_path, help="a runs root holding run directories (not results)")
     _common(p, root=None)
 
     p = _add(sub, "paired", cmd_paired, "two results roots compared seed by seed (generations, "
                                         "paired t-test, wins with Fisher's exact test)")
-    p.add_argument("a", type=Path, help="results root A, e.g. results")
-    p.add_argument("b", type=Path, help="results root B, e.g. results/libm")
+    p.add_argument("a", type=_path, help="results root A, e.g. results")
+    p.add_argument("b", type=_path, help="results root B, e.g. results/libm")
     _common(p, root=None)
 
     p = _add(sub, "bench", cmd_bench, "run the benchmarks (from a source checkout)")

@@ -80,6 +80,14 @@ def test_a_bad_root_is_one_line_before_any_run(command, place, tmp_path, capsys)
     assert (tmp_path / "file").read_text() == ""
 
 
+@pytest.mark.parametrize("argv", [["replay", ""], ["plot", " "], ["persistence", ""],
+                                  ["paired", "results", ""], ["table1", "--root", ""],
+                                  ["sweep", "cadence", "--values", "10", "--results", ""]])
+def test_an_empty_path_is_refused_not_read_as_the_current_directory(argv, capsys):
+    assert exit_code(argv) == 2
+    _one_line(capsys, "must be a path, got an empty one")
+
+
 def test_table1_checks_its_results_place_first(tmp_path, capsys):
     assert exit_code(["table1", "--runs", "1", "--profile", QUICK, "--root",
                       str(tmp_path / "runs"), "--results", str(UNWRITABLE)]) == 2
