@@ -346,7 +346,29 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
             _say(f"all {len(tasks)} runs are already complete")
         return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
     failures: list[str] = []
+    try:
+        ran = _run_todo(todo, done=done, measured=measured, root=root, config=config,
+                        workers=workers, dask_address=dask_address, force=force,
+                        progress=progress, compute=compute, on_done=on_done, failures=failures)
+    except BaseException:  # stopped: the workers killed on their runs left their claims
+        for task in todo:
+            store.clear_claim(task.path(root))
+        raise
+    if failures:
+        for failure in failures:
+            _say(f"failed: {failure}")
+        raise JobError(f"{len(failures)} of {len(todo)} runs failed (rerun to retry them); "
+                       f"first: {failures[0]}")
+    return JobReport(total=len(tasks), skipped=len(tasks) - ran, ran=ran, redone=corrupt)
+
+
+def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
+              root: str | Path, config: Config, workers: int, dask_address: str | None,
+              force: bool, progress: bool, compute: Callable[[Config, Task, int], RunOutput],
+              on_done: Callable[[Task], None] | None, failures: list[str]) -> int:
+    """Run ``todo`` (:func:`run_tasks`); return how many ran, adding failures to ``failures``."""
     ran = 0
+
     def redo(args: tuple) -> None:
         _say(f"a worker died computing {args[0].path(root)}; computing it again in a new one")
 
@@ -387,9 +409,4 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
                         future.cancel()
                 if busy:
                     _say(f"waiting for {len(busy)} runs another batch is computing")
-    if failures:
-        for failure in failures:
-            _say(f"failed: {failure}")
-        raise JobError(f"{len(failures)} of {len(todo)} runs failed (rerun to retry them); "
-                       f"first: {failures[0]}")
-    return JobReport(total=len(tasks), skipped=len(tasks) - ran, ran=ran, redone=corrupt)
+    return ran

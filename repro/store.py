@@ -267,6 +267,23 @@ def claim(path: str | Path, *, wait: bool = True) -> Iterator[None]:
         os.close(fd)
 
 
+def clear_claim(path: str | Path) -> None:
+    """Remove the lock file a killed writer left beside a run, unless someone holds it."""
+    path = Path(path)
+    lock = path.parent / f".lock-{path.name}"
+    try:
+        fd = os.open(lock, os.O_RDWR)
+    except OSError:
+        return  # none left
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        os.unlink(lock)  # as the holder's own release does (see claim)
+    except OSError:
+        pass  # held by a live writer (BlockingIOError), or already gone
+    finally:
+        os.close(fd)
+
+
 def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
               provenance: Mapping[str, str], timing: Mapping[str, float],
               force: bool = False) -> None:

@@ -105,6 +105,24 @@ def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
     assert set(seen) == {t for t in _plan(tmp_path) if store.is_complete(t.path(tmp_path))}
 
 
+def test_a_stopped_batch_leaves_no_lock_files(tmp_path):
+    def stop(task):  # Ctrl-C as the first run completes, the workers busy with the next
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path, compute=synthetic.compute_slow, on_done=stop)
+    assert not list(tmp_path.rglob(".lock-*"))
+    assert sum(store.is_complete(t.path(tmp_path)) for t in _plan(tmp_path)) >= 1
+
+
+def test_clear_claim_leaves_a_lock_that_is_held(tmp_path):
+    path = tmp_path / "seed=0000"
+    with store.claim(path):
+        store.clear_claim(path)
+        assert (tmp_path / ".lock-seed=0000").exists()
+    assert not (tmp_path / ".lock-seed=0000").exists()
+
+
 def test_a_worker_killed_once_costs_its_run_one_redo(tmp_path, reference, monkeypatch,
                                                      capsys):
     marks = tmp_path / "marks"
