@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from repro.config import Config, ConfigError, load_profile
@@ -423,17 +423,17 @@ def _writing(path: Path) -> Iterator[None]:
 
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
-    from repro import jobs
+    from repro import jobs, store
     from repro.stats import write_table1
 
     config = _config(args)
     cadence_s = config.clients.cadence_s
-    _writable(args.root, "--root")
-    if args.results is not None:
-        _writable(args.results, "--results")
+    _batch_places(args)
     _run_batch(args, config, jobs.plan(root=args.root, config=config,
                                        conditions=args.conditions, runs=args.runs))
-    out_dir = _table_dir(args, config)
+    out_dir = _out_dir(args, store.cadence_dir(args.root, profile=config.name,
+                                               cadence_s=cadence_s),
+                       cadence_values=[cadence_s], what="table", profile=config.name)
     with _writing(out_dir or "Table 1's files"):
         text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
                             success_rule=config.run.success_rule, results=args.results,
@@ -442,16 +442,27 @@ def cmd_table1(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch_places(args: argparse.Namespace) -> None:
+    """Refuse, before any run, a ``--root``, ``--results`` or ``--out`` that cannot be written."""
+    for option in ("root", "results", "out"):
+        if getattr(args, option) is not None:
+            _writable(getattr(args, option), f"--{option}")
+
+
 def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                older_too: bool = False) -> None:
     """Run what ``planned`` lacks; with ``--results``, skip what it holds and save there.
 
-    Each summary is saved as soon as its run is complete, and what is complete is saved even
-    after a failure or a stop. With ``older_too`` a result saved before the summary's later
-    columns existed counts as lacking (:func:`repro.jobs.unsaved`).
+    Every place it will save in is checked first. Each summary is saved as soon as its run is
+    complete, and what is complete is saved even after a failure or a stop. With
+    ``older_too`` a result saved before the summary's later columns existed counts as lacking
+    (:func:`repro.jobs.unsaved`).
     """
     from repro import jobs, store
 
+    if args.results is not None:  # each condition's place, e.g. not under a file
+        for place in dict.fromkeys(store.result_file(args.results, t).parent for t in planned):
+            _writable(place, "--results")
     tasks = planned
     if args.results is not None and not args.force:
         tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
@@ -469,32 +480,44 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                            on_done=save if args.results is not None else None,
                            measured=planned)
     finally:
+        failed = []
         for task in tasks if args.results is not None else ():
             if store.is_complete(task.path(args.root)):
-                save(task)
+                try:
+                    save(task)
+                except store.StoreError as err:  # the others are still saved
+                    failed.append(err)
+        if failed:
+            raise failed[0]
 
 
-def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
-    """Where Table 1 goes: ``--out``; else beside the results only if it shows all of them.
+def _out_dir(args: argparse.Namespace, fallback: Path, *, cadence_values: Sequence[float],
+             what: str, profile: str) -> Path | None:
+    """Where a table or sweep goes: ``--out``; else beside the results if it shows them all.
 
-    A committed table stands for every summary saved under ``--results``; a table of fewer
-    runs or conditions goes under ``--root`` instead, and a line on stderr says so.
+    What is written under ``--results`` stands for every summary saved there (of the profile,
+    at its cadence for a table; at every cadence for a sweep, which shows every saved run); one
+    that shows fewer runs, conditions or cadences goes to ``fallback`` under ``--root``, and a
+    line on stderr says so.
+    None: the command's own default place.
     """
     from repro import store
 
     if args.out is not None or args.results is None:
         return args.out
-    cadence_s = config.clients.cadence_s
-    saved = store.result_files(args.results, profile=config.name, cadence_s=cadence_s)
+    saved = [f for c in cadence_values
+             for f in store.result_files(args.results, profile=profile, cadence_s=c)]
     # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
-    if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
-           for f in saved):
+    left_out = [f for f in saved if f.parent.name not in args.conditions
+                or (what == "table" and int(f.stem.removeprefix("seed=")) >= args.runs)]
+    if what == "sweep":  # it shows every run saved at its cadences, whatever --runs says
+        left_out += [c for c in store.cadences(args.results, profile=profile)
+                     if c not in cadence_values]
+    if not left_out:
         return None
-    out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
-    print(f"note: {store.cadence_dir(args.results, profile=config.name, cadence_s=cadence_s)} "
-          f"holds runs this table leaves out, so its table stays; this one goes to {out}",
-          file=sys.stderr)
-    return out
+    print(f"note: {args.results} holds runs this {what} leaves out, so its {what} there stays; "
+          f"this one goes to {fallback}", file=sys.stderr)
+    return fallback
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -503,17 +526,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from repro.stats import write_sweep
 
     config = _config(args)
-    _writable(args.root, "--root")
-    if args.results is not None:
-        _writable(args.results, "--results")
+    _batch_places(args)
     _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
                                              conditions=args.conditions, runs=args.runs,
                                              cadence_values=args.values), older_too=True)
-    out_dir = args.out or (args.results / config.name if args.results is not None else None)
+    out_dir = _out_dir(args, args.root / config.name, cadence_values=args.values,
+                       what="sweep", profile=config.name)
+    if out_dir is None and args.results is not None:
+        out_dir = args.results / config.name
     with _writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
-                           results=args.results, conditions=args.conditions,
-                           out_dir=out_dir)  # every run saved at a cadence: 60 s has Table 1's
+                           results=args.results, runs=args.runs, conditions=args.conditions,
+                           out_dir=out_dir)
     print(text)
     return 0
 

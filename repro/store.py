@@ -647,7 +647,8 @@ def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list
 
 
 def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
-                   results: str | Path | None = None, runs: int | None = None) -> list[dict]:
+                   results: str | Path | None = None, runs: int | None = None,
+                   every_saved: bool = False) -> list[dict]:
     """Return the summaries of one profile and cadence, each run or result file checked whole.
 
     Args:
@@ -656,6 +657,7 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         cadence_s: the cadence.
         results: also read the result files under this root; a run found in both counts once.
         runs: only run indices ``0 .. runs - 1`` (all by default).
+        every_saved: ``runs`` limits the runs root only: every result saved counts.
 
     Returns:
         Summary rows by condition order then index.
@@ -668,8 +670,8 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     found: dict[tuple[str, int], dict] = {}
     shas: dict[str, Path] = {}
     sources = [] if results is None else [
-        (file, *read_result(file)) for file in result_files(results, profile=profile,
-                                                             cadence_s=cadence_s)]
+        (file, *read_result(file), every_saved) for file in result_files(
+            results, profile=profile, cadence_s=cadence_s)]
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
         if runs is not None and int(path.name.removeprefix("seed=")) >= runs:
             continue  # not asked for: not read, so a stray broken run is not in the way
@@ -677,9 +679,9 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         expected = _run_of(row).path(root)
         if expected != path:
             raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign file)")
-        sources.append((path, row, read_provenance(path)))
-    for path, row, provenance in sources:
-        if runs is not None and row["index"] >= runs:
+        sources.append((path, row, read_provenance(path), False))
+    for path, row, provenance, counts in sources:
+        if runs is not None and row["index"] >= runs and not counts:
             continue
         key = (row["condition"], row["index"])
         if key not in found or (older(found[key]) and not older(row)):

@@ -106,3 +106,17 @@ def compute_dying_once_on_3(config, task, jobs=1):
 def compute_slow(config, task, jobs=1):
     time.sleep(0.15)
     return compute(config, task)
+
+
+def as_older(file):
+    """Rewrite a summary file as an earlier commit wrote it: without the ``LATER`` columns."""
+    import pyarrow.parquet as pq
+
+    from repro.experiment import LATER
+
+    older = pq.read_table(file).drop_columns(list(LATER))
+    meta = dict(older.schema.metadata)
+    provenance = {k.decode(): v.decode() for k, v in meta.items()
+                  if not k.startswith((b"repro.", b"ARROW:"))}
+    meta[b"repro.integrity"] = store._integrity("summary", older.column_names, provenance)
+    pq.write_table(older.replace_schema_metadata(meta), file, **store._WRITE_OPTIONS)

@@ -88,6 +88,23 @@ def test_an_empty_path_is_refused_not_read_as_the_current_directory(argv, capsys
     _one_line(capsys, "must be a path, got an empty one")
 
 
+@pytest.mark.parametrize("command", [["table1", "--runs", "1"],
+                                     ["sweep", "cadence", "--values", "10", "--runs", "1"]])
+@pytest.mark.parametrize("place", ["out", "results_layout"])
+def test_every_place_a_batch_writes_is_checked_before_its_first_run(command, place, tmp_path,
+                                                                   capsys):
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "quick").write_text("")  # where the profile's summaries would go
+    option = {"out": ["--out", str(tmp_path / "file" / "out")],
+              "results_layout": ["--results", str(results)]}[place]
+    (tmp_path / "file").write_text("")
+    assert exit_code([*command, "--profile", QUICK, "--workers", "1", "--root",
+                      str(tmp_path / "runs"), *option]) == 2
+    _one_line(capsys, {"out": "--out", "results_layout": "--results"}[place])
+    assert not (tmp_path / "runs").exists()
+
+
 def test_table1_checks_its_results_place_first(tmp_path, capsys):
     assert exit_code(["table1", "--runs", "1", "--profile", QUICK, "--root",
                       str(tmp_path / "runs"), "--results", str(UNWRITABLE)]) == 2

@@ -7,6 +7,7 @@ import sys
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import synthetic
 from command_line import exit_code
 from conftest import QUICK
 
@@ -15,7 +16,7 @@ from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
 from repro.events.costs import CostModel, to_us
-from repro.experiment import LATER, Run
+from repro.experiment import Run
 
 FILES = store.TABLES
 
@@ -70,13 +71,7 @@ def test_replay_notices_a_changed_table(allied, tmp_path, capsys):
 def test_a_run_saved_before_the_later_columns_replays_without_them(allied, tmp_path, capsys):
     copy = tmp_path / "seed=0003"
     shutil.copytree(allied, copy)
-    file = copy / "summary.parquet"
-    older = pq.read_table(file).drop_columns(list(LATER))  # as an earlier commit wrote it
-    meta = dict(older.schema.metadata)
-    provenance = {k.decode(): v.decode() for k, v in meta.items()
-                  if not k.startswith((b"repro.", b"ARROW:"))}
-    meta[b"repro.integrity"] = store._integrity("summary", older.column_names, provenance)
-    pq.write_table(older.replace_schema_metadata(meta), file, **store._WRITE_OPTIONS)
+    synthetic.as_older(copy / "summary.parquet")
     assert store.older(store.read_summary(copy))
     assert main(["replay", str(copy)]) == 0
     out, err = capsys.readouterr()

@@ -4,7 +4,6 @@ import csv
 import io
 import math
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,13 +13,12 @@ from scipy import stats
 from repro import jobs, store
 from repro.config import load_profile
 from repro.events.run import longest_streak
-from repro.experiment import LATER, Run
+from repro.experiment import LATER, SUMMARY_SCHEMA, Run
 from repro.stats import write_sweep
 from repro.stats.measures import MEASURES, cell, trend
 
 CONFIG = load_profile("paper").replace(name="synthetic")
 BY_NAME = {m.name: m for m in MEASURES}
-COMMITTED = Path(__file__).parents[1] / "results" / "paper" / "cadence=60" / "single"
 
 
 def row(condition="single", **fields):
@@ -40,6 +38,13 @@ def test_a_mean_has_students_interval_and_a_win_rate_wilsons():
     assert c.mean == 0.3 and math.isclose(c.low, 0.1078, abs_tol=1e-4)  # Wilson, 3 of 10
 
 
+def test_an_interval_stays_within_what_its_measure_can_take():
+    c = cell(BY_NAME["training_share"], [row(training_share=0.02), row(training_share=0.6)])
+    assert c.low == 0.0 and c.high == 1.0 and math.isclose(c.mean, 0.31)
+    c = cell(BY_NAME["answers"], [row(preferences=2), row(preferences=60)])
+    assert c.low == 0.0 < c.high
+
+
 def test_runs_without_a_measure_are_counted_apart():
     rows = [row(training_share=0.2), row(training_share=0.3), row()]
     c = cell(BY_NAME["training_share"], rows)
@@ -56,10 +61,14 @@ def test_the_trend_is_the_slope_per_doubling_and_finds_a_real_one():
                   for c in (15.0, 30.0, 60.0, 120.0)}
     t = trend(BY_NAME["answers"], by_cadence)
     assert t.n == 40 and t.slope < 0 and t.high < 0 and t.p < 1e-6
-    rejected = [trend(BY_NAME["answers"],
-                      {c: [row(preferences=int(rng.integers(20, 30))) for _ in range(10)]
-                       for c in (15.0, 60.0, 240.0)}).p < 0.05 for _ in range(200)]
-    assert 0.01 <= np.mean(rejected) <= 0.10  # no trend: rejected about 5% of the time
+    rejected = [trend(BY_NAME["answers"],  # two runs a point: the normal would say 12.5%
+                      {c: [row(preferences=int(rng.integers(20, 30))) for _ in range(2)]
+                       for c in (15.0, 60.0, 240.0)}).p < 0.05 for _ in range(400)]
+    assert 0.02 <= np.mean(rejected) <= 0.09  # no trend: rejected about 5% of the time
+    line = trend(BY_NAME["answers"], {15.0: [row(preferences=8)] * 2,
+                                      30.0: [row(preferences=4)] * 2})
+    assert math.isclose(line.slope, -4) and line.low == line.high == line.slope
+    assert math.isnan(line.p)  # every run on the line: nothing to test, not p = 0
     none = trend(BY_NAME["win_any_step"], by_cadence)  # nothing wins anywhere
     assert none.slope == 0 and math.isnan(none.p)
     assert math.isnan(trend(BY_NAME["answers"], {60.0: by_cadence[60.0]}).slope)
@@ -71,10 +80,14 @@ def test_longest_streak():
 
 
 def test_a_summary_saved_before_the_later_columns_reads_them_as_null(tmp_path):
-    committed = sorted(COMMITTED.glob("seed=*.parquet"))[0]
-    older, _ = store.read_result(committed)
+    path = synthetic.write(tmp_path, CONFIG, condition="single", index=0, training_share=0.5,
+                           ended_share=0.25, longest_streak=3)
+    fuller = store.read_summary(path)
+    synthetic.as_older(path / "summary.parquet")
+    older = store.read_summary(path)
     assert all(older[name] is None for name in LATER) and store.older(older)
-    assert older["generations"] > 0
+    assert older == {**fuller, **dict.fromkeys(LATER)} and not store.older(fuller)
+    assert store.read_run(path)["summary"].schema.names == list(SUMMARY_SCHEMA.names)
 
 
 def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):

@@ -208,3 +208,8 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
     assert "2 of 2 runs are saved" in capsys.readouterr().err
     assert not (tmp_path / "fresh" / "quick").exists()
     assert {name: (sweep / name).read_bytes() for name in made} == made
+    smaller = [*argv[:3], "5", *argv[4:], "--root", str(tmp_path / "fresh")]  # one cadence
+    assert main(smaller) == 0
+    assert "leaves out, so its sweep there stays" in capsys.readouterr().err
+    assert {name: (sweep / name).read_bytes() for name in made} == made
+    assert "| 5 s |" in (tmp_path / "fresh" / "quick" / "sweep.md").read_text()

@@ -7,7 +7,8 @@ for a win (a proportion), Student's t for the rest. Across cadences :func:`trend
 measure to log2 of the cadence by least squares with HC3 standard errors (``statsmodels``):
 the slope is the change per doubling of the cadence, one scale for every measure, wins
 included (a linear probability model); HC3 because the runs' spread itself changes with the
-cadence (a run that answers every 15 s answers more, and more variably, than one at 240 s).
+cadence (a run that answers every 15 s answers more, and more variably, than one at 240 s);
+its p-value and interval from Student's t, not the normal, since a point has about 10 runs.
 """
 
 from __future__ import annotations
@@ -35,12 +36,14 @@ class Measure:
         label: what a reader sees (a panel's title, a table's header).
         read: the run's value, or None where the run has none.
         binary: a win (0 or 1): its interval is Wilson's.
+        bounds: the values it can take; an interval is cut to them.
     """
 
     name: str
     label: str
     read: Callable[[Row], float | None]
     binary: bool = False
+    bounds: tuple[float, float] = (0.0, math.inf)
 
 
 def _column(name: str) -> Callable[[Row], float | None]:
@@ -62,19 +65,20 @@ MEASURES = (
     Measure("answers_per_user", "answers per user",
             lambda row: row["preferences"] / len(USERS[row["condition"]])),
     Measure("generations", "generations per run", _column("generations")),
-    Measure("training_share", "share of the run's time spent training", _column("training_share")),
+    Measure("training_share", "share of the run's time spent training", _column("training_share"),
+            bounds=(0.0, 1.0)),
     Measure("agreement", "model u0 agrees with its surrogate\n(median over the run)",
-            _column("agree_u0_median")),
+            _column("agree_u0_median"), bounds=(0.0, 1.0)),
     Measure("spearman", "Spearman(sigma, x at T/2)\n(median over the run)",
-            _column("spearman_sigma_x_median")),
+            _column("spearman_sigma_x_median"), bounds=(-1.0, 1.0)),
     Measure("ended_share", "share of generations with a controller\nthat ended past the line",
-            _column("ended_share")),
+            _column("ended_share"), bounds=(0.0, 1.0)),
     Measure("longest_streak", "longest streak past the line\n(generations)",
             _column("longest_streak")),
     *(Measure(f"win_{reading}", f"win rate, {reading.replace('_', ' ')}", _win(reading),
               binary=True) for reading in READINGS),
     Measure("collective_share", "share of generations scored\nby the collective model",
-            _collective_share),
+            _collective_share, bounds=(0.0, 1.0)),
 )
 
 
@@ -86,7 +90,8 @@ class Cell:
         n: runs that have a value.
         runs: runs in all.
         mean: the mean of their values (NaN without any).
-        low, high: its 95% interval (NaN where it has none: fewer than two values).
+        low, high: its 95% interval, within the measure's bounds (NaN where it has none:
+            fewer than two values).
     """
 
     n: int
@@ -110,6 +115,7 @@ def cell(measure: Measure, rows: Sequence[Row]) -> Cell:
         low = high = float(values[0])
     else:
         low, high = (float(v) for v in DescrStatsW(values).tconfint_mean(alpha=0.05))
+    low, high = max(low, measure.bounds[0]), min(high, measure.bounds[1])
     return Cell(n, len(rows), float(values.mean()), float(low), float(high))
 
 
@@ -121,7 +127,8 @@ class Trend:
         n: runs fitted.
         slope: change per doubling of the cadence (NaN: fewer than two cadences with values).
         low, high: its 95% interval.
-        p: two-sided p-value of slope 0 (NaN where every value is the same: nothing to test).
+        p: two-sided p-value of slope 0, from Student's t with n - 2 degrees of freedom (NaN
+            where the values lie on a line, e.g. are all equal: nothing to test).
     """
 
     n: int
@@ -142,8 +149,9 @@ def trend(measure: Measure, by_cadence: Mapping[float, Sequence[Row]]) -> Trend:
     y = np.array(ys, dtype=float)
     if len(set(xs)) < 2 or y.size < 3:
         return Trend(y.size, math.nan, math.nan, math.nan, math.nan)
-    if np.ptp(y) == 0:
-        return Trend(y.size, 0.0, 0.0, 0.0, math.nan)
-    fit = sm.OLS(y, sm.add_constant(np.array(xs))).fit(cov_type="HC3")
+    fit = sm.OLS(y, sm.add_constant(np.array(xs))).fit(cov_type="HC3", use_t=True)
+    if np.ptp(fit.resid) < 1e-12 * max(1.0, float(np.abs(y).max())):  # on a line: no spread
+        slope = float(fit.params[1])
+        return Trend(y.size, slope, slope, slope, math.nan)
     low, high = fit.conf_int(alpha=0.05)[1]
     return Trend(y.size, float(fit.params[1]), float(low), float(high), float(fit.pvalues[1]))

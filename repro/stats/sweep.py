@@ -50,7 +50,7 @@ def _trend_text(t: Trend) -> str:
     if math.isnan(t.slope):
         return "-"
     if math.isnan(t.p):
-        return "0 (all equal)"
+        return f"{_number(t.slope)} (every run on the line: no test)"
     return f"{_number(t.slope)} [{_number(t.low)}, {_number(t.high)}], p = {t.p:.2g}"
 
 
@@ -58,6 +58,7 @@ def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
     """One panel per measure against the cadence (log axis), one line per condition."""
     xs = list(rows)
     conditions = [c for c in CONDITIONS if any(c in rows[x] for x in xs)]
+    marked = xs[0] <= PAPER_CADENCE_S <= xs[-1]
     ncols = 4
     nrows = math.ceil(len(MEASURES) / ncols)
     with figure(width=4.0 * ncols, height=3.2 * nrows, ncols=ncols, nrows=nrows) as (fig, axes):
@@ -79,11 +80,12 @@ def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
             if not drawn:
                 ax.text(0.5, 0.5, "no run has it", transform=ax.transAxes, ha="center",
                         color="0.5")
-            ax.axvline(PAPER_CADENCE_S, color="0.6", linestyle=":", zorder=0)
+            if marked:
+                ax.axvline(PAPER_CADENCE_S, color="0.6", linestyle=":", zorder=0)
             ax.set_xscale("log")
             ax.set_xticks(xs, [format_cadence(x) for x in xs])
             ax.minorticks_off()
-            ax.set_xlabel("cadence (s); dotted: the paper's 60 s")
+            ax.set_xlabel("cadence (s); dotted: the paper's 60 s" if marked else "cadence (s)")
             ax.set_title(measure.label, fontsize=10)
         for ax in axes[len(MEASURES):]:
             ax.set_axis_off()
@@ -99,7 +101,7 @@ def _read(root: str | Path, *, profile: str, values: Sequence[float],
     rows: Rows = {}
     for cadence_s in values:
         summaries = [row for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
-                                                   results=results, runs=runs)
+                                                   results=results, runs=runs, every_saved=True)
                      if row["condition"] in shown]
         if not summaries:
             raise StoreError(f"no complete runs of profile {profile!r} at cadence "
@@ -127,8 +129,10 @@ def _markdown(profile: str, rows: Rows, cells: dict, trends: dict) -> str:
             lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
         lines += ["| runs | " + " | ".join(str(len(rows[x].get(condition, ()))) for x in rows)
                   + " |", ""]
+    if len(rows) < 2:
+        return "\n".join([*lines, "One cadence: no trend to test.", ""])
     lines += ["## Trend: change per doubling of the cadence", "",
-              "Least squares on log2(cadence) over the runs, HC3 standard errors "
+              "Least squares on log2(cadence) over the runs, HC3 standard errors, Student's t "
               "(`repro.stats.measures`): slope [95% interval], two-sided p.", "",
               "| measure | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
     for measure in MEASURES:
@@ -153,8 +157,9 @@ def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[floa
         cadence_values: the cadences to include; by default every ``cadence=<s>`` directory
             under the runs root and the results root.
         out_dir: where to write; by default ``<root>/<profile>/``.
-        results: also the summaries saved under this results root (a run in both counts once).
-        runs: only run indices ``0 .. runs - 1`` (all by default).
+        results: also the summaries saved under this results root (a run in both counts once),
+            every one of them: at 60 s, Table 1's.
+        runs: only run indices ``0 .. runs - 1`` of the runs root (all by default).
         conditions: the conditions shown, in paper order.
 
     Returns:
