@@ -416,7 +416,7 @@ def _writing(path: Path) -> Iterator[None]:
     try:
         yield
     except OSError as err:
-        raise UsageError(f"cannot write {path}: {err.strerror or err}") from None
+        raise UsageError(f"cannot write {err.filename or path}: {err.strerror or err}") from None
 
 
 # -- batches ------------------------------------------------------------------------------------

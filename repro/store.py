@@ -33,6 +33,7 @@ existed are read without that check.
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import hashlib
 import json
@@ -146,7 +147,7 @@ def write_atomic(path: str | Path, data: bytes | str) -> None:
     A crash or a full disk leaves the old file (or none), never a torn one.
 
     Raises:
-        OSError: the write failed (the temp file is removed).
+        OSError: the write failed (the temp file is removed); it names ``path``.
     """
     path = Path(path)
     tmp = path.with_name(f".tmp-{path.name}-{uuid.uuid4().hex}")
@@ -156,9 +157,34 @@ def write_atomic(path: str | Path, data: bytes | str) -> None:
             file.flush()
             os.fsync(file.fileno())
         os.rename(tmp, path)
-    except BaseException:
+    except BaseException as err:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(err, OSError) and err.errno is not None:
+            raise OSError(err.errno, err.strerror, str(path)) from None
+        raise
+
+
+def write_atomic_all(files: Mapping[Path, bytes | str]) -> None:
+    """Write several files as :func:`write_atomic` does, all or none of them replaced.
+
+    Every temp file is written first; only then are they renamed into place (a rename in its
+    own directory does not run out of space). A failed write names its file.
+    """
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, data in files.items():
+            tmp = path.with_name(f".tmp-{path.name}-{uuid.uuid4().hex}")
+            staged.append((tmp, path))
+            write_atomic(tmp, data)
+            if path.is_dir():
+                raise IsADirectoryError(errno.EISDIR, "Is a directory", str(path))
+        for tmp, path in staged:
+            os.rename(tmp, path)
+    except BaseException:
+        for tmp, _ in staged:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
         raise
 
 

@@ -149,3 +149,14 @@ def test_a_sweep_shows_every_measure_the_runs_have(tmp_path):
     assert float(trends["answers", "single"]["p"]) < 1e-3
     assert trends["collective_share", "single"]["slope_per_doubling"] == ""
     assert (out / "sweep.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_sweep_is_written_whole_or_not_at_all(tmp_path):
+    for cadence in (15.0, 60.0):
+        synthetic.write(tmp_path, CONFIG.replace(**{"clients.cadence_s": cadence}),
+                        condition="single", index=0)
+    out = tmp_path / "out"
+    (out / "sweep.png").mkdir(parents=True)  # in the way of the last file
+    with pytest.raises(IsADirectoryError, match="sweep.png"):
+        write_sweep(tmp_path, profile="synthetic", out_dir=out)
+    assert [p.name for p in out.iterdir()] == ["sweep.png"]  # nothing else, no temp files

@@ -22,9 +22,14 @@ def figure(*, width: float, height: float, ncols: int = 1,
         yield fig, list(fig.subplots(nrows, ncols, squeeze=False).flat)
 
 
-def save_png(fig: Figure, path: Path) -> None:
-    """Save ``fig`` as a PNG with fixed resolution and no software/time metadata, atomically."""
+def png_bytes(fig: Figure) -> bytes:
+    """``fig`` as a PNG with fixed resolution and no software/time metadata."""
     buffer = io.BytesIO()
     with matplotlib.style.context("default"):
         fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
-    write_atomic(path, buffer.getvalue())
+    return buffer.getvalue()
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Save ``fig`` as :func:`png_bytes`, atomically."""
+    write_atomic(path, png_bytes(fig))

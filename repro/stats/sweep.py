@@ -21,9 +21,9 @@ from pathlib import Path
 
 from repro.experiment import CONDITIONS
 from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
-from repro.stats.plots import figure, save_png
+from repro.stats.plots import figure, png_bytes
 from repro.stats.table1 import fmt
-from repro.store import StoreError, cadences, format_cadence, load_summaries, write_atomic
+from repro.store import StoreError, cadences, format_cadence, load_summaries, write_atomic_all
 
 PAPER_CADENCE_S = 60.0
 COLUMNS = ("cadence_s", "condition", "measure", "n", "runs", "mean", "low", "high")
@@ -54,8 +54,8 @@ def _trend_text(t: Trend) -> str:
     return f"{_number(t.slope)} [{_number(t.low)}, {_number(t.high)}], p = {t.p:.2g}"
 
 
-def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
-    """One panel per measure against the cadence (log axis), one line per condition."""
+def _plot(rows: Rows, cells: dict, *, title: str) -> bytes:
+    """One panel per measure against the cadence (log axis), one line per condition: a PNG."""
     xs = list(rows)
     conditions = [c for c in CONDITIONS if any(c in rows[x] for x in xs)]
     marked = xs[0] <= PAPER_CADENCE_S <= xs[-1]
@@ -93,7 +93,7 @@ def _plot(rows: Rows, cells: dict, path: Path, *, title: str) -> None:
         fig.legend(handles, labels, loc="outside upper right", ncols=len(labels),
                    title="condition (95% intervals)")
         fig.suptitle(title)
-        save_png(fig, path)
+        return png_bytes(fig)
 
 
 def _read(root: str | Path, *, profile: str, values: Sequence[float],
@@ -183,17 +183,20 @@ def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[floa
              for c, found in per.items() for m in MEASURES}
     trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()})
               for m in MEASURES for c in shown}
+    text = _markdown(profile, rows, cells, trends)
+    files = {  # all made before any is written
+        "sweep.md": text,
+        "sweep.csv": _csv(COLUMNS, (
+            [format_cadence(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"),
+             fmt(v.low, ".6g"), fmt(v.high, ".6g")] for (x, c, m), v in cells.items())),
+        "trend.csv": _csv(TREND_COLUMNS, (
+            [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
+             fmt(t.p, ".6g")] for (m, c), t in trends.items())),
+        "sweep.png": _plot(rows, cells, title=f"cadence sweep, profile {profile}"),
+    }
     out = Path(out_dir) if out_dir is not None else Path(root) / profile
     out.mkdir(parents=True, exist_ok=True)
-    text = _markdown(profile, rows, cells, trends)
-    write_atomic(out / "sweep.md", text)
-    write_atomic(out / "sweep.csv", _csv(COLUMNS, (
-        [format_cadence(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"), fmt(v.low, ".6g"),
-         fmt(v.high, ".6g")] for (x, c, m), v in cells.items())))
-    write_atomic(out / "trend.csv", _csv(TREND_COLUMNS, (
-        [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
-         fmt(t.p, ".6g")] for (m, c), t in trends.items())))
-    _plot(rows, cells, out / "sweep.png", title=f"cadence sweep, profile {profile}")
+    write_atomic_all({out / name: data for name, data in files.items()})
     return text
 
 
