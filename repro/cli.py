@@ -16,7 +16,7 @@ import os
 import signal
 import sys
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from repro.config import Config, ConfigError, load_profile
@@ -423,7 +423,7 @@ def _writing(path: Path) -> Iterator[None]:
 
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
-    from repro import jobs, store
+    from repro import jobs
     from repro.stats import write_table1
 
     config = _config(args)
@@ -431,9 +431,7 @@ def cmd_table1(args: argparse.Namespace) -> int:
     _batch_places(args)
     _run_batch(args, config, jobs.plan(root=args.root, config=config,
                                        conditions=args.conditions, runs=args.runs))
-    out_dir = _out_dir(args, store.cadence_dir(args.root, profile=config.name,
-                                               cadence_s=cadence_s),
-                       cadence_values=[cadence_s], what="table", profile=config.name)
+    out_dir = _table_dir(args, config)
     with _writing(out_dir or "Table 1's files"):
         text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
                             success_rule=config.run.success_rule, results=args.results,
@@ -491,33 +489,54 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
             raise failed[0]
 
 
-def _out_dir(args: argparse.Namespace, fallback: Path, *, cadence_values: Sequence[float],
-             what: str, profile: str) -> Path | None:
-    """Where a table or sweep goes: ``--out``; else beside the results if it shows them all.
+def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
+    """Where Table 1 goes: ``--out``; else beside the results only if it shows all of them.
 
-    What is written under ``--results`` stands for every summary saved there (of the profile,
-    at its cadence for a table; at every cadence for a sweep, which shows every saved run); one
-    that shows fewer runs, conditions or cadences goes to ``fallback`` under ``--root``, and a
-    line on stderr says so.
-    None: the command's own default place.
+    A committed table stands for every summary saved under ``--results``; a table of fewer
+    runs or conditions goes under ``--root`` instead, and a line on stderr says so.
     """
     from repro import store
 
     if args.out is not None or args.results is None:
         return args.out
-    saved = [f for c in cadence_values
-             for f in store.result_files(args.results, profile=profile, cadence_s=c)]
+    cadence_s = config.clients.cadence_s
+    saved = store.result_files(args.results, profile=config.name, cadence_s=cadence_s)
     # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
-    left_out = [f for f in saved if f.parent.name not in args.conditions
-                or (what == "table" and int(f.stem.removeprefix("seed=")) >= args.runs)]
-    if what == "sweep":  # it shows every run saved at its cadences, whatever --runs says
-        left_out += [c for c in store.cadences(args.results, profile=profile)
-                     if c not in cadence_values]
-    if not left_out:
+    if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
+           for f in saved):
         return None
-    print(f"note: {args.results} holds runs this {what} leaves out, so its {what} there stays; "
-          f"this one goes to {fallback}", file=sys.stderr)
-    return fallback
+    out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
+    _note_elsewhere(store.cadence_dir(args.results, profile=config.name, cadence_s=cadence_s),
+                    "table", out)
+    return out
+
+
+def _sweep_dir(args: argparse.Namespace, config: Config) -> Path | None:
+    """Where the sweep goes: ``--out``; else ``<results>/<profile>`` unless it would drop points.
+
+    A sweep saved there is replaced only by one that shows each of its cadences and conditions
+    (and every run saved at them); a sweep of fewer goes under ``--root`` with a line on stderr.
+    """
+    import csv
+
+    if args.out is not None or args.results is None:
+        return args.out
+    place = args.results / config.name
+    try:
+        with open(place / "sweep.csv", newline="") as file:
+            shown = {(float(row["cadence_s"]), row["condition"]) for row in csv.DictReader(file)}
+    except (OSError, KeyError, ValueError):
+        return place  # none there yet (or not one of ours: it is replaced)
+    if shown <= {(c, condition) for c in args.values for condition in args.conditions}:
+        return place
+    out = args.root / config.name
+    _note_elsewhere(place, "sweep", out)
+    return out
+
+
+def _note_elsewhere(place: Path, what: str, out: Path) -> None:
+    print(f"note: {place} holds runs this {what} leaves out, so its {what} there stays; this one "
+          f"goes to {out}", file=sys.stderr)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -530,10 +549,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
                                              conditions=args.conditions, runs=args.runs,
                                              cadence_values=args.values), older_too=True)
-    out_dir = _out_dir(args, args.root / config.name, cadence_values=args.values,
-                       what="sweep", profile=config.name)
-    if out_dir is None and args.results is not None:
-        out_dir = args.results / config.name
+    out_dir = _sweep_dir(args, config)
     with _writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
                            results=args.results, runs=args.runs, conditions=args.conditions,

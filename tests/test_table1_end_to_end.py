@@ -213,3 +213,7 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
     assert "leaves out, so its sweep there stays" in capsys.readouterr().err
     assert {name: (sweep / name).read_bytes() for name in made} == made
     assert "| 5 s |" in (tmp_path / "fresh" / "quick" / "sweep.md").read_text()
+    fuller = [*argv[:9], "single,allied", *argv[10:], "--root", str(tmp_path / "fresh")]
+    assert main(fuller) == 0  # shows every point of the saved sweep, and more: replaces it
+    assert "note:" not in capsys.readouterr().err
+    assert "## allied" in (sweep / "sweep.md").read_text()
