@@ -255,6 +255,11 @@ def _verify(file: Path, name: str, columns: list[str], meta: Mapping[bytes, byte
                          f"since it was written (corrupt)")
 
 
+def _lock_of(path: Path) -> Path:
+    """The lock file beside a run directory (:func:`claim`)."""
+    return path.parent / f".lock-{path.name}"
+
+
 @contextlib.contextmanager
 def claim(path: str | Path, *, wait: bool = True) -> Iterator[None]:
     """Hold the claim on a run while computing and writing it (``fcntl.flock``).
@@ -273,7 +278,7 @@ def claim(path: str | Path, *, wait: bool = True) -> Iterator[None]:
 
     """
     path = Path(path)
-    lock = path.parent / f".lock-{path.name}"
+    lock = _lock_of(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
@@ -296,7 +301,7 @@ def claim(path: str | Path, *, wait: bool = True) -> Iterator[None]:
 def clear_claim(path: str | Path) -> None:
     """Remove the lock file a killed writer left beside a run, unless someone holds it."""
     path = Path(path)
-    lock = path.parent / f".lock-{path.name}"
+    lock = _lock_of(path)
     try:
         fd = os.open(lock, os.O_RDWR)
     except OSError:
