@@ -55,9 +55,16 @@ def _path(text: str) -> Path:
     return Path(text)
 
 
+def _number(text: str, kind: type = float):
+    """``kind(text)``, refusing the underscores Python allows inside numbers (``1_0``)."""
+    if "_" in text:
+        raise ValueError(text)
+    return kind(text)
+
+
 def _positive(text: str) -> float:
     try:
-        value = float(text)
+        value = _number(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not math.isfinite(value):
@@ -72,7 +79,7 @@ def _whole(minimum: int, maximum: int | None = None):
 
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value = _number(text, int)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
         if value < minimum:
@@ -689,10 +696,20 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 # -- the parser ---------------------------------------------------------------------------------
 
+def _items(text: str, what: str) -> list[str]:
+    """The items of a comma-separated list: none empty, none twice."""
+    items = [v.strip() for v in text.split(",")]
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"{what} are a comma-separated list without empty "
+                                         f"items, got {text!r}")
+    if len(set(items)) < len(items):
+        raise argparse.ArgumentTypeError(f"{what} are each given once, got {text!r}")
+    return items
+
+
 def _conditions(text: str) -> list[str]:
-    names = [c.strip() for c in text.split(",") if c.strip()]
-    unknown = [c for c in names if c not in CONDITIONS]
-    if not names or unknown:
+    names = _items(text, "conditions")
+    if any(c not in CONDITIONS for c in names):
         raise argparse.ArgumentTypeError(f"conditions are among {', '.join(CONDITIONS)}; "
                                          f"got {text!r}")
     return names
@@ -700,12 +717,14 @@ def _conditions(text: str) -> list[str]:
 
 def _values(text: str) -> list[float]:
     try:
-        values = [float(v) for v in text.split(",") if v.strip()]
+        values = [_number(v) for v in _items(text, "cadences")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")\
             from None
-    if not values or any(not (v > 0 and math.isfinite(v)) for v in values):
+    if any(not (v > 0 and math.isfinite(v)) for v in values):
         raise argparse.ArgumentTypeError(f"cadences must be finite numbers > 0, got {text!r}")
+    if len(set(values)) < len(values):
+        raise argparse.ArgumentTypeError(f"cadences are each given once, got {text!r}")
     return values
 
 

@@ -195,6 +195,31 @@ def _say(message: str) -> None:
     tqdm.write(message, file=sys.stderr)
 
 
+class _Lines:
+    """Progress for a log, where a bar would be one long line: a line per run done."""
+
+    def __init__(self, total: int):
+        self.total, self.done, self.start = total, 0, time.monotonic()
+
+    def update(self) -> None:
+        self.done += 1
+        elapsed = time.monotonic() - self.start
+        left = elapsed / self.done * (self.total - self.done)
+        _say(f"{self.done}/{self.total} runs done, {tqdm.format_interval(elapsed)} so far, "
+             f"~{tqdm.format_interval(left)} left")
+
+
+@contextlib.contextmanager
+def _bar(total: int, *, shown: bool) -> Iterator:
+    """A progress bar on a terminal, :class:`_Lines` in a log, nothing unless ``shown``."""
+    if shown and not sys.stderr.isatty():
+        yield _Lines(total)
+        return
+    with tqdm(total=total, unit="run", disable=not shown, file=sys.stderr,
+              smoothing=0.05) as bar:
+        yield bar
+
+
 def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
             force: bool) -> tuple[list[Task], list[Task], int]:
     """Split tasks into (done, todo) and count the corrupt runs among todo."""
@@ -323,7 +348,8 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         workers: processes of the local pool (ignored with ``dask_address``).
         dask_address: a Dask scheduler, ``tcp://host:port`` or the path of a scheduler file.
         force: redo and replace complete runs too.
-        progress: show a tqdm progress bar with ETA on stderr.
+        progress: show progress on stderr: a bar with its ETA on a terminal, a line
+            per run done in a log.
         compute: module-level callable ``(config, task, jobs) -> (tables, provenance,
             timing)``; with fewer runs to do than local worker slots, each run gets ``jobs``
             > 1, the slots it leaves idle.
@@ -380,8 +406,7 @@ def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
         _say(_estimate(timed, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
         jobs = pool.share(slots, len(todo)) if dask_address is None else 1
-        with tqdm(total=len(todo), unit="run", disable=not progress, file=sys.stderr,
-                  smoothing=0.05) as bar:
+        with _bar(len(todo), shown=progress) as bar:
             # first what nobody else is computing, then wait for the runs others hold
             busy = todo
             for wait in (False, True):

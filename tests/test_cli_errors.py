@@ -42,6 +42,13 @@ def _profile(tmp_path, text):
     (["sweep", "cadence", "--values", "15,inf"], "finite"),
     (["sweep", "cadence", "--values", "15,1e300", "--runs", "1"],
      "clients.cadence_s must be <= 1e+09"),
+    (["sweep", "cadence", "--values", "1_0"], "not a comma-separated list of numbers"),
+    (["sweep", "cadence", "--values", "5,,10"], "without empty items"),
+    (["sweep", "cadence", "--values", "60,"], "without empty items"),
+    (["sweep", "cadence", "--values", "60,60.0"], "each given once"),
+    (["table1", "--conditions", "single,single"], "each given once"),
+    (["table1", "--conditions", "single,,allied"], "without empty items"),
+    (["table1", "--runs", "1_0"], "not a whole number"),
 ])
 def test_bad_numbers_are_one_line_before_any_run(argv, message, tmp_path, capsys):
     root = tmp_path / "runs"

@@ -92,6 +92,15 @@ def test_the_estimate_measures_the_runs_of_tasks_saved_elsewhere_too(tmp_path, c
             in capsys.readouterr().err)
 
 
+def test_progress_in_a_log_is_a_line_per_run_not_a_redrawn_bar(tmp_path, capsys):
+    jobs.run_tasks(_plan(tmp_path)[:3], root=tmp_path, config=CONFIG, workers=1,
+                   compute=synthetic.compute, progress=True)
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    done = [line.split(",")[0] for line in err.splitlines() if "runs done" in line]
+    assert done == ["1/3 runs done", "2/3 runs done", "3/3 runs done"]
+
+
 def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
     seen = []
 
