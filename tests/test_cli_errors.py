@@ -170,9 +170,9 @@ def test_behavior_draws_and_plot_behavior_still_does_with_a_note(tmp_path, capsy
 
 
 def test_bench_outside_a_source_checkout_is_one_line(tmp_path, monkeypatch, capsys):
-    import repro.cli
+    import repro.cli.studies
 
-    monkeypatch.setattr(repro.cli, "BENCHMARKS", tmp_path / "benchmarks")
+    monkeypatch.setattr(repro.cli.studies, "BENCHMARKS", tmp_path / "benchmarks")
     monkeypatch.delitem(sys.modules, "benchmarks", raising=False)
     assert exit_code(["bench"]) == 2
     _one_line(capsys, "source checkout")

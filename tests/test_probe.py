@@ -8,7 +8,8 @@ import pytest
 import synthetic
 from command_line import exit_code
 
-from repro import cli, probe, store
+from repro import probe, store
+from repro.cli.options import overrides
 from repro.config import load_profile
 from repro.experiment import Run
 from repro.physics import evaluate
@@ -139,7 +140,7 @@ def test_cli_probe_missing_run_is_exit_2(tmp_path, capsys):
 
 
 def test_an_override_may_be_a_list_and_a_comma_inside_it_does_not_split():
-    assert cli._overrides("physics.light_position=[2, 5.0, 0.25], physics.steps=40") == {
+    assert overrides("physics.light_position=[2, 5.0, 0.25], physics.steps=40") == {
         "physics.light_position": [2, 5.0, 0.25], "physics.steps": 40}
-    assert cli._overrides("physics.compass=parts_4_1_y,physics.steps=40") == {
+    assert overrides("physics.compass=parts_4_1_y,physics.steps=40") == {
         "physics.compass": "parts_4_1_y", "physics.steps": 40}

@@ -1,0 +1,86 @@
+"""``repro``: the one command-line entry point (``python -m repro`` too).
+
+One module per kind of command: :mod:`~repro.cli.runs` (one run), :mod:`~repro.cli.figures`,
+:mod:`~repro.cli.batches` (many runs) and :mod:`~repro.cli.studies`; their arguments are read
+by :mod:`~repro.cli.options` and their output places checked by :mod:`~repro.cli.places`.
+
+Bad input (an unknown profile or condition, a bad value, a missing or corrupt run, an output
+place that cannot be written) gets one line on stderr and exit status 2, never a traceback, and
+is found before the first run starts; nothing already written is replaced without ``--force``.
+SIGTERM is handled like Ctrl-C: the pool's workers are stopped, complete runs are kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib.metadata
+import os
+import signal
+import sys
+
+from repro.cli import batches, figures, runs, studies
+from repro.cli.options import EXIT_USAGE, Parser, UsageError
+from repro.config import ConfigError
+
+EXIT_TERMINATED = 128 + signal.SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``repro`` argument parser with one sub-command per job."""
+    parser = Parser(prog="repro", description=(
+        "Bernatskiy, Hornby & Bongard's crowd-guided robot evolution (ALife 2014), reproduced "
+        "as a pure function of (config, seed): runs, replays, Table 1, cadence sweeps, probes "
+        "and live sessions. Each command has --help."))
+    parser.add_argument("--version", action="version",
+                        version=f"repro {importlib.metadata.version('repro')}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=Parser)
+    for commands in (runs, figures, batches, studies):
+        commands.add_commands(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
+    previous, installed = signal.SIG_DFL, False
+    with contextlib.suppress(ValueError):  # only the main thread can take signals
+        previous, installed = signal.signal(signal.SIGTERM, _on_sigterm), True
+    args = argparse.Namespace(kept="nothing was written")  # until the command is known
+    try:
+        from repro.jobs import JobError
+        from repro.store import StoreError
+
+        if sys.stdout is None:  # started with its stdout closed (`>&-`): what it says is lost
+            raise UsageError("standard output is closed; give it a file (> FILE) or /dev/null")
+        args, extra = build_parser().parse_known_args(argv)
+        if extra:  # said by the command's own parser, so that it points to its own --help
+            args.command_parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        return args.func(args)
+    except Terminated:  # first: a stop during the imports above leaves their names unbound
+        print(f"repro: terminated (SIGTERM); {args.kept}", file=sys.stderr)
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
+        print(f"repro: interrupted; {args.kept}", file=sys.stderr)
+        return 130
+    except (UsageError, ConfigError, StoreError, JobError) as err:
+        print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return EXIT_USAGE
+    except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except OSError as err:  # a path the system refuses (too long, no space left on stdout...)
+        where = f" ({err.filename})" if err.filename else ""
+        print(f"repro: error: {err.strerror or err}{where}", file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        if installed:
+            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)

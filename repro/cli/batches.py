@@ -1,0 +1,233 @@
+"""Many runs: ``table1``, ``sweep`` and ``calibrate``, on a local pool or a Dask cluster.
+
+A batch checks every place it writes before its first run, saves each complete run's summary
+under ``--results`` as it finishes (even after a failure or a stop), and writes its table
+beside the results only when the table shows every run saved there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from repro.cli.options import (
+    add_command,
+    cadence_list,
+    common_options,
+    condition_list,
+    config_of,
+    count,
+    nonempty_path,
+    run_count,
+    workers_of,
+)
+from repro.cli.places import no_empty_leftovers, writable, writing
+from repro.config import Config
+from repro.experiment import CONDITIONS, MAX_RUNS, Run
+
+RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
+
+
+def cmd_table1(args: argparse.Namespace) -> int:
+    """Run every missing (condition, seed) of Table 1, then compute and write the table."""
+    from repro import jobs
+    from repro.stats import write_table1
+
+    config = config_of(args)
+    cadence_s = config.clients.cadence_s
+    _batch_places(args)
+    _run_batch(args, config, jobs.plan(root=args.root, config=config,
+                                       conditions=args.conditions, runs=args.runs))
+    out_dir = _table_dir(args, config)
+    with writing(out_dir or "Table 1's files"):
+        text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
+                            success_rule=config.run.success_rule, results=args.results,
+                            runs=args.runs, conditions=args.conditions, out_dir=out_dir)
+    print(text)
+    return 0
+
+
+def _batch_places(args: argparse.Namespace) -> None:
+    """Refuse, before any run, a ``--root``, ``--results`` or ``--out`` that cannot be written."""
+    for option in ("root", "results", "out"):
+        if getattr(args, option) is not None:
+            writable(getattr(args, option), f"--{option}")
+
+
+def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
+               older_too: bool = False) -> None:
+    """Run what ``planned`` lacks; with ``--results``, skip what it holds and save there.
+
+    Every place it will save in is checked first. Each summary is saved as soon as its run is
+    complete, and what is complete is saved even after a failure or a stop. With
+    ``older_too`` a result saved before the summary's later columns existed counts as lacking
+    (:func:`repro.jobs.unsaved`).
+    """
+    from repro import jobs, store
+
+    if args.results is not None:  # each condition's place, e.g. not under a file
+        for place in dict.fromkeys(store.result_file(args.results, t).parent for t in planned):
+            writable(place, "--results")
+    tasks = planned
+    if args.results is not None and not args.force:
+        tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
+        if len(planned) > len(tasks):
+            print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
+                  f"{args.results}", file=sys.stderr)
+
+    def save(task: jobs.Task) -> None:
+        store.save_summary(task.path(args.root), args.results)
+
+    try:
+        with no_empty_leftovers(args.root / config.name):
+            jobs.run_tasks(tasks, root=args.root, config=config, workers=workers_of(args),
+                           dask_address=args.dask, force=args.force,
+                           on_done=save if args.results is not None else None,
+                           measured=planned)
+    finally:
+        failed = []
+        for task in tasks if args.results is not None else ():
+            if store.is_complete(task.path(args.root)):
+                try:
+                    save(task)
+                except store.StoreError as err:  # the others are still saved
+                    failed.append(err)
+        if failed:
+            raise failed[0]
+
+
+def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
+    """Where Table 1 goes: ``--out``; else beside the results only if it shows all of them.
+
+    A committed table stands for every summary saved under ``--results``; a table of fewer
+    runs or conditions goes under ``--root`` instead, and a line on stderr says so.
+    """
+    from repro import store
+
+    if args.out is not None or args.results is None:
+        return args.out
+    cadence_s = config.clients.cadence_s
+    saved = store.result_files(args.results, profile=config.name, cadence_s=cadence_s)
+    # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
+    if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
+           for f in saved):
+        return None
+    out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
+    _note_elsewhere(store.cadence_dir(args.results, profile=config.name, cadence_s=cadence_s),
+                    "table", out)
+    return out
+
+
+def _sweep_dir(args: argparse.Namespace, config: Config) -> Path | None:
+    """Where the sweep goes: ``--out``; else ``<results>/<profile>`` unless it would drop points.
+
+    A sweep saved there is replaced only by one that shows each of its cadences and conditions
+    (and every run saved at them); a sweep of fewer goes under ``--root`` with a line on stderr.
+    """
+    import csv
+
+    if args.out is not None or args.results is None:
+        return args.out
+    place = args.results / config.name
+    try:
+        with open(place / "sweep.csv", newline="") as file:
+            shown = {(float(row["cadence_s"]), row["condition"]) for row in csv.DictReader(file)}
+    except (OSError, KeyError, ValueError):
+        return place  # none there yet (or not one of ours: it is replaced)
+    if shown <= {(c, condition) for c in args.values for condition in args.conditions}:
+        return place
+    out = args.root / config.name
+    _note_elsewhere(place, "sweep", out)
+    return out
+
+
+def _note_elsewhere(place: Path, what: str, out: Path) -> None:
+    print(f"note: {place} holds runs this {what} leaves out, so its {what} there stays; this one "
+          f"goes to {out}", file=sys.stderr)
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Table 1's conditions at each cadence, then the sweep's table and plot."""
+    from repro import jobs
+    from repro.stats import write_sweep
+
+    config = config_of(args)
+    _batch_places(args)
+    _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
+                                             conditions=args.conditions, runs=args.runs,
+                                             cadence_values=args.values), older_too=True)
+    out_dir = _sweep_dir(args, config)
+    with writing(out_dir or "the sweep's files"):
+        text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
+                           results=args.results, runs=args.runs, conditions=args.conditions,
+                           out_dir=out_dir)
+    print(text)
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    """Fit the cost model to the paper's generations per run (single 312, allied 259)."""
+    from repro.events import calibrate
+
+    config = config_of(args)
+    print(calibrate.calibrate(config, runs=args.runs, workers=workers_of(args),
+                              rounds=args.rounds, jobs=args.jobs))
+    return 0
+
+
+def _batch_options(p: argparse.ArgumentParser, *, files: str, saved: str, out: str) -> None:
+    """The options of a batch of runs: how many, where computed and saved, what is shown."""
+    p.add_argument("--runs", type=run_count, default=300,
+                   help=f"runs per condition (300; at most {MAX_RUNS})")
+    p.add_argument("--workers", type=count, default=None,
+                   help="local worker processes (one per core)")
+    p.add_argument("--dask", metavar="ADDRESS",
+                   help="a Dask scheduler tcp://host:port or scheduler file (start "
+                        "its workers with --nthreads 1: one run per process and core)")
+    p.add_argument("--force", action="store_true", help="recompute complete runs")
+    p.add_argument("--results", type=nonempty_path, metavar="DIR",
+                   help=f"committed run summaries: runs saved there are not redone, new runs "
+                        f"are saved there, and {saved}")
+    p.add_argument("--conditions", type=condition_list, default=list(CONDITIONS),
+                   metavar="LIST", help="run and show only these conditions, e.g. single "
+                                        "(all three)")
+    p.add_argument("--out", type=nonempty_path, metavar="DIR",
+                   help=f"write {files} here (default: {out})")
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """table1, sweep and calibrate: many runs, on a pool or a cluster."""
+    p = add_command(sub, "table1", cmd_table1,
+                    "run what is missing of Table 1, then write the table",
+                    kept=RESUMABLE, writes=True)
+    common_options(p)
+    _batch_options(p, files="table1.md, .csv, .png", saved="the table is written there",
+                   out="beside the runs, under --results when the table shows every run "
+                       "saved there")
+
+    p = add_command(sub, "sweep", cmd_sweep,
+                    "Table 1's conditions over several cadences: each measure of a run per cadence"
+                    " with 95% intervals, its trend per doubling, one panel each (docs/cadence.md)",
+                    kept=RESUMABLE, writes=True)
+    p.add_argument("parameter", choices=["cadence"])
+    p.add_argument("--values", type=cadence_list, required=True, help="e.g. 15,30,60,120,240")
+    common_options(p, cadence=False)
+    _batch_options(p, files="sweep.md, sweep.csv, trend.csv, sweep.png",
+                   saved="the sweep is written under DIR/<profile>; a result saved before the "
+                         "summary's later columns is made again to fill them",
+                   out="under --results, else beside the runs")
+
+    p = add_command(sub, "calibrate", cmd_calibrate,
+                    "fit the cost model to the paper's generation counts: real runs (--runs per "
+                    "condition, single and allied, each --rounds), then the profile's new [cost] "
+                    "table",
+                    kept="nothing was fitted")
+    common_options(p, root=None)
+    p.add_argument("--runs", type=count, default=4, help="runs per condition per round (4)")
+    p.add_argument("--rounds", type=count, default=2, help="fixed-point rounds (2)")
+    p.add_argument("--workers", type=count, default=None,
+                   help="worker processes, one run each (one per core)")
+    p.add_argument("--jobs", type=count, default=None,
+                   help="processes evaluating each run's controllers (the workers a round "
+                        "leaves idle)")

@@ -1,0 +1,202 @@
+"""The command line's vocabulary: argument types, option groups, and what they make.
+
+Every type refuses bad input with one line (argparse's error, then exit status 2); what it
+makes from the arguments (the config, the workers, where the physics runs) is here too, so
+each command reads its arguments the same way.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from repro.config import Config, load_profile
+from repro.experiment import CONDITIONS, MAX_RUNS
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Input the user can fix; shown as one line, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (with a pointer to ``--help``)."""
+
+    def error(self, message: str) -> None:  # noqa: D102
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def nonempty_path(text: str) -> Path:
+    """A path argument, never empty (that would be the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must be a path, got an empty one")
+    return Path(text)
+
+
+def number(text: str, kind: type = float):
+    """``kind(text)``, refusing the underscores Python allows inside numbers (``1_0``)."""
+    if "_" in text:
+        raise ValueError(text)
+    return kind(text)
+
+
+def positive(text: str) -> float:
+    """A finite number > 0."""
+    try:
+        value = number(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def whole(minimum: int, maximum: int | None = None):
+    """An argparse type: a whole number >= ``minimum`` (and <= ``maximum``)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = number(text, int)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {text}")
+        return value
+
+    return parse
+
+
+count, nonnegative = whole(1), whole(0)
+
+
+run_count, run_index = whole(1, MAX_RUNS), whole(0, MAX_RUNS - 1)
+
+
+def _items(text: str, what: str) -> list[str]:
+    """The items of a comma-separated list: none empty, none twice."""
+    items = [v.strip() for v in text.split(",")]
+    if not all(items):
+        raise argparse.ArgumentTypeError(f"{what} are a comma-separated list without empty "
+                                         f"items, got {text!r}")
+    if len(set(items)) < len(items):
+        raise argparse.ArgumentTypeError(f"{what} are each given once, got {text!r}")
+    return items
+
+
+def condition_list(text: str) -> list[str]:
+    """``--conditions``: some of Table 1's conditions, e.g. ``single,allied``."""
+    names = _items(text, "conditions")
+    if any(c not in CONDITIONS for c in names):
+        raise argparse.ArgumentTypeError(f"conditions are among {', '.join(CONDITIONS)}; "
+                                         f"got {text!r}")
+    return names
+
+
+def cadence_list(text: str) -> list[float]:
+    """``--values`` of a cadence sweep: seconds, e.g. ``15,30,60``."""
+    try:
+        values = [number(v) for v in _items(text, "cadences")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")\
+            from None
+    if any(not (v > 0 and math.isfinite(v)) for v in values):
+        raise argparse.ArgumentTypeError(f"cadences must be finite numbers > 0, got {text!r}")
+    if len(set(values)) < len(values):
+        raise argparse.ArgumentTypeError(f"cadences are each given once, got {text!r}")
+    return values
+
+
+def overrides(text: str) -> dict[str, object]:
+    """``KEY=VALUE[,KEY=VALUE...]`` as config overrides; a value is TOML, else a string.
+
+    A comma starts the next override only where a ``KEY=`` follows, so a value may be a TOML
+    list: ``physics.light_position=[2, 5, 0.25]``.
+    """
+    import re
+    import tomllib
+
+    found: dict[str, object] = {}
+    parts = re.split(r",(?=\s*[A-Za-z_][\w.]*\s*=)", text)
+    for item in filter(None, (part.strip() for part in parts)):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"not KEY=VALUE: {item!r} (e.g. physics.compass=parts_1_2_x)")
+        try:
+            found[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+        except tomllib.TOMLDecodeError:
+            found[key.strip()] = value.strip()
+        except RecursionError:
+            raise UsageError(f"{key.strip()}: the value nests too deeply") from None
+    return found
+
+
+def config_of(args: argparse.Namespace) -> Config:
+    """The profile with the command line's overrides (``--set``, then the named options)."""
+    profile = config = load_profile(args.profile)
+    for text in getattr(args, "set", None) or []:
+        config = config.replace(**overrides(text))
+    if args.writes and config.name == profile.name and config.sha256() != profile.sha256():
+        raise UsageError(f"--set changes profile {profile.name}: runs of a changed profile need "
+                         f"a name of their own (add name=...), or they would mix with its runs")
+    named = {}
+    if getattr(args, "cadence", None) is not None:
+        named["clients.cadence_s"] = args.cadence
+    if getattr(args, "duration", None) is not None:
+        named["run.duration_s"] = args.duration
+    return config.replace(**named) if named else config
+
+
+def workers_of(args: argparse.Namespace) -> int:
+    """``--workers``, or one per core available."""
+    from repro.pool import cores
+
+    return args.workers or cores()
+
+
+def evaluations_of(args: argparse.Namespace):  # -> repro.evaluations.Evaluations
+    """Where a run's physics goes: ``--jobs`` processes, or one per core available."""
+    from repro.evaluations import Evaluations
+    from repro.pool import cores
+
+    return Evaluations(args.jobs or cores())
+
+
+def add_command(sub: argparse._SubParsersAction, name: str,
+                func: Callable[[argparse.Namespace], int], help_: str, *,
+                kept: str = "nothing was written",
+                writes: bool = False) -> argparse.ArgumentParser:
+    """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves; ``writes``: runs."""
+    p = sub.add_parser(name, help=help_, description=help_)
+    p.set_defaults(func=func, kept=kept, writes=writes, command_parser=p)
+    return p
+
+
+def common_options(p: argparse.ArgumentParser, *, cadence: bool = True,
+                   root: Path | None = Path("runs"),
+                   root_help: str = "output root (runs)") -> None:
+    """The options every command with a profile takes: --profile, --set, --root, --cadence."""
+    p.add_argument("--profile", default="paper", help="profile name or .toml file (paper)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE[,...]",
+                   help="override the profile, e.g. physics.steps=500 (repeatable; runs of a "
+                        "changed profile need a name of their own: name=...)")
+    if root is not None:
+        p.add_argument("--root", type=nonempty_path, default=root, help=root_help)
+    if cadence:
+        p.add_argument("--cadence", type=positive,
+                       help="seconds between answers (the profile's; paper: 60)")
+
+
+def jobs_option(p: argparse.ArgumentParser) -> None:
+    """--jobs: the processes a run's evaluations are spread over (the same bytes)."""
+    from repro.pool import cores
+
+    p.add_argument("--jobs", type=count, default=None,
+                   help=f"processes evaluating each generation's controllers, the same bytes "
+                        f"with any (the cores available: {cores()})")

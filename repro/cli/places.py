@@ -1,0 +1,75 @@
+"""Where the commands write: each place checked before any work, nothing half-made left.
+
+A place that cannot be written is refused in one line before the first run; a directory made
+for a command that then fails is removed again if it holds no run.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from repro.cli.options import UsageError
+
+
+def writable(path: Path, what: str) -> None:
+    """Raise UsageError unless ``path`` is, or can be made, a directory we can write in.
+
+    Nothing is left behind: the check makes and removes a hidden directory in the nearest
+    place that exists.
+    """
+    existing = Path(path)
+    while not os.path.lexists(existing) and existing.parent != existing:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"{what} {path} cannot be made: {existing} is not a directory")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".repro-check-", dir=existing))
+    except OSError as err:
+        raise UsageError(f"{what} {path} cannot be written: "
+                         f"{err.strerror or err} ({existing})") from None
+
+
+@contextlib.contextmanager
+def no_empty_leftovers(directory: Path) -> Iterator[None]:
+    """On failure, remove ``directory`` (and its parents) if made now and still without runs."""
+    made = [d for d in (directory, *directory.parents) if not os.path.lexists(d)]
+    try:
+        yield
+    except BaseException:
+        if made:  # deepest first, so that each directory is empty when its turn comes
+            for dirpath, _, _ in sorted(os.walk(made[-1]), key=lambda w: -len(w[0])):
+                with contextlib.suppress(OSError):
+                    os.rmdir(dirpath)
+        raise
+
+
+def figure_out(path: Path, *, force: bool) -> Path:
+    """Return a figure's path once it is known to be writable and not in the way."""
+    if path.suffix.lower() != ".png":
+        raise UsageError(f"{path}: figures are PNG files, name it *.png")
+    return file_out(path, force=force)
+
+
+def file_out(path: Path, *, force: bool) -> Path:
+    """Return an output file's path once its place is writable and nothing is in the way."""
+    if path.is_dir():
+        raise UsageError(f"{path} is a directory, not a file")
+    if path.exists() and not force:
+        raise UsageError(f"{path} exists already (use --force to replace it)")
+    if not path.parent.is_dir():
+        raise UsageError(f"{path} cannot be written: {path.parent} is not a directory")
+    writable(path.parent, "the directory of")
+    return path
+
+
+@contextlib.contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """Turn a failed write of ``path`` into one line."""
+    try:
+        yield
+    except OSError as err:
+        raise UsageError(f"cannot write {err.filename or path}: {err.strerror or err}") from None

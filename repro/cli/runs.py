@@ -1,0 +1,235 @@
+"""One run at a time: ``run``, ``replay`` and ``serve``."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+from repro.cli.options import (
+    UsageError,
+    add_command,
+    common_options,
+    config_of,
+    evaluations_of,
+    jobs_option,
+    nonempty_path,
+    positive,
+    run_index,
+    whole,
+)
+from repro.cli.places import no_empty_leftovers, writable
+from repro.config import Config
+from repro.experiment import CONDITIONS, MAX_RUNS, Run
+
+
+def _print_summary(summary: dict, cpu_s: float | None) -> None:
+    for key, value in summary.items():
+        print(f"{key:>24}: {value}")
+    if cpu_s is not None:
+        print(f"{'cpu_s':>24}: {cpu_s:.1f}")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run one (condition, seed), write its directory, print its summary."""
+    from repro import store
+    from repro.events import simulate
+
+    store.keep_pandas_out()
+    config = config_of(args)
+    run = Run.of(config, args.condition, args.seed)
+    path = run.path(args.root)
+    if store.is_complete(path) and not args.force:
+        raise UsageError(f"{path} exists already (use --force to replace it)")
+    if not args.force and (odd := store.foreign_files(path)):
+        raise UsageError(f"{path} holds files a run does not write ({', '.join(odd)}): move "
+                         f"them away, or use --force to replace the directory")
+    writable(args.root, "--root")
+    if os.path.lexists(path):  # --force: the old run must be replaceable before it is redone
+        if not path.is_dir():
+            raise UsageError(f"{path} is not a run directory; it cannot be replaced")
+        writable(path.parent, "the directory of")
+    with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
+        print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
+              f"s) -> {path}", file=sys.stderr)
+        with _progress(config) as shown, evaluations_of(args) as evaluations:
+            tables, provenance, timing = simulate(config, run, on_generation=shown,
+                                                  evaluations=evaluations)
+        store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
+    _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
+    return 0
+
+
+@contextlib.contextmanager
+def _progress(config: Config) -> Iterator:
+    """A bar on stderr of a run's virtual time, with its generations; yields its callback.
+
+    Shown on a terminal only (``disable=None``): in a log it would be a line per generation.
+    """
+    from tqdm import tqdm
+
+    total = config.run.duration_s
+    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False, disable=None,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
+                         "{postfix}]") as bar:
+        def shown(generation: int, now_us: int) -> None:
+            bar.set_postfix_str(f"generation {generation}", refresh=False)
+            bar.update(min(now_us / 1e6, total) - bar.n)
+
+        yield shown
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Re-run a run directory from its recorded config and seed; compare every table."""
+    from repro import store
+    from repro.events import simulate
+    from repro.experiment import LATER
+    from repro.provenance import recorded
+
+    store.keep_pandas_out()
+    stored = {**store.read_run(args.run_dir), **store.read_extras(args.run_dir)}
+    provenance, config, run = recorded(args.run_dir)
+    if "users" in provenance:  # a live run (repro serve): its people's answers are fed back
+        from repro.live.answers import ReplayError
+
+        try:
+            tables, replayed = _replay_live(args, provenance, config, run, stored)
+        except ReplayError as err:
+            print(f"differs: answers ({' '.join(str(err).split())})")
+            return 1
+    else:
+        with _progress(config) as shown, evaluations_of(args) as evaluations:
+            tables, replayed, _ = simulate(config, run, on_generation=shown,
+                                           evaluations=evaluations)
+    if store.older(stored["summary"].to_pylist()[0]):
+        tables["summary"] = store.without_later(tables["summary"])
+        print(f"note: the stored summary was made before its columns {', '.join(LATER)}; "
+              "compared without them", file=sys.stderr)
+    differ = sorted(name for name in {*tables, *stored} if name not in tables
+                    or name not in stored
+                    or not tables[name].equals(stored[name].replace_schema_metadata(None)))
+    if replayed["versions"] != provenance.get("versions"):
+        print(f"note: package versions differ: recorded {provenance.get('versions')}, "
+              f"now {replayed['versions']}", file=sys.stderr)
+    if differ:
+        print(f"differs: {', '.join(differ)}")
+        return 1
+    print("identical")
+    return 0
+
+
+def _replay_live(args: argparse.Namespace, provenance: dict[str, str], config: Config,
+                 run: Run, stored: dict) -> tuple[dict, dict[str, str]]:
+    """Replay a live run from its ``answers.parquet`` (among the ``stored`` tables)."""
+    from repro.live import answers
+
+    run_dir = args.run_dir
+
+    if "answers" not in stored:
+        raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
+                         f"answers.parquet")
+    try:
+        users = answers.check_users(run.condition, provenance["users"].split(","))
+    except ValueError as err:
+        raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
+    with evaluations_of(args) as evaluations:
+        return answers.replay(config, run=run, users=users, answers=stored["answers"],
+                              evaluations=evaluations)
+
+
+def _speed(text: str) -> float | None:
+    """``--speed``: virtual seconds per wall second, or ``machine`` (None: measured here)."""
+    return None if text == "machine" else positive(text)
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """Run the server in real time: people answer on their pages, surrogates beside them."""
+    from repro import store
+    from repro.live import answers, session, web
+
+    store.keep_pandas_out()
+    config = config_of(args)
+    try:
+        users = answers.check_users(args.condition, args.user)
+    except ValueError as err:
+        raise UsageError(f"--user: {err}") from None
+    index = args.seed
+    if index is None:  # the lowest index not taken, so that each session gets a place
+        index = next(i for i in range(MAX_RUNS)
+                     if not os.path.lexists(Run.of(config, args.condition, i).path(args.root)))
+    run = Run.of(config, args.condition, index)
+    path = run.path(args.root)
+    if store.is_complete(path) and not args.force:
+        raise UsageError(f"{path} exists already (use --force to replace it)")
+    writable(args.root, "--root")
+    try:
+        sockets = web.listen(args.port)
+    except OSError as err:
+        raise UsageError(f"cannot serve on {web.ADDRESS}:{args.port}: "
+                         f"{err.strerror or err}") from None
+    evaluations = evaluations_of(args)
+    speed = session.machine_speed(config, evaluations) if args.speed is None else args.speed
+    live = session.Session(config, run=run, users=users, speed=speed, path=path,
+                           force=args.force, evaluations=evaluations)
+    pace = f"{speed:.3g} virtual s per wall s" + (", machine speed" if args.speed is None
+                                                  else "")
+    with (evaluations, no_empty_leftovers(args.root / config.name),
+          store.claim(path, wait=False)):
+        print(f"serving {run.condition} seed {run.index} ({config.run.duration_s:g} virtual s "
+              f"at {pace}) -> {path}", file=sys.stderr)
+        for user in live.desk.users:
+            print(f"user {user}: http://{web.ADDRESS}:{web.port_of(sockets)}/user/{user}",
+                  file=sys.stderr, flush=True)
+        tables = session.serve(live, sockets=sockets)
+    _print_summary(tables["summary"].to_pylist()[0], None)
+    return 0
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """run, replay and serve: one run at a time."""
+    p = add_command(sub, "run", cmd_run,
+                    "run one condition and seed, write its directory",
+                    kept="the run was not written (a run is saved whole, at its end)", writes=True)
+    p.add_argument("--condition", required=True, choices=CONDITIONS)
+    p.add_argument("--seed", type=run_index, required=True,
+                   help=f"run index (0, 1, ... {MAX_RUNS - 1})")
+    p.add_argument("--duration", type=positive,
+                   help="virtual seconds (the profile's; paper: 1800)")
+    p.add_argument("--force", action="store_true", help="replace an existing run")
+    jobs_option(p)
+    common_options(p)
+
+    p = add_command(sub, "replay", cmd_replay,
+                    "re-run a run directory and compare it with what is stored")
+    p.add_argument("run_dir", type=nonempty_path,
+                   help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
+    jobs_option(p)
+
+    p = add_command(sub, "serve", cmd_serve,
+                    "run the server in real time, answered by people from a browser page each (and"
+                    " surrogates)",
+                    kept="the session was not saved (a live run is saved whole, at its end) and "
+                         "its answers are lost",
+                    writes=True)
+    p.add_argument("--condition", required=True, choices=CONDITIONS)
+    p.add_argument("--user", nargs="+", metavar="WHO",
+                   help="who answers for each user of the condition, in order: human (a "
+                        "person, on her page) or the condition's surrogate for that user, "
+                        "e.g. --user human leftmost (default: a person for every user)")
+    p.add_argument("--seed", type=run_index,
+                   help="run index (default: the lowest with no directory under --root)")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="S|machine",
+                   help="virtual seconds per wall second (1: the cost model paces the server "
+                        "in real time, as the paper's server ran); machine: measured, as fast "
+                        "as this machine computes the physics")
+    p.add_argument("--port", type=whole(0, 65535), default=8000,
+                   help="the pages' port, on 127.0.0.1 only (8000; 0: any free port)")
+    p.add_argument("--duration", type=positive,
+                   help="virtual seconds (the profile's; paper: 1800)")
+    p.add_argument("--force", action="store_true", help="replace an existing run")
+    jobs_option(p)
+    common_options(p, root=Path("runs/live"),
+                   root_help="output root (runs/live: live runs apart from simulated ones)")

@@ -1,0 +1,187 @@
+"""Studies of runs and of the code: probe, persistence, learning, paired and bench."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from repro.cli.options import (
+    UsageError,
+    add_command,
+    common_options,
+    config_of,
+    count,
+    evaluations_of,
+    jobs_option,
+    nonempty_path,
+    nonnegative,
+    overrides,
+    positive,
+    whole,
+)
+from repro.cli.places import file_out, writing
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"  # in a source checkout only
+
+
+MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
+
+
+def cmd_probe(args: argparse.Namespace) -> int:
+    """Behaviour statistics of random (and evolved) controllers, one row per physics variant."""
+    from repro import probe
+
+    if args.n < 2 * args.folds:
+        raise UsageError(f"--n must be at least 2 x --folds ({2 * args.folds}), got {args.n}")
+    if args.out is not None:
+        file_out(args.out, force=args.force)
+    base = config_of(args)
+    variants = [("profile" + "".join(f" {t}" for t in args.set or []), base)]
+    variants += [(text, base.replace(**overrides(text))) for text in args.variant or []]
+    sets = [("random", probe.random_weights(args.n, seed=args.draw,
+                                            init_range=base.evolution.init_range))]
+    if args.run:
+        evolved = probe.evolved_weights(args.run, mutants=args.mutants, scale=args.mutation,
+                                        seed=args.draw)
+        if len(evolved) < 2 * args.folds:
+            raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
+                             f"fewer than 2 x --folds; raise --mutants")
+        sets.append((f"evolved ({len(evolved)})", evolved))
+    rows = [(label, name, weights, config.physics)
+            for label, config in variants for name, weights in sets]
+    with evaluations_of(args) as evaluations:
+        text = probe.table(rows, seed=args.draw, folds=args.folds, evaluations=evaluations)
+    if args.out:
+        with writing(args.out):
+            args.out.write_text(text + "\n")
+    print(text)
+    return 0
+
+
+def _probe_columns() -> str:
+    """The probe's columns, as its module docstring explains them."""
+    from repro import probe
+
+    text = probe.__doc__.split("how well the features predict x at T/2:", 1)[1]
+    return text.split("Everything is seeded", 1)[0].rstrip()
+
+
+def _report(*tables: Callable[[str, float], str | None], args: argparse.Namespace) -> int:
+    """Print what ``table(profile, cadence_s)`` makes for each table (None: left out).
+
+    Bad input (no runs there, a corrupt run) is one line.
+    """
+    from repro import store
+
+    config = config_of(args)
+    try:
+        texts = [table(config.name, config.clients.cadence_s) for table in tables]
+    except (ValueError, store.StoreError) as err:
+        raise UsageError(str(err)) from None
+    print("\n\n".join(text for text in texts if text is not None))
+    return 0
+
+
+def cmd_persistence(args: argparse.Namespace) -> int:
+    """How long runs keep a controller past the line, and how each streak ended."""
+    from repro.stats import persistence
+
+    def ends(profile: str, cadence_s: float) -> str | None:
+        table = persistence.endings_table(args.root, profile=profile, cadence_s=cadence_s)
+        return None if table is None else f"How each streak ended:\n\n{table}"
+
+    return _report(lambda profile, cadence_s: persistence.table(
+        args.root, profile=profile, cadence_s=cadence_s, window=args.window), ends, args=args)
+
+
+def cmd_learning(args: argparse.Namespace) -> int:
+    """What the user models learn: their archives, and the population."""
+    from repro.stats import learning
+
+    return _report(lambda profile, cadence_s: learning.table(
+        args.root, profile=profile, cadence_s=cadence_s), args=args)
+
+
+def cmd_paired(args: argparse.Namespace) -> int:
+    """Two results roots compared seed by seed."""
+    from repro.stats import paired
+
+    return _report(lambda profile, cadence_s: paired.table(
+        args.a, args.b, profile=profile, cadence_s=cadence_s), args=args)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run the benchmarks of the source checkout this package runs from (``make bench``).
+
+    The benchmarks are not part of the installed package: they run in their own process from
+    the checkout's ``benchmarks/`` folder, found beside this package or refused in one line.
+    """
+    import subprocess
+
+    if not ((BENCHMARKS / "__main__.py").is_file()
+            and (BENCHMARKS.parent / "pyproject.toml").is_file()):
+        raise UsageError(f"no benchmarks at {BENCHMARKS}: they live in the source checkout, "
+                         "run `make bench` there")
+    unknown = [n for n in args.names
+               if not n.isidentifier() or not (BENCHMARKS / f"{n}.py").is_file()]
+    if unknown:
+        raise UsageError(f"no benchmark module {', '.join(unknown)} in {BENCHMARKS}")
+    return subprocess.run([sys.executable, "-m", "benchmarks", *args.names],
+                          cwd=BENCHMARKS.parent, check=False).returncode
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    """probe, persistence, learning, paired and bench: studies of runs and of the code."""
+    p = add_command(sub, "probe", cmd_probe,
+                    "behaviour statistics of controllers, one row per physics variant: can the "
+                    "model features predict x at T/2?")
+    p.epilog = "columns:\n" + _probe_columns()
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    common_options(p, cadence=False, root=None)
+    p.add_argument("--variant", action="append", metavar="KEY=VALUE[,...]",
+                   help="one more row with these overrides, e.g. physics.compass=parts_1_2_x "
+                        "(repeatable)")
+    p.add_argument("--n", type=whole(1, MAX_PROBE), default=200,
+                   help=f"random controllers (200; at most {MAX_PROBE})")
+    p.add_argument("--run", nargs="+", type=nonempty_path, metavar="RUN_DIR",
+                   help="also the best controller of each generation of these runs")
+    p.add_argument("--mutants", type=whole(0, MAX_MUTANTS), default=4,
+                   help=f"with --run: mutants per distinct best (4; at most {MAX_MUTANTS})")
+    p.add_argument("--mutation", type=positive, default=0.05,
+                   help="with --run: the mutants' weight noise, standard deviation (0.05)")
+    p.add_argument("--folds", type=whole(2), default=5, help="cross-validation folds (5)")
+    p.add_argument("--draw", type=nonnegative, default=0,
+                   help="which draw of random weights, mutants, folds and pairs: the "
+                        "generator's seed (0)")
+    p.add_argument("--out", type=nonempty_path, help="also write the Markdown table to this file")
+    p.add_argument("--force", action="store_true", help="replace an existing --out file")
+    jobs_option(p)
+
+    p = add_command(sub, "persistence", cmd_persistence,
+                    "how long the runs under a root keep a controller past the barrier line, and "
+                    "how each streak ended")
+    p.add_argument("root", type=nonempty_path,
+                   help="a runs root holding run directories (not results)")
+    common_options(p, root=None)
+    p.add_argument("--window", type=count, default=20,
+                   help="the last generations counted (20, the paper's)")
+
+    p = add_command(sub, "learning", cmd_learning,
+                    "what the user models of the runs under a root learn: their fit to their "
+                    "archives, and to the population")
+    p.add_argument("root", type=nonempty_path,
+                   help="a runs root holding run directories (not results)")
+    common_options(p, root=None)
+
+    p = add_command(sub, "paired", cmd_paired,
+                    "two results roots compared seed by seed (generations, paired t-test, wins "
+                    "with Fisher's exact test)")
+    p.add_argument("a", type=nonempty_path, help="results root A, e.g. results")
+    p.add_argument("b", type=nonempty_path, help="results root B, e.g. results/libm")
+    common_options(p, root=None)
+
+    p = add_command(sub, "bench", cmd_bench,
+                    "run the benchmarks (from a source checkout)")
+    p.add_argument("names", nargs="*", help="benchmark modules (all)")
