@@ -132,6 +132,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
                           cwd=BENCHMARKS.parent, check=False).returncode
 
 
+def _of_runs(sub: argparse._SubParsersAction, name: str,
+             func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
+    """A study of the run directories under a root (not of results)."""
+    p = add_command(sub, name, func, help_)
+    p.add_argument("root", type=nonempty_path,
+                   help="a runs root holding run directories (not results)")
+    common_options(p, root=None)
+    return p
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     """probe, persistence, learning, paired and bench: studies of runs and of the code."""
     p = add_command(sub, "probe", cmd_probe,
@@ -159,21 +169,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing --out file")
     jobs_option(p)
 
-    p = add_command(sub, "persistence", cmd_persistence,
-                    "how long the runs under a root keep a controller past the barrier line, and "
-                    "how each streak ended")
-    p.add_argument("root", type=nonempty_path,
-                   help="a runs root holding run directories (not results)")
-    common_options(p, root=None)
+    p = _of_runs(sub, "persistence", cmd_persistence,
+                 "how long the runs under a root keep a controller past the barrier line, and "
+                 "how each streak ended")
     p.add_argument("--window", type=count, default=20,
                    help="the last generations counted (20, the paper's)")
 
-    p = add_command(sub, "learning", cmd_learning,
-                    "what the user models of the runs under a root learn: their fit to their "
-                    "archives, and to the population")
-    p.add_argument("root", type=nonempty_path,
-                   help="a runs root holding run directories (not results)")
-    common_options(p, root=None)
+    _of_runs(sub, "learning", cmd_learning, "what the user models of the runs under a root "
+                                            "learn: their fit to their archives, and to the "
+                                            "population")
 
     p = add_command(sub, "paired", cmd_paired,
                     "two results roots compared seed by seed (generations, paired t-test, wins "
