@@ -1,11 +1,12 @@
 """A generation's evaluations, here or spread over worker processes: the same behaviours.
 
 An evaluation is a pure function of the weights and the physics config (the world is rebuilt
-for each), so where it runs cannot change its bytes. :class:`Evaluations` with ``jobs`` > 1
-cuts the controllers it is given into ``jobs`` contiguous parts, evaluates the first here and
-the others at once in its ``jobs`` - 1 worker processes (:class:`repro.pool.Pool`: each with its
-own engine and compiled loop, started once, on the first generation) and returns the behaviours
-in row order. Training, the clients and the server stay in the calling process; the virtual
+for each), so where it runs cannot change its bytes. :class:`Evaluations` with ``jobs`` = 1
+evaluates here; with ``jobs`` > 1 it hands each controller to the first of its ``jobs`` worker
+processes that is free (:class:`repro.pool.Pool`: each with its own engine and compiled loop,
+started on the first generation), so that a slow controller delays no other, and returns the
+behaviours in row order. This process then only waits: it never compiles the physics loop,
+so it holds the training, the clients and the server and not the engine too. The virtual
 clock charges the evaluations' cost whatever the wall clock does.
 """
 
@@ -32,7 +33,7 @@ def _timed(weights: np.ndarray, config: PhysicsConfig, poses: bool) -> tuple[lis
 
 
 class Evaluations:
-    """Evaluate controllers in ``jobs`` processes: this one and ``jobs`` - 1 workers.
+    """Evaluate controllers here (``jobs`` = 1) or in ``jobs`` worker processes.
 
     Attributes:
         jobs: how many processes evaluate.
@@ -47,7 +48,7 @@ class Evaluations:
             raise ValueError(f"jobs must be >= 1, got {jobs}")
         self.jobs = jobs
         self.cpu_s = self.elsewhere_s = 0.0
-        self._workers = pool.Pool(jobs - 1) if jobs > 1 else None
+        self._workers = pool.Pool(jobs) if jobs > 1 else None
 
     def __call__(self, weights: np.ndarray, config: PhysicsConfig) -> list[Behavior]:
         """The behaviours of the rows of ``weights`` (k x 44), in row order."""
@@ -65,7 +66,8 @@ class Evaluations:
         timing; the wall time is that of the evaluations spread as a generation's are.
         """
         rng = np.random.default_rng(0)
-        self(rng.uniform(-1.0, 1.0, size=(self.jobs, N_WEIGHTS)), config)  # one per process
+        self(rng.uniform(-1.0, 1.0, size=(self.jobs, N_WEIGHTS)), config)  # one per process:
+        # all are free at first, so each worker takes one
         cpu_before, start = self.cpu_s, time.perf_counter()
         self(rng.uniform(-1.0, 1.0, size=(count, N_WEIGHTS)), config)
         return (time.perf_counter() - start) / count, (self.cpu_s - cpu_before) / count
@@ -75,13 +77,13 @@ class Evaluations:
             done, cpu_s = _timed(weights, config, poses)
             self.cpu_s += cpu_s
             return done
-        here, *there = np.array_split(np.asarray(weights), min(self.jobs, max(len(weights), 1)))
-        futures = [self._workers.submit(_timed, part, config, poses) for part in there]
-        done, cpu_s = _timed(here, config, poses)  # the first part, meanwhile
-        self.cpu_s += cpu_s
+        rows = np.asarray(weights)
+        futures = [self._workers.submit(_timed, rows[k:k + 1], config, poses)
+                   for k in range(len(rows))]
+        done = []
         for future in futures:
-            some, cpu_s = future.result()
-            done += some
+            one, cpu_s = future.result()
+            done += one
             self.cpu_s += cpu_s
             self.elsewhere_s += cpu_s
         return done

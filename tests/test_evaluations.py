@@ -25,11 +25,28 @@ def test_spread_evaluations_are_bitwise_those_made_here(quick_config):
         with Evaluations(jobs) as evaluations:
             got = evaluations(weights, quick_config.physics)
             assert evaluations.cpu_s > 0
-            assert (evaluations.elsewhere_s > 0) == (jobs > 1)
+            # with workers, this process evaluates nothing: they do all of it
+            assert evaluations.elsewhere_s == (evaluations.cpu_s if jobs > 1 else 0)
         assert len(got) == len(alone)
         for a, b in zip(alone, got, strict=True):
             assert np.array_equal(a.sensors, b.sensors) and np.array_equal(a.xy, b.xy)
             assert not b.sensors.flags.writeable and not b.xy.flags.writeable
+
+
+def test_with_workers_this_process_never_compiles_the_physics_loop(quick_config):
+    code = ("import sys, numpy as np; sys.path[:0] = sys.argv[1:]; "
+            "from conftest import QUICK; from repro.config import load_profile; "
+            "from repro.evaluations import Evaluations; from repro.physics import bullet; "
+            "c = load_profile(QUICK).physics; "
+            "e = Evaluations(2); e.__enter__(); e(np.zeros((3, 44)), c); e.__exit__(None); "
+            "print(len(bullet._closed_loop.signatures))")
+    import subprocess
+    import sys
+
+    here = str(Path(__file__).parent)
+    out = subprocess.run([sys.executable, "-c", code, here], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "0"
 
 
 def test_jobs_must_be_positive():
