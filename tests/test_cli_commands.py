@@ -26,6 +26,15 @@ def test_every_command_with_a_shown_profile_takes_set():
             assert "--set" in options, name
 
 
+def test_help_lists_every_command_and_each_command_has_its_own(capsys):
+    assert exit_code(["--help"]) == 0
+    listed = capsys.readouterr().out
+    for name in _commands():
+        assert f"    {name}" in listed, name
+        assert exit_code([name, "--help"]) == 0
+        assert capsys.readouterr().out.startswith(f"usage: repro {name}")
+
+
 def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, capsys):
     argv = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
             "--root", str(tmp_path), "--set", "name=quick_short,run.duration_s=30"]

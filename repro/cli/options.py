@@ -173,7 +173,8 @@ def add_command(sub: argparse._SubParsersAction, name: str,
                 kept: str = "nothing was written",
                 writes: bool = False) -> argparse.ArgumentParser:
     """A subcommand; ``kept`` says what a stop (SIGTERM, Ctrl-C) leaves; ``writes``: runs."""
-    p = sub.add_parser(name, help=help_, description=help_)
+    # argparse %-formats a command's help in the list of commands, not its description
+    p = sub.add_parser(name, help=help_.replace("%", "%%"), description=help_)
     p.set_defaults(func=func, kept=kept, writes=writes, command_parser=p)
     return p
 
