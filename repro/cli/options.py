@@ -74,8 +74,6 @@ def whole(minimum: int, maximum: int | None = None):
 
 
 count, nonnegative = whole(1), whole(0)
-
-
 run_count, run_index = whole(1, MAX_RUNS), whole(0, MAX_RUNS - 1)
 
 

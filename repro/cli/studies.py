@@ -24,8 +24,6 @@ from repro.cli.options import (
 from repro.cli.places import file_out, writing
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"  # in a source checkout only
-
-
 MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
 
 
