@@ -35,6 +35,14 @@ def test_help_lists_every_command_and_each_command_has_its_own(capsys):
         assert capsys.readouterr().out.startswith(f"usage: repro {name}")
 
 
+def test_the_command_line_is_built_without_the_physics_or_scipy():
+    code = ("import sys; from repro.cli import build_parser; build_parser(); "
+            "print(sorted({'pybullet', 'scipy', 'numba'} & sys.modules.keys()))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"
+
+
 def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, capsys):
     argv = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
             "--root", str(tmp_path), "--set", "name=quick_short,run.duration_s=30"]

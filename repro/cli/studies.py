@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import ast
+import importlib.util
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -59,10 +61,12 @@ def cmd_probe(args: argparse.Namespace) -> int:
 
 
 def _probe_columns() -> str:
-    """The probe's columns, as its module docstring explains them."""
-    from repro import probe
+    """The probe's columns, as its module docstring explains them.
 
-    text = probe.__doc__.split("how well the features predict x at T/2:", 1)[1]
+    Read from its source, not imported: the probe's imports would slow every command down.
+    """
+    source = Path(importlib.util.find_spec("repro.probe").origin).read_text()
+    text = ast.get_docstring(ast.parse(source)).split("how well the features predict x at T/2:", 1)[1]
     return text.split("Everything is seeded", 1)[0].rstrip()
 
 
