@@ -66,7 +66,8 @@ def _probe_columns() -> str:
     Read from its source, not imported: the probe's imports would slow every command down.
     """
     source = Path(importlib.util.find_spec("repro.probe").origin).read_text()
-    text = ast.get_docstring(ast.parse(source)).split("how well the features predict x at T/2:", 1)[1]
+    text = ast.get_docstring(ast.parse(source))
+    text = text.split("how well the features predict x at T/2:", 1)[1]
     return text.split("Everything is seeded", 1)[0].rstrip()
 
 
