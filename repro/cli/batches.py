@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from repro.cli.options import (
+    UsageError,
     add_command,
     cadence_list,
     common_options,
@@ -24,7 +25,7 @@ from repro.cli.options import (
 )
 from repro.cli.places import no_empty_leftovers, writable, writing
 from repro.config import Config
-from repro.experiment import CONDITIONS, MAX_RUNS, Run
+from repro.experiment import CONDITIONS, MAX_RUNS, Run, format_cadence
 
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
 
@@ -62,7 +63,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     Every place it will save in is checked first. Each summary is saved as soon as its run is
     complete, and what is complete is saved even after a failure or a stop. With
     ``older_too`` a result saved before the summary's later columns existed counts as lacking
-    (:func:`repro.jobs.unsaved`).
+    (:func:`repro.jobs.unsaved`). With ``--saved-only`` it only says how many are there.
     """
     from repro import jobs, store
 
@@ -72,9 +73,14 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     tasks = planned
     if args.results is not None and not args.force:
         tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
-        if len(planned) > len(tasks):
-            print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
-                  f"{args.results}", file=sys.stderr)
+    if args.saved_only:
+        left = [t for t in tasks if not store.is_complete(t.path(args.root))]
+        print(f"--saved-only: {len(left)} of {len(planned)} runs are still to make; making "
+              f"none, showing what is saved", file=sys.stderr)
+        return
+    if len(planned) > len(tasks):
+        print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
+              f"{args.results}", file=sys.stderr)
 
     def save(task: jobs.Task) -> None:
         store.save_summary(task.path(args.root), args.results)
@@ -157,6 +163,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
                                              conditions=args.conditions, runs=args.runs,
                                              cadence_values=args.values), older_too=True)
+    if args.saved_only:
+        args.values = _cadences_with_runs(args, config)
     out_dir = _sweep_dir(args, config)
     with writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
@@ -164,6 +172,23 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                            out_dir=out_dir)
     print(text)
     return 0
+
+
+def _cadences_with_runs(args: argparse.Namespace, config: Config) -> list[float]:
+    """The cadences of ``--values`` with a run saved or under ``--root``; a line per other."""
+    from repro import store
+
+    kept = []
+    for cadence_s in args.values:
+        places = {"profile": config.name, "cadence_s": cadence_s}
+        if store.run_dirs(args.root, **places) or (
+                args.results is not None and store.result_files(args.results, **places)):
+            kept.append(cadence_s)
+        else:
+            print(f"note: no run at {format_cadence(cadence_s)} s yet: left out", file=sys.stderr)
+    if not kept:
+        raise UsageError("--saved-only: no cadence of --values has a run yet")
+    return kept
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
@@ -185,7 +210,11 @@ def _batch_options(p: argparse.ArgumentParser, *, files: str, saved: str, out: s
     p.add_argument("--dask", metavar="ADDRESS",
                    help="a Dask scheduler tcp://host:port or scheduler file (start "
                         "its workers with --nthreads 1: one run per process and core)")
-    p.add_argument("--force", action="store_true", help="recompute complete runs")
+    making = p.add_mutually_exclusive_group()
+    making.add_argument("--force", action="store_true", help="recompute complete runs")
+    making.add_argument("--saved-only", action="store_true",
+                        help="make no runs: show the runs saved and complete so far (e.g. "
+                             "while the batch that makes them is still going)")
     p.add_argument("--results", type=nonempty_path, metavar="DIR",
                    help=f"committed run summaries: runs saved there are not redone, new runs "
                         f"are saved there, and {saved}")
