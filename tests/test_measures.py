@@ -74,6 +74,17 @@ def test_the_trend_is_the_slope_per_doubling_and_finds_a_real_one():
     assert math.isnan(trend(BY_NAME["answers"], {60.0: by_cadence[60.0]}).slope)
 
 
+def test_a_cadence_with_one_run_is_left_out_of_the_trend():
+    rng = np.random.default_rng(1)
+    by_cadence = {c: [row(preferences=int(rng.integers(20, 30))) for _ in range(5)]
+                  for c in (15.0, 60.0)}
+    alone = trend(BY_NAME["answers"], {**by_cadence, 240.0: [row(preferences=90)]})
+    assert alone == trend(BY_NAME["answers"], by_cadence)  # 240 s is not fitted
+    assert alone.n == 10 and math.isfinite(alone.low) and math.isfinite(alone.high)
+    assert math.isnan(trend(BY_NAME["answers"], {15.0: by_cadence[15.0],
+                                                 60.0: [row(preferences=25)]}).slope)
+
+
 def test_longest_streak():
     assert [longest_streak(np.array(f, dtype=bool)) for f in
             ([], [0, 0], [1], [1, 1, 0, 1, 1, 1, 0], [0, 1, 1, 1])] == [0, 0, 1, 3, 3]

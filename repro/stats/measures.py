@@ -125,7 +125,9 @@ class Trend:
 
     Attributes:
         n: runs fitted.
-        slope: change per doubling of the cadence (NaN: fewer than two cadences with values).
+        slope: change per doubling of the cadence (NaN: fewer than two cadences with two
+            values or more; a cadence with one value has leverage 1, where HC3 divides by 0,
+            so it is left out of the fit).
         low, high: its 95% interval.
         p: two-sided p-value of slope 0, from Student's t with n - 2 degrees of freedom (NaN
             where the values lie on a line, e.g. are all equal: nothing to test).
@@ -142,10 +144,10 @@ def trend(measure: Measure, by_cadence: Mapping[float, Sequence[Row]]) -> Trend:
     """Fit ``measure`` over the runs of each cadence to log2 of the cadence."""
     xs, ys = [], []
     for cadence_s, rows in by_cadence.items():
-        for value in map(measure.read, rows):
-            if value is not None:
-                xs.append(math.log2(cadence_s))
-                ys.append(value)
+        values = [v for v in map(measure.read, rows) if v is not None]
+        if len(values) >= 2:
+            xs += [math.log2(cadence_s)] * len(values)
+            ys += values
     y = np.array(ys, dtype=float)
     if len(set(xs)) < 2 or y.size < 3:
         return Trend(y.size, math.nan, math.nan, math.nan, math.nan)
