@@ -24,6 +24,7 @@ without changing the runs already there.
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
 from collections.abc import Mapping
@@ -32,7 +33,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pyarrow as pa
 
 from repro.config import MAX_SECONDS, ConfigError, check_name
 
@@ -119,62 +119,84 @@ class Run:
                 / self.condition / f"seed={self.index:04d}")
 
 
-SCHEMAS = {
-    "generations": pa.schema([
-        ("generation", pa.int64()), ("time_s", pa.float64()), ("best_id", pa.int64()),
-        ("best_fu", pa.float64()), ("best_sigma", pa.float64()),
-        ("best_fitness", pa.float64()), ("best_age", pa.int64()), ("best_max_y", pa.float64()),
-        ("rule", pa.string()), ("above_barrier", pa.int64()), ("ended_above", pa.int64()),
-        ("front_size", pa.int64()), ("evaluations", pa.int64()),
-        ("spearman_sigma_x", pa.float64()), ("agree_u0", pa.float64()),
-        ("agree_u1", pa.float64()), ("agree_coll", pa.float64()),
-        ("best_weights", pa.list_(pa.float64())),
-    ]),
-    "preferences": pa.schema([
-        ("time_s", pa.float64()), ("user", pa.int64()), ("new_id", pa.int64()),
-        ("against_id", pa.int64()), ("winner_id", pa.int64()), ("inferred", pa.int64()),
-        ("new_x_middle", pa.float64()), ("new_max_y", pa.float64()),
-        ("against_x_middle", pa.float64()), ("against_max_y", pa.float64()),
-    ]),
-    "endings": pa.schema([
-        ("generation", pa.int64()), ("holder_id", pa.int64()), ("holder_fu", pa.float64()),
-        ("holder_sigma", pa.float64()), ("holder_age", pa.int64()),
-        ("dominators", pa.int64()), ("dominators_ended", pa.int64()),
-        ("nearest_id", pa.int64()), ("nearest_fu", pa.float64()),
-        ("nearest_sigma", pa.float64()), ("nearest_age", pa.int64()),
-        ("nearest_ended", pa.bool_()), ("holders_kept", pa.int64()),
-    ]),
-    "models": pa.schema([
-        ("time_s", pa.float64()), ("model", pa.string()), ("controllers", pa.int64()),
-        ("entries", pa.int64()), ("sweeps", pa.int64()), ("updates", pa.int64()),
-        ("checks", pa.int64()), ("success", pa.bool_()), ("error", pa.float64()),
-    ]),
-}
-
 SIDES = ("left", "right", "none")
 READINGS = ("any_step", "each_generation", "final_each_generation")
-SUMMARY_SCHEMA = pa.schema([
-    ("profile", pa.string()),
-    ("condition", pa.string()),
-    ("cadence_s", pa.float64()),
-    ("index", pa.int64()),
-    ("success", pa.bool_()),
-    ("success_any_step", pa.bool_()),
-    ("success_each_generation", pa.bool_()),
-    ("success_final_each_generation", pa.bool_()),
-    ("generations", pa.int64()),
-    ("generations_collective", pa.int64()),
-    ("side", pa.string()),
-    ("evaluations", pa.int64()),
-    ("preferences", pa.int64()),
-    ("shared_agree", pa.int64()),
-    ("shared_disagree", pa.int64()),
-    ("spearman_sigma_x_median", pa.float64()),
-    ("agree_u0_median", pa.float64()),
-    ("training_share", pa.float64()),
-    ("ended_share", pa.float64()),
-    ("longest_streak", pa.int64()),
-])
+
+
+@functools.cache
+def _schemas() -> tuple[dict, object]:
+    """The logs' schemas and the summary's, built at first use: pyarrow is imported only then."""
+    import pyarrow as pa
+
+    schemas = {
+        "generations": pa.schema([
+            ("generation", pa.int64()), ("time_s", pa.float64()), ("best_id", pa.int64()),
+            ("best_fu", pa.float64()), ("best_sigma", pa.float64()),
+            ("best_fitness", pa.float64()), ("best_age", pa.int64()), ("best_max_y", pa.float64()),
+            ("rule", pa.string()), ("above_barrier", pa.int64()), ("ended_above", pa.int64()),
+            ("front_size", pa.int64()), ("evaluations", pa.int64()),
+            ("spearman_sigma_x", pa.float64()), ("agree_u0", pa.float64()),
+            ("agree_u1", pa.float64()), ("agree_coll", pa.float64()),
+            ("best_weights", pa.list_(pa.float64())),
+        ]),
+        "preferences": pa.schema([
+            ("time_s", pa.float64()), ("user", pa.int64()), ("new_id", pa.int64()),
+            ("against_id", pa.int64()), ("winner_id", pa.int64()), ("inferred", pa.int64()),
+            ("new_x_middle", pa.float64()), ("new_max_y", pa.float64()),
+            ("against_x_middle", pa.float64()), ("against_max_y", pa.float64()),
+        ]),
+        "endings": pa.schema([
+            ("generation", pa.int64()), ("holder_id", pa.int64()), ("holder_fu", pa.float64()),
+            ("holder_sigma", pa.float64()), ("holder_age", pa.int64()),
+            ("dominators", pa.int64()), ("dominators_ended", pa.int64()),
+            ("nearest_id", pa.int64()), ("nearest_fu", pa.float64()),
+            ("nearest_sigma", pa.float64()), ("nearest_age", pa.int64()),
+            ("nearest_ended", pa.bool_()), ("holders_kept", pa.int64()),
+        ]),
+        "models": pa.schema([
+            ("time_s", pa.float64()), ("model", pa.string()), ("controllers", pa.int64()),
+            ("entries", pa.int64()), ("sweeps", pa.int64()), ("updates", pa.int64()),
+            ("checks", pa.int64()), ("success", pa.bool_()), ("error", pa.float64()),
+        ]),
+    }
+    summary = pa.schema([
+        ("profile", pa.string()),
+        ("condition", pa.string()),
+        ("cadence_s", pa.float64()),
+        ("index", pa.int64()),
+        ("success", pa.bool_()),
+        ("success_any_step", pa.bool_()),
+        ("success_each_generation", pa.bool_()),
+        ("success_final_each_generation", pa.bool_()),
+        ("generations", pa.int64()),
+        ("generations_collective", pa.int64()),
+        ("side", pa.string()),
+        ("evaluations", pa.int64()),
+        ("preferences", pa.int64()),
+        ("shared_agree", pa.int64()),
+        ("shared_disagree", pa.int64()),
+        ("spearman_sigma_x_median", pa.float64()),
+        ("agree_u0_median", pa.float64()),
+        ("training_share", pa.float64()),
+        ("ended_share", pa.float64()),
+        ("longest_streak", pa.int64()),
+    ])
+    return schemas, summary
+
+
+def __getattr__(name: str) -> object:
+    """:data:`SCHEMAS` and :data:`SUMMARY_SCHEMA`, made at first use (PEP 562).
+
+    A process that never reads or writes a table (a worker of evaluations, ``repro --help``)
+    then never imports pyarrow: about 50 MB resident and 50 ms less.
+    """
+    if name == "SCHEMAS":
+        return _schemas()[0]
+    if name == "SUMMARY_SCHEMA":
+        return _schemas()[1]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
 # The last columns, for the cadence study: the share of the run's virtual time spent training
 # models, the share of generations with a controller that ended past the line, and the most
@@ -193,7 +215,7 @@ def check_summary(row: Mapping[str, object]) -> None:
         ValueError: a column other than :data:`NULLABLE` or :data:`LATER` is null, or the
             condition or side is not one of :data:`CONDITIONS` or :data:`SIDES`.
     """
-    nulls = [key for key in SUMMARY_SCHEMA.names
+    nulls = [key for key in _schemas()[1].names
              if key not in NULLABLE + LATER and row.get(key) is None]
     if nulls:
         raise ValueError(f"summary has nulls in {nulls}")

@@ -310,7 +310,7 @@ def _executor(*, workers: int, dask_address: str | None,
     if dask_address is None:
         if workers < 1:
             raise JobError(f"workers must be >= 1, got {workers}")
-        with pool.Pool(workers, on_death=on_death) as local:
+        with pool.Pool(workers, on_death=on_death, initializer=store.keep_pandas_out) as local:
             yield local, workers
         return
     try:

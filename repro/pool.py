@@ -5,9 +5,11 @@ A ``concurrent.futures.ProcessPoolExecutor`` breaks whole when one of its worker
 :class:`Pool` gives each worker an executor of its own and hands the calls out one at a time,
 so a death loses only the call that worker held: a new worker takes its place and the call is
 made once more (a second death is that call's failure, :class:`WorkerDied`). Workers are
-spawned, die with the process that started them (Linux), and keep pandas out
-(:func:`repro.store.keep_pandas_out`). Leaving the pool on an exception (Ctrl-C, SIGTERM, any
-error) stops its workers and what they were computing.
+spawned, die with the process that started them (Linux), and then call the pool's
+``initializer`` if it has one (a pool of runs keeps pandas out,
+:func:`repro.store.keep_pandas_out`; a pool of evaluations imports no pyarrow at all). Leaving
+the pool on an exception (Ctrl-C, SIGTERM, any error) stops its workers and what they were
+computing.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ class WorkerDied(RuntimeError):
     """The worker computing a call died each time the call was made."""
 
 
-def _start() -> None:
-    """A worker's first step: die with its parent, and keep pandas out.
+def _start(initializer: Callable[[], None] | None) -> None:
+    """A worker's first step: die with its parent; then ``initializer``, if any.
 
     On Linux the kernel sends the worker SIGKILL when the process that started it dies, even by
     kill -9, so no worker is left running for nobody; elsewhere this part does nothing.
@@ -44,9 +46,8 @@ def _start() -> None:
         libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
         if os.getppid() == 1:  # the parent died before the call: go now
             os._exit(1)
-    from repro import store
-
-    store.keep_pandas_out()
+    if initializer is not None:
+        initializer()
 
 
 def cores() -> int:
@@ -78,13 +79,16 @@ class Pool(cf.Executor):
     Args:
         workers: how many processes (at least 1).
         on_death: told the arguments of a call whose worker died, when the call is made again.
+        initializer: what each worker calls once, when it starts (a module-level function).
 
     """
 
-    def __init__(self, workers: int, *, on_death: Callable[[tuple], None] | None = None):
+    def __init__(self, workers: int, *, on_death: Callable[[tuple], None] | None = None,
+                 initializer: Callable[[], None] | None = None):
         if workers < 1:
             raise ValueError(f"a pool needs at least 1 worker, got {workers}")
         self._context = multiprocessing.get_context("spawn")
+        self._initializer = initializer
         self._lock = threading.RLock()
         self._waiting: collections.deque[_Call] = collections.deque()
         self._pending: set[cf.Future] = set()
@@ -96,7 +100,7 @@ class Pool(cf.Executor):
 
     def _worker(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context,
-                                      initializer=_start)
+                                      initializer=_start, initargs=(self._initializer,))
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
         """Queue ``fn(*args, **kwargs)`` for the next free worker."""

@@ -7,7 +7,7 @@ import pytest
 from command_line import exit_code
 from conftest import QUICK
 
-from repro import physics, store
+from repro import physics, pool, store
 from repro.config import load_profile
 from repro.evaluations import Evaluations
 from repro.experiment import Run
@@ -92,3 +92,12 @@ def test_the_probe_is_the_same_table_from_spread_evaluations(quick_config):
     with Evaluations(2) as evaluations:
         spread = probe.table(rows, seed=3, folds=2, evaluations=evaluations)
     assert spread == probe.table(rows, seed=3, folds=2)
+
+
+def test_a_worker_of_evaluations_imports_no_pyarrow_and_one_of_runs_keeps_pandas_out():
+    loaded = "[m in __import__('sys').modules for m in ('pyarrow', 'pandas', 'numba')]"
+    with Evaluations(2) as evaluations:
+        evaluations(np.zeros((2, 44)), load_profile(QUICK).physics)
+        assert evaluations._workers.submit(eval, loaded).result() == [False, False, True]
+    with pool.Pool(1, initializer=store.keep_pandas_out) as runs:
+        assert runs.submit(eval, loaded).result() == [True, False, False]

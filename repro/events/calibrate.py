@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from tqdm import tqdm
 
-from repro import pool
+from repro import pool, store
 from repro.config import Config
 from repro.evaluations import Evaluations
 from repro.events.run import simulate
@@ -63,7 +63,7 @@ def _measure(config: Config, runs: int, workers: int, jobs: int | None,
     if jobs is None:
         jobs = pool.share(workers, len(TARGETS) * runs)
     tasks = [(config, c, FIRST_INDEX + i, jobs) for c in TARGETS for i in range(runs)]
-    with pool.Pool(workers) as local:
+    with pool.Pool(workers, initializer=store.keep_pandas_out) as local:
         results = list(tqdm(local.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
     means = {}
     for c in TARGETS:
