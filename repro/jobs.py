@@ -223,11 +223,14 @@ def _bar(total: int, *, shown: bool) -> Iterator:
 def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
             force: bool) -> tuple[list[Task], list[Task], int]:
     """Split tasks into (done, todo) and count the corrupt runs among todo."""
-    done, todo, corrupt, stale = [], [], 0, []
+    done, todo, corrupt, stale, foreign = [], [], 0, [], []
     for task in tasks:
         path = task.path(root)
         if force or not path.exists():
             todo.append(task)
+            continue
+        if odd := store.foreign_files(path):
+            foreign.append(f"{path} ({', '.join(odd)})")
             continue
         try:
             store.read_run(path)
@@ -238,13 +241,16 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
             continue
         made = provenance.made_by(store.read_provenance(path), config, task)
         (done if made else stale).append(task)
+    if foreign:
+        raise JobError(f"{len(foreign)} run directories hold files a run does not write, e.g. "
+                       f"{foreign[0]}: move them away, or use --force to replace them")
     if stale:
-        raise JobError(f"{len(stale)} complete runs were made with another configuration, "
-                       f"e.g. {stale[0].path(root)}; use --force to replace them")
+        raise JobError(f"{len(stale)} complete runs were made as another run or with another "
+                       f"configuration, e.g. {stale[0].path(root)}; use --force to replace them")
     return done, todo, corrupt
 
 
-def _run_of(task: Task, *, root: str | Path, config: Config) -> bool:
+def made_there(task: Task, *, root: str | Path, config: Config) -> bool:
     """Whether ``root`` holds a run of ``task`` made under ``config`` (by its provenance)."""
     with contextlib.suppress(store.StoreError):
         return provenance.made_by(store.read_provenance(task.path(root)), config, task)
@@ -402,7 +408,7 @@ def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
                                                                                   slots):
         known = {*done, *todo}
         timed = [*done, *(t for t in measured
-                          if t not in known and _run_of(t, root=root, config=config))]
+                          if t not in known and made_there(t, root=root, config=config))]
         _say(_estimate(timed, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
         jobs = pool.share(slots, len(todo)) if dask_address is None else 1

@@ -47,8 +47,15 @@ def make(config: Config, run: Run) -> dict[str, str]:
 
 
 def made_by(provenance: dict[str, str], config: Config, run: Run) -> bool:
-    """Whether a stored run's or result's provenance is that of ``run`` under ``config``."""
-    return provenance.get("config_sha256") == run.config(config).sha256()
+    """Whether a stored run's or result's provenance is that of ``run`` under ``config``.
+
+    Its config (profile and cadence included) and its condition and index must be the run's:
+    a run copied to another run's place is not that run; nor does a run answered by people
+    (``repro serve``) stand for one of the surrogates'.
+    """
+    return (provenance.get("config_sha256") == run.config(config).sha256()
+            and provenance.get("condition") == run.condition
+            and provenance.get("index") == str(run.index) and "users" not in provenance)
 
 
 def recorded(run_dir: str | Path) -> tuple[dict[str, str], Config, Run]:

@@ -61,7 +61,8 @@ from repro.experiment import (
 TABLES = ("generations", "preferences", "models", "summary")
 EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
 TIMING = "timing.json"
-PROVENANCE_KEYS = ("config", "config_sha256", "seed", "versions", "git_commit")
+PROVENANCE_KEYS = ("config", "config_sha256", "condition", "index", "seed", "versions",
+                   "git_commit")
 _TABLE_KEY = b"repro.table"
 _INTEGRITY_KEY = b"repro.integrity"
 _OUR_KEYS = (_TABLE_KEY, _INTEGRITY_KEY)
@@ -351,10 +352,10 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     if missing or reserved:
         raise StoreError(f"{path}: provenance lacks {missing} or uses reserved keys {reserved}")
     if not force and is_complete(path):
-        raise RunExistsError(f"{path} is already a complete run (use force to replace it)")
+        raise RunExistsError(f"{path} is already a complete run (use --force to replace it)")
     if not force and (odd := foreign_files(path)):
         raise StoreError(f"{path} holds files a run does not write ({', '.join(odd)}): move "
-                         f"them away, or use force to replace the directory")
+                         f"them away, or use --force to replace the directory")
     canonical = {name: tables[name] for name in (*TABLES, *extra)}
     canonical["summary"] = _canonical("summary", tables["summary"], SUMMARY_SCHEMA)
     provenance = {k: str(provenance[k]) for k in sorted(provenance)}
@@ -573,15 +574,22 @@ def runs_by_condition(root: str | Path, *, profile: str,
     """:func:`run_dirs` grouped by condition, every condition a key (in paper order).
 
     Raises:
-        StoreError: a run is corrupt or foreign (each is read whole), or the runs were made
-            with different configurations.
+        StoreError: a run is corrupt or foreign (each is read whole), holds another run than
+            its directory names, or the runs were made with different configurations.
 
     """
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
     shas: dict[str, Path] = {}
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
         read_run(path)
-        shas.setdefault(read_provenance(path).get("config_sha256", "none"), path)
+        provenance = read_provenance(path)
+        index = int(_SEED_DIR.fullmatch(path.name)[1])
+        if (provenance.get("condition"), provenance.get("index")) != (path.parent.name,
+                                                                       str(index)):
+            raise StoreError(f"{path} holds {provenance.get('condition')} run "
+                             f"{provenance.get('index')}, not the run of its place (copied "
+                             f"or moved there?)")
+        shas.setdefault(provenance.get("config_sha256", "none"), path)
         grouped[path.parent.name].append(path)
     _one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return grouped

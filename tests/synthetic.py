@@ -36,9 +36,10 @@ def summary(*, profile, condition, cadence_s, index, success, generations, colle
         ended_share=ended_share, longest_streak=longest_streak)], schema=SUMMARY_SCHEMA)
 
 
-def provenance(config):
+def provenance(config, condition="single", index=0):
     return {"config": config.to_json(), "config_sha256": config.sha256(), "seed": "1,2,3",
-            "versions": "test", "git_commit": "test"}
+            "condition": condition, "index": str(index), "versions": "test",
+            "git_commit": "test"}
 
 
 def tables_for(*, profile, condition, cadence_s, index, **row):
@@ -68,7 +69,8 @@ def write(root, config, *, condition, index, **row):
     path = Run(config.name, config.clients.cadence_s, condition, index).path(root)
     tables = tables_for(profile=config.name, condition=condition,
                         cadence_s=config.clients.cadence_s, index=index, **row)
-    store.write_run(path, tables, provenance=provenance(config), timing={"cpu_s": 2.0})
+    store.write_run(path, tables, provenance=provenance(config, condition, index),
+                    timing={"cpu_s": 2.0})
     return path
 
 
@@ -76,7 +78,7 @@ def compute(config, task, jobs=1):
     """A deterministic task function for repro.jobs."""
     tables = tables_for(profile=task.profile, condition=task.condition,
                         cadence_s=task.cadence_s, index=task.index)
-    return tables, provenance(config), {"cpu_s": 1.5}
+    return tables, provenance(config, task.condition, task.index), {"cpu_s": 1.5}
 
 
 def compute_failing_on_3(config, task, jobs=1):

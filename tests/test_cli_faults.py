@@ -169,3 +169,66 @@ def test_an_unknown_option_points_to_its_commands_help(capsys):
     err = capsys.readouterr().err.strip()
     assert err == ("repro table1: error: unrecognized arguments: --duration 40 "
                    "(see repro table1 --help)")
+
+
+# -- a run's place, round four: each is refused before any work ---------------------------------
+
+def test_serve_refuses_a_directory_with_someone_elses_files_before_it_serves(tmp_path, capsys):
+    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path)
+    path.mkdir(parents=True)
+    (path / "notes.txt").write_text("mine")
+    assert exit_code(["serve", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
+                      "--root", str(tmp_path), "--port", "0"]) == 2
+    _one_line(capsys, "holds files a run does not write (notes.txt): move them away, or use "
+                      "--force")
+    assert [p.name for p in path.iterdir()] == ["notes.txt"]
+
+
+def test_a_batch_refuses_a_run_directory_with_someone_elses_files_before_its_first_run(
+        tmp_path, capsys):
+    path = Run.of(load_profile(QUICK), "single", 1).path(tmp_path)
+    path.mkdir(parents=True)
+    (path / "notes.txt").write_text("mine")
+    assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
+                      "single", "--workers", "1", "--root", str(tmp_path)]) == 2
+    _one_line(capsys, f"1 run directories hold files a run does not write, e.g. {path} "
+                      f"(notes.txt)")
+    assert not Run.of(load_profile(QUICK), "single", 0).path(tmp_path).exists()  # none made
+    assert [p.name for p in path.iterdir()] == ["notes.txt"]
+
+
+def test_a_run_copied_to_another_runs_place_is_not_that_run(runs, tmp_path, capsys):
+    from repro import provenance, store
+
+    root = _copy(runs, tmp_path)
+    shutil.rmtree(_run_dir(root, 1))
+    shutil.copytree(_run_dir(root, 0), _run_dir(root, 1))
+    assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
+    _one_line(capsys, "holds single run 0, not the run of its place")
+    config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
+    made = store.read_provenance(_run_dir(runs, 0))
+    assert provenance.made_by(made, config, Run.of(config, "single", 0))
+    assert not provenance.made_by(made, config, Run.of(config, "single", 1))
+    assert not provenance.made_by(made, config, Run.of(config, "allied", 0))
+    assert not provenance.made_by({**made, "users": "person"}, config,
+                                  Run.of(config, "single", 0))  # people, not the surrogate
+
+
+def test_saved_only_refuses_runs_of_another_configuration_under_the_profiles_name(
+        runs, capsys):
+    assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
+                      "single", "--saved-only", "--root", str(runs)]) == 2
+    _one_line(capsys, "2 complete runs were made as another run or with another configuration")
+
+
+def test_table1_writes_its_three_files_all_or_none(tmp_path, capsys):
+    from pathlib import Path
+
+    results = Path(__file__).parents[1] / "results"
+    (tmp_path / "table1.png").mkdir()
+    argv = ["table1", "--saved-only", "--results", str(results), "--runs", "30",
+            "--root", str(tmp_path / "runs"), "--out", str(tmp_path)]
+    assert exit_code(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("repro: error") and "table1.png: Is a directory" in err[-1], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.png"]  # md, csv not written

@@ -74,7 +74,12 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     if args.results is not None and not args.force:
         tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
     if args.saved_only:
-        left = [t for t in tasks if not store.is_complete(t.path(args.root))]
+        there = [t for t in tasks if store.is_complete(t.path(args.root))]
+        if odd := [t for t in there if not jobs.made_there(t, root=args.root, config=config)]:
+            raise UsageError(f"{len(odd)} complete runs were made as another run or with "
+                             f"another configuration, e.g. {odd[0].path(args.root)}: they are "
+                             f"not this profile's; rename the changed profile, or move them away")
+        left = [t for t in tasks if t not in there]
         print(f"--saved-only: {len(left)} of {len(planned)} runs are still to make; making "
               f"none, showing what is saved", file=sys.stderr)
         return

@@ -42,6 +42,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = config_of(args)
     run = Run.of(config, args.condition, args.seed)
     path = run.path(args.root)
+    _check_place(path, args)
+    with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
+        print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
+              f"s) -> {path}", file=sys.stderr)
+        with _progress(config) as shown, evaluations_of(args) as evaluations:
+            tables, provenance, timing = simulate(config, run, on_generation=shown,
+                                                  evaluations=evaluations)
+        store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
+    _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
+    return 0
+
+
+def _check_place(path: Path, args: argparse.Namespace) -> None:
+    """Refuse, before any work, a run's place it could not be saved in at its end."""
+    from repro import store
+
     if store.is_complete(path) and not args.force:
         raise UsageError(f"{path} exists already (use --force to replace it)")
     if not args.force and (odd := store.foreign_files(path)):
@@ -52,15 +68,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not path.is_dir():
             raise UsageError(f"{path} is not a run directory; it cannot be replaced")
         writable(path.parent, "the directory of")
-    with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
-        print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
-              f"s) -> {path}", file=sys.stderr)
-        with _progress(config) as shown, evaluations_of(args) as evaluations:
-            tables, provenance, timing = simulate(config, run, on_generation=shown,
-                                                  evaluations=evaluations)
-        store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
-    _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
-    return 0
 
 
 @contextlib.contextmanager
@@ -162,9 +169,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
                      if not os.path.lexists(Run.of(config, args.condition, i).path(args.root)))
     run = Run.of(config, args.condition, index)
     path = run.path(args.root)
-    if store.is_complete(path) and not args.force:
-        raise UsageError(f"{path} exists already (use --force to replace it)")
-    writable(args.root, "--root")
+    _check_place(path, args)
     try:
         sockets = web.listen(args.port)
     except OSError as err:

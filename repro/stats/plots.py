@@ -5,12 +5,9 @@ from __future__ import annotations
 import contextlib
 import io
 from collections.abc import Iterator
-from pathlib import Path
 
 import matplotlib.style
 from matplotlib.figure import Figure
-
-from repro.store import write_atomic
 
 
 @contextlib.contextmanager
@@ -28,8 +25,3 @@ def png_bytes(fig: Figure) -> bytes:
     with matplotlib.style.context("default"):
         fig.savefig(buffer, format="png", dpi=100, metadata={"Software": None})
     return buffer.getvalue()
-
-
-def save_png(fig: Figure, path: Path) -> None:
-    """Save ``fig`` as :func:`png_bytes`, atomically."""
-    write_atomic(path, png_bytes(fig))

@@ -23,9 +23,9 @@ from pathlib import Path
 
 from repro.experiment import CONDITIONS, READINGS
 from repro.stats.conditions import ConditionStats, aggregate
-from repro.stats.plots import figure, save_png
+from repro.stats.plots import figure, png_bytes
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.store import StoreError, cadence_dir, format_cadence, load_summaries, write_atomic
+from repro.store import StoreError, cadence_dir, format_cadence, load_summaries, write_atomic_all
 
 
 @dataclass(frozen=True)
@@ -244,8 +244,8 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *
     return "\n".join(lines)
 
 
-def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str,
-          conditions: Sequence[str]) -> None:
+def _plot(stats: dict[str, ConditionStats], *, title: str,
+          conditions: Sequence[str]) -> bytes:
     """Success rate with its Wilson interval per condition: the paper's, ours by each reading."""
     series = [(-0.24, "paper", "tab:gray", [(PAPER[c].wins, PAPER[c].runs) for c in conditions])]
     for k, (reading, color) in enumerate(zip(READINGS, ("tab:orange", "tab:green", "tab:blue"),
@@ -266,7 +266,7 @@ def _plot(stats: dict[str, ConditionStats], path: Path, *, title: str,
         ax.set_ylabel("success rate (95% Wilson interval)")
         ax.set_title(title)
         ax.legend()
-        save_png(fig, path)
+        return png_bytes(fig)
 
 
 def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_rule: str,
@@ -301,16 +301,16 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_ru
     conditions = [c for c in CONDITIONS if c in conditions]
     stats = aggregate(summaries)
     paper_tests, ours = _paper_tests(), _our_tests(stats)
-    out = Path(out_dir) if out_dir is not None else source
-    out.mkdir(parents=True, exist_ok=True)
     text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s,
                      success_rule=success_rule, conditions=conditions)
-    write_atomic(out / "table1.md", text)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["quantity", "condition", "paper", "paper_computed", "ours"])
     writer.writerows(_csv_rows(stats, paper_tests, ours, conditions))
-    write_atomic(out / "table1.csv", buffer.getvalue())
-    _plot(stats, out / "table1.png",
-          title=f"{profile}, cadence {format_cadence(cadence_s)} s", conditions=conditions)
+    png = _plot(stats, title=f"{profile}, cadence {format_cadence(cadence_s)} s",
+                conditions=conditions)
+    out = Path(out_dir) if out_dir is not None else source
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic_all({out / "table1.md": text, out / "table1.csv": buffer.getvalue(),
+                      out / "table1.png": png})  # all or none replaced
     return text
