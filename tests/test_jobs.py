@@ -197,7 +197,8 @@ def test_runs_of_another_config_are_kept_unless_forced(tmp_path, reference):
     tasks = jobs.plan(root=tmp_path, config=other, conditions=["single"], runs=2)
     jobs.run_tasks(tasks, root=tmp_path, config=other, workers=1, progress=False,
                    compute=synthetic.compute)
-    with pytest.raises(jobs.JobError, match="2 complete runs were made as another run or with another config"):
+    with pytest.raises(jobs.JobError,
+                       match="2 complete runs were made as another run or with another config"):
         _run(tmp_path)
     assert _run(tmp_path, force=True).ran == 18
     assert _outputs(tmp_path) == reference

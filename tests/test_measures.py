@@ -74,6 +74,13 @@ def test_the_trend_is_the_slope_per_doubling_and_finds_a_real_one():
     assert math.isnan(trend(BY_NAME["answers"], {60.0: by_cadence[60.0]}).slope)
 
 
+def test_no_slope_is_0_not_rounding_residue():
+    by_cadence = {c: [row(longest_streak=v) for v in values]
+                  for c, values in ((15.0, (1, 3, 2)), (30.0, (2, 1, 3)))}
+    flat = trend(BY_NAME["longest_streak"], by_cadence)
+    assert flat.slope == 0.0 and flat.low < 0 < flat.high and flat.p > 0.99
+
+
 def test_a_cadence_with_one_run_is_left_out_of_the_trend():
     rng = np.random.default_rng(1)
     by_cadence = {c: [row(preferences=int(rng.integers(20, 30))) for _ in range(5)]

@@ -156,4 +156,7 @@ def trend(measure: Measure, by_cadence: Mapping[float, Sequence[Row]]) -> Trend:
         slope = float(fit.params[1])
         return Trend(y.size, slope, slope, slope, math.nan)
     low, high = fit.conf_int(alpha=0.05)[1]
-    return Trend(y.size, float(fit.params[1]), float(low), float(high), float(fit.pvalues[1]))
+    slope = float(fit.params[1])
+    if abs(slope) < 1e-9 * (high - low):  # rounding's residue of no slope (1e-16): say 0
+        slope = 0.0
+    return Trend(y.size, slope, float(low), float(high), float(fit.pvalues[1]))
