@@ -232,3 +232,10 @@ def test_table1_writes_its_three_files_all_or_none(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("repro: error") and "table1.png: Is a directory" in err[-1], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.png"]  # md, csv not written
+
+
+@pytest.mark.parametrize("option", [["--mutants", "2"], ["--mutation", "0.1"]])
+def test_the_probes_mutant_options_without_runs_are_refused(option, capsys):
+    assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
+                      *option]) == 2
+    _one_line(capsys, "--mutants and --mutation are of the evolved controllers: give --run")

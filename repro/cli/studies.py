@@ -35,6 +35,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
 
     if args.n < 2 * args.folds:
         raise UsageError(f"--n must be at least 2 x --folds ({2 * args.folds}), got {args.n}")
+    if not args.run and (args.mutants, args.mutation) != (None, None):
+        raise UsageError("--mutants and --mutation are of the evolved controllers: give --run")
     if args.out is not None:
         file_out(args.out, force=args.force)
     base = config_of(args)
@@ -43,8 +45,9 @@ def cmd_probe(args: argparse.Namespace) -> int:
     sets = [("random", probe.random_weights(args.n, seed=args.draw,
                                             init_range=base.evolution.init_range))]
     if args.run:
-        evolved = probe.evolved_weights(args.run, mutants=args.mutants, scale=args.mutation,
-                                        seed=args.draw)
+        evolved = probe.evolved_weights(args.run, mutants=4 if args.mutants is None
+                                        else args.mutants, seed=args.draw,
+                                        scale=0.05 if args.mutation is None else args.mutation)
         if len(evolved) < 2 * args.folds:
             raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
                              f"fewer than 2 x --folds; raise --mutants")
@@ -160,9 +163,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help=f"random controllers (200; at most {MAX_PROBE})")
     p.add_argument("--run", nargs="+", type=nonempty_path, metavar="RUN_DIR",
                    help="also the best controller of each generation of these runs")
-    p.add_argument("--mutants", type=whole(0, MAX_MUTANTS), default=4,
+    p.add_argument("--mutants", type=whole(0, MAX_MUTANTS),
                    help=f"with --run: mutants per distinct best (4; at most {MAX_MUTANTS})")
-    p.add_argument("--mutation", type=positive, default=0.05,
+    p.add_argument("--mutation", type=positive,
                    help="with --run: the mutants' weight noise, standard deviation (0.05)")
     p.add_argument("--folds", type=whole(2), default=5, help="cross-validation folds (5)")
     p.add_argument("--draw", type=nonnegative, default=0,
