@@ -79,6 +79,10 @@ def test_no_slope_is_0_not_rounding_residue():
                   for c, values in ((15.0, (1, 3, 2)), (30.0, (2, 1, 3)))}
     flat = trend(BY_NAME["longest_streak"], by_cadence)
     assert flat.slope == 0.0 and flat.low < 0 < flat.high and flat.p > 0.99
+    ones = {c: [row(readings={"any_step": True})] * n for c, n in ((15.0, 5), (30.0, 5),
+                                                                   (60.0, 10))}
+    every = trend(BY_NAME["win_any_step"], ones)  # every run wins: on the line, slope 0
+    assert every.slope == 0.0 and math.isnan(every.p)
 
 
 def test_a_cadence_with_one_run_is_left_out_of_the_trend():

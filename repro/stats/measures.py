@@ -152,8 +152,10 @@ def trend(measure: Measure, by_cadence: Mapping[float, Sequence[Row]]) -> Trend:
     if len(set(xs)) < 2 or y.size < 3:
         return Trend(y.size, math.nan, math.nan, math.nan, math.nan)
     fit = sm.OLS(y, sm.add_constant(np.array(xs))).fit(cov_type="HC3", use_t=True)
-    if np.ptp(fit.resid) < 1e-12 * max(1.0, float(np.abs(y).max())):  # on a line: no spread
+    scale = max(1.0, float(np.abs(y).max()))
+    if np.ptp(fit.resid) < 1e-12 * scale:  # on a line: no spread
         slope = float(fit.params[1])
+        slope = 0.0 if abs(slope) < 1e-12 * scale else slope  # all equal: 0, not 3.6e-16
         return Trend(y.size, slope, slope, slope, math.nan)
     low, high = fit.conf_int(alpha=0.05)[1]
     slope = float(fit.params[1])
