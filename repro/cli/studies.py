@@ -27,6 +27,7 @@ from repro.cli.places import file_out, writing
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"  # in a source checkout only
 MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
+MUTANTS, MUTATION = 4, 0.05  # the probe's mutants of each distinct best, and their weight noise
 
 
 def cmd_probe(args: argparse.Namespace) -> int:
@@ -45,9 +46,9 @@ def cmd_probe(args: argparse.Namespace) -> int:
     sets = [("random", probe.random_weights(args.n, seed=args.draw,
                                             init_range=base.evolution.init_range))]
     if args.run:
-        evolved = probe.evolved_weights(args.run, mutants=4 if args.mutants is None
-                                        else args.mutants, seed=args.draw,
-                                        scale=0.05 if args.mutation is None else args.mutation)
+        evolved = probe.evolved_weights(
+            args.run, seed=args.draw, mutants=MUTANTS if args.mutants is None else args.mutants,
+            scale=MUTATION if args.mutation is None else args.mutation)
         if len(evolved) < 2 * args.folds:
             raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
                              f"fewer than 2 x --folds; raise --mutants")
@@ -164,9 +165,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--run", nargs="+", type=nonempty_path, metavar="RUN_DIR",
                    help="also the best controller of each generation of these runs")
     p.add_argument("--mutants", type=whole(0, MAX_MUTANTS),
-                   help=f"with --run: mutants per distinct best (4; at most {MAX_MUTANTS})")
+                   help=f"with --run: mutants per distinct best ({MUTANTS}; at most "
+                        f"{MAX_MUTANTS})")
     p.add_argument("--mutation", type=positive,
-                   help="with --run: the mutants' weight noise, standard deviation (0.05)")
+                   help=f"with --run: the mutants' weight noise, standard deviation "
+                        f"({MUTATION})")
     p.add_argument("--folds", type=whole(2), default=5, help="cross-validation folds (5)")
     p.add_argument("--draw", type=nonnegative, default=0,
                    help="which draw of random weights, mutants, folds and pairs: the "
