@@ -406,7 +406,7 @@ def foreign_files(path: str | Path) -> list[str]:
 def _open(file: Path, name: str) -> pq.ParquetFile:
     """Open ``file`` as this store's table ``name``, or raise StoreError."""
     if not file.is_file():
-        raise StoreError(f"{file} is missing")
+        raise StoreError(f"{file} is {'not a file' if file.exists() else 'missing'}")
     try:
         parquet = pq.ParquetFile(file, page_checksum_verification=True)
         schema = parquet.schema_arrow
@@ -680,7 +680,9 @@ def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list
     for rank, condition in enumerate(CONDITIONS):
         for entry in (base / condition).glob("seed=*.parquet"):
             match = _SEED_DIR.fullmatch(entry.name.removesuffix(".parquet"))
-            if match and entry.is_file():
+            if match and not entry.is_file():
+                raise StoreError(f"{entry} is not a file")
+            if match:
                 found.append((rank, int(match[1]), entry))
     return [entry for *_, entry in sorted(found)]
 

@@ -239,3 +239,26 @@ def test_the_probes_mutant_options_without_runs_are_refused(option, capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
                       *option]) == 2
     _one_line(capsys, "--mutants and --mutation are of the evolved controllers: give --run")
+
+
+@pytest.mark.parametrize("extra", [["--workers", "2"], ["--dask", "tcp://localhost:8786"]])
+def test_saved_only_with_what_makes_runs_is_refused(extra, tmp_path, capsys):
+    assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--saved-only",
+                      "--root", str(tmp_path), *extra]) == 2
+    _one_line(capsys, "--saved-only makes no run: --workers and --dask have none to make")
+
+
+@pytest.mark.parametrize("saved_only", [True, False])
+def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_path, capsys):
+    from repro import store
+
+    place = store.result_file(tmp_path / "results", Run.of(load_profile(QUICK), "single", 0))
+    (place / "inside").mkdir(parents=True)
+    argv = ["table1", "--profile", str(QUICK), "--runs", "1",
+            "--conditions", "single", "--results", str(tmp_path / "results"),
+            "--root", str(tmp_path / "runs"), *(["--saved-only"] if saved_only else [])]
+    assert exit_code(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("repro: error") and f"{place} is not a file" in err[-1], err
+    assert [p.name for p in place.iterdir()] == ["inside"]
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").rglob("*.parquet"))
