@@ -262,3 +262,9 @@ def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_
     assert err[-1].startswith("repro: error") and f"{place} is not a file" in err[-1], err
     assert [p.name for p in place.iterdir()] == ["inside"]
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").rglob("*.parquet"))
+
+
+def test_a_probe_variant_outside_the_physics_is_refused(capsys):
+    assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
+                      "--variant", "physics.steps=100,evolution.population=20"]) == 2
+    _one_line(capsys, "the probe varies the physics only, not evolution.population")

@@ -50,8 +50,7 @@ def cmd_table1(args: argparse.Namespace) -> int:
 
 
 def _batch_places(args: argparse.Namespace) -> None:
-    """Refuse, before any run, options at odds and a ``--root``, ``--results`` or ``--out``
-    that cannot be written."""
+    """Refuse, before any run, options at odds or a place that cannot be written."""
     if args.saved_only and (args.workers is not None or args.dask is not None):
         raise UsageError("--saved-only makes no run: --workers and --dask have none to make")
     for option in ("root", "results", "out"):

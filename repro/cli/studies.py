@@ -24,6 +24,7 @@ from repro.cli.options import (
     whole,
 )
 from repro.cli.places import file_out, writing
+from repro.config import Config
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"  # in a source checkout only
 MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
@@ -42,7 +43,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
         file_out(args.out, force=args.force)
     base = config_of(args)
     variants = [("profile" + "".join(f" {t}" for t in args.set or []), base)]
-    variants += [(text, base.replace(**overrides(text))) for text in args.variant or []]
+    variants += [(text, _physics_variant(base, text)) for text in args.variant or []]
     sets = [("random", probe.random_weights(args.n, seed=args.draw,
                                             init_range=base.evolution.init_range))]
     if args.run:
@@ -62,6 +63,14 @@ def cmd_probe(args: argparse.Namespace) -> int:
             args.out.write_text(text + "\n")
     print(text)
     return 0
+
+
+def _physics_variant(base: Config, text: str) -> Config:
+    """``base`` with a ``--variant``'s overrides, which must all be of ``[physics]``."""
+    changes = overrides(text)
+    if other := [key for key in changes if not key.startswith("physics.")]:
+        raise UsageError(f"--variant {text}: the probe varies the physics only, not {other[0]}")
+    return base.replace(**changes)
 
 
 def _probe_columns() -> str:
