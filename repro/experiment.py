@@ -113,6 +113,11 @@ class Run:
         """Return the seed's entropy words as a run records them: ``"w1,w2,w3,w4"``."""
         return ",".join(str(w) for w in self.seed_sequence().entropy)
 
+    def named_in(self, provenance: Mapping[str, str]) -> bool:
+        """Whether a provenance records this run's condition and index (not another run's)."""
+        return (provenance.get("condition"), provenance.get("index")) == (self.condition,
+                                                                          str(self.index))
+
     def path(self, root: str | Path) -> Path:
         """Return this run's directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>``."""
         return (Path(root) / self.profile / f"cadence={format_cadence(self.cadence_s)}"

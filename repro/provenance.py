@@ -54,8 +54,7 @@ def made_by(provenance: dict[str, str], config: Config, run: Run) -> bool:
     (``repro serve``) stand for one of the surrogates'.
     """
     return (provenance.get("config_sha256") == run.config(config).sha256()
-            and provenance.get("condition") == run.condition
-            and provenance.get("index") == str(run.index) and "users" not in provenance)
+            and run.named_in(provenance) and "users" not in provenance)
 
 
 def recorded(run_dir: str | Path) -> tuple[dict[str, str], Config, Run]:

@@ -584,8 +584,7 @@ def runs_by_condition(root: str | Path, *, profile: str,
         read_run(path)
         provenance = read_provenance(path)
         index = int(_SEED_DIR.fullmatch(path.name)[1])
-        if (provenance.get("condition"), provenance.get("index")) != (path.parent.name,
-                                                                       str(index)):
+        if not Run(profile, cadence_s, path.parent.name, index).named_in(provenance):
             raise StoreError(f"{path} holds {provenance.get('condition')} run "
                              f"{provenance.get('index')}, not the run of its place (copied "
                              f"or moved there?)")
