@@ -23,18 +23,17 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import json
-import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import pyarrow as pa
-from tqdm import tqdm
 
 from repro import pool, provenance, store
 from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
+from repro.progress import bar, interval, say
 
 RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
 
@@ -190,36 +189,6 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
     return True
 
 
-def _say(message: str) -> None:
-    """Tell the user something on stderr, without breaking a progress bar."""
-    tqdm.write(message, file=sys.stderr)
-
-
-class _Lines:
-    """Progress for a log, where a bar would be one long line: a line per run done."""
-
-    def __init__(self, total: int):
-        self.total, self.done, self.start = total, 0, time.monotonic()
-
-    def update(self) -> None:
-        self.done += 1
-        elapsed = time.monotonic() - self.start
-        left = elapsed / self.done * (self.total - self.done)
-        _say(f"{self.done}/{self.total} runs done, {tqdm.format_interval(elapsed)} so far, "
-             f"~{tqdm.format_interval(left)} left")
-
-
-@contextlib.contextmanager
-def _bar(total: int, *, shown: bool) -> Iterator:
-    """A progress bar on a terminal, :class:`_Lines` in a log, nothing unless ``shown``."""
-    if shown and not sys.stderr.isatty():
-        yield _Lines(total)
-        return
-    with tqdm(total=total, unit="run", disable=not shown, file=sys.stderr,
-              smoothing=0.05) as bar:
-        yield bar
-
-
 def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
             force: bool) -> tuple[list[Task], list[Task], int]:
     """Split tasks into (done, todo) and count the corrupt runs among todo."""
@@ -235,7 +204,7 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
         try:
             store.read_run(path)
         except store.StoreError as err:
-            _say(f"redoing a corrupt run: {err}")
+            say(f"redoing a corrupt run: {err}")
             todo.append(task)
             corrupt += 1
             continue
@@ -293,8 +262,8 @@ def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
         source = "rough, from a physics probe"
     per_run = total / max(len(todo), 1)
     return (f"{len(todo)} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
-            f"~{tqdm.format_interval(total)} of CPU time, "
-            f"~{tqdm.format_interval(total / slots)} on {slots} worker slots")
+            f"~{interval(total)} of CPU time, "
+            f"~{interval(total / slots)} on {slots} worker slots")
 
 
 def _check_scheduler_file(path: Path) -> None:
@@ -375,7 +344,7 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
     done, todo, corrupt = _triage(tasks, root=root, config=config, force=force)
     if not todo:
         if tasks:
-            _say(f"all {len(tasks)} runs are already complete")
+            say(f"all {len(tasks)} runs are already complete")
         return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
     failures: list[str] = []
     try:
@@ -388,7 +357,7 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
         raise
     if failures:
         for failure in failures:
-            _say(f"failed: {failure}")
+            say(f"failed: {failure}")
         raise JobError(f"{len(failures)} of {len(todo)} runs failed (rerun to retry them); "
                        f"first: {failures[0]}")
     return JobReport(total=len(tasks), skipped=len(tasks) - ran, ran=ran, redone=corrupt)
@@ -402,17 +371,17 @@ def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
     ran = 0
 
     def redo(args: tuple) -> None:
-        _say(f"a worker died computing {args[0].path(root)}; computing it again in a new one")
+        say(f"a worker died computing {args[0].path(root)}; computing it again in a new one")
 
     with _executor(workers=workers, dask_address=dask_address, on_death=redo) as (executor,
                                                                                   slots):
         known = {*done, *todo}
         timed = [*done, *(t for t in measured
                           if t not in known and made_there(t, root=root, config=config))]
-        _say(_estimate(timed, todo, root=root, config=config, slots=slots))
+        say(_estimate(timed, todo, root=root, config=config, slots=slots))
         where = Path(root).absolute()  # workers of a cluster need not share our cwd
         jobs = pool.share(slots, len(todo)) if dask_address is None else 1
-        with _bar(len(todo), shown=progress) as bar:
+        with bar(len(todo), shown=progress) as shown_bar:
             # first what nobody else is computing, then wait for the runs others hold
             busy = todo
             for wait in (False, True):
@@ -434,10 +403,10 @@ def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
                             reason = " ".join(str(err).split())
                             failures.append(f"{futures[future].path(root)}: "
                                             f"{type(err).__name__}: {reason}")
-                        bar.update()
+                        shown_bar.update()
                 finally:
                     for future in futures:
                         future.cancel()
                 if busy:
-                    _say(f"waiting for {len(busy)} runs another batch is computing")
+                    say(f"waiting for {len(busy)} runs another batch is computing")
     return ran

@@ -37,7 +37,11 @@ def test_calibrate_prints_a_cost_table_the_same_from_any_workers_or_jobs(capsys)
     for workers, jobs in (("1", "1"), ("2", "1"), ("1", "2")):
         assert exit_code(["calibrate", "--profile", str(QUICK), "--runs", "1", "--rounds", "1",
                           "--workers", workers, "--jobs", jobs]) == 0
-        printed.append(capsys.readouterr().out)
+        out, err = capsys.readouterr()
+        printed.append(out)
+        done = [line.split(",")[0] for line in err.splitlines() if "runs done" in line]
+        assert done == ["calibration round 1/1: 1/2 runs done",
+                        "calibration round 1/1: 2/2 runs done"]  # a line per run in a log
     assert printed[0] == printed[1] == printed[2]
     cost = tomllib.loads(printed[0][printed[0].index("[cost]"):])["cost"]
     assert cost["evaluation_s"] > 0 and cost["update_s"] > 0 and cost["forward_s"] > 0

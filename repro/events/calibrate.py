@@ -19,13 +19,13 @@ previous round's constants.
 from __future__ import annotations
 
 import numpy as np
-from tqdm import tqdm
 
 from repro import pool, store
 from repro.config import Config
 from repro.evaluations import Evaluations
 from repro.events.run import simulate
 from repro.experiment import Run
+from repro.progress import bar
 
 TARGETS = {"single": 312.0, "allied": 259.0}
 FIRST_INDEX = 9000  # calibration runs use their own seeds, apart from Table 1's 0..299
@@ -63,8 +63,12 @@ def _measure(config: Config, runs: int, workers: int, jobs: int | None,
     if jobs is None:
         jobs = pool.share(workers, len(TARGETS) * runs)
     tasks = [(config, c, FIRST_INDEX + i, jobs) for c in TARGETS for i in range(runs)]
-    with pool.Pool(workers, initializer=store.keep_pandas_out) as local:
-        results = list(tqdm(local.map(_one, tasks), total=len(tasks), desc=label, unit="run"))
+    results = []
+    with pool.Pool(workers, initializer=store.keep_pandas_out) as local, \
+            bar(len(tasks), desc=label) as shown:
+        for result in local.map(_one, tasks):
+            results.append(result)
+            shown.update()
     means = {}
     for c in TARGETS:
         rows = [r for (_, cond, _, _), r in zip(tasks, results, strict=True) if cond == c]
