@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from repro import pool, provenance, store
+from repro import pool, provenance, store, summaries
 from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
 from repro.progress import bar, interval, say
@@ -127,11 +127,11 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
     """
     todo, stale = [], []
     for task in tasks:
-        file = store.result_file(results, task)
+        file = summaries.result_file(results, task)
         if not file.exists():
             todo.append(task)
             continue
-        row, made = store.read_result(file)
+        row, made = summaries.read_result(file)
         if not provenance.made_by(made, config, task):
             stale.append(file)
         elif older_too and store.older(row):

@@ -13,10 +13,8 @@ batches on one root never compute the same run at once. Some runs hold one more 
 answered and when; a run with ``run.log_endings`` ``endings.parquet``, how its controllers
 past the barrier line left the population.
 
-Results: a run's ``summary.parquet`` alone, copied to
-``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), is
-small enough to commit; tables can be built from those files (:func:`load_summaries` with
-``results``), so a later batch only adds the runs that are missing.
+A run's summary alone, copied out of its directory, is what ``results/`` commits
+(:mod:`repro.results`).
 
 Determinism: every Parquet file is written with the same fixed options, one chunk per column and
 the provenance (config JSON and its sha256, seed words, package versions, git commit) as sorted
@@ -54,7 +52,6 @@ from repro.experiment import (
     SCHEMAS,
     SUMMARY_SCHEMA,
     Run,
-    RunError,
     format_cadence,
 )
 
@@ -123,7 +120,7 @@ def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:
     return Path(root) / profile / f"cadence={format_cadence(cadence_s)}"
 
 
-def _line(err: BaseException) -> str:
+def one_line(err: BaseException) -> str:
     """Return an exception's message on one line."""
     return " ".join(str(err).split())
 
@@ -139,7 +136,7 @@ def _canonical(name: str, table: pa.Table, schema: pa.Schema) -> pa.Table:
     try:
         return table.select(schema.names).cast(schema)
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
-        raise StoreError(f"{name} table does not fit its schema: {_line(err)}") from None
+        raise StoreError(f"{name} table does not fit its schema: {one_line(err)}") from None
 
 
 def write_atomic(path: str | Path, data: bytes | str) -> None:
@@ -225,7 +222,7 @@ def _provenance_of(file: Path, meta: Mapping[bytes, bytes]) -> dict[str, str]:
         return {k.decode(): v.decode() for k, v in meta.items()
                 if not k.startswith((b"repro.", b"ARROW:"))}
     except UnicodeDecodeError as err:
-        raise StoreError(f"{file} has corrupt provenance (not UTF-8: {_line(err)})") from None
+        raise StoreError(f"{file} has corrupt provenance (not UTF-8: {one_line(err)})") from None
 
 
 _TYPES = {**SCHEMAS, "summary": SUMMARY_SCHEMA}  # the tables whose column types are known
@@ -284,7 +281,7 @@ def claim(path: str | Path, *, wait: bool = True) -> Iterator[None]:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as err:
-        raise StoreError(f"{lock}: cannot claim the run: {_line(err)}") from None
+        raise StoreError(f"{lock}: cannot claim the run: {one_line(err)}") from None
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
@@ -390,7 +387,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         shutil.rmtree(tmp, ignore_errors=True)
         if not force and is_complete(path):
             raise RunExistsError(f"{path} was completed by another writer") from None
-        raise StoreError(f"{path}: writing the run failed: {_line(err)}") from None
+        raise StoreError(f"{path}: writing the run failed: {one_line(err)}") from None
     _clean_leftovers(path)
 
 
@@ -411,7 +408,8 @@ def _open(file: Path, name: str) -> pq.ParquetFile:
         parquet = pq.ParquetFile(file, page_checksum_verification=True)
         schema = parquet.schema_arrow
     except (OSError, pa.ArrowException, UnicodeDecodeError, ValueError) as err:
-        raise StoreError(f"{file} is not a readable Parquet file (corrupt): {_line(err)}") from None
+        raise StoreError(f"{file} is not a readable Parquet file (corrupt): "
+                         f"{one_line(err)}") from None
     _verify(file, name, schema.names, schema.metadata or {})
     _check_types(file, name, schema)
     return parquet
@@ -422,7 +420,7 @@ def _read(file: Path, name: str) -> pa.Table:
     try:
         table = _open(file, name).read()
     except (OSError, pa.ArrowException, UnicodeDecodeError, ValueError) as err:
-        raise StoreError(f"{file} is corrupt: {_line(err)}") from None
+        raise StoreError(f"{file} is corrupt: {one_line(err)}") from None
     # the footer holds the metadata twice (plain and in ARROW:schema); readers see either
     _verify(file, name, table.column_names, table.schema.metadata or {})
     _check_types(file, name, table.schema)
@@ -519,7 +517,14 @@ def _row(file: Path, table: pa.Table) -> dict:
     try:
         return table.to_pylist()[0]
     except (UnicodeDecodeError, pa.ArrowException) as err:
-        raise StoreError(f"{file} is corrupt: {_line(err)}") from None
+        raise StoreError(f"{file} is corrupt: {one_line(err)}") from None
+
+
+def summary_file(file: str | Path) -> tuple[dict, dict[str, str]]:
+    """Return a summary file's row and provenance, checked (a run's or a saved copy)."""
+    file = Path(file)
+    table = _read(file, "summary")
+    return _row(file, table), _provenance_of(file, table.schema.metadata or {})
 
 
 def read_summary(path: str | Path) -> dict:
@@ -539,7 +544,7 @@ def read_timing(path: str | Path) -> dict[str, float]:
     try:
         timing = json.loads(file.read_text())
     except (OSError, ValueError) as err:
-        raise StoreError(f"{file} is not readable timing JSON: {_line(err)}") from None
+        raise StoreError(f"{file} is not readable timing JSON: {one_line(err)}") from None
     if not isinstance(timing, dict):
         raise StoreError(f"{file} is not a JSON object")
     return timing
@@ -590,11 +595,11 @@ def runs_by_condition(root: str | Path, *, profile: str,
                              f"or moved there?)")
         shas.setdefault(provenance.get("config_sha256", "none"), path)
         grouped[path.parent.name].append(path)
-    _one_configuration(shas, profile=profile, cadence_s=cadence_s)
+    one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return grouped
 
 
-def _one_configuration(shas: Mapping[str, Path], *, profile: str, cadence_s: float) -> None:
+def one_configuration(shas: Mapping[str, Path], *, profile: str, cadence_s: float) -> None:
     """Raise StoreError if runs (a path each, by config sha256) come from several configs."""
     if len(shas) > 1:
         examples = " and ".join(map(str, list(shas.values())[:2]))
@@ -615,117 +620,3 @@ def cadences(root: str | Path, *, profile: str) -> list[float]:
             raise StoreError(f"{entry} is not a canonical cadence directory name")
         values.append(value)
     return sorted(values)
-
-
-def result_file(results: str | Path, run: Run) -> Path:
-    """Return the file holding a run's summary under a results root."""
-    path = run.path(results)
-    return path.with_name(path.name + ".parquet")
-
-
-def _run_of(row: Mapping[str, object]) -> Run:
-    """The run a summary row says it is, or StoreError."""
-    try:
-        return Run(row["profile"], row["cadence_s"], row["condition"], row["index"])
-    except RunError as err:
-        raise StoreError(str(err)) from None
-
-
-def save_summary(path: str | Path, results: str | Path) -> Path:
-    """Copy a complete run's summary into ``results``; a result already there is kept.
-
-    Unless that result is the same run's, saved before its :data:`LATER` columns existed:
-    then the fuller summary replaces it.
-
-    Returns:
-        The result file.
-
-    Raises:
-        StoreError: the run is not complete, or the result there is another run's.
-
-    """
-    path = Path(path)
-    row = read_run(path)["summary"].to_pylist()[0]
-    target = result_file(results, _run_of(row))
-    if target.exists():
-        saved = read_result(target)[0]
-        if {**saved, **dict.fromkeys(LATER)} != {**row, **dict.fromkeys(LATER)}:
-            raise StoreError(f"{target} holds another run than {path} (remove it to replace it)")
-        if not older(saved) or older(row):
-            return target
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(target, (path / "summary.parquet").read_bytes())
-    except OSError as err:
-        raise StoreError(f"{target}: saving the summary failed: {_line(err)}") from None
-    return target
-
-
-def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
-    """Return a result file's summary row and provenance, checked against its name."""
-    file = Path(file)
-    table = _read(file, "summary")
-    row = _row(file, table)
-    expected = result_file(file.parents[3], _run_of(row))
-    if expected != file:
-        raise StoreError(f"{file} belongs to {expected} (foreign file)")
-    return row, _provenance_of(file, table.schema.metadata or {})
-
-
-def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
-    """Return every result file of one profile and cadence, by condition then index."""
-    base = cadence_dir(results, profile=profile, cadence_s=cadence_s)
-    found = []
-    for rank, condition in enumerate(CONDITIONS):
-        for entry in (base / condition).glob("seed=*.parquet"):
-            match = _SEED_DIR.fullmatch(entry.name.removesuffix(".parquet"))
-            if match and not entry.is_file():
-                raise StoreError(f"{entry} is not a file")
-            if match:
-                found.append((rank, int(match[1]), entry))
-    return [entry for *_, entry in sorted(found)]
-
-
-def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
-                   results: str | Path | None = None, runs: int | None = None,
-                   every_saved: bool = False) -> list[dict]:
-    """Return the summaries of one profile and cadence, each run or result file checked whole.
-
-    Args:
-        root: the runs root.
-        profile: the profile name.
-        cadence_s: the cadence.
-        results: also read the result files under this root; a run found in both counts once.
-        runs: only run indices ``0 .. runs - 1`` (all by default).
-        every_saved: ``runs`` limits the runs root only: every result saved counts.
-
-    Returns:
-        Summary rows by condition order then index.
-
-    Raises:
-        StoreError: a run or result is corrupt or foreign, a summary does not match its place,
-            or the runs were made with different configurations (config sha256).
-
-    """
-    found: dict[tuple[str, int], dict] = {}
-    shas: dict[str, Path] = {}
-    sources = [] if results is None else [
-        (file, *read_result(file), every_saved) for file in result_files(
-            results, profile=profile, cadence_s=cadence_s)]
-    for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
-        if runs is not None and int(path.name.removeprefix("seed=")) >= runs:
-            continue  # not asked for: not read, so a stray broken run is not in the way
-        row = read_run(path)["summary"].to_pylist()[0]
-        expected = _run_of(row).path(root)
-        if expected != path:
-            raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign file)")
-        sources.append((path, row, read_provenance(path), False))
-    for path, row, provenance, counts in sources:
-        if runs is not None and row["index"] >= runs and not counts:
-            continue
-        key = (row["condition"], row["index"])
-        if key not in found or (older(found[key]) and not older(row)):
-            found[key] = row
-        shas.setdefault(provenance.get("config_sha256", "none"), path)
-    _one_configuration(shas, profile=profile, cadence_s=cadence_s)
-    return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

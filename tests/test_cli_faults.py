@@ -250,9 +250,9 @@ def test_saved_only_with_what_makes_runs_is_refused(extra, tmp_path, capsys):
 
 @pytest.mark.parametrize("saved_only", [True, False])
 def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_path, capsys):
-    from repro import store
+    from repro import summaries
 
-    place = store.result_file(tmp_path / "results", Run.of(load_profile(QUICK), "single", 0))
+    place = summaries.result_file(tmp_path / "results", Run.of(load_profile(QUICK), "single", 0))
     (place / "inside").mkdir(parents=True)
     argv = ["table1", "--profile", str(QUICK), "--runs", "1",
             "--conditions", "single", "--results", str(tmp_path / "results"),

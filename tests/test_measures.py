@@ -10,7 +10,7 @@ import pytest
 import synthetic
 from scipy import stats
 
-from repro import jobs, store
+from repro import jobs, store, summaries
 from repro.config import load_profile
 from repro.events.run import longest_streak
 from repro.experiment import LATER, SUMMARY_SCHEMA, Run
@@ -115,9 +115,9 @@ def test_a_summary_saved_before_the_later_columns_reads_them_as_null(tmp_path):
 def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
     results = tmp_path / "results"
     path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
-    old = store.save_summary(path, results)
+    old = summaries.save_summary(path, results)
     before = old.read_bytes()
-    assert store.older(store.read_result(old)[0])
+    assert store.older(summaries.read_result(old)[0])
     tables = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
                                   index=0, training_share=0.25, ended_share=0.1,
                                   longest_streak=4)
@@ -126,27 +126,27 @@ def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
     task = Run.of(CONFIG, "single", 0)
     assert jobs.unsaved([task], results=results, config=CONFIG) == []
     assert jobs.unsaved([task], results=results, config=CONFIG, older_too=True) == [task]
-    assert store.save_summary(fuller, results) == old and old.read_bytes() != before
-    assert store.read_result(old)[0]["longest_streak"] == 4
+    assert summaries.save_summary(fuller, results) == old and old.read_bytes() != before
+    assert summaries.read_result(old)[0]["longest_streak"] == 4
     assert jobs.unsaved([task], results=results, config=CONFIG, older_too=True) == []
-    assert store.save_summary(path, results) == old  # the older one does not come back
-    assert store.read_result(old)[0]["longest_streak"] == 4
+    assert summaries.save_summary(path, results) == old  # the older one does not come back
+    assert summaries.read_result(old)[0]["longest_streak"] == 4
     other = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
                                  index=0, generations=7, training_share=0.5, ended_share=0.0,
                                  longest_streak=0)
     shutil.rmtree(fuller)
     store.write_run(fuller, other, provenance=synthetic.provenance(CONFIG), timing={})
     with pytest.raises(store.StoreError, match="holds another run"):
-        store.save_summary(fuller, results)
+        summaries.save_summary(fuller, results)
 
 
 def test_load_summaries_prefers_the_fuller_of_a_run_saved_twice(tmp_path):
     results = tmp_path / "results"
-    store.save_summary(synthetic.write(tmp_path / "old", CONFIG, condition="single", index=0),
+    summaries.save_summary(synthetic.write(tmp_path / "old", CONFIG, condition="single", index=0),
                        results)
     synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0,
                     training_share=0.5, ended_share=0.2, longest_streak=9)
-    rows = store.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+    rows = summaries.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
                                 results=results)
     assert [r["longest_streak"] for r in rows] == [9]
 

@@ -5,7 +5,7 @@ import synthetic
 from command_line import exit_code
 from scipy import stats
 
-from repro import store
+from repro import summaries
 from repro.config import load_profile
 from repro.stats import paired
 
@@ -16,7 +16,7 @@ OTHER = CONFIG.replace(**{"models.arithmetic": "libm"})
 def save(root, config, condition, index, generations, any_step):
     path = synthetic.write(root / "runs", config, condition=condition, index=index,
                            generations=generations, readings={"any_step": any_step})
-    store.save_summary(path, root / "results")
+    summaries.save_summary(path, root / "results")
 
 
 def _profile(tmp_path):

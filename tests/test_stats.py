@@ -7,7 +7,7 @@ import pytest
 import synthetic
 from scipy.stats import norm
 
-from repro import store
+from repro import store, summaries
 from repro.config import load_profile
 from repro.experiment import Run, check_summary
 from repro.stats import (
@@ -178,7 +178,7 @@ def test_sweep_over_cadences(tmp_path):
     assert len(rows) == 9 * len(MEASURES) and all(r["runs"] == "3" for r in rows)
     generations = {(r["cadence_s"], r["condition"]): r for r in rows
                    if r["measure"] == "generations"}
-    expected = aggregate(store.load_summaries(tmp_path, profile="synthetic", cadence_s=30.0))
+    expected = aggregate(summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=30.0))
     assert generations["30", "single"]["mean"] == format(expected["single"].generations_mean,
                                                          ".6g")
     assert text.count("## ") == 4  # three conditions and the trends
@@ -194,7 +194,7 @@ def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
     _write_hand(tmp_path / "runs", range(len(HAND)))
     results = tmp_path / "results"
     for path in store.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0):
-        store.save_summary(path, results)
+        summaries.save_summary(path, results)
     text = write_table1(tmp_path / "empty", profile="synthetic", cadence_s=60.0,
                         success_rule=RULE, results=results)
     out = store.cadence_dir(results, profile="synthetic", cadence_s=60.0)
@@ -210,20 +210,20 @@ def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
 def test_a_saved_result_is_kept_and_checked(tmp_path):
     _write_hand(tmp_path / "runs", range(2))
     first = store.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0)[0]
-    saved = store.save_summary(first, tmp_path / "results")
+    saved = summaries.save_summary(first, tmp_path / "results")
     assert saved.name == "seed=0000.parquet" and saved.parent.name == "single"
     before = saved.read_bytes()
-    assert store.save_summary(first, tmp_path / "results") == saved
+    assert summaries.save_summary(first, tmp_path / "results") == saved
     other = tmp_path / "other"
     synthetic.write(other, CONFIG, condition="single", index=0, generations=999)
     with pytest.raises(store.StoreError, match="another run"):
-        store.save_summary(store.run_dirs(other, profile="synthetic", cadence_s=60.0)[0],
+        summaries.save_summary(store.run_dirs(other, profile="synthetic", cadence_s=60.0)[0],
                            tmp_path / "results")
     assert saved.read_bytes() == before
     moved = saved.with_name("seed=0005.parquet")
     saved.rename(moved)
     with pytest.raises(store.StoreError, match="foreign"):
-        store.read_result(moved)
+        summaries.read_result(moved)
 
 
 def test_readings_and_the_alliedness_filter_in_table1(tmp_path):

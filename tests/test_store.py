@@ -8,7 +8,7 @@ import pytest
 import synthetic
 from conftest import QUICK
 
-from repro import store
+from repro import store, summaries
 from repro.config import load_profile
 from repro.experiment import Run, RunError
 
@@ -205,7 +205,7 @@ def test_leftovers_of_a_killed_writer_are_ignored_then_cleaned(tmp_path):
 def test_load_summaries_orders_checks_location_and_config(tmp_path):
     for condition, index in [("opposing", 1), ("single", 2), ("allied", 0), ("single", 0)]:
         synthetic.write(tmp_path, CONFIG, condition=condition, index=index)
-    rows = store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+    rows = summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
     assert [(r["condition"], r["index"]) for r in rows] == [
         ("single", 0), ("single", 2), ("allied", 0), ("opposing", 1)]
     assert store.cadences(tmp_path, profile="synthetic") == [60.0]
@@ -213,7 +213,7 @@ def test_load_summaries_orders_checks_location_and_config(tmp_path):
     other = CONFIG.replace(**{"run.success_window": 7})
     synthetic.write(tmp_path, other, condition="allied", index=1)
     with pytest.raises(store.StoreError, match="2 configurations"):
-        store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+        summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
 
 
 def test_a_run_copied_to_another_place_is_foreign(tmp_path):
@@ -222,7 +222,7 @@ def test_a_run_copied_to_another_place_is_foreign(tmp_path):
     path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
     shutil.copytree(path, path.parent / "seed=0005")
     with pytest.raises(store.StoreError, match="seed=0005.*belongs to"):
-        store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+        summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
 
 
 def test_timing_is_plain_json(tmp_path):
@@ -287,10 +287,10 @@ def test_a_flipped_provenance_is_a_store_error_naming_the_file(tmp_path, new, me
 @pytest.mark.parametrize("where", ["plain", "arrow"])
 def test_a_flipped_result_file_is_a_store_error(tmp_path, where):
     path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
-    saved = store.save_summary(path, tmp_path / "results")
+    saved = summaries.save_summary(path, tmp_path / "results")
     _rewrite_provenance(saved, b'"cadence_s":60.0', b'"cadence_s":6\xff.0', where)
     with pytest.raises(store.StoreError, match=f"{saved}.*corrupt provenance"):
-        store.read_result(saved)
+        summaries.read_result(saved)
 
 
 def test_a_renamed_column_fails_the_integrity_check(tmp_path):
@@ -357,10 +357,10 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
     stray = _path(tmp_path, index=7, condition="single")
     stray.mkdir()
     (stray / "summary.parquet").write_bytes(b"half a run")
-    rows = store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0, runs=2)
+    rows = summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0, runs=2)
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match="seed=0007"):
-        store.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+        summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
 
 
 def test_a_run_process_imports_neither_pandas_nor_plotting_nor_statistics(tmp_path):

@@ -67,10 +67,10 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     ``older_too`` a result saved before the summary's later columns existed counts as lacking
     (:func:`repro.jobs.unsaved`). With ``--saved-only`` it only says how many are there.
     """
-    from repro import jobs, store
+    from repro import jobs, store, summaries
 
     if args.results is not None:  # each condition's place, e.g. not under a file
-        for place in dict.fromkeys(store.result_file(args.results, t).parent for t in planned):
+        for place in dict.fromkeys(summaries.result_file(args.results, t).parent for t in planned):
             writable(place, "--results")
     tasks = planned
     if args.results is not None and not args.force:
@@ -90,7 +90,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
               f"{args.results}", file=sys.stderr)
 
     def save(task: jobs.Task) -> None:
-        store.save_summary(task.path(args.root), args.results)
+        summaries.save_summary(task.path(args.root), args.results)
 
     try:
         with no_empty_leftovers(args.root / config.name):
@@ -116,12 +116,12 @@ def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
     A committed table stands for every summary saved under ``--results``; a table of fewer
     runs or conditions goes under ``--root`` instead, and a line on stderr says so.
     """
-    from repro import store
+    from repro import store, summaries
 
     if args.out is not None or args.results is None:
         return args.out
     cadence_s = config.clients.cadence_s
-    saved = store.result_files(args.results, profile=config.name, cadence_s=cadence_s)
+    saved = summaries.result_files(args.results, profile=config.name, cadence_s=cadence_s)
     # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
     if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
            for f in saved):
@@ -183,13 +183,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cadences_with_runs(args: argparse.Namespace, config: Config) -> list[float]:
     """The cadences of ``--values`` with a run saved or under ``--root``; a line per other."""
-    from repro import store
+    from repro import store, summaries
 
     kept = []
     for cadence_s in args.values:
         places = {"profile": config.name, "cadence_s": cadence_s}
         if store.run_dirs(args.root, **places) or (
-                args.results is not None and store.result_files(args.results, **places)):
+                args.results is not None and summaries.result_files(args.results, **places)):
             kept.append(cadence_s)
         else:
             print(f"note: no run at {format_cadence(cadence_s)} s yet: left out", file=sys.stderr)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from repro import store
+from repro import summaries
 from repro.experiment import CONDITIONS
 
 
@@ -32,7 +32,7 @@ def pairs(a: str | Path, b: str | Path, *, profile: str,
     """
     # a results root holds no run directories, so as the runs root too it adds nothing; the
     # load checks every file and that the root holds one configuration
-    rows = [{(r["condition"], r["index"]): r for r in store.load_summaries(
+    rows = [{(r["condition"], r["index"]): r for r in summaries.load_summaries(
         root, profile=profile, cadence_s=cadence_s, results=root)} for root in (a, b)]
     common = sorted(rows[0].keys() & rows[1].keys(),
                     key=lambda k: (CONDITIONS.index(k[0]), k[1]))

@@ -23,7 +23,8 @@ from repro.experiment import CONDITIONS
 from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
 from repro.stats.plots import figure, png_bytes
 from repro.stats.table1 import fmt
-from repro.store import StoreError, cadences, format_cadence, load_summaries, write_atomic_all
+from repro.store import StoreError, cadences, format_cadence, write_atomic_all
+from repro.summaries import load_summaries
 
 PAPER_CADENCE_S = 60.0
 COLUMNS = ("cadence_s", "condition", "measure", "n", "runs", "mean", "low", "high")

@@ -1,7 +1,7 @@
 """The paper's Table 1 and its tests, ours beside the paper's: Markdown, CSV and a PNG.
 
 Inputs are the summaries of the complete runs in ``<root>/<profile>/cadence=<s>/`` (read and
-checked whole by :func:`repro.store.load_summaries`); outputs are ``table1.md``,
+checked whole by :func:`repro.summaries.load_summaries`); outputs are ``table1.md``,
 ``table1.csv`` and ``table1.png``. Every number is computed from the runs sorted by condition
 and index, so the files do not depend on the order or the number of workers that made the runs.
 
@@ -25,7 +25,8 @@ from repro.experiment import CONDITIONS, READINGS
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, png_bytes
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.store import StoreError, cadence_dir, format_cadence, load_summaries, write_atomic_all
+from repro.store import StoreError, cadence_dir, format_cadence, write_atomic_all
+from repro.summaries import load_summaries
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,136 @@
+"""The run summaries that ``results/`` commits: each run's summary alone, small enough to commit.
+
+A complete run's ``summary.parquet`` is copied to
+``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), each
+checked on every read against the place it is in (:func:`read_result`). Tables are built from
+those files and any run directories (:func:`load_summaries`), so a later batch only adds the
+runs that are missing.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+from repro import store
+from repro.experiment import CONDITIONS, LATER, Run, RunError
+from repro.store import StoreError
+
+_RESULT = re.compile(r"seed=(\d{4,})\.parquet")
+
+
+def result_file(results: str | Path, run: Run) -> Path:
+    """Return the file holding a run's summary under a results root."""
+    path = run.path(results)
+    return path.with_name(path.name + ".parquet")
+
+
+def _run_of(row: Mapping[str, object]) -> Run:
+    """The run a summary row says it is, or StoreError."""
+    try:
+        return Run(row["profile"], row["cadence_s"], row["condition"], row["index"])
+    except RunError as err:
+        raise StoreError(str(err)) from None
+
+
+def save_summary(path: str | Path, results: str | Path) -> Path:
+    """Copy a complete run's summary into ``results``; a result already there is kept.
+
+    Unless that result is the same run's, saved before its
+    :data:`~repro.experiment.LATER` columns existed: then the fuller summary replaces it.
+
+    Returns:
+        The result file.
+
+    Raises:
+        StoreError: the run is not complete, or the result there is another run's.
+
+    """
+    path = Path(path)
+    row = store.read_run(path)["summary"].to_pylist()[0]
+    target = result_file(results, _run_of(row))
+    if target.exists():
+        saved = read_result(target)[0]
+        if {**saved, **dict.fromkeys(LATER)} != {**row, **dict.fromkeys(LATER)}:
+            raise StoreError(f"{target} holds another run than {path} (remove it to replace "
+                             f"it)")
+        if not store.older(saved) or store.older(row):
+            return target
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        store.write_atomic(target, (path / "summary.parquet").read_bytes())
+    except OSError as err:
+        raise StoreError(f"{target}: saving the summary failed: "
+                         f"{store.one_line(err)}") from None
+    return target
+
+
+def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
+    """Return a result file's summary row and provenance, checked against its name."""
+    file = Path(file)
+    row, provenance = store.summary_file(file)
+    expected = result_file(file.parents[3], _run_of(row))
+    if expected != file:
+        raise StoreError(f"{file} belongs to {expected} (foreign file)")
+    return row, provenance
+
+
+def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
+    """Return every result file of one profile and cadence, by condition then index."""
+    base = store.cadence_dir(results, profile=profile, cadence_s=cadence_s)
+    found = []
+    for rank, condition in enumerate(CONDITIONS):
+        for entry in (base / condition).glob("seed=*.parquet"):
+            match = _RESULT.fullmatch(entry.name)
+            if match and not entry.is_file():
+                raise StoreError(f"{entry} is not a file")
+            if match:
+                found.append((rank, int(match[1]), entry))
+    return [entry for *_, entry in sorted(found)]
+
+
+def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
+                   results: str | Path | None = None, runs: int | None = None,
+                   every_saved: bool = False) -> list[dict]:
+    """Return the summaries of one profile and cadence, each run or result file checked whole.
+
+    Args:
+        root: the runs root.
+        profile: the profile name.
+        cadence_s: the cadence.
+        results: also read the result files under this root; a run found in both counts once.
+        runs: only run indices ``0 .. runs - 1`` (all by default).
+        every_saved: ``runs`` limits the runs root only: every result saved counts.
+
+    Returns:
+        Summary rows by condition order then index.
+
+    Raises:
+        StoreError: a run or result is corrupt or foreign, a summary does not match its place,
+            or the runs were made with different configurations (config sha256).
+
+    """
+    found: dict[tuple[str, int], dict] = {}
+    shas: dict[str, Path] = {}
+    sources = [] if results is None else [
+        (file, *read_result(file), every_saved) for file in result_files(
+            results, profile=profile, cadence_s=cadence_s)]
+    for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
+        if runs is not None and int(path.name.removeprefix("seed=")) >= runs:
+            continue  # not asked for: not read, so a stray broken run is not in the way
+        row = store.read_run(path)["summary"].to_pylist()[0]
+        expected = _run_of(row).path(root)
+        if expected != path:
+            raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign "
+                             f"file)")
+        sources.append((path, row, store.read_provenance(path), False))
+    for path, row, provenance, counts in sources:
+        if runs is not None and row["index"] >= runs and not counts:
+            continue
+        key = (row["condition"], row["index"])
+        if key not in found or (store.older(found[key]) and not store.older(row)):
+            found[key] = row
+        shas.setdefault(provenance.get("config_sha256", "none"), path)
+    store.one_configuration(shas, profile=profile, cadence_s=cadence_s)
+    return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]
