@@ -229,8 +229,7 @@ def test_table1_writes_its_three_files_all_or_none(tmp_path, capsys):
     argv = ["table1", "--saved-only", "--results", str(results), "--runs", "30",
             "--root", str(tmp_path / "runs"), "--out", str(tmp_path)]
     assert exit_code(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith("repro: error") and "table1.png: Is a directory" in err[-1], err
+    _one_line(capsys, "table1.png: Is a directory")  # the error alone: no count line before it
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.png"]  # md, csv not written
 
 

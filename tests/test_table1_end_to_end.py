@@ -222,13 +222,15 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
 def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--conditions", "single",
-            "--workers", "1", "--results", str(results)]
-    assert main([*argv[:3], "5", *argv[4:], "--runs", "1", "--root", str(tmp_path / "runs")]) == 0
+            "--results", str(results)]
+    assert main([*argv[:3], "5", *argv[4:], "--runs", "1", "--workers", "1",
+                 "--root", str(tmp_path / "runs")]) == 0
     capsys.readouterr()
     runs = _snapshot(tmp_path / "runs")
     assert main([*argv, "--runs", "2", "--saved-only", "--root", str(tmp_path / "runs")]) == 0
     err = capsys.readouterr().err
-    assert "--saved-only: 3 of 4 runs are still to make; making none" in err
+    assert err.splitlines()[-1] == ("--saved-only: 3 of 4 runs are still to make; made none, "
+                                    "showed what is saved")
     assert "note: no run at 10 s yet: left out" in err
     assert _snapshot(tmp_path / "runs") == runs  # no run made, nothing there rewritten
     assert len(list(results.rglob("seed=*.parquet"))) == 1

@@ -38,14 +38,15 @@ def cmd_table1(args: argparse.Namespace) -> int:
     config = config_of(args)
     cadence_s = config.clients.cadence_s
     _batch_places(args)
-    _run_batch(args, config, jobs.plan(root=args.root, config=config,
-                                       conditions=args.conditions, runs=args.runs))
+    left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
+                                              conditions=args.conditions, runs=args.runs))
     out_dir = _table_dir(args, config)
     with writing(out_dir or "Table 1's files"):
         text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
                             success_rule=config.run.success_rule, results=args.results,
                             runs=args.runs, conditions=args.conditions, out_dir=out_dir)
     print(text)
+    _say_left(left)
     return 0
 
 
@@ -59,13 +60,14 @@ def _batch_places(args: argparse.Namespace) -> None:
 
 
 def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
-               older_too: bool = False) -> None:
+               older_too: bool = False) -> tuple[int, int] | None:
     """Run what ``planned`` lacks; with ``--results``, skip what it holds and save there.
 
     Every place it will save in is checked first. Each summary is saved as soon as its run is
     complete, and what is complete is saved even after a failure or a stop. With
     ``older_too`` a result saved before the summary's later columns existed counts as lacking
-    (:func:`repro.jobs.unsaved`). With ``--saved-only`` it only says how many are there.
+    (:func:`repro.jobs.unsaved`). With ``--saved-only`` it runs nothing and returns (runs
+    still to make, runs planned), for :func:`_say_left` once the table is written.
     """
     from repro import jobs, store, summaries
 
@@ -81,10 +83,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
             raise UsageError(f"{len(odd)} complete runs were made as another run or with "
                              f"another configuration, e.g. {odd[0].path(args.root)}: they are "
                              f"not this profile's; rename the changed profile, or move them away")
-        left = [t for t in tasks if t not in there]
-        print(f"--saved-only: {len(left)} of {len(planned)} runs are still to make; making "
-              f"none, showing what is saved", file=sys.stderr)
-        return
+        return len(tasks) - len(there), len(planned)
     if len(planned) > len(tasks):
         print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
               f"{args.results}", file=sys.stderr)
@@ -108,6 +107,13 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                     failed.append(err)
         if failed:
             raise failed[0]
+
+
+def _say_left(left: tuple[int, int] | None) -> None:
+    """After a ``--saved-only`` table: how many of its runs are still to make."""
+    if left is not None:
+        print(f"--saved-only: {left[0]} of {left[1]} runs are still to make; made none, showed "
+              f"what is saved", file=sys.stderr)
 
 
 def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
@@ -167,9 +173,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     config = config_of(args)
     _batch_places(args)
-    _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
-                                             conditions=args.conditions, runs=args.runs,
-                                             cadence_values=args.values), older_too=True)
+    left = _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
+                                                    conditions=args.conditions, runs=args.runs,
+                                                    cadence_values=args.values), older_too=True)
     if args.saved_only:
         args.values = _cadences_with_runs(args, config)
     out_dir = _sweep_dir(args, config)
@@ -178,6 +184,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                            results=args.results, runs=args.runs, conditions=args.conditions,
                            out_dir=out_dir)
     print(text)
+    _say_left(left)
     return 0
 
 
