@@ -190,6 +190,15 @@ def test_sweep_over_cadences(tmp_path):
         write_sweep(tmp_path, profile="synthetic", cadence_values=[15.0])
 
 
+def test_a_sweep_of_one_run_a_cadence_says_it_has_too_few_for_a_trend(tmp_path):
+    for cadence in (30.0, 60.0):
+        synthetic.write(tmp_path, CONFIG.replace(**{"clients.cadence_s": cadence}),
+                        condition="single", index=0)
+    text = write_sweep(tmp_path, profile="synthetic")
+    assert "Too few runs for a trend: it needs two cadences with two runs or more." in text
+    assert "## Trend" not in text
+
+
 def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
     _write_hand(tmp_path / "runs", range(len(HAND)))
     results = tmp_path / "results"

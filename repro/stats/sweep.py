@@ -132,14 +132,19 @@ def _markdown(profile: str, rows: Rows, cells: dict, trends: dict) -> str:
                   + " |", ""]
     if len(rows) < 2:
         return "\n".join([*lines, "One cadence: no trend to test.", ""])
-    lines += ["## Trend: change per doubling of the cadence", "",
-              "Least squares on log2(cadence) over the runs, HC3 standard errors, Student's t "
-              "(`repro.stats.measures`): slope [95% interval], two-sided p.", "",
-              "| measure | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions)]
+    table = []
     for measure in MEASURES:
         texts = [_trend_text(trends[measure.name, c]) for c in conditions]
         if not all(t == "-" for t in texts):
-            lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
+            table.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
+    if not table:
+        return "\n".join([*lines, "Too few runs for a trend: it needs two cadences with two "
+                                   "runs or more.", ""])
+    lines += ["## Trend: change per doubling of the cadence", "",
+              "Least squares on log2(cadence) over the runs, HC3 standard errors, Student's t "
+              "(`repro.stats.measures`): slope [95% interval], two-sided p.", "",
+              "| measure | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions),
+              *table]
     return "\n".join([*lines, ""])
 
 
