@@ -240,6 +240,14 @@ def test_the_probes_mutant_options_without_runs_are_refused(option, capsys):
     _one_line(capsys, "--mutants and --mutation are of the evolved controllers: give --run")
 
 
+def test_workers_and_dask_together_are_refused(tmp_path, capsys):
+    assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--root", str(tmp_path),
+                      "--workers", "1", "--dask", "tcp://127.0.0.1:1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "not allowed with argument" in err, err
+    assert not any(tmp_path.iterdir())
+
+
 @pytest.mark.parametrize("extra", [["--workers", "2"], ["--dask", "tcp://localhost:8786"]])
 def test_saved_only_with_what_makes_runs_is_refused(extra, tmp_path, capsys):
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--saved-only",

@@ -219,11 +219,12 @@ def _batch_options(p: argparse.ArgumentParser, *, files: str, saved: str, out: s
     """The options of a batch of runs: how many, where computed and saved, what is shown."""
     p.add_argument("--runs", type=run_count, default=300,
                    help=f"runs per condition (300; at most {MAX_RUNS})")
-    p.add_argument("--workers", type=count, default=None,
-                   help="local worker processes (one per core)")
-    p.add_argument("--dask", metavar="ADDRESS",
-                   help="a Dask scheduler tcp://host:port or scheduler file (start "
-                        "its workers with --nthreads 1: one run per process and core)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=count, default=None,
+                       help="local worker processes (one per core)")
+    where.add_argument("--dask", metavar="ADDRESS",
+                       help="a Dask scheduler tcp://host:port or scheduler file (start "
+                            "its workers with --nthreads 1: one run per process and core)")
     making = p.add_mutually_exclusive_group()
     making.add_argument("--force", action="store_true", help="recompute complete runs")
     making.add_argument("--saved-only", action="store_true",
