@@ -245,7 +245,8 @@ def test_bad_places_and_names_are_one_line(argv, message, tmp_path, capsys, monk
 
 
 @pytest.mark.parametrize("out, message", [
-    ("figure.txt", "name it *.png"), ("missing/figure.png", "is not a directory"),
+    ("figure.txt", "name it *.png"), ("missing/figure.png", "missing does not exist"),
+    ("w.npy/figure.png", "w.npy is not a directory"),
     ("d.png", "is a directory"),
 ])
 def test_a_figure_goes_only_where_it_can(out, message, tmp_path, capsys):
@@ -273,7 +274,7 @@ def test_probe_checks_its_out_file_before_it_computes(where, tmp_path, capsys):
     if where == "existing":
         out.write_text("mine")
     assert exit_code(["probe", "--n", "10", "--folds", "2", "--out", str(out)]) == 2
-    _one_line(capsys, {"missing": "is not a directory", "directory": "is a directory",
+    _one_line(capsys, {"missing": "does not exist", "directory": "is a directory",
                        "existing": "--force"}[where])
     if where == "existing":
         assert out.read_text() == "mine"

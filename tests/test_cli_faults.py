@@ -275,3 +275,32 @@ def test_a_probe_variant_outside_the_physics_is_refused(capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
                       "--variant", "physics.steps=100,evolution.population=20"]) == 2
     _one_line(capsys, "the probe varies the physics only, not evolution.population")
+
+
+@pytest.mark.parametrize("argv", [
+    ["plot", "{run}", "--out", "{run}/fig.png"],
+    ["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2", "--out",
+     "{run}/summary.parquet", "--force"],
+    ["table1", "--profile", str(QUICK), "--runs", "1", "--conditions", "single", "--saved-only",
+     "--root", "{root}", "--out", "{run}/tables"],
+])
+def test_nothing_is_written_into_a_run_directory(argv, runs, tmp_path, capsys):
+    root = _copy(runs, tmp_path)
+    run = _run_dir(root)
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    argv = [a.format(run=run, root=root) for a in argv]
+    assert exit_code(argv) == 2
+    _one_line(capsys, f"is inside the run directory {run}")
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+
+
+def test_the_probe_refuses_runs_of_other_physics(runs, capsys):
+    assert exit_code(["probe", "--n", "10", "--folds", "2", "--run", str(_run_dir(runs))]) == 2
+    _one_line(capsys, "was made under other physics than profile paper's")
+
+
+def test_behavior_makes_its_default_place(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    np.save(tmp_path / "w.npy", np.zeros((1, 44)))
+    assert exit_code(["behavior", "--profile", str(QUICK), "--weights", "w.npy"]) == 0
+    assert (tmp_path / "runs" / "w-topview.png").stat().st_size > 0

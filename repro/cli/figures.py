@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from repro.cli.options import UsageError, add_command, common_options, config_of, nonempty_path
-from repro.cli.places import figure_out, writing
+from repro.cli.places import figure_out, writable, writing
 
 
 def cmd_behavior(args: argparse.Namespace) -> int:
@@ -22,6 +22,9 @@ def cmd_behavior(args: argparse.Namespace) -> int:
     if not args.weights:
         raise UsageError("behavior needs --weights FILE.npy (one or more)")
     default = Path("runs") / f"{Path(args.weights[0]).stem}-topview.png"
+    if not args.out:
+        writable(default.parent, "the default place")  # made, as `repro run` makes runs/
+        default.parent.mkdir(exist_ok=True)
     out = figure_out(Path(args.out) if args.out else default, force=args.force)
     weights, labels = [], []
     for file in args.weights:
@@ -89,7 +92,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("target", type=nonempty_path,
                    help="a run directory (`behavior`: deprecated, see `behavior`)")
     p.add_argument("--weights", nargs="+", help=argparse.SUPPRESS)
-    p.add_argument("--out", help="the PNG to write (beside the run directory: "
+    p.add_argument("--out", type=nonempty_path,
+                   help="the PNG to write (beside the run directory: "
                                  "seed=NNNN-figure5.png; the top view: ...-topview.png)")
     p.add_argument("--profile", default="paper", help=argparse.SUPPRESS)
     p.add_argument("--force", action="store_true", help="replace existing figures")
@@ -98,6 +102,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "a top view of given controllers' paths")
     p.add_argument("--weights", nargs="+", required=True, metavar="FILE.npy",
                    help="files of rows of 44 weights each")
-    p.add_argument("--out", help="the PNG to write (runs/<first weights file>-topview.png)")
+    p.add_argument("--out", type=nonempty_path,
+                   help="the PNG to write (runs/<first weights file>-topview.png)")
     p.add_argument("--force", action="store_true", help="replace an existing figure")
     common_options(p, cadence=False, root=None)

@@ -26,11 +26,20 @@ def writable(path: Path, what: str) -> None:
         existing = existing.parent
     if not existing.is_dir():
         raise UsageError(f"{what} {path} cannot be made: {existing} is not a directory")
+    if run := _run_around(existing):
+        raise UsageError(f"{what} {path} is inside the run directory {run}, which holds only "
+                         f"what its run writes")
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".repro-check-", dir=existing))
     except OSError as err:
         raise UsageError(f"{what} {path} cannot be written: "
                          f"{err.strerror or err} ({existing})") from None
+
+
+def _run_around(place: Path) -> Path | None:
+    """The run directory ``place`` is or is in (one holding a run's summary), if any."""
+    return next((d for d in (place, *place.absolute().parents)
+                 if (d / "summary.parquet").is_file()), None)
 
 
 @contextlib.contextmanager
@@ -61,7 +70,8 @@ def file_out(path: Path, *, force: bool) -> Path:
     if path.exists() and not force:
         raise UsageError(f"{path} exists already (use --force to replace it)")
     if not path.parent.is_dir():
-        raise UsageError(f"{path} cannot be written: {path.parent} is not a directory")
+        raise UsageError(f"{path} cannot be written: {path.parent} "
+                         f"{'is not a directory' if path.parent.exists() else 'does not exist'}")
     writable(path.parent, "the directory of")
     return path
 

@@ -47,6 +47,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
     sets = [("random", probe.random_weights(args.n, seed=args.draw,
                                             init_range=base.evolution.init_range))]
     if args.run:
+        _same_physics(args.run, base)
         evolved = probe.evolved_weights(
             args.run, seed=args.draw, mutants=MUTANTS if args.mutants is None else args.mutants,
             scale=MUTATION if args.mutation is None else args.mutation)
@@ -63,6 +64,16 @@ def cmd_probe(args: argparse.Namespace) -> int:
             args.out.write_text(text + "\n")
     print(text)
     return 0
+
+
+def _same_physics(run_dirs: list[Path], base: Config) -> None:
+    """Refuse a ``--run`` made under other physics than the profile's (its bests would not be)."""
+    from repro.provenance import recorded
+
+    for run_dir in run_dirs:
+        if recorded(run_dir)[1].physics != base.physics:
+            raise UsageError(f"--run {run_dir} was made under other physics than profile "
+                             f"{base.name}'s: give the run's --profile")
 
 
 def _physics_variant(base: Config, text: str) -> Config:
