@@ -19,7 +19,7 @@ from repro import store
 from repro.config import load_profile
 from repro.experiment import Run
 
-LIBM = 'extends = "paper"\n[models]\narithmetic = "libm"\n'
+LIBM = 'extends = "paper"\nname = "paper"\n[models]\narithmetic = "libm"\n'  # the paper's seeds
 
 
 def _run(profile: str, condition: str, root: str) -> tuple[dict, dict, float]:

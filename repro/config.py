@@ -2,7 +2,8 @@
 
 A profile (``repro/profiles/<name>.toml``) names every field; each line says in a comment where
 its value comes from. A profile may start from another with ``extends = "paper"`` and then
-override single fields. Unknown keys, missing keys, wrong types and out-of-range values raise
+override single fields; a profile file that does must say its own ``name``, the name its runs go
+under. Unknown keys, missing keys, wrong types and out-of-range values raise
 :class:`ConfigError` naming the key. A loaded :class:`Config` has one canonical JSON form and its
 sha256, which the outputs record as provenance.
 
@@ -335,8 +336,7 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
             raise ConfigError(f"unknown profile {source!r}")
         resource = PROFILE_DIR / f"{source}.toml"
         if not resource.is_file():
-            known = sorted(p.name[:-5] for p in PROFILE_DIR.iterdir() if p.name.endswith(".toml"))
-            raise ConfigError(f"unknown profile {source!r} (known: {', '.join(known)})")
+            raise ConfigError(f"unknown profile {source!r} (known: {', '.join(registered())})")
         raw = resource.read_bytes()
     else:
         if not path.is_file():
@@ -360,7 +360,16 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
     if len(seen) >= MAX_EXTENDS:
         raise ConfigError(f"profile {str(source)!r} is more than {MAX_EXTENDS} profiles deep "
                           f"in extends")
-    return _merge(_read_profile(parent, (*seen, str(source))), data)
+    base = _read_profile(parent, (*seen, str(source)))
+    if path is not None and not seen and "name" not in data:
+        raise ConfigError(f"profile file {str(path)!r} extends {parent!r} under its name: give "
+                          f"it a name of its own (name = \"...\"), the name its runs go under")
+    return _merge(base, data)
+
+
+def registered() -> list[str]:
+    """The names of the profiles this package ships (``repro/profiles/<name>.toml``)."""
+    return sorted(p.name[:-5] for p in PROFILE_DIR.iterdir() if p.name.endswith(".toml"))
 
 
 def load_profile(source: str | Path = "paper") -> Config:

@@ -27,7 +27,8 @@ def _one_line(capsys, message):
 
 def _profile(tmp_path, text):
     path = tmp_path / "profile.toml"
-    path.write_text(f'extends = "{QUICK}"\n{text}')
+    name = "" if "name =" in text else 'name = "bad"\n'
+    path.write_text(f'extends = "{QUICK}"\n{name}{text}')
     return str(path)
 
 

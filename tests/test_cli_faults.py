@@ -304,3 +304,17 @@ def test_behavior_makes_its_default_place(tmp_path, monkeypatch):
     np.save(tmp_path / "w.npy", np.zeros((1, 44)))
     assert exit_code(["behavior", "--profile", str(QUICK), "--weights", "w.npy"]) == 0
     assert (tmp_path / "runs" / "w-topview.png").stat().st_size > 0
+
+
+def test_a_profile_file_extending_another_must_name_itself(tmp_path, capsys):
+    profile = tmp_path / "mine.toml"
+    profile.write_text(f'extends = "{QUICK}"\n[evolution]\npopulation = 12\n')
+    assert exit_code([*RUN, "--profile", str(profile), "--root", str(tmp_path / "r")]) == 2
+    _one_line(capsys, "give it a name of its own")
+    assert not (tmp_path / "r").exists()
+
+
+def test_set_may_not_name_a_changed_profile_after_another_profile(tmp_path, capsys):
+    assert exit_code([*RUN, "--set", "name=paper", "--root", str(tmp_path / "r")]) == 2
+    _one_line(capsys, "--set name=paper is the name of another profile")
+    assert not (tmp_path / "r").exists()

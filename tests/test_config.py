@@ -29,6 +29,9 @@ def test_every_profile_loads_and_each_line_names_its_source(name):
             assert re.search(r"#\s*(paper|code|ours|calibrated)", line), line
 
 
+BASE = 'extends = "paper"\nname = "x"\n'  # a profile file that extends names itself
+
+
 def _write(tmp_path, text):
     path = tmp_path / "p.toml"
     path.write_text(text)
@@ -44,32 +47,32 @@ def test_extends_overrides_one_field(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ('extends = "paper"\n[clients]\ncadense_s = 3\n', "unknown config key 'clients.cadense_s'"),
-    ('extends = "paper"\n[clients]\ncadence_s = -1\n', "clients.cadence_s must be >="),
-    ('extends = "paper"\n[clients]\ncadence_s = "x"\n', "clients.cadence_s must be a number"),
-    ('extends = "paper"\n[evolution]\npopulation = 2.5\n', "evolution.population must be a whole"),
-    ('extends = "paper"\n[physics]\nlight_scale = "big"\n', "physics.light_scale must be one of"),
-    ('extends = "paper"\n[physics]\nstart_xy = [1.0]\n', "physics.start_xy must have 2"),
-    ('extends = "paper"\n[physics]\nmiddle_step = 5000\n', "physics.middle_step must be <"),
-    ('extends = "paper"\n[clients]\nstop_on_barrier = 1\n', "must be true or false"),
+    (BASE + '[clients]\ncadense_s = 3\n', "unknown config key 'clients.cadense_s'"),
+    (BASE + '[clients]\ncadence_s = -1\n', "clients.cadence_s must be >="),
+    (BASE + '[clients]\ncadence_s = "x"\n', "clients.cadence_s must be a number"),
+    (BASE + '[evolution]\npopulation = 2.5\n', "evolution.population must be a whole"),
+    (BASE + '[physics]\nlight_scale = "big"\n', "physics.light_scale must be one of"),
+    (BASE + '[physics]\nstart_xy = [1.0]\n', "physics.start_xy must have 2"),
+    (BASE + '[physics]\nmiddle_step = 5000\n', "physics.middle_step must be <"),
+    (BASE + '[clients]\nstop_on_barrier = 1\n', "must be true or false"),
     ('name = "x"\n', "missing config key 'physics'"),
-    ('extends = "paper"\n[clients]\ncadence_s = nan\n', "clients.cadence_s must be a finite"),
-    ('extends = "paper"\n[clients]\ncadence_s = inf\n', "clients.cadence_s must be a finite"),
-    ('extends = "paper"\n[clients]\ncadence_s = 1e300\n', "clients.cadence_s must be <= 1e+09"),
-    ('extends = "paper"\n[run]\nduration_s = 1e12\n', "run.duration_s must be <= 1e+09"),
-    ('extends = "paper"\n[evolution]\nmutation_scale = inf\n',
+    (BASE + '[clients]\ncadence_s = nan\n', "clients.cadence_s must be a finite"),
+    (BASE + '[clients]\ncadence_s = inf\n', "clients.cadence_s must be a finite"),
+    (BASE + '[clients]\ncadence_s = 1e300\n', "clients.cadence_s must be <= 1e+09"),
+    (BASE + '[run]\nduration_s = 1e12\n', "run.duration_s must be <= 1e+09"),
+    (BASE + '[evolution]\nmutation_scale = inf\n',
      "evolution.mutation_scale must be a finite"),
-    ('extends = "paper"\n[models]\nerror_failed = -inf\n', "models.error_failed must be a finite"),
-    ('extends = "paper"\n[physics]\nstart_xy = [0.0, nan]\n', "list of finite numbers"),
-    ('extends = "paper"\n[evolution]\npopulation = 100000000000\n',
+    (BASE + '[models]\nerror_failed = -inf\n', "models.error_failed must be a finite"),
+    (BASE + '[physics]\nstart_xy = [0.0, nan]\n', "list of finite numbers"),
+    (BASE + '[evolution]\npopulation = 100000000000\n',
      "evolution.population must be <= 1000"),
-    ('extends = "paper"\n[physics]\nsteps = 1000000000\n', "physics.steps must be <= 100000"),
-    ('extends = "paper"\n[models]\nhidden = 1000000000\n', "models.hidden must be <= 1024"),
-    ('extends = "paper"\n[physics]\nbody_size = [1.0, 0.0, 0.1]\n',
+    (BASE + '[physics]\nsteps = 1000000000\n', "physics.steps must be <= 100000"),
+    (BASE + '[models]\nhidden = 1000000000\n', "models.hidden must be <= 1024"),
+    (BASE + '[physics]\nbody_size = [1.0, 0.0, 0.1]\n',
      "physics.body_size must hold numbers >= 0.001"),
-    ('extends = "paper"\n[physics]\nbody_size = [-1.0, 1.0, 0.1]\n',
+    (BASE + '[physics]\nbody_size = [-1.0, 1.0, 0.1]\n',
      "physics.body_size must hold numbers >= 0.001"),
-    ('extends = "paper"\n[cost]\nevaluation_s = 0.0\nupdate_s = 0.0\nforward_s = 0.0\n',
+    (BASE + '[cost]\nevaluation_s = 0.0\nupdate_s = 0.0\nforward_s = 0.0\n',
      "cost.evaluation_s or cost.generation_s must be at least 1e-6"),
     ('extends = "paper"\nname = "../../x"\n', "name must be 1-64 letters"),
     ('extends = "paper"\nname = ".."\n', "name must be 1-64 letters"),

@@ -139,6 +139,6 @@ def test_a_run_does_not_depend_on_the_cpus_blas_kernel(tmp_path):
                           env={**os.environ, "OPENBLAS_CORETYPE": "Prescott"})
     assert here == there
     libm = tmp_path / "libm.toml"
-    libm.write_text(f'extends = "{QUICK}"\n[models]\narithmetic = "libm"\n')
+    libm.write_text(f'extends = "{QUICK}"\nname = "quick"\n[models]\narithmetic = "libm"\n')
     assert _run_bytes(tmp_path / "libm", libm)[1]["models"] != here["models"]
     assert main(["replay", str(path)]) == 0

@@ -107,7 +107,7 @@ def test_sigterm_stops_the_pool_workers_and_says_so(tmp_path):
     import time
 
     profile = tmp_path / "long.toml"  # runs long enough to be caught in flight
-    profile.write_text(f'extends = "{QUICK}"\n[run]\nduration_s = 3000.0\n')
+    profile.write_text(f'extends = "{QUICK}"\nname = "long"\n[run]\nduration_s = 3000.0\n')
     proc = subprocess.Popen(
         [sys.executable, "-m", "repro", "table1", "--profile", str(profile), "--root",
          str(tmp_path / "runs"), "--runs", "1", "--workers", "2"],
@@ -147,7 +147,7 @@ def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, ca
     assert capsys.readouterr().out == table
     assert not (tmp_path / "second").exists() or not any((tmp_path / "second").rglob("*.parquet"))
     changed = tmp_path / "quick.toml"  # the same name, another learning rate
-    changed.write_text(f'extends = "{QUICK}"\n[models]\nlearning_rate = 0.2\n')
+    changed.write_text(f'extends = "{QUICK}"\nname = "quick"\n[models]\nlearning_rate = 0.2\n')
     argv[2] = str(changed)
     assert exit_code([*argv, "--root", str(tmp_path / "third")]) == 2
     err = capsys.readouterr().err.strip()
@@ -199,7 +199,7 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
     assert main([*argv, "--root", str(tmp_path / "runs")]) == 0
     sweep = results / "quick"
     made = {name: (sweep / name).read_bytes() for name in ("sweep.md", "sweep.csv", "sweep.png")}
-    assert "| single |" in made["sweep.md"].decode() and "allied" not in made["sweep.md"].decode()
+    assert "## single" in made["sweep.md"].decode() and "allied" not in made["sweep.md"].decode()
     saved = sorted(p.relative_to(results) for p in results.rglob("seed=*.parquet"))
     assert [str(p) for p in saved] == ["quick/cadence=10/single/seed=0000.parquet",
                                        "quick/cadence=5/single/seed=0000.parquet"]

@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from repro.config import Config, load_profile
+from repro.config import Config, load_profile, registered
 from repro.experiment import CONDITIONS, MAX_RUNS
 
 EXIT_USAGE = 2
@@ -140,9 +140,14 @@ def config_of(args: argparse.Namespace) -> Config:
     profile = config = load_profile(args.profile)
     for text in getattr(args, "set", None) or []:
         config = config.replace(**overrides(text))
-    if args.writes and config.name == profile.name and config.sha256() != profile.sha256():
-        raise UsageError(f"--set changes profile {profile.name}: runs of a changed profile need "
-                         f"a name of their own (add name=...), or they would mix with its runs")
+    if args.writes and config.sha256() != profile.sha256():
+        if config.name == profile.name:
+            raise UsageError(f"--set changes profile {profile.name}: runs of a changed profile "
+                             f"need a name of their own (add name=...), or they would mix with "
+                             f"its runs")
+        if config.name in registered():
+            raise UsageError(f"--set name={config.name} is the name of another profile: runs "
+                             f"of a changed profile need a name of their own")
     named = {}
     if getattr(args, "cadence", None) is not None:
         named["clients.cadence_s"] = args.cadence
