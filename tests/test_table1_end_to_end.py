@@ -239,15 +239,17 @@ def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
     assert "\n5,single,answers,1,1," in shown and "\n10," not in shown  # 10 s: no run to show
 
 
-def test_the_committed_table1_and_sweep_are_what_results_rebuild(tmp_path, capsys):
+def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, capsys):
     results = Path(__file__).parents[1] / "results"
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
-    assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "5",
-                      "--conditions", "single,allied", *common,
-                      "--out", str(tmp_path / "s")]) == 0
+    for profile in ("paper", "oracle"):
+        assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "5",
+                          "--conditions", "single,allied", "--profile", profile, *common,
+                          "--out", str(tmp_path / profile)]) == 0
     capsys.readouterr()
     for made, committed in [(tmp_path / "t", results / "paper" / "cadence=60"),
-                            (tmp_path / "s", results / "paper")]:
+                            (tmp_path / "paper", results / "paper"),
+                            (tmp_path / "oracle", results / "oracle")]:
         for name in sorted(p.name for p in made.iterdir() if p.suffix in (".md", ".csv")):
             assert (made / name).read_text() == (committed / name).read_text(), name
