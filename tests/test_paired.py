@@ -53,5 +53,17 @@ def test_a_root_that_mixes_configurations_is_refused(tmp_path, capsys):
     save(tmp_path, CONFIG, "single", 0, 300, any_step=True)
     save(tmp_path, OTHER, "single", 1, 300, any_step=True)
     results = str(tmp_path / "results")
-    assert exit_code(["paired", results, results, "--profile", _profile(tmp_path)]) == 2
+    assert exit_code(["paired", results, str(tmp_path / "none"),
+                      "--profile", _profile(tmp_path)]) == 2
     assert "come from 2 configurations" in capsys.readouterr().err
+
+
+def test_the_same_root_twice_is_refused_and_equal_pairs_have_no_t(tmp_path, capsys):
+    for root in ("a", "b"):
+        save(tmp_path / root, CONFIG, "single", 0, 300, any_step=True)
+        save(tmp_path / root, CONFIG, "single", 1, 290, any_step=False)
+    a = str(tmp_path / "a" / "results")
+    assert exit_code(["paired", a, a + "/", "--profile", _profile(tmp_path)]) == 2
+    assert "are the same root: pair two" in capsys.readouterr().err
+    text = paired.table(a, tmp_path / "b" / "results", profile="synthetic", cadence_s=60.0)
+    assert "| - (every pair equal) | 2/2 |" in text and "nan" not in text

@@ -27,9 +27,11 @@ def pairs(a: str | Path, b: str | Path, *, profile: str,
     """The summaries of the seeds both roots hold, by condition: (rows of a, rows of b).
 
     Raises:
-        ValueError: the roots have no seed of any condition in common.
+        ValueError: the roots are one, or have no seed of any condition in common.
         StoreError: a result is corrupt, foreign, or one root mixes configurations.
     """
+    if Path(a).resolve() == Path(b).resolve():
+        raise ValueError(f"{a} and {b} are the same root: pair two")
     # a results root holds no run directories, so as the runs root too it adds nothing; the
     # load checks every file and that the root holds one configuration
     rows = [{(r["condition"], r["index"]): r for r in summaries.load_summaries(
@@ -56,14 +58,23 @@ def table(a: str | Path, b: str | Path, *, profile: str, cadence_s: float) -> st
         ga = np.array([r["generations"] for r in left], dtype=float)
         gb = np.array([r["generations"] for r in right], dtype=float)
         same = int(np.sum(ga == gb))
-        t, p = stats.ttest_rel(ga, gb) if len(ga) > 1 and same < len(ga) else (np.nan, np.nan)
         wa = sum(r["success_any_step"] for r in left)
         wb = sum(r["success_any_step"] for r in right)
         n = len(left)
         fisher = stats.fisher_exact([[wa, n - wa], [wb, n - wb]]).pvalue
         lines.append(f"| {condition} | {n} | {_mean_std(ga)} | {_mean_std(gb)} "
-                     f"| {t:.2f} ({p:.2f}) | {same}/{n} | {wa}/{n} / {wb}/{n} ({fisher:.2f}) |")
+                     f"| {_paired_t(ga, gb)} | {same}/{n} | {wa}/{n} / {wb}/{n} ({fisher:.2f}) |")
     return "\n".join(lines)
+
+
+def _paired_t(ga: np.ndarray, gb: np.ndarray) -> str:
+    """The paired t-test's t (p), or why there is none."""
+    if len(ga) < 2:
+        return "- (one pair)"
+    if np.all(ga == gb):
+        return "- (every pair equal)"
+    t, p = stats.ttest_rel(ga, gb)
+    return f"{t:.2f} ({p:.2f})"
 
 
 def _mean_std(values: np.ndarray) -> str:
