@@ -318,3 +318,14 @@ def test_set_may_not_name_a_changed_profile_after_another_profile(tmp_path, caps
     assert exit_code([*RUN, "--set", "name=paper", "--root", str(tmp_path / "r")]) == 2
     _one_line(capsys, "--set name=paper is the name of another profile")
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("option, text, message", [
+    ("--set", "", "no KEY=VALUE in ''"),
+    ("--variant", "  ", "no KEY=VALUE in '  '"),
+    ("--set", "name=n4,physics.steps=200,physics.steps=300", "physics.steps is given twice"),
+])
+def test_an_empty_or_doubled_override_is_refused(option, text, message, capsys):
+    assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
+                      option, text]) == 2
+    _one_line(capsys, message)

@@ -126,12 +126,16 @@ def overrides(text: str) -> dict[str, object]:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise UsageError(f"not KEY=VALUE: {item!r} (e.g. physics.compass=parts_1_2_x)")
+        if key.strip() in found:
+            raise UsageError(f"{key.strip()} is given twice in {text!r}")
         try:
             found[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
             found[key.strip()] = value.strip()
         except RecursionError:
             raise UsageError(f"{key.strip()}: the value nests too deeply") from None
+    if not found:
+        raise UsageError(f"no KEY=VALUE in {text!r} (e.g. physics.compass=parts_1_2_x)")
     return found
 
 
