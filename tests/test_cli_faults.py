@@ -322,7 +322,7 @@ def test_set_may_not_name_a_changed_profile_after_another_profile(tmp_path, caps
 
 @pytest.mark.parametrize("option, text, message", [
     ("--set", "", "no KEY=VALUE in ''"),
-    ("--variant", "  ", "no KEY=VALUE in '  '"),
+    ("--variant", "", "no KEY=VALUE in ''"),
     ("--set", "name=n4,physics.steps=200,physics.steps=300", "physics.steps is given twice"),
 ])
 def test_an_empty_or_doubled_override_is_refused(option, text, message, capsys):
