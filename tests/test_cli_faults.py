@@ -129,7 +129,9 @@ def test_studies_refuse_corrupt_runs_and_mixed_configurations(runs, tmp_path, ca
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda f: f.write_bytes(b""), "cannot read"),
+    (lambda f: f.write_bytes(b""), "is not a .npy file"),
+    (lambda f: f.write_text("0.1 0.2\n"), "is not a .npy file"),
+    (lambda f: np.savez(f.open("wb"), w=np.zeros((1, 44))), "is not a .npy file"),
     (lambda f: f.write_bytes(np.lib.format.magic(1, 0) + b"{'descr': '<f8', 'fortran_order': "
                              b"False, 'shape': (99999999999, 44), }".ljust(117) + b"\n"),
      "cannot read"),

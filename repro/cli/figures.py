@@ -29,6 +29,9 @@ def cmd_behavior(args: argparse.Namespace) -> int:
     weights, labels = [], []
     for file in args.weights:
         try:
+            with open(file, "rb") as head:
+                if head.read(6) != b"\x93NUMPY":
+                    raise UsageError(f"{file} is not a .npy file (what numpy.save writes)")
             w = np.atleast_2d(np.load(file, mmap_mode="r"))  # a header's shape costs nothing
         except (OSError, ValueError, EOFError) as err:
             raise UsageError(f"cannot read {file}: {' '.join(str(err).split())}") from None
