@@ -340,7 +340,8 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
         raw = resource.read_bytes()
     else:
         if not path.is_file():
-            raise ConfigError(f"profile file {str(path)!r} does not exist")
+            raise ConfigError(f"profile file {str(path)!r} "
+                              f"{'is not a file' if path.exists() else 'does not exist'}")
         raw = path.read_bytes()
     try:
         data = tomllib.loads(raw.decode("utf-8"))

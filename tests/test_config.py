@@ -126,3 +126,11 @@ def test_replace_refuses_unsafe_names_and_infinite_values():
     with pytest.raises(ConfigError, match="run.duration_s must be a finite"):
         config.replace(**{"run.duration_s": float("inf")})
     assert config.replace(name="study-1.b_2").name == "study-1.b_2"
+
+
+def test_a_profile_path_that_is_not_a_file_says_so(tmp_path):
+    (tmp_path / "dir.toml").mkdir()
+    with pytest.raises(ConfigError, match="dir.toml' is not a file"):
+        load_profile(tmp_path / "dir.toml")
+    with pytest.raises(ConfigError, match="none.toml' does not exist"):
+        load_profile(tmp_path / "none.toml")
