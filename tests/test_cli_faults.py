@@ -296,9 +296,9 @@ def test_nothing_is_written_into_a_run_directory(argv, runs, tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before
 
 
-def test_the_probe_refuses_runs_of_other_physics(runs, capsys):
+def test_the_probe_refuses_runs_of_another_profile(runs, capsys):
     assert exit_code(["probe", "--n", "10", "--folds", "2", "--run", str(_run_dir(runs))]) == 2
-    _one_line(capsys, "was made under other physics than profile paper's")
+    _one_line(capsys, "is a run of profile quick, not paper: give its --profile")
 
 
 def test_behavior_makes_its_default_place(tmp_path, monkeypatch):

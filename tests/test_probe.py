@@ -86,12 +86,13 @@ def test_table_has_one_row_per_entry_and_the_header_columns():
 
 
 def _run_with_bests(tmp_path, bests):
-    config = CONFIG.replace(name="synthetic")
-    tables = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
+    """A run of the paper profile whose generations' bests are ``bests``."""
+    config = CONFIG
+    tables = synthetic.tables_for(profile="paper", condition="single", cadence_s=60.0,
                                   index=0, generations=len(bests))
     tables["generations"] = tables["generations"].append_column(
         "best_weights", pa.array([list(b) for b in bests], pa.list_(pa.float64())))
-    path = Run("synthetic", 60.0, "single", 0).path(tmp_path)
+    path = Run("paper", 60.0, "single", 0).path(tmp_path)
     store.write_run(path, tables, provenance=synthetic.provenance(config),
                     timing={"cpu_s": 1.0})
     return path

@@ -47,7 +47,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
     sets = [("random", probe.random_weights(args.n, seed=args.draw,
                                             init_range=base.evolution.init_range))]
     if args.run:
-        _same_physics(args.run, base)
+        _of_profile(args.run, base)
         evolved = probe.evolved_weights(
             args.run, seed=args.draw, mutants=MUTANTS if args.mutants is None else args.mutants,
             scale=MUTATION if args.mutation is None else args.mutation)
@@ -66,14 +66,23 @@ def cmd_probe(args: argparse.Namespace) -> int:
     return 0
 
 
-def _same_physics(run_dirs: list[Path], base: Config) -> None:
-    """Refuse a ``--run`` made under other physics than the profile's (its bests would not be)."""
-    from repro.provenance import recorded
+def _of_profile(run_dirs: list[Path], base: Config) -> None:
+    """Refuse a ``--run`` of another profile: its bests would be tried in physics not theirs.
+
+    ``--set`` and ``--variant`` still change the physics they are tried in, on purpose.
+    """
+    import json
+
+    from repro import store
 
     for run_dir in run_dirs:
-        if recorded(run_dir)[1].physics != base.physics:
-            raise UsageError(f"--run {run_dir} was made under other physics than profile "
-                             f"{base.name}'s: give the run's --profile")
+        try:
+            made = json.loads(store.read_provenance(run_dir)["config"])["name"]
+        except (KeyError, TypeError, ValueError):
+            raise UsageError(f"--run {run_dir}: its provenance names no profile") from None
+        if made != base.name:
+            raise UsageError(f"--run {run_dir} is a run of profile {made}, not {base.name}: "
+                             f"give its --profile")
 
 
 def _physics_variant(base: Config, text: str) -> Config:
