@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import pytest
 from command_line import exit_code
 from conftest import QUICK as QUICK_PATH
 
@@ -237,6 +238,14 @@ def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
     with open(results / "quick" / "sweep.csv") as file:
         shown = file.read()
     assert "\n5,single,answers,1,1," in shown and "\n10," not in shown  # 10 s: no run to show
+
+
+@pytest.mark.parametrize("profile", ["paper", "oracle"])
+def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
+    top = Path(__file__).parents[1]
+    sweep = (top / "results" / profile / "sweep.md").read_text()
+    tables = sweep.split("\n", 2)[2].strip().replace("## ", "#### ")  # under its profile
+    assert tables in (top / "docs" / "cadence.md").read_text()
 
 
 def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, capsys):
