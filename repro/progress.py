@@ -1,4 +1,4 @@
-"""Progress of long work on stderr: a bar on a terminal, a line per item done in a log."""
+"""Progress of long work on stderr: a bar on a terminal, a line per run done in a log."""
 
 from __future__ import annotations
 
@@ -21,30 +21,29 @@ def interval(seconds: float) -> str:
 
 
 class _Lines:
-    """Progress for a log, where a bar would be one long line: a line per item done."""
+    """Progress for a log, where a bar would be one long line: a line per run done."""
 
-    def __init__(self, total: int, unit: str, desc: str | None):
-        self.total, self.unit, self.done, self.start = total, unit, 0, time.monotonic()
+    def __init__(self, total: int, desc: str | None):
+        self.total, self.done, self.start = total, 0, time.monotonic()
         self.prefix = f"{desc}: " if desc else ""
 
-    def update(self, n: int = 1) -> None:
-        self.done += n
+    def update(self) -> None:
+        self.done += 1
         elapsed = time.monotonic() - self.start
         left = elapsed / self.done * (self.total - self.done)
-        say(f"{self.prefix}{self.done}/{self.total} {self.unit}s done, {interval(elapsed)} so "
-            f"far, ~{interval(left)} left")
+        say(f"{self.prefix}{self.done}/{self.total} runs done, {interval(elapsed)} so far, "
+            f"~{interval(left)} left")
 
 
 @contextlib.contextmanager
-def bar(total: int, *, unit: str = "run", desc: str | None = None,
-        shown: bool = True) -> Iterator:
-    """A progress bar on a terminal, a line per item in a log, nothing unless ``shown``.
+def bar(total: int, *, desc: str | None = None, shown: bool = True) -> Iterator:
+    """Runs done: a bar on a terminal, a line per run in a log, nothing unless ``shown``.
 
-    What it yields has ``update()``, called once per item done.
+    What it yields has ``update()``, called once per run done.
     """
     if shown and not sys.stderr.isatty():
-        yield _Lines(total, unit, desc)
+        yield _Lines(total, desc)
         return
-    with tqdm(total=total, unit=unit, desc=desc, disable=not shown, file=sys.stderr,
+    with tqdm(total=total, unit="run", desc=desc, disable=not shown, file=sys.stderr,
               smoothing=0.05) as shown_bar:
         yield shown_bar
