@@ -71,15 +71,10 @@ def _of_profile(run_dirs: list[Path], base: Config) -> None:
 
     ``--set`` and ``--variant`` still change the physics they are tried in, on purpose.
     """
-    import json
-
     from repro import store
 
     for run_dir in run_dirs:
-        try:
-            made = json.loads(store.read_provenance(run_dir)["config"])["name"]
-        except (KeyError, TypeError, ValueError):
-            raise UsageError(f"--run {run_dir}: its provenance names no profile") from None
+        made = store.read_summary(run_dir)["profile"]  # checked, and a corrupt run is one line
         if made != base.name:
             raise UsageError(f"--run {run_dir} is a run of profile {made}, not {base.name}: "
                              f"give its --profile")
