@@ -331,3 +331,16 @@ def test_an_empty_or_doubled_override_is_refused(option, text, message, capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
                       option, text]) == 2
     _one_line(capsys, message)
+
+
+@pytest.mark.parametrize("argv", [
+    [*RUN, "--jobs", "1025"],
+    ["table1", "--profile", str(QUICK), "--runs", "1", "--conditions", "single",
+     "--workers", "1025"],
+])
+def test_more_processes_than_open_files_allow_are_refused_before_any_run(argv, tmp_path,
+                                                                          capsys):
+    assert exit_code([*argv, "--root", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "must be <= 1024, got 1025" in err, err
+    assert not (tmp_path / "r").exists()

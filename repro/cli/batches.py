@@ -20,6 +20,7 @@ from repro.cli.options import (
     config_of,
     count,
     nonempty_path,
+    processes,
     run_count,
     workers_of,
 )
@@ -220,7 +221,7 @@ def _batch_options(p: argparse.ArgumentParser, *, files: str, saved: str, out: s
     p.add_argument("--runs", type=run_count, default=300,
                    help=f"runs per condition (300; at most {MAX_RUNS})")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=count, default=None,
+    where.add_argument("--workers", type=processes, default=None,
                        help="local worker processes (one per core)")
     where.add_argument("--dask", metavar="ADDRESS",
                        help="a Dask scheduler tcp://host:port or scheduler file (start "
@@ -270,8 +271,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     common_options(p, root=None)
     p.add_argument("--runs", type=count, default=4, help="runs per condition per round (4)")
     p.add_argument("--rounds", type=count, default=2, help="fixed-point rounds (2)")
-    p.add_argument("--workers", type=count, default=None,
+    p.add_argument("--workers", type=processes, default=None,
                    help="worker processes, one run each (one per core)")
-    p.add_argument("--jobs", type=count, default=None,
+    p.add_argument("--jobs", type=processes, default=None,
                    help="processes evaluating each run's controllers (the workers a round "
                         "leaves idle)")

@@ -16,6 +16,7 @@ from repro.config import Config, load_profile, registered
 from repro.experiment import CONDITIONS, MAX_RUNS
 
 EXIT_USAGE = 2
+MAX_PROCESSES = 1_024  # --jobs, --workers: each process costs open files before it starts
 
 
 class UsageError(Exception):
@@ -73,7 +74,7 @@ def whole(minimum: int, maximum: int | None = None):
     return parse
 
 
-count, nonnegative = whole(1), whole(0)
+count, nonnegative, processes = whole(1), whole(0), whole(1, MAX_PROCESSES)
 run_count, run_index = whole(1, MAX_RUNS), whole(0, MAX_RUNS - 1)
 
 
@@ -205,6 +206,6 @@ def jobs_option(p: argparse.ArgumentParser) -> None:
     """--jobs: the processes a run's evaluations are spread over (the same bytes)."""
     from repro.pool import cores
 
-    p.add_argument("--jobs", type=count, default=None,
+    p.add_argument("--jobs", type=processes, default=None,
                    help=f"processes evaluating each generation's controllers, the same bytes "
                         f"with any (the cores available: {cores()})")
