@@ -344,3 +344,12 @@ def test_more_processes_than_open_files_allow_are_refused_before_any_run(argv, t
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "must be <= 1024, got 1025" in err, err
     assert not (tmp_path / "r").exists()
+
+
+def test_calibrate_bounds_its_runs_before_it_plans_them(monkeypatch, capsys):
+    from repro.events import calibrate
+
+    monkeypatch.setattr(calibrate, "calibrate", lambda *a, **k: pytest.fail("it calibrated"))
+    assert exit_code(["calibrate", "--profile", str(QUICK), "--runs", "1001"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "must be <= 1000, got 1001" in err, err

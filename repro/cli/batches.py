@@ -22,6 +22,7 @@ from repro.cli.options import (
     nonempty_path,
     processes,
     run_count,
+    whole,
     workers_of,
 )
 from repro.cli.places import no_empty_leftovers, writable, writing
@@ -29,6 +30,7 @@ from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, format_cadence
 
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
+MAX_CALIBRATION = 1_000  # runs per condition: seeds 9000..9999 (calibrate.FIRST_INDEX on)
 
 
 def cmd_table1(args: argparse.Namespace) -> int:
@@ -269,7 +271,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "table",
                     kept="nothing was fitted")
     common_options(p, root=None)
-    p.add_argument("--runs", type=count, default=4, help="runs per condition per round (4)")
+    p.add_argument("--runs", type=whole(1, MAX_CALIBRATION), default=4,
+                   help=f"runs per condition per round (4; at most {MAX_CALIBRATION})")
     p.add_argument("--rounds", type=count, default=2, help="fixed-point rounds (2)")
     p.add_argument("--workers", type=processes, default=None,
                    help="worker processes, one run each (one per core)")
