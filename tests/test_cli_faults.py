@@ -353,3 +353,9 @@ def test_calibrate_bounds_its_runs_before_it_plans_them(monkeypatch, capsys):
     assert exit_code(["calibrate", "--profile", str(QUICK), "--runs", "1001"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "must be <= 1000, got 1001" in err, err
+
+
+def test_saved_only_with_no_cadence_of_runs_is_the_error_alone(tmp_path, capsys):
+    assert exit_code(["sweep", "cadence", "--values", "10,20,40", "--profile", str(QUICK),
+                      "--runs", "1", "--saved-only", "--root", str(tmp_path / "r")]) == 2
+    _one_line(capsys, "--saved-only: no cadence of --values has a run yet")  # no note per value

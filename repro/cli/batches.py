@@ -195,16 +195,16 @@ def _cadences_with_runs(args: argparse.Namespace, config: Config) -> list[float]
     """The cadences of ``--values`` with a run saved or under ``--root``; a line per other."""
     from repro import store, summaries
 
-    kept = []
-    for cadence_s in args.values:
+    def has_runs(cadence_s: float) -> bool:
         places = {"profile": config.name, "cadence_s": cadence_s}
-        if store.run_dirs(args.root, **places) or (
-                args.results is not None and summaries.result_files(args.results, **places)):
-            kept.append(cadence_s)
-        else:
-            print(f"note: no run at {format_cadence(cadence_s)} s yet: left out", file=sys.stderr)
-    if not kept:
+        return bool(store.run_dirs(args.root, **places) or (
+            args.results is not None and summaries.result_files(args.results, **places)))
+
+    kept = [c for c in args.values if has_runs(c)]
+    if not kept:  # the error alone, not a note per cadence before it
         raise UsageError("--saved-only: no cadence of --values has a run yet")
+    for cadence_s in (c for c in args.values if c not in kept):
+        print(f"note: no run at {format_cadence(cadence_s)} s yet: left out", file=sys.stderr)
     return kept
 
 
