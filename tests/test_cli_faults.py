@@ -359,3 +359,11 @@ def test_saved_only_with_no_cadence_of_runs_is_the_error_alone(tmp_path, capsys)
     assert exit_code(["sweep", "cadence", "--values", "10,20,40", "--profile", str(QUICK),
                       "--runs", "1", "--saved-only", "--root", str(tmp_path / "r")]) == 2
     _one_line(capsys, "--saved-only: no cadence of --values has a run yet")  # no note per value
+
+
+def test_an_empty_dask_address_is_refused_not_read_as_the_current_directory(tmp_path, capsys):
+    assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--root",
+                      str(tmp_path / "r"), "--dask", ""]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == ("repro table1: error: argument --dask: must be tcp://host:port or a "
+                   "scheduler file, got an empty one (see repro table1 --help)"), err

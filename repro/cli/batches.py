@@ -19,6 +19,7 @@ from repro.cli.options import (
     condition_list,
     config_of,
     count,
+    dask_address,
     nonempty_path,
     processes,
     run_count,
@@ -225,7 +226,7 @@ def _batch_options(p: argparse.ArgumentParser, *, files: str, saved: str, out: s
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=processes, default=None,
                        help="local worker processes (one per core)")
-    where.add_argument("--dask", metavar="ADDRESS",
+    where.add_argument("--dask", type=dask_address, metavar="ADDRESS",
                        help="a Dask scheduler tcp://host:port or scheduler file (start "
                             "its workers with --nthreads 1: one run per process and core)")
     making = p.add_mutually_exclusive_group()

@@ -37,6 +37,14 @@ def nonempty_path(text: str) -> Path:
     return Path(text)
 
 
+def dask_address(text: str) -> str:
+    """``--dask``: a scheduler's tcp://host:port or file, never empty (that would be ``.``)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("must be tcp://host:port or a scheduler file, got an "
+                                         "empty one")
+    return text
+
+
 def number(text: str, kind: type = float):
     """``kind(text)``, refusing the underscores Python allows inside numbers (``1_0``)."""
     if "_" in text:
