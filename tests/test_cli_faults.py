@@ -367,3 +367,12 @@ def test_an_empty_dask_address_is_refused_not_read_as_the_current_directory(tmp_
     err = capsys.readouterr().err.strip()
     assert err == ("repro table1: error: argument --dask: must be tcp://host:port or a "
                    "scheduler file, got an empty one (see repro table1 --help)"), err
+
+
+def test_every_set_is_applied_at_once_and_each_key_once(capsys):
+    probe = ["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2", "--jobs", "1"]
+    assert exit_code([*probe, "--set", "physics.steps=100", "--set",
+                      "physics.middle_step=50"]) == 0  # not checked at steps=100 alone
+    capsys.readouterr()
+    assert exit_code([*probe, "--set", "physics.steps=100", "--set", "physics.steps=120"]) == 2
+    _one_line(capsys, "physics.steps is given twice in --set")

@@ -148,11 +148,25 @@ def overrides(text: str) -> dict[str, object]:
     return found
 
 
-def config_of(args: argparse.Namespace) -> Config:
-    """The profile with the command line's overrides (``--set``, then the named options)."""
-    profile = config = load_profile(args.profile)
+def _every_set(args: argparse.Namespace) -> dict[str, object]:
+    """The overrides of every ``--set`` as one; a key given twice is refused, not last-wins."""
+    found: dict[str, object] = {}
     for text in getattr(args, "set", None) or []:
-        config = config.replace(**overrides(text))
+        for key, value in overrides(text).items():
+            if key in found:
+                raise UsageError(f"{key} is given twice in --set")
+            found[key] = value
+    return found
+
+
+def config_of(args: argparse.Namespace) -> Config:
+    """The profile with the command line's overrides (``--set``, then the named options).
+
+    Every ``--set`` is applied at once, so their order cannot matter, and a key is set once.
+    """
+    profile = load_profile(args.profile)
+    changes = _every_set(args)
+    config = profile.replace(**changes) if changes else profile
     if args.writes and config.sha256() != profile.sha256():
         if config.name == profile.name:
             raise UsageError(f"--set changes profile {profile.name}: runs of a changed profile "
