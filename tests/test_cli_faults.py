@@ -376,3 +376,12 @@ def test_every_set_is_applied_at_once_and_each_key_once(capsys):
     capsys.readouterr()
     assert exit_code([*probe, "--set", "physics.steps=100", "--set", "physics.steps=120"]) == 2
     _one_line(capsys, "physics.steps is given twice in --set")
+
+
+@pytest.mark.parametrize("key, option", [("clients.cadence_s", ["--cadence", "30"]),
+                                         ("run.duration_s", ["--duration", "30"])])
+def test_a_key_set_by_set_and_by_its_own_option_is_refused(key, option, tmp_path, capsys):
+    assert exit_code([*RUN, "--root", str(tmp_path / "r"), "--set", f"name=q2,{key}=20",
+                      *option]) == 2
+    _one_line(capsys, f"{option[0]} and --set {key} both set {key}: give one")
+    assert not (tmp_path / "r").exists()

@@ -162,7 +162,8 @@ def _every_set(args: argparse.Namespace) -> dict[str, object]:
 def config_of(args: argparse.Namespace) -> Config:
     """The profile with the command line's overrides (``--set``, then the named options).
 
-    Every ``--set`` is applied at once, so their order cannot matter, and a key is set once.
+    Every ``--set`` is applied at once, so their order cannot matter; a key is set once, by
+    ``--set`` or by its own option (``--cadence``, ``--duration``).
     """
     profile = load_profile(args.profile)
     changes = _every_set(args)
@@ -176,10 +177,11 @@ def config_of(args: argparse.Namespace) -> Config:
             raise UsageError(f"--set name={config.name} is the name of another profile: runs "
                              f"of a changed profile need a name of their own")
     named = {}
-    if getattr(args, "cadence", None) is not None:
-        named["clients.cadence_s"] = args.cadence
-    if getattr(args, "duration", None) is not None:
-        named["run.duration_s"] = args.duration
+    for key, option in (("clients.cadence_s", "cadence"), ("run.duration_s", "duration")):
+        if getattr(args, option, None) is not None:
+            if key in changes:
+                raise UsageError(f"--{option} and --set {key} both set {key}: give one")
+            named[key] = getattr(args, option)
     return config.replace(**named) if named else config
 
 
