@@ -354,7 +354,10 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
     parent = data.pop("extends", None)
     if parent is None:
         return data
-    if path is not None and isinstance(parent, str) and parent.endswith(".toml"):
+    if not isinstance(parent, str):
+        raise ConfigError(f"profile {str(source)!r}: extends must be a profile name or a .toml "
+                          f"file, got {parent!r}")
+    if path is not None and parent.endswith(".toml"):
         parent = str(path.parent / parent)  # a file beside this one (an absolute path stays)
     if parent in seen:
         raise ConfigError(f"profile {str(source)!r} extends itself through {parent!r}")

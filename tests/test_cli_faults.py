@@ -385,3 +385,11 @@ def test_a_key_set_by_set_and_by_its_own_option_is_refused(key, option, tmp_path
                       *option]) == 2
     _one_line(capsys, f"{option[0]} and --set {key} both set {key}: give one")
     assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize("extends", ["5", "['paper']", "{ name = 'paper' }"])
+def test_extends_that_is_not_a_name_says_so(extends, tmp_path, capsys):
+    profile = tmp_path / "bad.toml"
+    profile.write_text(f'extends = {extends}\nname = "bad"\n')
+    assert exit_code([*RUN, "--profile", str(profile), "--root", str(tmp_path / "r")]) == 2
+    _one_line(capsys, "extends must be a profile name or a .toml file, got ")
