@@ -44,11 +44,12 @@ def cmd_table1(args: argparse.Namespace) -> int:
     _batch_places(args)
     left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
                                               conditions=args.conditions, runs=args.runs))
-    out_dir = _table_dir(args, config)
+    out_dir, note = _table_dir(args, config)
     with writing(out_dir or "Table 1's files"):
         text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
                             success_rule=config.run.success_rule, results=args.results,
                             runs=args.runs, conditions=args.conditions, out_dir=out_dir)
+    _say(note)
     print(text)
     _say_left(left)
     return 0
@@ -120,54 +121,61 @@ def _say_left(left: tuple[int, int] | None) -> None:
               f"what is saved", file=sys.stderr)
 
 
-def _table_dir(args: argparse.Namespace, config: Config) -> Path | None:
+def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
     """Where Table 1 goes: ``--out``; else beside the results only if it shows all of them.
 
     A committed table stands for every summary saved under ``--results``; a table of fewer
-    runs or conditions goes under ``--root`` instead, and a line on stderr says so.
+    runs or conditions goes under ``--root`` instead, with the note that says so (for stderr
+    once the table is written: an error is then its one line).
     """
     from repro import store, summaries
 
     if args.out is not None or args.results is None:
-        return args.out
+        return args.out, None
     cadence_s = config.clients.cadence_s
     saved = summaries.result_files(args.results, profile=config.name, cadence_s=cadence_s)
     # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
     if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
            for f in saved):
-        return None
+        return None, None
     out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
-    _note_elsewhere(store.cadence_dir(args.results, profile=config.name, cadence_s=cadence_s),
-                    "table", out)
-    return out
+    return out, _elsewhere(store.cadence_dir(args.results, profile=config.name,
+                                             cadence_s=cadence_s), "table", out)
 
 
-def _sweep_dir(args: argparse.Namespace, config: Config) -> Path | None:
+def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
     """Where the sweep goes: ``--out``; else ``<results>/<profile>`` unless it would drop points.
 
     A sweep saved there is replaced only by one that shows each of its cadences and conditions
-    (and every run saved at them); a sweep of fewer goes under ``--root`` with a line on stderr.
+    (and every run saved at them); a sweep of fewer goes under ``--root``, with the note that
+    says so (as :func:`_table_dir`'s).
     """
     import csv
 
     if args.out is not None or args.results is None:
-        return args.out
+        return args.out, None
     place = args.results / config.name
     try:
         with open(place / "sweep.csv", newline="") as file:
             shown = {(float(row["cadence_s"]), row["condition"]) for row in csv.DictReader(file)}
     except (OSError, KeyError, ValueError):
-        return place  # none there yet (or not one of ours: it is replaced)
+        return place, None  # none there yet (or not one of ours: it is replaced)
     if shown <= {(c, condition) for c in args.values for condition in args.conditions}:
-        return place
+        return place, None
     out = args.root / config.name
-    _note_elsewhere(place, "sweep", out)
-    return out
+    return out, _elsewhere(place, "sweep", out)
 
 
-def _note_elsewhere(place: Path, what: str, out: Path) -> None:
-    print(f"note: {place} holds runs this {what} leaves out, so its {what} there stays; this one "
-          f"goes to {out}", file=sys.stderr)
+def _elsewhere(place: Path, what: str, out: Path) -> str:
+    """The note that this table or sweep goes to ``out``, as ``place`` holds more."""
+    return (f"note: {place} holds runs this {what} leaves out, so its {what} there stays; this "
+            f"one goes to {out}")
+
+
+def _say(note: str | None) -> None:
+    """A note on stderr, if there is one."""
+    if note is not None:
+        print(note, file=sys.stderr)
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -182,11 +190,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                                     cadence_values=args.values), older_too=True)
     if args.saved_only:
         args.values = _cadences_with_runs(args, config)
-    out_dir = _sweep_dir(args, config)
+    out_dir, note = _sweep_dir(args, config)
     with writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
                            results=args.results, runs=args.runs, conditions=args.conditions,
                            out_dir=out_dir)
+    _say(note)
     print(text)
     _say_left(left)
     return 0
