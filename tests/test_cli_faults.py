@@ -405,3 +405,12 @@ def test_a_table_going_elsewhere_that_fails_is_the_error_alone(command, tmp_path
                       "--saved-only", "--results", str(tmp_path / "results"),
                       "--root", str(tmp_path / "r")]) == 2
     _one_line(capsys, "seed=0001.parquet is not a readable Parquet file")  # no note before it
+
+
+def test_plot_of_a_run_without_generations_is_one_line_and_writes_nothing(tmp_path, capsys):
+    assert exit_code([*RUN, "--root", str(tmp_path), "--duration", "0.001", "--jobs", "1"]) == 0
+    capsys.readouterr()
+    run = next(tmp_path.rglob("seed=0000"))
+    assert exit_code(["plot", str(run)]) == 2
+    _one_line(capsys, "holds no generation (its --duration ended before the first)")
+    assert not list(tmp_path.rglob("*.png"))

@@ -70,6 +70,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
     run_dir = args.target
     tables = store.read_run(run_dir)
     _, config, run = recorded(run_dir)
+    if tables["generations"].num_rows == 0:
+        raise UsageError(f"{run_dir} holds no generation (its --duration ended before the "
+                         f"first): nothing to plot")
     beside = run_dir.resolve()
     default = beside.with_name(f"{beside.name}-figure5.png")  # beside the run, not inside it
     out = figure_out(Path(args.out) if args.out else default, force=args.force)
