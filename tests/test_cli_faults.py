@@ -414,3 +414,12 @@ def test_plot_of_a_run_without_generations_is_one_line_and_writes_nothing(tmp_pa
     assert exit_code(["plot", str(run)]) == 2
     _one_line(capsys, "holds no generation (its --duration ended before the first)")
     assert not list(tmp_path.rglob("*.png"))
+
+
+def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(runs, tmp_path, capsys):
+    np.save(tmp_path / "w.npy", np.zeros((1, 44)))
+    run = _run_dir(runs)
+    assert exit_code(["behavior", "--profile", str(QUICK), "--weights", str(tmp_path / "w.npy"),
+                      "--out", str(run / "top.png")]) == 2
+    _one_line(capsys, f"{run / 'top.png'}: its directory {run} is inside the run directory")
+    assert not (run / "top.png").exists()

@@ -72,7 +72,7 @@ def file_out(path: Path, *, force: bool) -> Path:
     if not path.parent.is_dir():
         raise UsageError(f"{path} cannot be written: {path.parent} "
                          f"{'is not a directory' if path.parent.exists() else 'does not exist'}")
-    writable(path.parent, "the directory of")
+    writable(path.parent, f"{path}: its directory")
     return path
 
 

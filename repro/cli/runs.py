@@ -67,7 +67,7 @@ def _check_place(path: Path, args: argparse.Namespace) -> None:
     if os.path.lexists(path):  # --force: the old run must be replaceable before it is redone
         if not path.is_dir():
             raise UsageError(f"{path} is not a run directory; it cannot be replaced")
-        writable(path.parent, "the directory of")
+        writable(path.parent, f"{path}: its directory")
 
 
 @contextlib.contextmanager
