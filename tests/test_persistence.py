@@ -20,6 +20,13 @@ def test_persistence_counts_shares_the_last_window_and_the_longest_streak():
     assert persistence.persistence(above, 0 * ended, window=3).longest_streak == 0
 
 
+def test_a_run_of_no_generation_has_no_share_and_no_warning(recwarn):
+    p = persistence.persistence(np.array([]), np.array([]), window=20)
+    assert (p.generations, p.ended_last, p.longest_streak) == (0, 0, 0)
+    assert np.isnan(p.above_share) and np.isnan(p.ended_share)
+    assert not recwarn.list  # were numpy's "Mean of empty slice", on stderr
+
+
 def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys):
     config = load_profile(QUICK)
     run = Run(config.name, config.clients.cadence_s, "single", 0).path(tmp_path)

@@ -52,9 +52,14 @@ def persistence(above: np.ndarray, ended: np.ndarray, *, window: int) -> Persist
     """One run's :class:`Persistence` from its per-generation counts (oldest first)."""
     above = np.asarray(above) > 0
     ended = np.asarray(ended) > 0
-    return Persistence(generations=int(ended.size), above_share=float(above.mean()),
-                       ended_share=float(ended.mean()), ended_last=int(ended[-window:].sum()),
+    return Persistence(generations=int(ended.size), above_share=_share(above),
+                       ended_share=_share(ended), ended_last=int(ended[-window:].sum()),
                        longest_streak=longest_streak(ended))
+
+
+def _share(flags: np.ndarray) -> float:
+    """The share of ``flags`` set; NaN, without a warning, for a run of no generation."""
+    return float(flags.mean()) if flags.size else float("nan")
 
 
 def run_persistence(path: str | Path, *, window: int) -> Persistence:
