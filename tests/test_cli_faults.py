@@ -407,13 +407,26 @@ def test_a_table_going_elsewhere_that_fails_is_the_error_alone(command, tmp_path
     _one_line(capsys, "seed=0001.parquet is not a readable Parquet file")  # no note before it
 
 
-def test_plot_of_a_run_without_generations_is_one_line_and_writes_nothing(tmp_path, capsys):
-    assert exit_code([*RUN, "--root", str(tmp_path), "--duration", "0.001", "--jobs", "1"]) == 0
-    capsys.readouterr()
-    run = next(tmp_path.rglob("seed=0000"))
-    assert exit_code(["plot", str(run)]) == 2
+@pytest.fixture(scope="module")
+def no_generation(tmp_path_factory):
+    """A quick run stopped before its first generation."""
+    root = tmp_path_factory.mktemp("short")
+    assert exit_code([*RUN, "--root", str(root), "--duration", "0.001", "--jobs", "1"]) == 0
+    return next(root.rglob("seed=0000"))
+
+
+def test_plot_of_a_run_without_generations_is_one_line_and_writes_nothing(no_generation,
+                                                                          capsys):
+    assert exit_code(["plot", str(no_generation)]) == 2
     _one_line(capsys, "holds no generation (its --duration ended before the first)")
-    assert not list(tmp_path.rglob("*.png"))
+    assert not list(no_generation.parent.glob("*.png"))
+
+
+def test_the_probe_of_runs_without_generations_does_not_ask_for_mutants(no_generation, capsys):
+    assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2", "--jobs",
+                      "1", "--run", str(no_generation)]) == 2
+    _one_line(capsys, "0 evolved controllers with mutants, fewer than 2 x --folds; no run "
+                      "reached its first generation")
 
 
 def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(runs, tmp_path, capsys):

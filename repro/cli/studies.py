@@ -52,8 +52,9 @@ def cmd_probe(args: argparse.Namespace) -> int:
             args.run, seed=args.draw, mutants=MUTANTS if args.mutants is None else args.mutants,
             scale=MUTATION if args.mutation is None else args.mutation)
         if len(evolved) < 2 * args.folds:
+            fix = "raise --mutants" if len(evolved) else "no run reached its first generation"
             raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
-                             f"fewer than 2 x --folds; raise --mutants")
+                             f"fewer than 2 x --folds; {fix}")
         sets.append((f"evolved ({len(evolved)})", evolved))
     rows = [(label, name, weights, config.physics)
             for label, config in variants for name, weights in sets]
