@@ -344,7 +344,7 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
                               f"{'is not a file' if path.exists() else 'does not exist'}")
         raw = path.read_bytes()
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # a BOM, as some editors save, dropped
     except UnicodeDecodeError:
         raise ConfigError(f"profile {str(source)!r} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as err:

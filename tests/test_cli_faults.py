@@ -92,6 +92,12 @@ def test_extends_of_a_relative_file_is_beside_the_profile(tmp_path, monkeypatch)
     assert load_profile(tmp_path / "p" / "child.toml").physics == load_profile(QUICK).physics
 
 
+def test_a_profile_file_saved_with_a_byte_order_mark_reads(tmp_path):
+    (tmp_path / "bom.toml").write_text(f'extends = "{QUICK}"\r\nname = "bom"\r\n',
+                                       encoding="utf-8-sig")
+    assert load_profile(tmp_path / "bom.toml").physics == load_profile(QUICK).physics
+
+
 def test_set_that_changes_a_profile_under_its_own_name_is_refused(tmp_path, capsys):
     assert exit_code([*RUN, "--root", str(tmp_path), "--set", "evolution.population=12"]) == 2
     _one_line(capsys, "runs of a changed profile need a name of their own")
