@@ -442,3 +442,16 @@ def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(runs, tmp
                       "--out", str(run / "top.png")]) == 2
     _one_line(capsys, f"{run / 'top.png'}: its directory {run} is inside the run directory")
     assert not (run / "top.png").exists()
+
+
+def test_plot_stopped_in_its_physics_leaves_neither_figure(runs, monkeypatch, capsys):
+    from repro import physics
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(physics, "evaluate_many", stop)
+    run = _run_dir(runs)
+    assert exit_code(["plot", str(run)]) == 130
+    assert capsys.readouterr().err.strip() == "repro: interrupted; nothing was written"
+    assert not list(run.parent.glob("*.png"))

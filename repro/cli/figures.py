@@ -78,11 +78,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     out = figure_out(Path(args.out) if args.out else default, force=args.force)
     top = figure_out(beside.with_name(f"{beside.name}-topview.png") if not args.out
                       else out.with_name(out.stem + "-topview.png"), force=args.force)
-    with writing(out):
-        figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
-                     title=f"{run.condition} seed {run.index}")
     best = figure5.distinct_best(tables["generations"], count=6)
     behaviors = physics.evaluate_many(np.array([w for _, _, w in best]), config.physics)
+    with writing(out):  # both figures once the physics is done: a stop before leaves neither
+        figure5.plot(tables["generations"], barrier_y=config.physics.barrier_y, path=out,
+                     title=f"{run.condition} seed {run.index}")
     with writing(top):
         plot_topview(behaviors=behaviors, labels=[f"gen {g} (t={t:.0f} s)" for g, t, _ in best],
                      physics=config.physics, path=top)
