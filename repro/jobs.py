@@ -198,6 +198,9 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
         if force or not path.exists():
             todo.append(task)
             continue
+        if not path.is_dir():  # someone's file where the run goes: not a corrupt run
+            foreign.append(f"{path} (a file, not a run directory)")
+            continue
         if odd := store.foreign_files(path):
             foreign.append(f"{path} ({', '.join(odd)})")
             continue

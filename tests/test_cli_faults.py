@@ -205,6 +205,17 @@ def test_a_batch_refuses_a_run_directory_with_someone_elses_files_before_its_fir
     assert [p.name for p in path.iterdir()] == ["notes.txt"]
 
 
+def test_a_batch_leaves_a_file_where_a_run_goes(tmp_path, capsys):
+    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path)
+    path.parent.mkdir(parents=True)
+    path.write_text("mine")
+    assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--conditions",
+                      "single", "--workers", "1", "--root", str(tmp_path)]) == 2
+    _one_line(capsys, f"e.g. {path} (a file, not a run directory): move them away")
+    assert [p.name for p in path.parent.iterdir()] == [path.name]
+    assert path.read_text() == "mine"
+
+
 def test_a_run_copied_to_another_runs_place_is_not_that_run(runs, tmp_path, capsys):
     from repro import provenance, store
 
