@@ -145,8 +145,19 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
 
 def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int,
                cadence_values: Iterable[float]) -> list[Task]:
-    """List the tasks of :func:`plan` at each cadence, each cadence its own directory."""
-    return [task for cadence_s in dict.fromkeys(float(c) for c in cadence_values)
+    """List the tasks of :func:`plan` at each cadence, each cadence its own directory.
+
+    Raises:
+        JobError: as :func:`plan`, or more runs in all than the largest Table 1 (a list of
+            tasks that would not fit in memory).
+
+    """
+    values = dict.fromkeys(float(c) for c in cadence_values)
+    if len(values) * len(conditions) * runs > MAX_RUNS * len(CONDITIONS):
+        raise JobError(f"a sweep makes at most {MAX_RUNS * len(CONDITIONS)} runs, as the largest "
+                       f"Table 1; got {len(values)} cadences x {len(conditions)} conditions x "
+                       f"{runs} runs")
+    return [task for cadence_s in values
             for task in plan(root=root, config=config.replace(**{"clients.cadence_s": cadence_s}),
                              conditions=conditions, runs=runs)]
 

@@ -292,3 +292,6 @@ def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
 def test_plan_bounds_the_number_of_runs(tmp_path):
     with pytest.raises(jobs.JobError, match="runs in 0 .. 1000000"):
         jobs.plan(root=tmp_path, config=CONFIG, conditions=["single"], runs=100_000_000_000)
+    with pytest.raises(jobs.JobError, match="a sweep makes at most 3000000 runs"):
+        jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single", "allied"],
+                        runs=1_000_000, cadence_values=[15, 30])  # 4000000 tasks: not listed
