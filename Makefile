@@ -8,8 +8,8 @@ WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 CADENCE ?= 60
 PROFILE ?= paper
 RESULTS ?= results
-# the runs per point that results/ holds so far (the study asks for 10: make sweep SWEEP_RUNS=10)
-SWEEP_RUNS ?= 5
+# the runs per point of the cadence study, as results/ holds them
+SWEEP_RUNS ?= 10
 SWEEP_CONDITIONS ?= single,allied
 CADENCES ?= 15,30,60,120,240
 
@@ -49,7 +49,7 @@ table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CAD
 	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS)
 	@[ $(RUNS) -ge 300 ] || echo "make table1 RUNS=300 runs only the missing seeds: the full table is about 39 CPU-hours (19 h on 2 cores) for the paper profile, resumable (docs/speed.md)"
 
-sweep: $(STAMP) ## the cadence study from results/, resumable (SWEEP_RUNS=5 SWEEP_CONDITIONS=single,allied CADENCES=15,30,60,120,240 PROFILE=paper)
+sweep: $(STAMP) ## the cadence study from results/, resumable (SWEEP_RUNS=10 SWEEP_CONDITIONS=single,allied CADENCES=15,30,60,120,240 PROFILE=paper)
 	$(BIN)/repro sweep cadence --values $(CADENCES) --runs $(SWEEP_RUNS) --conditions $(SWEEP_CONDITIONS) --workers $(WORKERS) --profile $(PROFILE) --results $(RESULTS)
 
 clean: ## remove .venv and caches (never runs/)
