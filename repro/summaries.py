@@ -113,12 +113,15 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     """
     found: dict[tuple[str, int], dict] = {}
     shas: dict[str, Path] = {}
+    def asked_for(path: Path) -> bool:  # one not asked for is not read: a broken one is no bar
+        return runs is None or int(path.stem.removeprefix("seed=")) < runs
+
     sources = [] if results is None else [
         (file, *read_result(file), every_saved) for file in result_files(
-            results, profile=profile, cadence_s=cadence_s)]
+            results, profile=profile, cadence_s=cadence_s) if every_saved or asked_for(file)]
     for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        if runs is not None and int(path.name.removeprefix("seed=")) >= runs:
-            continue  # not asked for: not read, so a stray broken run is not in the way
+        if not asked_for(path):
+            continue
         row = store.read_run(path)["summary"].to_pylist()[0]
         expected = _run_of(row).path(root)
         if expected != path:

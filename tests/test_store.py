@@ -363,6 +363,21 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
         summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
 
 
+def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
+    results = tmp_path / "results"
+    for index in range(3):
+        summaries.save_summary(synthetic.write(tmp_path / "runs", CONFIG, condition="single",
+                                               index=index), results)
+    stray = summaries.result_file(results, Run("synthetic", 60.0, "single", 7))
+    stray.write_bytes(b"half a summary")
+    rows = summaries.load_summaries(tmp_path / "none", profile="synthetic", cadence_s=60.0,
+                                    results=results, runs=2)
+    assert [r["index"] for r in rows] == [0, 1]
+    with pytest.raises(store.StoreError, match="seed=0007"):  # a sweep counts every one saved
+        summaries.load_summaries(tmp_path / "none", profile="synthetic", cadence_s=60.0,
+                                 results=results, runs=2, every_saved=True)
+
+
 def test_a_run_process_imports_neither_pandas_nor_plotting_nor_statistics(tmp_path):
     quick = QUICK
     code = ("import sys; from repro.cli import main; "
