@@ -332,10 +332,8 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
     """The raw table of a profile, with ``extends`` resolved."""
     path = Path(source) if str(source).endswith(".toml") else None
     if path is None:
-        if not str(source).isidentifier():
-            raise ConfigError(f"unknown profile {source!r}")
-        resource = PROFILE_DIR / f"{source}.toml"
-        if not resource.is_file():
+        resource = PROFILE_DIR / f"{source}.toml"  # a name: never a path out of PROFILE_DIR
+        if not str(source).isidentifier() or not resource.is_file():
             raise ConfigError(f"unknown profile {source!r} (known: {', '.join(registered())})")
         raw = resource.read_bytes()
     else:

@@ -114,9 +114,11 @@ def test_replace_checks_keys_and_values():
         config.replace(**{"run.duration_s": 0.0})
 
 
-def test_unknown_profile_name_lists_the_known():
-    with pytest.raises(ConfigError, match=r"unknown profile 'x' \(known: .*paper"):
-        load_profile("x")
+@pytest.mark.parametrize("name", ["x", "", "../paper"])
+def test_unknown_profile_name_lists_the_known(name):
+    known = rf"unknown profile {re.escape(repr(name))} \(known: .*paper"
+    with pytest.raises(ConfigError, match=known):
+        load_profile(name)
 
 
 def test_replace_refuses_unsafe_names_and_infinite_values():
