@@ -31,7 +31,6 @@ existed are read without that check.
 from __future__ import annotations
 
 import contextlib
-import errno
 import fcntl
 import hashlib
 import json
@@ -54,6 +53,7 @@ from repro.experiment import (
     Run,
     format_cadence,
 )
+from repro.files import fsync
 
 TABLES = ("generations", "preferences", "models", "summary")
 EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
@@ -137,62 +137,6 @@ def _canonical(name: str, table: pa.Table, schema: pa.Schema) -> pa.Table:
         return table.select(schema.names).cast(schema)
     except (pa.ArrowInvalid, pa.ArrowNotImplementedError) as err:
         raise StoreError(f"{name} table does not fit its schema: {one_line(err)}") from None
-
-
-def write_atomic(path: str | Path, data: bytes | str) -> None:
-    """Write a whole file or nothing: a hidden temp file beside it, fsynced, then renamed.
-
-    A crash or a full disk leaves the old file (or none), never a torn one.
-
-    Raises:
-        OSError: the write failed (the temp file is removed); it names ``path``.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".tmp-{path.name}-{uuid.uuid4().hex}")
-    try:
-        with open(tmp, "wb") as file:
-            file.write(data.encode() if isinstance(data, str) else data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.rename(tmp, path)
-    except BaseException as err:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(err, OSError) and err.errno is not None:
-            raise OSError(err.errno, err.strerror, str(path)) from None
-        raise
-
-
-def write_atomic_all(files: Mapping[Path, bytes | str]) -> None:
-    """Write several files as :func:`write_atomic` does, all or none of them replaced.
-
-    Every temp file is written first; only then are they renamed into place (a rename in its
-    own directory does not run out of space). A failed write names its file.
-    """
-    staged: list[tuple[Path, Path]] = []
-    try:
-        for path, data in files.items():
-            tmp = path.with_name(f".tmp-{path.name}-{uuid.uuid4().hex}")
-            staged.append((tmp, path))
-            write_atomic(tmp, data)
-            if path.is_dir():
-                raise IsADirectoryError(errno.EISDIR, "Is a directory", str(path))
-        for tmp, path in staged:
-            os.rename(tmp, path)
-    except BaseException:
-        for tmp, _ in staged:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-        raise
-
-
-def _fsync(path: Path) -> None:
-    """Flush a file or directory to disk."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _clean_leftovers(path: Path) -> None:
@@ -367,10 +311,10 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
                 {**meta, _TABLE_KEY: name.encode(),
                  _INTEGRITY_KEY: _integrity(name, table.column_names, provenance)})
             pq.write_table(table, tmp / f"{name}.parquet", **_WRITE_OPTIONS)
-            _fsync(tmp / f"{name}.parquet")
+            fsync(tmp / f"{name}.parquet")
         (tmp / TIMING).write_text(json.dumps(dict(timing), sort_keys=True, indent=1) + "\n")
-        _fsync(tmp / TIMING)
-        _fsync(tmp)
+        fsync(tmp / TIMING)
+        fsync(tmp)
         old = path.parent / f".old-{path.name}-{uuid.uuid4().hex}"
         if path.exists():
             if not force and is_complete(path):  # another writer finished first
@@ -382,7 +326,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
             if old.exists() and not path.exists():
                 os.rename(old, path)
             raise
-        _fsync(path.parent)
+        fsync(path.parent)
     except (OSError, pa.ArrowException) as err:
         shutil.rmtree(tmp, ignore_errors=True)
         if not force and is_complete(path):

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from repro import store
 from repro.experiment import CONDITIONS, LATER, Run, RunError
+from repro.files import write_atomic
 from repro.store import StoreError
 
 _RESULT = re.compile(r"seed=(\d{4,})\.parquet")
@@ -59,7 +60,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
             return target
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        store.write_atomic(target, (path / "summary.parquet").read_bytes())
+        write_atomic(target, (path / "summary.parquet").read_bytes())
     except OSError as err:
         raise StoreError(f"{target}: saving the summary failed: "
                          f"{store.one_line(err)}") from None

@@ -8,7 +8,7 @@ import pytest
 import synthetic
 from conftest import QUICK
 
-from repro import store, summaries
+from repro import files, store, summaries
 from repro.config import load_profile
 from repro.experiment import Run, RunError
 
@@ -446,14 +446,14 @@ def test_a_file_of_another_run_in_a_run_directory_is_foreign(tmp_path):
 
 def test_an_atomic_write_that_fails_leaves_the_old_file_and_no_temp(tmp_path, monkeypatch):
     target = tmp_path / "table1.md"
-    store.write_atomic(target, "old")
+    files.write_atomic(target, "old")
     assert target.read_text() == "old"
 
     def full(fd):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(store.os, "fsync", full)
+    monkeypatch.setattr(files.os, "fsync", full)
     with pytest.raises(OSError, match="No space"):
-        store.write_atomic(target, "new " * 1000)
+        files.write_atomic(target, "new " * 1000)
     assert target.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.md"]

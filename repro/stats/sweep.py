@@ -20,10 +20,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from repro.experiment import CONDITIONS
+from repro.files import write_atomic_all
 from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
 from repro.stats.plots import figure, png_bytes
 from repro.stats.table1 import fmt
-from repro.store import StoreError, cadences, format_cadence, write_atomic_all
+from repro.store import StoreError, cadences, format_cadence
 from repro.summaries import load_summaries
 
 PAPER_CADENCE_S = 60.0

@@ -22,10 +22,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from repro.experiment import CONDITIONS, READINGS
+from repro.files import write_atomic_all
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, png_bytes
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.store import StoreError, cadence_dir, format_cadence, write_atomic_all
+from repro.store import StoreError, cadence_dir, format_cadence
 from repro.summaries import load_summaries
 
 
