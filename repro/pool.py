@@ -23,7 +23,7 @@ import multiprocessing
 import os
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
@@ -48,6 +48,31 @@ def _start(initializer: Callable[[], None] | None) -> None:
             os._exit(1)
     if initializer is not None:
         initializer()
+
+
+@contextlib.contextmanager
+def _stops_held() -> Iterator[None]:
+    """Hold a stop (SIGTERM, Ctrl-C) that comes while a worker is spawned; then let it in.
+
+    A stop raised between the spawn of a worker and the pool's note of it would leave that
+    worker unknown to :meth:`Pool.stop`: it would outlive its parent and fail on the parent's
+    released semaphores with a traceback. Only the main thread takes signals; elsewhere this
+    does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    stops = (signal.SIGTERM, signal.SIGINT)
+    before = {signum: signal.signal(signum, lambda signum, _: held.append(signum))
+              for signum in stops}
+    try:
+        yield
+    finally:
+        for signum, handler in before.items():
+            signal.signal(signum, handler)
+        if held:
+            signal.raise_signal(held[0])  # to the handler it was meant for
 
 
 def cores() -> int:
@@ -122,7 +147,8 @@ class Pool(cf.Executor):
                 continue  # cancelled while it waited
             call.started = True
             worker = self._free.pop()
-            inner = worker.submit(call.fn, *call.args, **call.kwargs)
+            with _stops_held():  # a worker's first call spawns its process
+                inner = worker.submit(call.fn, *call.args, **call.kwargs)
             inner.add_done_callback(functools.partial(self._finished, worker, call))
 
     def _finished(self, worker: cf.ProcessPoolExecutor, call: _Call, inner: cf.Future) -> None:

@@ -1,5 +1,7 @@
 """The evaluations of a generation spread over processes give the same bytes (issue: --jobs)."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -101,3 +103,40 @@ def test_a_worker_of_evaluations_imports_no_pyarrow_and_one_of_runs_keeps_pandas
         assert evaluations._workers.submit(eval, loaded).result() == [False, False, True]
     with pool.Pool(1, initializer=store.keep_pandas_out) as runs:
         assert runs.submit(eval, loaded).result() == [True, False, False]
+
+
+STOP_IN_SPAWN = '''
+import os, signal, sys
+from multiprocessing import popen_spawn_posix
+from repro import pool
+
+class Terminated(BaseException):
+    pass
+
+def on_term(*_):
+    raise Terminated
+
+launch = popen_spawn_posix.Popen._launch
+
+def launch_then_stop(self, obj):
+    launch(self, obj)
+    os.kill(os.getpid(), signal.SIGTERM)  # after the spawn, before the pool has noted it
+
+if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, on_term)
+    popen_spawn_posix.Popen._launch = launch_then_stop
+    try:
+        with pool.Pool(1) as workers:
+            workers.submit(abs, -1).result()
+    except Terminated:
+        print("terminated", file=sys.stderr)
+'''
+
+
+def test_a_stop_while_a_worker_is_spawned_leaves_no_worker_to_fail_after_it(tmp_path):
+    script = tmp_path / "stop_in_spawn.py"
+    script.write_text(STOP_IN_SPAWN)
+    # stderr is read to its end: a worker left behind would write its traceback there
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=60)
+    assert done.stderr == "terminated\n"
