@@ -412,15 +412,15 @@ def test_extends_that_is_not_a_name_says_so(extends, tmp_path, capsys):
     _one_line(capsys, "extends must be a profile name or a .toml file, got ")
 
 
-@pytest.mark.parametrize("command", [["table1"], ["sweep", "cadence", "--values", "10"]])
-def test_a_table_going_elsewhere_that_fails_is_the_error_alone(command, tmp_path, capsys):
+def test_a_sweep_going_elsewhere_that_fails_is_the_error_alone(tmp_path, capsys):
     results = tmp_path / "results" / "quick"
     (results / "cadence=10" / "single").mkdir(parents=True)
-    (results / "cadence=10" / "single" / "seed=0001.parquet").write_bytes(b"")  # beyond --runs
+    # beyond --runs: a sweep reads every result saved (table1 reads none beyond --runs)
+    (results / "cadence=10" / "single" / "seed=0001.parquet").write_bytes(b"")
     (results / "sweep.csv").write_text("cadence_s,condition\n20,single\n")  # more than --values
-    assert exit_code([*command, "--profile", str(QUICK), "--runs", "1", "--conditions", "single",
-                      "--saved-only", "--results", str(tmp_path / "results"),
-                      "--root", str(tmp_path / "r")]) == 2
+    assert exit_code(["sweep", "cadence", "--values", "10", "--profile", str(QUICK), "--runs", "1",
+                      "--conditions", "single", "--saved-only",
+                      "--results", str(tmp_path / "results"), "--root", str(tmp_path / "r")]) == 2
     _one_line(capsys, "seed=0001.parquet is not a readable Parquet file")  # no note before it
 
 
