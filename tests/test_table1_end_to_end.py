@@ -253,7 +253,7 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
     for profile in ("paper", "oracle"):
-        assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "5",
+        assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "10",
                           "--conditions", "single,allied", "--profile", profile, *common,
                           "--out", str(tmp_path / profile)]) == 0
     capsys.readouterr()
