@@ -56,14 +56,15 @@ def _stops_held() -> Iterator[None]:
 
     A stop raised between the spawn of a worker and the pool's note of it would leave that
     worker unknown to :meth:`Pool.stop`: it would outlive its parent and fail on the parent's
-    released semaphores with a traceback. Only the main thread takes signals; elsewhere this
-    does nothing.
+    released semaphores with a traceback. Only the main thread takes signals; elsewhere, or
+    where a handler was set outside Python (it could not be put back), this does nothing.
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield
+    stops = (signal.SIGTERM, signal.SIGINT)
+    if (threading.current_thread() is not threading.main_thread()
+            or any(signal.getsignal(signum) is None for signum in stops)):
+        yield  # not a thread that takes signals, or a handler Python could not put back
         return
     held: list[int] = []
-    stops = (signal.SIGTERM, signal.SIGINT)
     before = {signum: signal.signal(signum, lambda signum, _: held.append(signum))
               for signum in stops}
     try:

@@ -140,3 +140,10 @@ def test_a_stop_while_a_worker_is_spawned_leaves_no_worker_to_fail_after_it(tmp_
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                           timeout=60)
     assert done.stderr == "terminated\n"
+
+
+def test_a_handler_set_outside_python_is_left_in_place_while_a_worker_is_spawned(monkeypatch):
+    monkeypatch.setattr(pool.signal, "getsignal", lambda signum: None)  # as signal's docs allow
+    monkeypatch.setattr(pool.signal, "signal", lambda *a: pytest.fail("it replaced a handler"))
+    with pool.Pool(1) as workers:
+        assert workers.submit(abs, -1).result() == 1
