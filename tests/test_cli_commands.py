@@ -72,3 +72,9 @@ def test_a_stopped_run_says_it_was_not_written(tmp_path):
         "repro: terminated (SIGTERM); the run was not written (a run is saved whole, at its "
         "end)")
     assert not store.is_complete(Run("quick", 10.0, "allied", 0).path(tmp_path))
+
+
+def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_the_papers_300():
+    parser = build_parser()
+    assert parser.parse_args(["sweep", "cadence", "--values", "15,30"]).runs == 10
+    assert parser.parse_args(["table1"]).runs == 300

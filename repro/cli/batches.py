@@ -228,10 +228,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _batch_options(p: argparse.ArgumentParser, *, files: str, saved: str, out: str) -> None:
+def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: str,
+                   out: str) -> None:
     """The options of a batch of runs: how many, where computed and saved, what is shown."""
-    p.add_argument("--runs", type=run_count, default=300,
-                   help=f"runs per condition (300; at most {MAX_RUNS})")
+    p.add_argument("--runs", type=run_count, default=runs,
+                   help=f"runs per condition ({runs}; at most {MAX_RUNS})")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=processes, default=None,
                        help="local worker processes (one per core)")
@@ -259,7 +260,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "run what is missing of Table 1, then write the table",
                     kept=RESUMABLE, writes=True)
     common_options(p)
-    _batch_options(p, files="table1.md, .csv, .png", saved="the table is written there",
+    _batch_options(p, runs=300, files="table1.md, .csv, .png", saved="the table is written there",
                    out="beside the runs, under --results when the table shows every run "
                        "saved there")
 
@@ -270,7 +271,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("parameter", choices=["cadence"])
     p.add_argument("--values", type=cadence_list, required=True, help="e.g. 15,30,60,120,240")
     common_options(p, cadence=False)
-    _batch_options(p, files="sweep.md, sweep.csv, trend.csv, sweep.png",
+    _batch_options(p, runs=10, files="sweep.md, sweep.csv, trend.csv, sweep.png",  # the study's
                    saved="the sweep is written under DIR/<profile>; a result saved before the "
                          "summary's later columns is made again to fill them",
                    out="under --results, else beside the runs")
