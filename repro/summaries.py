@@ -114,6 +114,7 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     """
     found: dict[tuple[str, int], dict] = {}
     shas: dict[str, Path] = {}
+
     def asked_for(path: Path) -> bool:  # one not asked for is not read: a broken one is no bar
         return runs is None or int(path.stem.removeprefix("seed=")) < runs
 
