@@ -503,6 +503,11 @@ def is_complete(path: str | Path) -> bool:
     return True
 
 
+def index_of(place: str | Path) -> int:
+    """The run index its place names: a directory ``seed=NNNN`` or a ``seed=NNNN.parquet``."""
+    return int(_SEED_DIR.fullmatch(Path(place).stem)[1])
+
+
 def run_dirs(root: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
     """Return every run directory under one profile and cadence, by condition then index.
 
@@ -532,8 +537,7 @@ def runs_by_condition(root: str | Path, *, profile: str,
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
         read_run(path)
         provenance = read_provenance(path)
-        index = int(_SEED_DIR.fullmatch(path.name)[1])
-        if not Run(profile, cadence_s, path.parent.name, index).named_in(provenance):
+        if not Run(profile, cadence_s, path.parent.name, index_of(path)).named_in(provenance):
             raise StoreError(f"{path} holds {provenance.get('condition')} run "
                              f"{provenance.get('index')}, not the run of its place (copied "
                              f"or moved there?)")

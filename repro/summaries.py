@@ -116,7 +116,7 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     shas: dict[str, Path] = {}
 
     def asked_for(path: Path) -> bool:  # one not asked for is not read: a broken one is no bar
-        return runs is None or int(path.stem.removeprefix("seed=")) < runs
+        return runs is None or store.index_of(path) < runs
 
     sources = [] if results is None else [
         (file, *read_result(file), every_saved) for file in result_files(

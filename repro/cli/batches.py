@@ -135,7 +135,7 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
     cadence_s = config.clients.cadence_s
     saved = summaries.result_files(args.results, profile=config.name, cadence_s=cadence_s)
     # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
-    if all(int(f.stem.removeprefix("seed=")) < args.runs and f.parent.name in args.conditions
+    if all(store.index_of(f) < args.runs and f.parent.name in args.conditions
            for f in saved):
         return None, None
     out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
