@@ -14,7 +14,7 @@ SWEEP_CONDITIONS ?= single,allied
 CADENCES ?= 15,30,60,120,240
 
 .DEFAULT_GOAL := help
-.PHONY: help venv ode browser test lint bench table1 sweep clean
+.PHONY: help venv ode browser test lint bench determinism table1 sweep clean
 
 help: ## list the targets
 	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
@@ -44,6 +44,9 @@ lint: $(STAMP) ## ruff check
 
 bench: $(STAMP) ## run the benchmarks (physics, training, one full run)
 	$(BIN)/python -m benchmarks
+
+determinism: $(STAMP) ## runs made with --jobs 1, 2, 3 beside a busy core, and replayed: the same bytes (quick profile, 24 runs; CHECK="--profile paper --conditions allied --seeds 17": the README's run)
+	$(BIN)/python -m benchmarks.determinism $(CHECK)
 
 table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CADENCE=60 PROFILE=paper RESULTS=results)
 	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS)

@@ -68,22 +68,32 @@ def recorded(run_dir: str | Path) -> tuple[dict[str, str], Config, Run]:
 
     """
     provenance = store.read_provenance(run_dir)
+    config, run = checked(provenance, store.read_summary(run_dir), run_dir)
+    return provenance, config, run
+
+
+def checked(provenance: dict[str, str], row: dict, where: str | Path) -> tuple[Config, Run]:
+    """The config and run a provenance records, checked against itself and its summary row.
+
+    Raises:
+        ProvenanceError: as :func:`recorded`, naming ``where``.
+
+    """
     try:
         config = from_dict(json.loads(provenance["config"]))
         run = Run.of(config, provenance["condition"], int(provenance["index"]))
     except (KeyError, ValueError) as err:
-        raise ProvenanceError(f"{run_dir}: provenance is incomplete or malformed "
+        raise ProvenanceError(f"{where}: provenance is incomplete or malformed "
                               f"({err})") from None
     if config.sha256() != provenance.get("config_sha256"):
-        raise ProvenanceError(f"{run_dir}: the recorded config does not match its recorded "
+        raise ProvenanceError(f"{where}: the recorded config does not match its recorded "
                               f"sha256 (corrupt)")
     if provenance.get("seed") != run.entropy():
-        raise ProvenanceError(f"{run_dir}: the recorded seed {provenance.get('seed')} is not "
+        raise ProvenanceError(f"{where}: the recorded seed {provenance.get('seed')} is not "
                               f"the seed of {run} ({run.entropy()})")
-    row = store.read_summary(run_dir)
     if (row["profile"], row["cadence_s"], row["condition"], row["index"]) != (
             run.profile, run.cadence_s, run.condition, run.index):
-        raise ProvenanceError(f"{run_dir}: the summary names another run than the provenance "
+        raise ProvenanceError(f"{where}: the summary names another run than the provenance "
                               f"({row['profile']}, {row['cadence_s']}, {row['condition']}, "
                               f"{row['index']})")
-    return provenance, config, run
+    return config, run

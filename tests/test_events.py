@@ -5,13 +5,14 @@ import subprocess
 import sys
 
 import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import synthetic
 from command_line import exit_code
 from conftest import QUICK
 
-from repro import store
+from repro import store, summaries
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
@@ -65,7 +66,40 @@ def test_replay_notices_a_changed_table(allied, tmp_path, capsys):
     table = pq.read_table(copy / "generations.parquet")
     pq.write_table(table.slice(0, table.num_rows - 1), copy / "generations.parquet")
     assert main(["replay", str(copy)]) == 1
-    assert "generations" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert out.startswith("differs: generations\n")
+    assert f"{table.num_rows - 1} rows stored, {table.num_rows} made" in out
+
+
+def test_replay_says_which_rows_and_columns_differ_and_by_how_much(allied, tmp_path, capsys):
+    copy = tmp_path / "seed=0003"
+    shutil.copytree(allied, copy)
+    table = pq.read_table(copy / "generations.parquet")
+    rows = table.to_pylist()
+    was = rows[2]["best_sigma"]
+    rows[2]["best_sigma"] = was + 0.25
+    rows[4]["best_sigma"] = rows[4]["best_sigma"] + 0.125
+    pq.write_table(pa.Table.from_pylist(rows, schema=table.schema), copy / "generations.parquet")
+    assert main(["replay", str(copy)]) == 1
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "differs: generations" and len(lines) == 2
+    assert lines[1].strip() == (
+        f"generations: 2 of {table.num_rows} rows differ (first: row 2), in best_sigma; "
+        f"largest difference 0.25 in best_sigma, row 2 ({was + 0.25!r} stored, {was!r} made)")
+
+
+def test_a_saved_result_replays_by_its_summary(allied, tmp_path, capsys):
+    saved = summaries.save_summary(allied, tmp_path / "results")
+    assert main(["replay", str(saved)]) == 0
+    out, err = capsys.readouterr()
+    assert out.strip() == "identical" and "holds a run's summary alone" in err
+    row = pq.read_table(saved)
+    edited = row.set_column(row.schema.get_field_index("preferences"), "preferences",
+                            pa.array([row["preferences"][0].as_py() + 1]))
+    pq.write_table(edited, saved)
+    assert main(["replay", str(saved)]) == 1
+    out = capsys.readouterr().out
+    assert out.startswith("differs: summary\n") and "in preferences" in out
 
 
 def test_a_run_saved_before_the_later_columns_replays_without_them(allied, tmp_path, capsys):

@@ -17,7 +17,6 @@ import pytest
 from repro.behavior import LIGHT, TOUCH, Behavior
 from repro.config import PhysicsConfig, load_profile
 from repro.physics import (
-    bullet,
     controller,
     evaluate,
     evaluate_many,
@@ -302,16 +301,27 @@ def test_same_in_a_fresh_process(tmp_path):
         assert np.array_equal(child[f"arr_{k + 2}"], b.xy)
 
 
-def test_same_after_other_evaluations_and_after_a_full_reset():
+def test_same_after_other_evaluations_and_after_another_config():
     weights = random_weights(21)
     first = evaluate(weights, PAPER)
     others = [random_weights(22), np.zeros(44), *_deception_weights()]
     evaluate_many(np.array(others), PAPER)
     assert same(evaluate(weights, PAPER), first)
-    evaluate(weights, SHORT)  # another config: the next build resets the whole simulation
+    evaluate(weights, SHORT)
     assert same(evaluate(weights, PAPER), first)
-    bullet.build(PAPER, reset=True)
-    assert same(evaluate(weights, PAPER), first)
+
+
+def test_a_robot_at_the_wall_moves_the_same_whatever_was_simulated_before():
+    """An evolved controller of allied run 17 (generation 181) whose path, in a world that kept
+    its static bodies, hung on how many robots had been made and removed in it since its last
+    reset: after 0, 1 or 4 of them it went one way, after 2, 3 or 5 another, so a run with two
+    workers replayed differently (the issue of the README's example run)."""
+    weights = np.load(DATA / "history_sensitive.npy")
+    first = evaluate(weights, PAPER)
+    rng = np.random.default_rng(0)
+    for before in range(6):
+        evaluate_many(rng.uniform(-1.0, 1.0, (before, controller.N_WEIGHTS)), PAPER)
+        assert same(evaluate(weights, PAPER), first), before
 
 
 def test_evaluate_many_is_evaluate_one_at_a_time():
@@ -335,16 +345,6 @@ def test_threads_evaluating_at_once_get_the_same_behaviors():
         sys.setswitchinterval(interval)
 
 
-def test_periodic_resets_do_not_change_behaviors(monkeypatch):
-    matrix = random_weights(71, 5)
-    monkeypatch.setattr(bullet, "RESET_EVERY", 10**9)  # one world for all of them
-    kept = evaluate_many(matrix, SHORT)
-    monkeypatch.setattr(bullet, "RESET_EVERY", 0)  # a full reset before every evaluation
-    assert all(same(a, b) for a, b in zip(kept, evaluate_many(matrix, SHORT), strict=True))
-    monkeypatch.setattr(bullet, "RESET_EVERY", 2)
-    assert all(same(a, b) for a, b in zip(kept, evaluate_many(matrix, SHORT), strict=True))
-
-
 # -- memory -------------------------------------------------------------------------------------
 
 def _rss_kb() -> int:
@@ -354,12 +354,13 @@ def _rss_kb() -> int:
 
 
 def test_memory_stays_flat_over_thousands_of_evaluations():
-    """Each rebuild used to leave about 10 kB in the engine (two collision shapes and the
-    bookkeeping of the removed robot): 3,000 evaluations grew the process by about 30 MB."""
+    """A robot removed from a kept world left about 10 kB in the engine (two collision shapes
+    and its bookkeeping): 3,000 evaluations grew the process by about 30 MB. Each evaluation
+    now resets the simulation, which frees both."""
     tiny = dataclasses.replace(PAPER, steps=3, middle_step=1)
     weights = random_weights(61)
     first = evaluate(weights, tiny)
-    for _ in range(2 * bullet.RESET_EVERY + 10):  # warm up across resets
+    for _ in range(50):  # warm up the allocator
         evaluate(weights, tiny)
     before = _rss_kb()
     for _ in range(3000):
@@ -369,7 +370,7 @@ def test_memory_stays_flat_over_thousands_of_evaluations():
 
 
 def test_python_api_world_memory_stays_flat_over_thousands_of_builds():
-    for _ in range(2 * reference_world.RESET_EVERY + 10):
+    for _ in range(50):
         reference_world.build(SHORT)
     before = _rss_kb()
     for _ in range(3000):

@@ -91,12 +91,14 @@ def _progress(config: Config) -> Iterator:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """Re-run a run directory from its recorded config and seed; compare every table."""
-    from repro import store
+    from repro import difference, store
     from repro.events import simulate
     from repro.experiment import LATER
     from repro.provenance import recorded
 
     store.keep_pandas_out()
+    if args.run_dir.is_file():
+        return _replay_result(args)
     stored = {**store.read_run(args.run_dir), **store.read_extras(args.run_dir)}
     provenance, config, run = recorded(args.run_dir)
     if "users" in provenance:  # a live run (repro serve): its people's answers are fed back
@@ -115,14 +117,44 @@ def cmd_replay(args: argparse.Namespace) -> int:
         tables["summary"] = store.without_later(tables["summary"])
         print(f"note: the stored summary was made before its columns {', '.join(LATER)}; "
               "compared without them", file=sys.stderr)
-    differ = sorted(name for name in {*tables, *stored} if name not in tables
-                    or name not in stored
-                    or not tables[name].equals(stored[name].replace_schema_metadata(None)))
+    differ = {name: line for name in sorted({*tables, *stored})
+              if (line := difference.describe(name, stored.get(name), tables.get(name)))}
     if replayed["versions"] != provenance.get("versions"):
         print(f"note: package versions differ: recorded {provenance.get('versions')}, "
               f"now {replayed['versions']}", file=sys.stderr)
     if differ:
         print(f"differs: {', '.join(differ)}")
+        for line in differ.values():
+            print(f"  {line}")
+        return 1
+    print("identical")
+    return 0
+
+
+def _replay_result(args: argparse.Namespace) -> int:
+    """Make a saved result's run again and compare the summaries (a result holds no more)."""
+    import pyarrow as pa
+
+    from repro import difference, store, summaries
+    from repro.events import simulate
+    from repro.provenance import checked
+
+    row, provenance = summaries.read_result(args.run_dir)
+    config, run = checked(provenance, row, args.run_dir)
+    if "users" in provenance:
+        raise UsageError(f"{args.run_dir} is the summary of a live run: its people's answers "
+                         f"are kept only in its run directory's answers.parquet")
+    print(f"{args.run_dir} holds a run's summary alone: making {run.condition} seed "
+          f"{run.index} again to compare it", file=sys.stderr)
+    with _progress(config) as shown, evaluations_of(args) as evaluations:
+        tables, _, _ = simulate(config, run, on_generation=shown, evaluations=evaluations)
+    made = tables["summary"]
+    if store.older(row):
+        made = store.without_later(made)
+    line = difference.describe("summary", pa.Table.from_pylist([row]),
+                               pa.Table.from_pylist(made.to_pylist()))
+    if line:
+        print(f"differs: summary\n  {line}")
         return 1
     print("identical")
     return 0
@@ -208,9 +240,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     common_options(p)
 
     p = add_command(sub, "replay", cmd_replay,
-                    "re-run a run directory and compare it with what is stored")
+                    "re-run a run directory and compare it with what is stored (or a saved "
+                    "result, whose summary alone is compared)")
     p.add_argument("run_dir", type=nonempty_path,
-                   help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017")
+                   help="a run directory, e.g. runs/paper/cadence=60/allied/seed=0017, or a "
+                        "result, e.g. results/paper/cadence=60/allied/seed=0017.parquet")
     jobs_option(p)
 
     p = add_command(sub, "serve", cmd_serve,

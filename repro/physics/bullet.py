@@ -88,8 +88,6 @@ _set_inertia = _bind("b3ChangeDynamicsInfoSetLocalInertiaDiagonal", _I, _P, _I, 
 _set_friction = _bind("b3ChangeDynamicsInfoSetLateralFriction", _I, _P, _I, _I, _D)
 _set_linear_damping = _bind("b3ChangeDynamicsInfoSetLinearDamping", _I, _P, _I, _D)
 _set_angular_damping = _bind("b3ChangeDynamicsInfoSetAngularDamping", _I, _P, _I, _D)
-_remove = _bind("b3InitRemoveBodyCommand", _P, _P, _I)
-_num_bodies = _bind("b3GetNumBodies", _I, _P)
 _joint_info = _bind("b3GetJointInfo", _I, _P, _I, _I, ctypes.c_void_p)
 # Called from the compiled loop:
 _step = _bind("b3InitStepSimulationCommand", _P, _P)
@@ -109,12 +107,6 @@ _memcpy.restype, _memcpy.argtypes = _P, [_P, _P, ctypes.c_size_t]
 
 
 _client: int | None = None
-# The last world's config and ids: ground, barrier, light, the robot's two shapes, the robot.
-_statics: tuple[PhysicsConfig, tuple[int, ...]] | None = None
-# Robots rebuilt in a kept world before a full reset: the engine keeps about 4 kB of bookkeeping
-# for every multibody created, even after it is removed, and frees it only on a reset (4 ms).
-RESET_EVERY = 256
-_rebuilds = 0
 _one_at_a_time = threading.Lock()  # threads (e.g. of a Dask worker) take turns with the world
 
 
@@ -153,34 +145,23 @@ def _doubles(*values: float) -> ctypes.Array:
     return (ctypes.c_double * len(values))(*values)
 
 
-def build(physics: PhysicsConfig, *,
-          reset: bool = False) -> tuple[int, int, np.ndarray, np.ndarray]:
-    """``reference_world.build(physics)``'s world on this module's connection.
+def build(physics: PhysicsConfig) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """``reference_world.build(physics)``'s world on this module's connection, made anew.
 
-    Args:
-        physics: the world's parameters.
-        reset: reset the whole simulation even when the static bodies could be kept.
-
-    The static bodies and the robot's shapes are kept from the last build when it had the same
-    config, at most ``RESET_EVERY`` times in a row; otherwise (and on the first build) the
-    simulation is reset. Either way the world is in the state of a new connection (the tests
-    check that evaluations are bitwise the same), and the process's memory stays flat.
+    The simulation is reset and every body created again, so the world is in the state of a
+    new connection whatever was simulated before. Keeping the static bodies and only
+    re-creating the robot was not: in a kept world the engine's order of contact pairs depends
+    on the bodies made and removed before, and about one evaluation in 650 of an evolved
+    population (robots at the wall) then took another path (docs/how-a-run-works.md,
+    "Where the physics runs"). The reset also frees what the engine keeps of removed bodies,
+    so the process's memory stays flat.
 
     Returns:
         The connection, the robot's body id, and the hinges' q and u indices (4,) int64.
     """
-    global _statics, _rebuilds
     handle = client()
-    if (not reset and _rebuilds < RESET_EVERY and _statics is not None
-            and _statics[0] == physics and _num_bodies(handle) == 4):
-        _run(handle, _remove(handle, _statics[1][-1]))
-        kept = _statics[1][:5]
-        _rebuilds += 1
-    else:
-        kept = (*_build_statics(handle, physics), *_robot_shapes(handle, physics))
-        _rebuilds = 0
-    robot = _build_robot(handle, physics, kept[3:5])
-    _statics = (physics, (*kept, robot))
+    _build_statics(handle, physics)
+    robot = _build_robot(handle, physics, _robot_shapes(handle, physics))
     q_index, u_index = _hinge_indices(handle, robot)
     command = _motors(handle, robot, _VELOCITY)  # the engine's default motors off
     for u in u_index.tolist():
@@ -205,7 +186,7 @@ def _hinge_indices(handle: int, robot: int) -> tuple[np.ndarray, np.ndarray]:
     return q_index, u_index
 
 
-def _build_statics(handle: int, physics: PhysicsConfig) -> tuple[int, int, int]:
+def _build_statics(handle: int, physics: PhysicsConfig) -> None:
     """Reset the simulation, set the engine's parameters, create ground, barrier and light."""
     command = _reset(handle)
     _reset_flags(command, 0)
@@ -229,7 +210,6 @@ def _build_statics(handle: int, physics: PhysicsConfig) -> tuple[int, int, int]:
         command = _dynamics(handle)
         _set_friction(command, body, -1, physics.friction)
         _run(handle, command)
-    return tuple(bodies)
 
 
 def _shape_of(handle: int, command: int) -> int:
@@ -245,11 +225,7 @@ def _static_body(handle: int, shape: int, position: tuple[float, ...]) -> int:
 
 
 def _robot_shapes(handle: int, physics: PhysicsConfig) -> tuple[int, int]:
-    """The robot's collision shapes, body box and leg capsule, as ``reference_world``'s.
-
-    Created once per world and kept for every robot built in it: the engine never frees a
-    shape when the body using it is removed (about 10 kB per evaluation otherwise).
-    """
+    """The robot's collision shapes, body box and leg capsule, as ``reference_world``'s."""
     identity = _doubles(0.0, 0.0, 0.0, 1.0)
     command = _shape(handle)
     _add_box(command, _doubles(*(s / 2.0 for s in physics.body_size)))

@@ -4,20 +4,12 @@ The tests (and the benchmarks) replay evaluations against it; runs never use it:
 through Bullet's C API (``bullet``), which sends the same engine commands in the same order.
 The world's layout and dimensions are ``geometry``'s.
 
-:func:`build` gives a world in the same state as a new connection. The first call (and any
-call with a different config) resets the simulation and creates every body; later calls keep
-the three static bodies and only remove the robot and create it again, which skips the reset
-(about 1 ms; the rebuild then takes about 0.15 ms, the connection having no renderer, see
-:func:`client`). Reusing a robot (resetting its state, or restoreState) changes trajectories
-(physics-notes); re-creating it does not: the engine keeps no state of a removed body, and the
-tests check that the result is bitwise the same as after a full reset, after any other
-evaluations.
-
-Memory: the engine frees neither a collision shape when the body using it is removed, nor the
-bookkeeping it keeps of every multibody it created (together about 10 kB per rebuild); a reset
-frees both. So the robot's two shapes are made with the static bodies and shared by every robot
-built after them, and the simulation is reset after ``RESET_EVERY`` rebuilds in a row: the
-process stays flat (the tests check it), at the cost of one reset (about 4 ms) per 256 builds.
+:func:`build` gives a world in the state of a new connection: it resets the simulation and
+creates every body again (about 1 ms; the connection has no renderer, see :func:`client`).
+Keeping the static bodies and re-creating only the robot was not the same: in a kept world the
+engine's order of contact pairs depends on the bodies made and removed before it, and a robot
+at the wall could take another path. The reset also frees what the engine keeps of removed
+bodies and shapes, so the process's memory stays flat (the tests check it).
 """
 
 from __future__ import annotations
@@ -38,12 +30,6 @@ from repro.physics.geometry import (
 )
 
 _client: int | None = None
-# The last build's config, ids, and the robot's two collision shapes (kept, see robot_shapes).
-_statics: tuple[PhysicsConfig, World, tuple[int, int]] | None = None
-# Robots rebuilt in a kept world before a full reset, which frees the bookkeeping the engine
-# keeps of every removed multibody (about 4 kB each).
-RESET_EVERY = 256
-_rebuilds = 0
 
 
 def client() -> int:
@@ -91,22 +77,12 @@ def build(physics: PhysicsConfig, *, xy: tuple[float, float] | None = None) -> W
     Returns:
         The ids of the bodies.
     """
-    global _statics, _rebuilds
     cid = client()
-    if (_statics is not None and _statics[0] == physics and _statics[1].cid == cid
-            and _rebuilds < RESET_EVERY and pybullet.getNumBodies(physicsClientId=cid) == 4):
-        statics, shapes = _statics[1], _statics[2]
-        pybullet.removeBody(statics.robot, physicsClientId=cid)
-        _rebuilds += 1
-    else:
-        statics = _build_statics(physics, cid)
-        shapes = robot_shapes(physics, cid)
-        _rebuilds = 0
-    robot = _build_robot(physics, cid, physics.start_xy if xy is None else xy, shapes)
-    built = World(cid=cid, robot=robot, ground=statics.ground, barrier=statics.barrier,
-                  light=statics.light)
-    _statics = (physics, built, shapes)
-    return built
+    statics = _build_statics(physics, cid)
+    robot = _build_robot(physics, cid, physics.start_xy if xy is None else xy,
+                         robot_shapes(physics, cid))
+    return World(cid=cid, robot=robot, ground=statics.ground, barrier=statics.barrier,
+                 light=statics.light)
 
 
 def _build_statics(physics: PhysicsConfig, cid: int) -> World:
@@ -132,9 +108,7 @@ def _build_statics(physics: PhysicsConfig, cid: int) -> World:
 def robot_shapes(physics: PhysicsConfig, cid: int) -> tuple[int, int]:
     """Create the robot's collision shapes: the body box and the leg capsule.
 
-    The capsule's frame is at the leg's centre. Made once per world and shared by every robot
-    built in it: the engine keeps a shape when the body using it is removed, so a shape per
-    build grew the process by about 10 kB each.
+    The capsule's frame is at the leg's centre.
     """
     pb = pybullet
     half_body = tuple(s / 2.0 for s in physics.body_size)
