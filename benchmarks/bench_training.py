@@ -55,7 +55,7 @@ def kernel_inputs(tables, config, seed: int) -> tuple:
     """The compiled loop's inputs as ``train_model`` builds them (samples, initial weights)."""
     checked = [models._check_table(k, f, p) for k, (f, p) in enumerate(tables)]
     x, target, sign = models._samples(checked, config.diagonal)
-    params = init_params(hidden=config.hidden, init_range=config.init_range,
+    params = init_params(hidden=config.hidden, inputs=12, init_range=config.init_range,
                          rng=np.random.default_rng(seed))
     return x, target, sign, params
 
@@ -158,7 +158,7 @@ def main() -> None:
         for a in ("libm", "portable")}
 
     rng = np.random.default_rng(3)
-    params = init_params(hidden=paper.hidden, init_range=1.0, rng=rng)
+    params = init_params(hidden=paper.hidden, inputs=12, init_range=1.0, rng=rng)
     features = rng.uniform(size=(30, 6))
     score_times = [timed(lambda: model_scores(params, features))[0] for _ in range(200)]
     loop_seconds, _ = timed(lambda: [predict(params, np.concatenate([features[j], features[i]]))

@@ -32,6 +32,7 @@ MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of it
 # What a run may allocate: the sizes are bounded so that its largest arrays (an evaluation's
 # T x 22 record, a model's N x N x 12 pair inputs, its hidden weights) stay within about 1 GB.
 MAX_STEPS, MAX_POPULATION, MAX_HIDDEN = 100_000, 1_000, 1_024
+MAX_FEATURE_STEPS = 64  # the most steps a series of user-model features may take
 MAX_WEIGHT = 1e3  # init ranges, mutation scale, learning rate: far past use, finite weights
 MAX_EXTENDS = 32  # the longest chain of ``extends`` a profile may have
 MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside int64
@@ -147,6 +148,8 @@ class ModelConfig:
     error_two_tables: float = _spec()
     arithmetic: str = _switch("libm", choices=("libm", "portable"))
     validation: str = _switch("none", choices=("none", "half"))
+    features: str = _switch("paper", choices=("paper", "pose", "sensors_series", "pose_series"))
+    feature_steps: int = _switch(4, lo=1, hi=MAX_FEATURE_STEPS)
 
 
 @dataclass(frozen=True)
@@ -311,6 +314,10 @@ def _check_consistency(config: Config) -> None:
         raise ConfigError("cost.evaluation_s or cost.generation_s must be at least 1e-6 (the "
                           "clock's microsecond): a generation must take virtual time, or a "
                           "run never ends")
+    models = config.models
+    if models.features.endswith("_series") and models.feature_steps > p.middle_step:
+        raise ConfigError(f"models.feature_steps must be at most physics.middle_step "
+                          f"({p.middle_step}): the series' steps lie in (0, T/2]")
     judge = config.clients.judge_steps
     if judge and not p.middle_step < judge <= p.steps:
         raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}]: "

@@ -151,9 +151,9 @@ def test_sign_check_order_does_not_matter():
     rng = np.random.default_rng(13)
     tables = [random_table(6, rng), ordered_table(6, seed=14)]
     config = dataclasses.replace(PAPER, sweep_factor=3.0)
-    x, target, sign = models._samples([models._check_table(k, f, p)
+    x, target, sign = models._samples([models._check_table(k, f, p, 6)
                                        for k, (f, p) in enumerate(tables)], config.diagonal)
-    params = models.init_params(hidden=12, init_range=1.0, rng=np.random.default_rng(0))
+    params = models.init_params(hidden=12, inputs=12, init_range=1.0, rng=np.random.default_rng(0))
     for cap in (1, 2, 5, 17):
         runs = []
         for engine in ("numba", "numpy"):
@@ -186,7 +186,7 @@ def numeric_step(w1, w2, x, t, lr):
 @pytest.mark.parametrize("engine", sorted(ENGINES))
 def test_one_update_is_a_gradient_step_and_momentum_reuses_it(engine):
     rng = np.random.default_rng(8)
-    params = models.init_params(hidden=12, init_range=1.0, rng=rng)
+    params = models.init_params(hidden=12, inputs=12, init_range=1.0, rng=rng)
     x = np.append(rng.uniform(size=12), 1.0)
     w1, w2 = params.w1.copy(), params.w2.copy()
     g1, g2 = numeric_step(w1.copy(), w2.copy(), x, 1.0, lr=0.1)

@@ -8,7 +8,7 @@ from repro.config import load_profile
 
 def test_model_scores_is_the_mean_over_pairs_with_j_first():
     rng = np.random.default_rng(0)
-    params = init_params(hidden=12, init_range=1.0, rng=rng)
+    params = init_params(hidden=12, inputs=12, init_range=1.0, rng=rng)
     features = rng.uniform(size=(30, 6))
     expected = [np.mean([predict(params, np.concatenate([features[j], features[i]]))
                          for i in range(30)]) for j in range(30)]
@@ -27,7 +27,7 @@ def test_a_liked_controller_scores_high():
 
 
 def test_model_scores_bad_features():
-    params = init_params(hidden=3, init_range=1.0, rng=np.random.default_rng(0))
+    params = init_params(hidden=3, inputs=12, init_range=1.0, rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="N x 6"):
         model_scores(params, np.zeros((4, 5)))
     with pytest.raises(ValueError, match="NaN"):

@@ -1,8 +1,9 @@
 """User models: a 12-12-1 sigmoid network trained by online backprop on preference tables (3.3.3).
 
-The network maps a pair of controllers' features (5 light sensors and the compass at T/2, 6
-each: the first controller's then the second's) through 12 sigmoid hidden units to one sigmoid
-output, the predicted probability that the first controller is preferred. It is trained toward
+The network maps a pair of controllers' features (F each, :mod:`repro.algo.features`; the
+paper's are 5 light sensors and the compass at T/2, F = 6: the first controller's then the
+second's) through 12 sigmoid hidden units to one sigmoid output, the predicted probability that
+the first controller is preferred. It is trained toward
 ``target = (P[i, j] + 1) / 2`` for the pair (i, j).
 
 Training (paper 3.3.3, details from the original code's ``USER_MODEL`` and its ``CBackProp``):
@@ -42,10 +43,8 @@ import numba
 import numpy as np
 
 from repro.algo import portable
-from repro.behavior import N_FEATURES
+from repro.algo.features import width as feature_width
 from repro.config import ModelConfig
-
-N_INPUTS = 2 * N_FEATURES
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,7 +52,7 @@ class ModelParams:
     """A user model's weights.
 
     Attributes:
-        w1: (H, 13) hidden-layer weights; column 12 is the bias.
+        w1: (H, 2F + 1) hidden-layer weights; the last column is the bias.
         w2: (H + 1,) output weights; the last entry is the bias.
         arithmetic: ``"libm"`` or ``"portable"`` (:mod:`repro.algo.portable`), the arithmetic
             it was trained in and predicts in.
@@ -67,8 +66,9 @@ class ModelParams:
     def __post_init__(self) -> None:
         w1 = np.array(self.w1, dtype=np.float64)
         w2 = np.array(self.w2, dtype=np.float64)
-        if w1.ndim != 2 or w1.shape[1] != N_INPUTS + 1 or w2.shape != (w1.shape[0] + 1,):
-            raise ValueError(f"ModelParams needs w1 (H, {N_INPUTS + 1}) and w2 (H + 1,), got "
+        if (w1.ndim != 2 or w1.shape[1] < 3 or w1.shape[1] % 2 == 0
+                or w2.shape != (w1.shape[0] + 1,)):
+            raise ValueError(f"ModelParams needs w1 (H, 2F + 1) and w2 (H + 1,), got "
                              f"{w1.shape} and {w2.shape}")
         if not (np.isfinite(w1).all() and np.isfinite(w2).all()):
             raise ValueError("ModelParams hold NaN or infinite values")
@@ -83,6 +83,11 @@ class ModelParams:
     def hidden(self) -> int:
         """H, the number of hidden units."""
         return int(self.w1.shape[0])
+
+    @property
+    def inputs(self) -> int:
+        """2F, the inputs of a pair (the bias left out)."""
+        return int(self.w1.shape[1]) - 1
 
 
 @dataclass(frozen=True)
@@ -117,22 +122,26 @@ class TrainResult:
     truncated: bool
 
 
-def init_params(*, hidden: int, init_range: float, rng: np.random.Generator) -> ModelParams:
-    """Fresh weights and biases, uniform in ``[-init_range, init_range]`` (w1 drawn first)."""
-    flat = rng.uniform(-init_range, init_range, size=hidden * (N_INPUTS + 1) + hidden + 1)
-    split = hidden * (N_INPUTS + 1)
-    return ModelParams(w1=flat[:split].reshape(hidden, N_INPUTS + 1), w2=flat[split:])
+def init_params(*, hidden: int, inputs: int, init_range: float,
+                rng: np.random.Generator) -> ModelParams:
+    """Fresh weights and biases for ``inputs`` (2F), uniform in ``[-init_range, init_range]``.
+
+    w1 is drawn first, then w2.
+    """
+    split = hidden * (inputs + 1)
+    flat = rng.uniform(-init_range, init_range, size=split + hidden + 1)
+    return ModelParams(w1=flat[:split].reshape(hidden, inputs + 1), w2=flat[split:])
 
 
 def predict(params: ModelParams, x: np.ndarray) -> np.ndarray:
-    """Return the outputs for inputs ``x`` (..., 12): P(the first of the pair is preferred)."""
+    """Return the outputs for inputs ``x`` (..., 2F): P(the first of the pair is preferred)."""
     if params.arithmetic == "portable":
         return portable.predict(params.w1, params.w2, x)
     return _forward(params.w1, params.w2, x)
 
 
 def _forward(w1: np.ndarray, w2: np.ndarray, x: np.ndarray) -> np.ndarray:
-    h = _sigmoid(x @ w1[:, :N_INPUTS].T + w1[:, N_INPUTS])
+    h = _sigmoid(x @ w1[:, :-1].T + w1[:, -1])
     return _sigmoid(h @ w2[:-1] + w2[-1])
 
 
@@ -156,12 +165,13 @@ def sweep_cap(sizes: Sequence[int], config: ModelConfig) -> int:
     return max(config.min_sweeps, math.floor(raw))
 
 
-def _check_table(k: int, features: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _check_table(k: int, features: np.ndarray, p: np.ndarray,
+                 width: int) -> tuple[np.ndarray, np.ndarray]:
     features = np.asarray(features, dtype=np.float64)
     p = np.asarray(p)
     n = features.shape[0] if features.ndim == 2 else -1
-    if features.shape != (n, N_FEATURES) or p.shape != (n, n):
-        raise ValueError(f"table {k}: features must be n x {N_FEATURES} and P n x n, got "
+    if features.shape != (n, width) or p.shape != (n, n):
+        raise ValueError(f"table {k}: features must be n x {width} and P n x n, got "
                          f"{features.shape} and {p.shape}")
     if not np.isfinite(features).all():
         raise ValueError(f"table {k}: features hold NaN or infinite values")
@@ -175,7 +185,7 @@ def _check_table(k: int, features: np.ndarray, p: np.ndarray) -> tuple[np.ndarra
 
 def _samples(tables: list[tuple[np.ndarray, np.ndarray]], diagonal: str,
              cells: Sequence[np.ndarray] | None = None) -> tuple:
-    """Build the inputs (S, 13, bias last), the targets and the signs to check (0: none).
+    """Build the inputs (S, 2F + 1, bias last), the targets and the signs to check (0: none).
 
     ``cells``: per table an (n, n) bool mask of the cells to use (by default all).
     """
@@ -199,8 +209,9 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
     """Train a fresh user model on one table (individual) or two (collective), paper 3.3.3.
 
     Args:
-        tables: (features (n, 6), P (n, n)) pairs, each complete (off-diagonal +-1,
-            antisymmetric); tables of fewer than 2 controllers are left out.
+        tables: (features (n, F), P (n, n)) pairs, each complete (off-diagonal +-1,
+            antisymmetric), F the width of ``config.features``; tables of fewer than 2
+            controllers are left out.
         config: network size, learning rule, sweep cap and model errors.
         rng: the models stream (initial weights only).
         max_updates: optional budget of sample updates; training stops before a sweep that
@@ -218,14 +229,16 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
     """
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
-    checked = [_check_table(k, f, p) for k, (f, p) in enumerate(tables)]
+    width = feature_width(config)
+    checked = [_check_table(k, f, p, width) for k, (f, p) in enumerate(tables)]
     used = [t for t in checked if t[0].shape[0] >= 2]
     if not used:
         raise ValueError("no table has 2 or more controllers: nothing to train on")
     sizes = [t[0].shape[0] for t in used]
     cap = sweep_cap(sizes, config)
     budget = np.iinfo(np.int64).max if max_updates is None else int(max_updates)
-    params = init_params(hidden=config.hidden, init_range=config.init_range, rng=rng)
+    params = init_params(hidden=config.hidden, inputs=2 * width, init_range=config.init_range,
+                         rng=rng)
     train_cells = None
     if config.validation == "half":
         train_cells = [rng.uniform(0.0, 1.0, size=(n, n)) < 0.5 for n in sizes]
@@ -260,7 +273,7 @@ def _held_out_errors(params: ModelParams, x: np.ndarray, sign: np.ndarray) -> in
     """How many held-out entries the model puts on the wrong side of 0.5 (0.5 itself: not)."""
     if sign.size == 0:
         return 0
-    out = predict(params, x[:, :N_INPUTS])
+    out = predict(params, x[:, :-1])
     return int(np.count_nonzero(((out < 0.5) & (sign > 0)) | ((out > 0.5) & (sign < 0))))
 
 

@@ -35,9 +35,10 @@ from repro.behavior import N_FEATURES
 class UserTable:
     """One user's archive and preference table, with at most one insertion in progress."""
 
-    def __init__(self) -> None:
+    def __init__(self, width: int = N_FEATURES) -> None:
+        """An empty archive of controllers described by ``width`` features each."""
         self._ids: list[int] = []
-        self._features = np.zeros((0, N_FEATURES))
+        self._features = np.zeros((0, width))
         self._p = np.zeros((0, 0), dtype=np.int8)
         self._pending: int | None = None  # index of the controller being inserted
         self._against: int | None = None  # index of the controller it is being compared with
@@ -104,7 +105,7 @@ class UserTable:
 
         Args:
             controller_id: its id; not already in the archive.
-            features: (6,) its user-model features (5 light sensors and the compass at T/2).
+            features: (F,) its user-model features (:mod:`repro.algo.features`).
 
         Returns:
             The id to compare it with first (the highest score), or None if the archive was
@@ -121,8 +122,9 @@ class UserTable:
         if controller_id in self._ids:
             raise ValueError(f"controller {controller_id} is already in this user's archive")
         features = np.asarray(features, dtype=np.float64)
-        if features.shape != (N_FEATURES,) or not np.isfinite(features).all():
-            raise ValueError(f"features must be {N_FEATURES} finite numbers, got {features!r}")
+        width = self._features.shape[1]
+        if features.shape != (width,) or not np.isfinite(features).all():
+            raise ValueError(f"features must be {width} finite numbers, got {features!r}")
         n = len(self._ids)
         self._scores = self.scores()
         self._ids.append(controller_id)

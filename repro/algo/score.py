@@ -25,7 +25,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from repro.algo import arith
-from repro.algo.models import N_FEATURES, ModelParams, predict
+from repro.algo.models import ModelParams, predict
 from repro.algo.surrogates import direction
 from repro.config import ScoreConfig
 
@@ -37,23 +37,24 @@ def pair_predictions(params: ModelParams, features: np.ndarray) -> np.ndarray:
 
     Args:
         params: the model.
-        features: (N, 6) the population's user-model features.
+        features: (N, F) the population's user-model features, F the model's inputs / 2.
 
     Returns:
         (N, N) ``Q[j, i]``, the predicted probability that j is preferred to i.
 
     Raises:
-        ValueError: if features are not N x 6 with N >= 1, or not finite.
+        ValueError: if features are not N x F with N >= 1, or not finite.
 
     """
     features = np.asarray(features, dtype=np.float64)
-    if features.ndim != 2 or features.shape[1] != N_FEATURES or features.shape[0] == 0:
-        raise ValueError(f"features must be N x {N_FEATURES} with N >= 1, got {features.shape}")
+    width = params.inputs // 2
+    if features.ndim != 2 or features.shape[1] != width or features.shape[0] == 0:
+        raise ValueError(f"features must be N x {width} with N >= 1, got {features.shape}")
     if not np.isfinite(features).all():
         raise ValueError("features hold NaN or infinite values")
     n = features.shape[0]
-    pairs = np.concatenate([np.broadcast_to(features[:, None, :], (n, n, N_FEATURES)),
-                            np.broadcast_to(features[None, :, :], (n, n, N_FEATURES))], axis=2)
+    pairs = np.concatenate([np.broadcast_to(features[:, None, :], (n, n, width)),
+                            np.broadcast_to(features[None, :, :], (n, n, width))], axis=2)
     return predict(params, pairs)  # Q[j, i], j first in the pair
 
 

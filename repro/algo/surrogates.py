@@ -46,7 +46,11 @@ class Surrogate:
 
     def prefers_first(self, a: Behavior, b: Behavior) -> bool:
         """Whether this user prefers ``a`` to ``b``, by x at the middle step; ties: ``a``."""
-        return direction(self.strategy) * (a.x_middle - b.x_middle) >= 0.0
+        return self.prefers_x(a.x_middle, b.x_middle)
+
+    def prefers_x(self, x_a: float, x_b: float) -> bool:
+        """Whether this user prefers a body at x ``x_a`` at T/2 to one at ``x_b``; ties: ``a``."""
+        return direction(self.strategy) * (x_a - x_b) >= 0.0
 
     @staticmethod
     def stops(shown: Behavior, barrier_y: float) -> bool:

@@ -89,6 +89,30 @@ def _physics_variant(base: Config, text: str) -> Config:
     return base.replace(**changes)
 
 
+def learnability_sizes() -> tuple[int, ...]:
+    """The learning curve's table sizes by default (the module's, without importing it)."""
+    return (2, 4, 8, 10, 16, 32)
+
+
+def _sizes(text: str) -> tuple[int, ...]:
+    """--sizes: table sizes, each 2 to 64, ascending without repeats."""
+    parse = whole(2, 64)
+    sizes = tuple(parse(part) for part in text.split(","))
+    if list(sizes) != sorted(set(sizes)):
+        raise argparse.ArgumentTypeError(f"must ascend without repeats, got {text}")
+    return sizes
+
+
+def _feature_sets(text: str) -> tuple[str, ...]:
+    """--features: feature sets of ``models.features`` (all four when empty)."""
+    known = ("paper", "pose", "sensors_series", "pose_series")
+    sets = tuple(dict.fromkeys(text.split(","))) if text else known
+    if unknown := [s for s in sets if s not in known]:
+        raise argparse.ArgumentTypeError(f"unknown feature set {unknown[0]!r} (known: "
+                                         f"{', '.join(known)})")
+    return sets
+
+
 def _probe_columns() -> str:
     """The probe's columns, as its module docstring explains them.
 
@@ -142,6 +166,48 @@ def cmd_paired(args: argparse.Namespace) -> int:
 
     return _report(lambda profile, cadence_s: paired.table(
         args.a, args.b, profile=profile, cadence_s=cadence_s), args=args)
+
+
+def cmd_learnability(args: argparse.Namespace) -> int:
+    """Learning curves of the user models, offline: agreement by feature set and table size."""
+    from repro import learnability, store
+    from repro.experiment import Run
+    from repro.files import write_atomic_all
+    from repro.pool import Pool, cores
+
+    config = config_of(args)
+    runs = [Run.of(config, args.condition, k) for k in range(args.runs)]
+    place = store.cadence_dir(args.root / "learnability", profile=config.name,
+                              cadence_s=config.clients.cadence_s) / args.condition
+    out = args.out or place
+    names = {kind: out / f"curve.{kind}" for kind in ("md", "csv", "png")}
+    for path in names.values():
+        if path.exists() and not args.force:
+            raise UsageError(f"{path} exists already (use --force to replace it)")
+    with writing(place):
+        place.mkdir(parents=True, exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)
+    saved = [place / f"seed={run.index:04d}-{config.sha256()[:12]}.npz" for run in runs]
+    todo = [(run, path) for run, path in zip(runs, saved, strict=True) if not path.exists()]
+    study = dict(condition=args.condition, sets=args.features, sizes=args.sizes,
+                 every=args.every)
+    with Pool(max(1, min(args.jobs or cores(), len(runs)))) as workers:
+        for done, future in enumerate([workers.submit(learnability.made, config, run,
+                                                      args.features, path)
+                                       for run, path in todo], 1):
+            print(f"populations of run {done} of {len(todo)}: {future.result()}",
+                  file=sys.stderr, flush=True)
+        by_run = [f.result() for f in [workers.submit(learnability.means_of, path, config,
+                                                      **study) for path in saved]]
+    points = learnability.curve(by_run, sets=args.features, sizes=args.sizes)
+    text = learnability.markdown(points, sizes=args.sizes)
+    title = (f"{config.name}, {args.condition}: {args.runs} runs, every {args.every}th "
+             f"generation")
+    with writing(out):
+        write_atomic_all({names["md"]: text + "\n", names["csv"]: learnability.csv_text(points),
+                          names["png"]: learnability.figure_png(points, title=title)})
+    print(text)
+    return 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -212,6 +278,25 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     _of_runs(sub, "learning", cmd_learning, "what the user models of the runs under a root "
                                             "learn: their fit to their archives, and to the "
                                             "population")
+
+    p = add_command(sub, "learnability", cmd_learnability,
+                    "learning curves of the user models, offline: how well a model of n answers "
+                    "orders the population as its user would, per feature set")
+    common_options(p, root=Path("runs"), root_help="where the runs' populations are kept "
+                   "(runs; under learnability/)")
+    p.add_argument("--condition", choices=("single", "allied", "opposing"), default="single",
+                   help="whose surrogate answers: user 0's of this condition (single)")
+    p.add_argument("--runs", type=whole(1, 1000), default=4, help="runs 0..N-1 made again (4)")
+    p.add_argument("--every", type=whole(1), default=25,
+                   help="study every Nth generation of each run (25)")
+    p.add_argument("--sizes", type=_sizes, default=learnability_sizes(),
+                   help="table sizes n (2,4,8,10,16,32)")
+    p.add_argument("--features", type=_feature_sets, default=_feature_sets(""),
+                   help="feature sets (paper,pose,sensors_series,pose_series)")
+    p.add_argument("--out", type=nonempty_path,
+                   help="the directory for curve.md, .csv and .png (beside the populations)")
+    p.add_argument("--force", action="store_true", help="replace existing curve files")
+    jobs_option(p)
 
     p = add_command(sub, "paired", cmd_paired,
                     "two results roots compared seed by seed (generations, paired t-test, wins "

@@ -14,7 +14,7 @@ from repro.algo.surrogates import Surrogate
 from repro.config import Config
 from repro.evaluations import Evaluations
 from repro.events.clients import Answer, ClientMaker, client
-from repro.events.costs import CostModel, to_us
+from repro.events.costs import CostModel, network_scale, to_us
 from repro.events.records import Recorder
 from repro.events.server import Server
 from repro.experiment import SUMMARY_SCHEMA, USERS, Run, check_summary
@@ -27,6 +27,7 @@ def simulate(config: Config, run: Run, *,
              on_read: Callable[[Answer], None] | None = None,
              on_generation: Callable[[int, int], None] | None = None,
              evaluations: Evaluations | None = None,
+             observe: Callable[[Server], None] | None = None,
              ) -> tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]:
     """Run the server and its clients for ``config.run.duration_s`` virtual seconds.
 
@@ -48,6 +49,8 @@ def simulate(config: Config, run: Run, *,
             e.g. to show progress.
         evaluations: where the physics runs (:class:`repro.evaluations.Evaluations`); in this
             process by default. It cannot change a byte of the logs.
+        observe: told the server as each generation is logged, for a study to read its
+            population (:mod:`repro.stats.learnability`); it must change nothing.
     """
     config = run.config(config)
     condition, index = run.condition, run.index
@@ -61,10 +64,12 @@ def simulate(config: Config, run: Run, *,
     evaluations = Evaluations() if evaluations is None else evaluations
     physics_before, elsewhere_before = evaluations.cpu_s, evaluations.elsewhere_s
     end_us = to_us(config.run.duration_s)
+    costs = CostModel(config.cost, network_scale(config.models))
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
-                    inboxes=inboxes, answers=answers, costs=CostModel(config.cost),
+                    inboxes=inboxes, answers=answers, costs=costs,
                     rngs=seeding.streams(run.seed_sequence()), recorder=recorder, end_us=end_us,
-                    evaluations=evaluations, on_read=on_read, on_generation=on_generation)
+                    evaluations=evaluations, on_read=on_read,
+                    on_generation=_observed(on_generation, observe, lambda: server))
     for user, strategy in enumerate(strategies):
         if user in clients:
             env.process(clients[user](inboxes[user], answers))
@@ -87,6 +92,21 @@ def simulate(config: Config, run: Run, *,
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start + elsewhere_s,
                                 "physics_s": evaluations.cpu_s - physics_before,
                                 "training_s": server.training_s, "jobs": evaluations.jobs}
+
+
+def _observed(on_generation: Callable[[int, int], None] | None,
+              observe: Callable[[Server], None] | None,
+              server: Callable[[], Server]) -> Callable[[int, int], None] | None:
+    """``on_generation``, then ``observe`` of the server, as each generation is logged."""
+    if observe is None:
+        return on_generation
+
+    def told(generation: int, now_us: int) -> None:
+        if on_generation is not None:
+            on_generation(generation, now_us)
+        observe(server())
+
+    return told
 
 
 def longest_streak(flags: np.ndarray) -> int:

@@ -10,7 +10,7 @@ import numpy as np
 import simpy
 
 from repro import physics
-from repro.algo import afpo, diagnostics, fitness, models, preferences, score
+from repro.algo import afpo, diagnostics, features, fitness, models, preferences, score
 from repro.behavior import Behavior
 from repro.config import Config
 from repro.evaluations import Evaluations
@@ -65,7 +65,8 @@ class Server:
         self.evaluated: dict[int, tuple[Behavior, float]] = {}
         self.shown: dict[int, Behavior] = {}
         self.shown_fu: dict[int, float] = {}
-        self.tables = [preferences.UserTable() for _ in range(n_users)]
+        width = features.width(config.models)
+        self.tables = [preferences.UserTable(width) for _ in range(n_users)]
         self.waiting = [False] * n_users
         self.trained: dict[str, models.TrainResult] = {}
         self.predictions: dict[str, np.ndarray] = {}  # each model's Q over ``sigma_ids``
@@ -140,7 +141,7 @@ class Server:
         fu = np.array([self.evaluated[int(c)][1] for c in self.population.ids])
         return fitness.scaled_fitness(fu, self.sigma)
 
-    def _ranked_ids(self, mask: np.ndarray | None = None) -> list[int]:
+    def ranked_ids(self, mask: np.ndarray | None = None) -> list[int]:
         """Population ids by fitness, best first (ties: the newer id first)."""
         f = self._fitness()
         ids = self.population.ids
@@ -156,7 +157,8 @@ class Server:
     def _start(self, user: int, new_id: int) -> None:
         """Show ``new_id`` to ``user``: add it to her archive and ask the first question."""
         self.shown[new_id], self.shown_fu[new_id] = self.evaluated[new_id]
-        against = self.tables[user].start_insertion(new_id, self.shown[new_id].features)
+        seen = features.of(self.shown[new_id], self.config.models)
+        against = self.tables[user].start_insertion(new_id, seen)
         if against is not None:
             self._send(user, new_id, against)
 
@@ -181,8 +183,8 @@ class Server:
         else:
             front = afpo.pareto_front(fitness=self._fitness(), ages=self.population.ages,
                                       ids=self.population.ids)
-            pairs = preferences.first_pairs(ranked_front_ids=self._ranked_ids(front),
-                                            ranked_population_ids=self._ranked_ids(),
+            pairs = preferences.first_pairs(ranked_front_ids=self.ranked_ids(front),
+                                            ranked_population_ids=self.ranked_ids(),
                                             n_users=len(self.tables))
         for user, (a, b) in enumerate(pairs):
             self._start(user, a)
@@ -208,7 +210,7 @@ class Server:
             if self.config.clients.newcomer == "previous_sort":
                 newcomer = self._pick_in_order(self.shown)
             else:
-                newcomer = preferences.pick_newcomer(ranked_population_ids=self._ranked_ids(),
+                newcomer = preferences.pick_newcomer(ranked_population_ids=self.ranked_ids(),
                                                      seen=self.shown.keys())
             if newcomer is not None:
                 self.waiting[user] = False
@@ -276,9 +278,9 @@ class Server:
     def _rescore(self) -> Generator:
         """Recompute sigma over the population from the models there are (paper 3.3.4)."""
         behaviors = self._behaviors()
-        features = np.array([b.features for b in behaviors])
-        size = len(features)
-        self.predictions = {n: score.pair_predictions(self.trained[n].params, features)
+        seen = np.array([features.of(b, self.config.models) for b in behaviors])
+        size = len(seen)
+        self.predictions = {n: score.pair_predictions(self.trained[n].params, seen)
                             for n in self.trained}
         scores = score.source_scores(
             self.config.score, predictions=self.predictions,
@@ -295,7 +297,7 @@ class Server:
         f = self._fitness()
         pop = self.population
         front = afpo.pareto_front(fitness=f, ages=pop.ages, ids=pop.ids)
-        best = self._ranked_ids()[0]
+        best = self.ranked_ids()[0]
         k = int(np.flatnonzero(pop.ids == best)[0])
         behaviors = self._behaviors()
         behavior, fu = self.evaluated[best]

@@ -1,0 +1,46 @@
+"""What a user model sees of a controller: its feature vector, by ``models.features``.
+
+Every feature comes from the server's own evaluation of the controller (its
+:class:`~repro.behavior.Behavior`), never from a user's answer or rule:
+
+- ``"paper"``: the five light sensors and the compass at T/2 (paper 3.3.3), 6 numbers;
+- ``"pose"``: the body's x and y at T/2, what a person watching the robot sees, 2 numbers;
+- ``"sensors_series"``: the paper's six at ``models.feature_steps`` (k) evenly spaced steps up
+  to T/2 (step ``round(i * T/2 / k)``, i = 1..k, the last being T/2), 6k numbers;
+- ``"pose_series"``: x and y at the same k steps, 2k numbers.
+
+The series are in time order, each step's features together.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from repro.behavior import FEATURES, Behavior
+from repro.config import ModelConfig
+
+SETS = ("paper", "pose", "sensors_series", "pose_series")
+_PER_STEP = {"paper": len(FEATURES), "pose": 2, "sensors_series": len(FEATURES),
+             "pose_series": 2}
+
+
+def steps(config: ModelConfig, middle_step: int) -> np.ndarray:
+    """The steps whose readings a model sees: T/2 alone, or k evenly spaced up to it."""
+    if not config.features.endswith("_series"):
+        return np.array([middle_step])
+    k = config.feature_steps
+    return np.array([round(i * middle_step / k) for i in range(1, k + 1)])
+
+
+def width(config: ModelConfig) -> int:
+    """F, the number of features per controller (a model's input takes two: 2F)."""
+    per_step = _PER_STEP[config.features]
+    return per_step * (config.feature_steps if config.features.endswith("_series") else 1)
+
+
+def of(behavior: Behavior, config: ModelConfig) -> np.ndarray:
+    """The (F,) features of one evaluation under ``config.features``."""
+    at = steps(config, behavior.middle_step)
+    if config.features in ("paper", "sensors_series"):
+        return behavior.sensors[np.ix_(at, FEATURES)].ravel()
+    return behavior.xy[at].ravel()
