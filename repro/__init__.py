@@ -5,4 +5,4 @@ quadruped's controllers, guided by one or two surrogate users' pairwise preferen
 clock over real PyBullet physics. A run is a pure function of (config, seed).
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
