@@ -3,6 +3,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 from command_line import exit_code
 from conftest import QUICK
@@ -74,7 +75,11 @@ def test_a_stopped_run_says_it_was_not_written(tmp_path):
     assert not store.is_complete(Run("quick", 10.0, "allied", 0).path(tmp_path))
 
 
-def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_the_papers_300():
+def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_what_results_holds():
+    """repro table1 and make table1 both take the 30 runs per condition results/ holds; the
+    paper's 300 only when asked (it planned 810 runs, ~116 CPU-hours, by default)."""
     parser = build_parser()
     assert parser.parse_args(["sweep", "cadence", "--values", "15,30"]).runs == 10
-    assert parser.parse_args(["table1"]).runs == 300
+    assert parser.parse_args(["table1"]).runs == 30
+    makefile = (Path(__file__).parents[1] / "Makefile").read_text()
+    assert "RUNS    ?= 30\n" in makefile

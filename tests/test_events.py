@@ -188,3 +188,13 @@ def test_a_corrupt_run_is_one_line_and_exit_2(allied, tmp_path, capsys):
     assert main(["replay", str(copy)]) == 2
     err = capsys.readouterr().err.strip()
     assert "models.parquet" in err and len(err.splitlines()) == 1
+
+
+def test_a_run_in_a_log_says_how_far_it_is_at_each_tenth(tmp_path, capsys):
+    assert main(["run", "--profile", str(QUICK), "--root", str(tmp_path), "--condition",
+                 "single", "--seed", "5", "--jobs", "1"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if "virtual s," in line]
+    assert 5 <= len(lines) <= 10, lines
+    assert all(line.startswith("generation ") and line.endswith(" left") for line in lines)
+    told = [int(line.split(", ")[1].split("/")[0]) for line in lines]
+    assert told == sorted(told) and told[-1] >= 72

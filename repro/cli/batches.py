@@ -260,7 +260,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "run what is missing of Table 1, then write the table",
                     kept=RESUMABLE, writes=True)
     common_options(p)
-    _batch_options(p, runs=300, files="table1.md, .csv, .png", saved="the table is written there",
+    _batch_options(p, runs=30, files="table1.md, .csv, .png", saved="the table is written there",
                    out="beside the runs, under --results when the table shows every run "
                        "saved there")
 

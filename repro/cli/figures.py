@@ -96,7 +96,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "plot", cmd_plot,
                     "Figure 5 and the top view of a run directory")
     p.add_argument("target", type=nonempty_path,
-                   help="a run directory (`behavior`: deprecated, see `behavior`)")
+                   help="a run directory (for given controllers' paths: repro behavior)")
     p.add_argument("--weights", nargs="+", help=argparse.SUPPRESS)
     p.add_argument("--out", type=nonempty_path,
                    help="the PNG to write (beside the run directory: "

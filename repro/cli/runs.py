@@ -6,6 +6,7 @@ import argparse
 import contextlib
 import os
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -72,14 +73,30 @@ def _check_place(path: Path, args: argparse.Namespace) -> None:
 
 @contextlib.contextmanager
 def _progress(config: Config) -> Iterator:
-    """A bar on stderr of a run's virtual time, with its generations; yields its callback.
+    """A run's progress on stderr, by virtual time; yields the server's per-generation callback.
 
-    Shown on a terminal only (``disable=None``): in a log it would be a line per generation.
+    On a terminal a bar with the generation; in a log a line at each tenth of the run, with
+    the virtual time, the real time so far and an estimate of what is left.
     """
     from tqdm import tqdm
 
+    from repro.progress import interval, say
+
     total = config.run.duration_s
-    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False, disable=None,
+    if not sys.stderr.isatty():
+        start, tenths = time.monotonic(), [0]
+
+        def logged(generation: int, now_us: int) -> None:
+            done = min(now_us / 1e6, total) / total
+            if int(done * 10) > tenths[0]:
+                tenths[0] = int(done * 10)
+                elapsed = time.monotonic() - start
+                say(f"generation {generation}, {now_us / 1e6:.0f}/{total:g} virtual s, "
+                    f"{interval(elapsed)} so far, ~{interval(elapsed / done * (1 - done))} left")
+
+        yield logged
+        return
+    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False,
               bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
                          "{postfix}]") as bar:
         def shown(generation: int, now_us: int) -> None:
