@@ -29,7 +29,7 @@ def _fresh_sigma(server):
 @pytest.mark.parametrize("condition", ["single", "allied"])
 def test_every_ranking_uses_the_sigma_of_the_population_it_ranks(condition, monkeypatch):
     checked = {"rankings": 0, "breedings": 0, "breedings_with_a_model": 0}
-    original_ranked = server_module.Server._ranked_ids
+    original_ranked = server_module.Server.ranked_ids
     original_breed = afpo.next_generation
 
     def ranked(self, mask=None):
@@ -55,7 +55,7 @@ def test_every_ranking_uses_the_sigma_of_the_population_it_ranks(condition, monk
         original_init(self, *args, **kwargs)
         servers.append(self)
 
-    monkeypatch.setattr(server_module.Server, "_ranked_ids", ranked)
+    monkeypatch.setattr(server_module.Server, "ranked_ids", ranked)
     monkeypatch.setattr(server_module.Server, "__init__", init)
     monkeypatch.setattr(server_module.afpo, "next_generation", breed)
     simulate(load_profile(QUICK), Run.of(load_profile(QUICK), condition, 1))
