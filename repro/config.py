@@ -33,6 +33,7 @@ MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of it
 # T x 22 record, a model's N x N x 12 pair inputs, its hidden weights) stay within about 1 GB.
 MAX_STEPS, MAX_POPULATION, MAX_HIDDEN = 100_000, 1_000, 1_024
 MAX_FEATURE_STEPS = 64  # the most steps a series of user-model features may take
+FEATURE_SETS = ("paper", "pose", "sensors_series", "pose_series")  # repro.algo.features
 MAX_WEIGHT = 1e3  # init ranges, mutation scale, learning rate: far past use, finite weights
 MAX_EXTENDS = 32  # the longest chain of ``extends`` a profile may have
 MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside int64
@@ -148,7 +149,7 @@ class ModelConfig:
     error_two_tables: float = _spec()
     arithmetic: str = _switch("libm", choices=("libm", "portable"))
     validation: str = _switch("none", choices=("none", "half"))
-    features: str = _switch("paper", choices=("paper", "pose", "sensors_series", "pose_series"))
+    features: str = _switch("paper", choices=FEATURE_SETS)
     feature_steps: int = _switch(4, lo=1, hi=MAX_FEATURE_STEPS)
 
 

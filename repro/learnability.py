@@ -38,8 +38,6 @@ from repro.events import simulate
 from repro.experiment import USERS, Run
 from repro.files import write_atomic
 
-SIZES = (2, 4, 8, 10, 16, 32)
-
 
 @dataclass(frozen=True)
 class Populations:

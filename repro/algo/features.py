@@ -19,7 +19,6 @@ import numpy as np
 from repro.behavior import FEATURES, Behavior
 from repro.config import ModelConfig
 
-SETS = ("paper", "pose", "sensors_series", "pose_series")
 _PER_STEP = {"paper": len(FEATURES), "pose": 2, "sensors_series": len(FEATURES),
              "pose_series": 2}
 

@@ -24,7 +24,7 @@ from repro.cli.options import (
     whole,
 )
 from repro.cli.places import file_out, writing
-from repro.config import Config
+from repro.config import FEATURE_SETS, Config
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"  # in a source checkout only
 MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
@@ -89,11 +89,6 @@ def _physics_variant(base: Config, text: str) -> Config:
     return base.replace(**changes)
 
 
-def learnability_sizes() -> tuple[int, ...]:
-    """The learning curve's table sizes by default (the module's, without importing it)."""
-    return (2, 4, 8, 10, 16, 32)
-
-
 def _sizes(text: str) -> tuple[int, ...]:
     """--sizes: table sizes, each 2 to 64, ascending without repeats."""
     parse = whole(2, 64)
@@ -105,11 +100,10 @@ def _sizes(text: str) -> tuple[int, ...]:
 
 def _feature_sets(text: str) -> tuple[str, ...]:
     """--features: feature sets of ``models.features`` (all four when empty)."""
-    known = ("paper", "pose", "sensors_series", "pose_series")
-    sets = tuple(dict.fromkeys(text.split(","))) if text else known
-    if unknown := [s for s in sets if s not in known]:
+    sets = tuple(dict.fromkeys(text.split(","))) if text else FEATURE_SETS
+    if unknown := [s for s in sets if s not in FEATURE_SETS]:
         raise argparse.ArgumentTypeError(f"unknown feature set {unknown[0]!r} (known: "
-                                         f"{', '.join(known)})")
+                                         f"{', '.join(FEATURE_SETS)})")
     return sets
 
 
@@ -289,8 +283,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=whole(1, 1000), default=4, help="runs 0..N-1 made again (4)")
     p.add_argument("--every", type=whole(1), default=25,
                    help="study every Nth generation of each run (25)")
-    p.add_argument("--sizes", type=_sizes, default=learnability_sizes(),
-                   help="table sizes n (2,4,8,10,16,32)")
+    p.add_argument("--sizes", type=_sizes, default=(2, 4, 8, 10, 16),
+                   help="table sizes n, each 2 to 64 (2,4,8,10,16: a 30-minute run places "
+                        "about 10)")
     p.add_argument("--features", type=_feature_sets, default=_feature_sets(""),
                    help="feature sets (paper,pose,sensors_series,pose_series)")
     p.add_argument("--out", type=nonempty_path,
