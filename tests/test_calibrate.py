@@ -6,6 +6,7 @@ from conftest import QUICK
 
 from repro.config import load_profile
 from repro.events import calibrate
+from repro.events.costs import CostModel, network_scale
 
 MEANS = {"single": {"generations": 300.0, "evaluations": 9000.0, "updates": 2e6,
                     "scoring": 3e5, "checks": 1e4},
@@ -13,16 +14,21 @@ MEANS = {"single": {"generations": 300.0, "evaluations": 9000.0, "updates": 2e6,
                     "scoring": 5e5, "checks": 1e5}}
 
 
-def test_the_solution_gives_each_condition_its_target_generations():
-    config = load_profile("paper")
+@pytest.mark.parametrize("profile", ["paper", "code_pose"])
+def test_the_solution_gives_each_condition_its_target_generations(profile):
+    config = load_profile(profile)
     e, u, f = calibrate.solve(MEANS, config=config)
     assert f == pytest.approx(u * config.cost.forward_s / config.cost.update_s)
+    costs = CostModel(config.replace(**{"cost.evaluation_s": e, "cost.update_s": u,
+                                        "cost.forward_s": f}).cost,
+                      network_scale(config.models))
     for condition, target in calibrate.TARGETS.items():
         m = MEANS[condition]
         forwards = m["checks"] + target * m["scoring"] / m["generations"]
-        spent = (target * (e * m["evaluations"] / m["generations"] + config.cost.generation_s)
-                 + u * m["updates"] + f * forwards)
-        assert spent == pytest.approx(config.run.duration_s)
+        per_gen_us = e * m["evaluations"] / m["generations"] * 1e6 + costs.generation()
+        spent_us = (target * per_gen_us
+                    + costs.training(round(m["updates"])) + costs.scoring(round(forwards)))
+        assert spent_us == pytest.approx(config.run.duration_s * 1e6, rel=1e-6)
 
 
 def test_no_positive_cost_model_is_an_error():

@@ -11,7 +11,9 @@ condition c with G_c generations,
         = duration,
 
 which is linear in (e, u), the seconds per evaluation and per sample update, when a forward
-pass keeps the profile's ratio to an update (f = r u) and bookkeeping (g) its value. Solve it
+pass keeps the profile's ratio to an update (f = r u) and bookkeeping (g) its value. Training and
+scoring are charged in proportion to the models' size (``network_scale``), so u is the cost of
+an update of the paper's network whatever features the profile's models see. Solve it
 for the targets, rerun with the solution, repeat: each round's runs are real runs with the
 previous round's constants.
 """
@@ -23,6 +25,7 @@ import numpy as np
 from repro import pool, store
 from repro.config import Config
 from repro.evaluations import Evaluations
+from repro.events.costs import network_scale
 from repro.events.run import simulate
 from repro.experiment import Run
 from repro.progress import bar
@@ -80,13 +83,14 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
     """The (evaluation_s, update_s, forward_s) that give the target generation counts."""
     cost = config.cost
     ratio = cost.forward_s / cost.update_s
+    scale = network_scale(config.models)
     a, b = [], []
     for c, target in TARGETS.items():
         m = means[c]
         per_gen = m["evaluations"] / m["generations"]
         scoring_per_gen = m["scoring"] / m["generations"]
         forwards = m["checks"] + target * scoring_per_gen
-        a.append([target * per_gen, m["updates"] + ratio * forwards])
+        a.append([target * per_gen, scale * (m["updates"] + ratio * forwards)])
         b.append(config.run.duration_s - target * cost.generation_s)
     e, u = np.linalg.solve(np.array(a), np.array(b))
     if e <= 0 or u <= 0:
