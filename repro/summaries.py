@@ -92,17 +92,16 @@ def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list
 
 
 def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
-                   results: str | Path | None = None, runs: int | None = None,
-                   every_saved: bool = False) -> list[dict]:
+                   results: str | Path | None = None, runs: int | None = None) -> list[dict]:
     """Return the summaries of one profile and cadence, each run or result file checked whole.
 
     Args:
         root: the runs root.
         profile: the profile name.
         cadence_s: the cadence.
-        results: also read the result files under this root; a run found in both counts once.
+        results: also read the result files under this root; a run saved there is not read
+            from the runs root (which may hold the user's own runs of another configuration).
         runs: only run indices ``0 .. runs - 1`` (all by default).
-        every_saved: ``runs`` limits the runs root only: every result saved counts.
 
     Returns:
         Summary rows by condition order then index.
@@ -119,23 +118,20 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         return runs is None or store.index_of(path) < runs
 
     sources = [] if results is None else [
-        (file, *read_result(file), every_saved) for file in result_files(
-            results, profile=profile, cadence_s=cadence_s) if every_saved or asked_for(file)]
+        (file, *read_result(file)) for file in result_files(
+            results, profile=profile, cadence_s=cadence_s) if asked_for(file)]
+    saved = {(file.parent.name, store.index_of(file)) for file, *_ in sources}
     for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        if not asked_for(path):
+        if not asked_for(path) or (path.parent.name, store.index_of(path)) in saved:
             continue
         row = store.read_run(path)["summary"].to_pylist()[0]
         expected = _run_of(row).path(root)
         if expected != path:
             raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign "
                              f"file)")
-        sources.append((path, row, store.read_provenance(path), False))
-    for path, row, provenance, counts in sources:
-        if runs is not None and row["index"] >= runs and not counts:
-            continue
-        key = (row["condition"], row["index"])
-        if key not in found or (store.older(found[key]) and not store.older(row)):
-            found[key] = row
+        sources.append((path, row, store.read_provenance(path)))
+    for path, row, provenance in sources:
+        found[(row["condition"], row["index"])] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
     store.one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

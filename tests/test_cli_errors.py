@@ -219,6 +219,13 @@ def test_a_failed_sweep_leaves_no_empty_directories(tmp_path, monkeypatch, capsy
                  "--profile", QUICK, "--root", str(root)]) == 2
     assert "6 of 6 runs failed" in capsys.readouterr().err
     assert os.listdir(root) == []
+    kept = root / "quick" / "cadence=10" / "mine.txt"  # a profile folder there already
+    kept.parent.mkdir(parents=True)
+    kept.write_text("a file of the user's")
+    assert main(["sweep", "cadence", "--values", "10,20", "--runs", "1", "--workers", "1",
+                 "--profile", QUICK, "--root", str(root)]) == 2
+    assert sorted(str(p.relative_to(root)) for p in root.rglob("*")) == [
+        "quick", "quick/cadence=10", "quick/cadence=10/mine.txt"]
 
 
 def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):

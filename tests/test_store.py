@@ -216,6 +216,22 @@ def test_load_summaries_orders_checks_location_and_config(tmp_path):
         summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
 
 
+def test_a_run_saved_in_results_is_not_read_from_the_users_own_runs(tmp_path):
+    results = tmp_path / "results"
+    for index in range(2):
+        summaries.save_summary(synthetic.write(tmp_path / "made", CONFIG, condition="single",
+                                               index=index), results)
+    other = CONFIG.replace(**{"run.success_window": 7})  # a run of the user's, same name
+    synthetic.write(tmp_path / "runs", other, condition="single", index=1)
+    rows = summaries.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+                                    results=results)
+    assert [r["index"] for r in rows] == [0, 1]
+    synthetic.write(tmp_path / "runs", other, condition="single", index=2)  # not saved there
+    with pytest.raises(store.StoreError, match="2 configurations"):
+        summaries.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+                                 results=results)
+
+
 def test_a_run_copied_to_another_place_is_foreign(tmp_path):
     import shutil
 
@@ -373,9 +389,9 @@ def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
     rows = summaries.load_summaries(tmp_path / "none", profile="synthetic", cadence_s=60.0,
                                     results=results, runs=2)
     assert [r["index"] for r in rows] == [0, 1]
-    with pytest.raises(store.StoreError, match="seed=0007"):  # a sweep counts every one saved
+    with pytest.raises(store.StoreError, match="seed=0007"):
         summaries.load_summaries(tmp_path / "none", profile="synthetic", cadence_s=60.0,
-                                 results=results, runs=2, every_saved=True)
+                                 results=results)
 
 
 def test_a_run_process_imports_neither_pandas_nor_plotting_nor_statistics(tmp_path):

@@ -220,6 +220,20 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
     assert "## allied" in (sweep / "sweep.md").read_text()
 
 
+def test_a_sweep_shows_the_runs_asked_for_and_leaves_a_fuller_one_saved(tmp_path, capsys):
+    results = tmp_path / "results"
+    argv = ["sweep", "cadence", "--values", "5", "--profile", QUICK, "--conditions", "single",
+            "--workers", "1", "--results", str(results), "--root", str(tmp_path / "runs")]
+    assert main([*argv, "--runs", "2"]) == 0
+    saved = (results / "quick" / "sweep.md").read_bytes()
+    assert "| runs | 2 |" in saved.decode()
+    capsys.readouterr()
+    assert main([*argv, "--runs", "1"]) == 0
+    assert "leaves out, so its sweep there stays" in capsys.readouterr().err
+    assert (results / "quick" / "sweep.md").read_bytes() == saved
+    assert "| runs | 1 |" in (tmp_path / "runs" / "quick" / "sweep.md").read_text()
+
+
 def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--conditions", "single",
@@ -254,6 +268,8 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
     assert exit_code(["table1", "--profile", "code_pose", "--runs", "3", *common, "--out",
                       str(tmp_path / "pose")]) == 0
+    assert exit_code(["table1", "--profile", "code_graded_oracle", "--runs", "10", *common,
+                      "--out", str(tmp_path / "graded")]) == 0  # as docs/fidelity.md says
     for profile in ("paper", "oracle"):
         assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "10",
                           "--conditions", "single,allied", "--profile", profile, *common,
@@ -261,7 +277,21 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
     capsys.readouterr()
     for made, committed in [(tmp_path / "t", results / "paper" / "cadence=60"),
                             (tmp_path / "pose", results / "code_pose" / "cadence=60"),
+                            (tmp_path / "graded", results / "code_graded_oracle" / "cadence=60"),
                             (tmp_path / "paper", results / "paper"),
                             (tmp_path / "oracle", results / "oracle")]:
         for name in sorted(p.name for p in made.iterdir() if p.suffix in (".md", ".csv")):
             assert (made / name).read_text() == (committed / name).read_text(), name
+
+
+@pytest.mark.parametrize("profile", ["paper", "code"])
+def test_docs_calibration_gives_the_generations_the_committed_table_shows(profile):
+    import re
+
+    top = Path(__file__).parents[1]
+    table = (top / "results" / profile / "cadence=60" / "table1.md").read_text()
+    gens = {c: re.search(rf"\| {c} \| ours \| [^|]+\| [^|]+\| (\d+) ±", table)[1]
+            for c in ("single", "allied", "opposing")}
+    said = " ".join((top / "docs" / "calibration.md").read_text().split())
+    assert (f"single {gens['single']}, allied {gens['allied']}, opposing {gens['opposing']} "
+            f"generations per run") in said

@@ -144,11 +144,11 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
 
 
 def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
-    """Where the sweep goes: ``--out``; else ``<results>/<profile>`` unless it would drop points.
+    """Where the sweep goes: ``--out``; else ``<results>/<profile>`` unless it would drop runs.
 
     A sweep saved there is replaced only by one that shows each of its cadences and conditions
-    (and every run saved at them); a sweep of fewer goes under ``--root``, with the note that
-    says so (as :func:`_table_dir`'s).
+    with as many runs a point; a sweep of fewer goes under ``--root``, with the note that says
+    so (as :func:`_table_dir`'s).
     """
     import csv
 
@@ -157,10 +157,13 @@ def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
     place = args.results / config.name
     try:
         with open(place / "sweep.csv", newline="") as file:
-            shown = {(float(row["cadence_s"]), row["condition"]) for row in csv.DictReader(file)}
+            rows = list(csv.DictReader(file))
+        shown = {(float(row["cadence_s"]), row["condition"]) for row in rows}
+        most = max((int(row["runs"]) for row in rows), default=0)
     except (OSError, KeyError, ValueError):
         return place, None  # none there yet (or not one of ours: it is replaced)
-    if shown <= {(c, condition) for c in args.values for condition in args.conditions}:
+    asked = {(c, condition) for c in args.values for condition in args.conditions}
+    if shown <= asked and most <= args.runs:
         return place, None
     out = args.root / config.name
     return out, _elsewhere(place, "sweep", out)

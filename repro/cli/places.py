@@ -44,16 +44,23 @@ def _run_around(place: Path) -> Path | None:
 
 @contextlib.contextmanager
 def no_empty_leftovers(directory: Path) -> Iterator[None]:
-    """On failure, remove ``directory`` (and its parents) if made now and still without runs."""
-    made = [d for d in (directory, *directory.parents) if not os.path.lexists(d)]
+    """On failure or a stop, remove the directories made under ``directory`` (and it and its
+    parents, if made now) that hold nothing: a stopped batch leaves its complete runs only."""
+    chain = [d for d in (directory, *directory.parents) if not os.path.lexists(d)]
+    before = set(_directories(directory))
     try:
         yield
     except BaseException:
-        if made:  # deepest first, so that each directory is empty when its turn comes
-            for dirpath, _, _ in sorted(os.walk(made[-1]), key=lambda w: -len(w[0])):
-                with contextlib.suppress(OSError):
-                    os.rmdir(dirpath)
+        made = [d for d in _directories(directory) if d not in before]
+        for empty in [*sorted(made, key=lambda d: -len(d.parts)), *chain]:  # deepest first
+            with contextlib.suppress(OSError):  # one that holds something stays
+                os.rmdir(empty)
         raise
+
+
+def _directories(place: Path) -> list[Path]:
+    """``place`` and every directory under it (none if it does not exist)."""
+    return [Path(d) for d, _, _ in os.walk(place)]
 
 
 def figure_out(path: Path, *, force: bool) -> Path:

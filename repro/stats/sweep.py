@@ -103,7 +103,7 @@ def _read(root: str | Path, *, profile: str, values: Sequence[float],
     rows: Rows = {}
     for cadence_s in values:
         summaries = [row for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
-                                                   results=results, runs=runs, every_saved=True)
+                                                   results=results, runs=runs)
                      if row["condition"] in shown]
         if not summaries:
             raise StoreError(f"no complete runs of profile {profile!r} at cadence "
@@ -164,9 +164,8 @@ def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[floa
         cadence_values: the cadences to include; by default every ``cadence=<s>`` directory
             under the runs root and the results root.
         out_dir: where to write; by default ``<root>/<profile>/``.
-        results: also the summaries saved under this results root (a run in both counts once),
-            every one of them: at 60 s, Table 1's.
-        runs: only run indices ``0 .. runs - 1`` of the runs root (all by default).
+        results: also the summaries saved under this results root (a run in both counts once).
+        runs: only run indices ``0 .. runs - 1`` at each cadence (all by default).
         conditions: the conditions shown, in paper order.
 
     Returns:
