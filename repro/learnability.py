@@ -22,6 +22,7 @@ t-interval across runs (generations of one run are not independent).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import io
 import math
 from collections.abc import Sequence
@@ -56,6 +57,11 @@ class Populations:
     ids: np.ndarray
     x_middle: np.ndarray
     seen: dict[str, np.ndarray]
+
+    @functools.cached_property
+    def row(self) -> dict[int, int]:
+        """Each id's row in ``x_middle`` and ``seen``."""
+        return {int(c): k for k, c in enumerate(self.ids)}
 
 
 def populations(config: Config, run: Run, sets: Sequence[str]) -> Populations:
@@ -95,8 +101,7 @@ def table_ids(pops: Populations, generation: int, n: int) -> list[int]:
 def agreement(pops: Populations, generation: int, n: int, feature_set: str, config: Config,
               *, strategy: str, rng: np.random.Generator) -> float:
     """A model of an n-controller table's agreement with its surrogate at ``generation``."""
-    row = {int(c): k for k, c in enumerate(pops.ids)}
-    seen, x = pops.seen[feature_set], pops.x_middle
+    row, seen, x = pops.row, pops.seen[feature_set], pops.x_middle
     surrogate = Surrogate(strategy)
     table = preferences.UserTable(seen.shape[1])
     for cid in table_ids(pops, generation, n):

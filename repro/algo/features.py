@@ -23,18 +23,20 @@ _PER_STEP = {"paper": len(FEATURES), "pose": 2, "sensors_series": len(FEATURES),
              "pose_series": 2}
 
 
+def _step_count(config: ModelConfig) -> int:
+    """How many steps a model sees: k for a series, else 1 (T/2)."""
+    return config.feature_steps if config.features.endswith("_series") else 1
+
+
 def steps(config: ModelConfig, middle_step: int) -> np.ndarray:
     """The steps whose readings a model sees: T/2 alone, or k evenly spaced up to it."""
-    if not config.features.endswith("_series"):
-        return np.array([middle_step])
-    k = config.feature_steps
+    k = _step_count(config)
     return np.array([round(i * middle_step / k) for i in range(1, k + 1)])
 
 
 def width(config: ModelConfig) -> int:
     """F, the number of features per controller (a model's input takes two: 2F)."""
-    per_step = _PER_STEP[config.features]
-    return per_step * (config.feature_steps if config.features.endswith("_series") else 1)
+    return _PER_STEP[config.features] * _step_count(config)
 
 
 def of(behavior: Behavior, config: ModelConfig) -> np.ndarray:
