@@ -17,9 +17,9 @@ prints a Markdown report, and with ``--save-data`` stores the best barrier-bound
 the best around-controller of the unit scale as ``tests/data/deception_wall.npy`` and
 ``tests/data/deception_around.npy``, which the tests replay.
 
-With ``--arena LX,LY:GX,GY`` (repeatable) it measures arenas instead: the light at (LX, LY) at
-its profile's height and the goal pose at (GX, GY), under ``--profile`` (``code`` by default:
-its light scale, T and fitness). Per arena: fu parked at the same places, the fitness-only and
+With ``--arena=LX,LY:GX,GY`` (repeatable; the ``=`` lets a negative LX through) it measures
+arenas instead: the light at (LX, LY) at its profile's height and the goal pose at (GX, GY),
+under ``--profile`` (``code`` by default: its light scale, T and fitness). Per arena: fu parked at the same places, the fitness-only and
 waypoint climbs, and the verdict of the rule of ``docs/fidelity.md``, "Which arena": the
 fitness-only plateau (median fu) within ``PLATEAU_TOLERANCE`` of the paper's 0.88, no
 fitness-only climb past the barrier line and at least one waypoint climb past it.
