@@ -23,6 +23,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import json
+import math
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -261,10 +262,11 @@ def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
     all done runs, else by a physics probe (two-user runs train too, so that is low for them).
     """
     seconds: dict[str, list[float]] = {}
-    for task in done:
-        with contextlib.suppress(store.StoreError, KeyError, TypeError):
+    for task in done:  # timing.json is outside the integrity check: a value edited is no bar
+        with contextlib.suppress(store.StoreError, KeyError, TypeError, ValueError):
             cpu = float(store.read_timing(task.path(root))["cpu_s"])
-            seconds.setdefault(task.condition, []).append(cpu)
+            if math.isfinite(cpu) and cpu >= 0:
+                seconds.setdefault(task.condition, []).append(cpu)
     every = [s for values in seconds.values() for s in values]
     if every:
         means = {c: sum(v) / len(v) for c, v in seconds.items()}

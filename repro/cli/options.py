@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from repro.config import Config, load_profile, registered
@@ -123,29 +123,61 @@ def cadence_list(text: str) -> list[float]:
 def overrides(text: str) -> dict[str, object]:
     """``KEY=VALUE[,KEY=VALUE...]`` as config overrides; a value is TOML, else a string.
 
-    A comma starts the next override only where a ``KEY=`` follows, so a value may be a TOML
-    list: ``physics.light_position=[2, 5, 0.25]``.
+    A comma starts the next override only outside brackets, braces and quotes and where a
+    ``KEY=`` follows, so a value may be a TOML list or table: ``physics.light_position=[2, 5,
+    0.25]``. A table merges key by key, as ``extends`` does: ``physics={steps=200}`` is
+    ``physics.steps=200``.
     """
-    import re
     import tomllib
 
     found: dict[str, object] = {}
-    parts = re.split(r",(?=\s*[A-Za-z_][\w.]*\s*=)", text)
-    for item in filter(None, (part.strip() for part in parts)):
+    for item in _items_of(text):
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise UsageError(f"not KEY=VALUE: {item!r} (e.g. physics.compass=parts_1_2_x)")
-        if key.strip() in found:
-            raise UsageError(f"{key.strip()} is given twice in {text!r}")
         try:
-            found[key.strip()] = tomllib.loads(f"v = {value.strip()}")["v"]
+            parsed = tomllib.loads(f"v = {value.strip()}")["v"]
         except tomllib.TOMLDecodeError:
-            found[key.strip()] = value.strip()
+            parsed = value.strip()
         except RecursionError:
             raise UsageError(f"{key.strip()}: the value nests too deeply") from None
+        for name, one in _flat(key.strip(), parsed):
+            if name in found:
+                raise UsageError(f"{name} is given twice in {text!r}")
+            found[name] = one
     if not found:
         raise UsageError(f"no KEY=VALUE in {text!r} (e.g. physics.compass=parts_1_2_x)")
     return found
+
+
+def _items_of(text: str) -> list[str]:
+    """``text`` split at each comma that is outside brackets and quotes and before a KEY=."""
+    import re
+
+    items, depth, quote, start = [], 0, "", 0
+    for i, char in enumerate(text):
+        if quote:
+            quote = "" if char == quote else quote
+        elif char in "\"'":
+            quote = char
+        elif char in "[{":
+            depth += 1
+        elif char in "]}":
+            depth -= 1
+        elif char == "," and depth == 0 and re.match(r"\s*[A-Za-z_][\w.]*\s*=", text[i + 1:]):
+            items.append(text[start:i])
+            start = i + 1
+    items.append(text[start:])
+    return [item.strip() for item in items if item.strip()]
+
+
+def _flat(key: str, value: object) -> Iterator[tuple[str, object]]:
+    """A table's keys as dotted keys under ``key``; any other value as it is."""
+    if isinstance(value, dict):
+        for name, inner in value.items():
+            yield from _flat(f"{key}.{name}", inner)
+    else:
+        yield key, value
 
 
 def _every_set(args: argparse.Namespace) -> dict[str, object]:

@@ -1,0 +1,43 @@
+"""Bad input and faults, round three: files no check reads, tables given to --set, studies
+that trace back. Each case gets a correct result, or one line and exit status 2."""
+
+import pytest
+from command_line import exit_code
+from conftest import QUICK
+
+from repro.config import load_profile
+from repro.experiment import Run
+
+
+@pytest.mark.parametrize("timing", ['{"cpu_s": Infinity}', '{"cpu_s": NaN}', "garbage",
+                                    '{"cpu_s": -5}', '{"cpu_s": "fast"}'])
+def test_a_timing_file_edited_by_hand_does_not_stop_a_batch(timing, tmp_path, capsys):
+    root = tmp_path / "runs"
+    argv = ["--profile", str(QUICK), "--root", str(root)]
+    assert exit_code(["run", "--condition", "single", "--seed", "0", *argv]) == 0
+    (Run.of(load_profile(QUICK), "single", 0).path(root) / "timing.json").write_text(timing)
+    capsys.readouterr()
+    assert exit_code(["table1", "--conditions", "single", "--runs", "2", "--workers", "1",
+                      *argv]) == 0
+    err = capsys.readouterr().err
+    assert "1 runs to do" in err and "rough, from a physics probe" in err, err
+
+
+@pytest.mark.parametrize("text", ["physics={steps=150, middle_step=75}",
+                                  "physics={steps=150},physics.middle_step=75",
+                                  "physics.steps=150, physics.middle_step=75"])
+def test_a_table_given_to_set_merges_into_the_profile_key_by_key(text):
+    import argparse
+
+    from repro.cli.options import config_of
+
+    args = argparse.Namespace(profile=str(QUICK), set=[text], writes=False)
+    expected = load_profile(QUICK).replace(**{"physics.steps": 150, "physics.middle_step": 75})
+    assert config_of(args) == expected
+
+
+def test_a_comma_inside_quotes_is_part_of_the_value():
+    from repro.cli.options import overrides
+
+    assert overrides('run.success_rule="any_step",name="a, b=c"') == {
+        "run.success_rule": "any_step", "name": "a, b=c"}
