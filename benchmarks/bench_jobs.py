@@ -8,6 +8,7 @@ rest (training, the server, the clock), and from it the projection for 8 and 16 
 ``ru_maxrss`` (``os.wait4`` of the command: its own and its workers'). Goal: 0.6x or less.
 """
 
+import argparse
 import os
 import statistics
 import subprocess
@@ -68,4 +69,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(prog="python -m benchmarks.bench_jobs",
+                            description=__doc__.splitlines()[0]).parse_args()
     main()

@@ -22,6 +22,7 @@ faster than naive, at most 1.5x the floor, median at most 25 ms; one core.
 
 from __future__ import annotations
 
+import argparse
 import math
 import statistics
 import time
@@ -183,4 +184,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(prog="python -m benchmarks.bench_physics",
+                            description=__doc__.splitlines()[0]).parse_args()
     main()

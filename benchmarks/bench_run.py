@@ -9,6 +9,7 @@ tables, scoring and logging. Targets: overhead 10% or less of a run's CPU time, 
 300 MB or less.
 """
 
+import argparse
 import os
 import subprocess
 import sys
@@ -57,4 +58,6 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(prog="python -m benchmarks.bench_run",
+                            description=__doc__.splitlines()[0]).parse_args()
     main()

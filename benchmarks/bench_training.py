@@ -13,6 +13,7 @@ same way.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import os
@@ -238,3 +239,9 @@ def reference_kernel(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pra
         if agree:
             return sweeps, True
     return sweeps, False
+
+
+if __name__ == "__main__":
+    argparse.ArgumentParser(prog="python -m benchmarks.bench_training",
+                            description=__doc__.splitlines()[0]).parse_args()
+    main()

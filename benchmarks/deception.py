@@ -19,10 +19,11 @@ the best around-controller of the unit scale as ``tests/data/deception_wall.npy`
 
 With ``--arena=LX,LY:GX,GY`` (repeatable; the ``=`` lets a negative LX through) it measures
 arenas instead: the light at (LX, LY) at its profile's height and the goal pose at (GX, GY),
-under ``--profile`` (``code`` by default: its light scale, T and fitness). Per arena: fu parked at the same places, the fitness-only and
-waypoint climbs, and the verdict of the rule of ``docs/fidelity.md``, "Which arena": the
-fitness-only plateau (median fu) within ``PLATEAU_TOLERANCE`` of the paper's 0.88, no
-fitness-only climb past the barrier line and at least one waypoint climb past it.
+under ``--profile`` (``code`` by default: its light scale, T and fitness). Per arena: fu
+parked at the same places, the fitness-only and waypoint climbs, and the verdict of the rule
+of ``docs/fidelity.md``, "Which arena": the fitness-only plateau (median fu) within
+``PLATEAU_TOLERANCE`` of the paper's 0.88, no fitness-only climb past the barrier line, and
+at least one waypoint climb past it.
 """
 
 from __future__ import annotations

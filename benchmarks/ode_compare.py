@@ -21,6 +21,7 @@ table of how they behave:
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import sys
@@ -28,7 +29,7 @@ import time
 
 import numpy as np
 
-from repro.config import load_profile
+from repro.config import ConfigError, load_profile
 from repro.physics import geometry, kinematics, simulation
 
 SEED = 20140729
@@ -114,4 +115,11 @@ def main(n: int = 200) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 200)
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.ode_compare",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("n", nargs="?", type=int, default=200, help="random controllers (200)")
+    n = parser.parse_args().n
+    try:
+        main(n)
+    except ConfigError as err:  # libode is not installed
+        sys.exit(f"ode_compare: {err}")

@@ -13,14 +13,22 @@ needs libode (``make ode``).
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import dataclasses
 import sys
 
 import numpy as np
 
-from repro.config import load_profile
-from repro.physics import controller, kinematics, ode, sensors
+from repro.config import ConfigError, load_profile
+from repro.physics import controller, kinematics, sensors
+
+try:
+    from repro.physics import ode
+except ConfigError as err:  # libode is not installed: main says so in one line
+    ode, MISSING = None, str(err)
+else:
+    MISSING = None
 
 PHYSICS = dataclasses.replace(load_profile("code").physics, engine="ode", steps=1000)
 WIDTH = kinematics.POSE_SIZE + sensors.N_SENSORS
@@ -88,9 +96,15 @@ def together(wa: np.ndarray, wb: np.ndarray) -> np.ndarray:
     return record
 
 
-def main(argv: list[str]) -> int:
-    """Print one line per pair and a summary."""
-    n = int(argv[0]) if argv else 20
+def main(argv: list[str] | None = None) -> int:
+    """Print one line per pair and a summary; without libode, one line and exit 2."""
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.ode_pair",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("n", nargs="?", type=int, default=20, help="random pairs (20)")
+    n = parser.parse_args(argv).n
+    if MISSING is not None:
+        print(f"ode_pair: {MISSING}", file=sys.stderr)
+        return 2
     rng = np.random.default_rng(2014)
     worst = 0.0
     print("| pair | largest difference, robot A | robot B | x at step 750, A alone "
@@ -109,4 +123,4 @@ def main(argv: list[str]) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))
+    sys.exit(main())

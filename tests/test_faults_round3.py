@@ -41,3 +41,30 @@ def test_a_comma_inside_quotes_is_part_of_the_value():
 
     assert overrides('run.success_rule="any_step",name="a, b=c"') == {
         "run.success_rule": "any_step", "name": "a, b=c"}
+
+
+def test_calibration_runs_that_make_no_generation_are_one_line(capsys):
+    assert exit_code(["calibrate", "--profile", str(QUICK), "--set", "run.duration_s=0.1",
+                      "--runs", "1", "--rounds", "1", "--workers", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == ("repro: error: the single calibration runs made no generation in 0.1 s: "
+                       "there is nothing to fit"), err
+
+
+def test_a_study_named_to_the_benchmarks_package_is_one_line(capsys):
+    from benchmarks.__main__ import main
+
+    with pytest.raises(SystemExit) as stop:
+        main(["heritability"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].endswith("heritability is not one of make bench's benchmarks; a study runs "
+                            "as python -m benchmarks.heritability (see its --help)")
+
+
+def test_the_ode_pair_without_libode_is_one_line(monkeypatch, capsys):
+    from benchmarks import ode_pair
+
+    monkeypatch.setattr(ode_pair, "MISSING", "the ODE library is not installed: make ode")
+    assert ode_pair.main([]) == 2
+    assert capsys.readouterr().err == "ode_pair: the ODE library is not installed: make ode\n"

@@ -226,8 +226,12 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from repro.events import calibrate
 
     config = config_of(args)
-    print(calibrate.calibrate(config, runs=args.runs, workers=workers_of(args),
-                              rounds=args.rounds, jobs=args.jobs))
+    try:
+        fitted = calibrate.calibrate(config, runs=args.runs, workers=workers_of(args),
+                                     rounds=args.rounds, jobs=args.jobs)
+    except ValueError as err:  # the runs leave nothing to fit, or no positive solution
+        raise UsageError(str(err)) from None
+    print(fitted)
     return 0
 
 

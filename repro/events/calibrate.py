@@ -87,6 +87,9 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
     a, b = [], []
     for c, target in TARGETS.items():
         m = means[c]
+        if m["generations"] == 0:
+            raise ValueError(f"the {c} calibration runs made no generation in "
+                             f"{config.run.duration_s:g} s: there is nothing to fit")
         per_gen = m["evaluations"] / m["generations"]
         scoring_per_gen = m["scoring"] / m["generations"]
         forwards = m["checks"] + target * scoring_per_gen
