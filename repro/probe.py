@@ -172,13 +172,16 @@ def pairwise_accuracy(features: np.ndarray, target: np.ndarray, fold_of: np.ndar
         quadratic: use the monomials of degree <= 2.
 
     Returns:
-        The share of held-out pairs ordered right (ties in the score count half).
+        The share of held-out pairs ordered right (ties in the score count half); NaN if no
+        fold has a pair to learn from and one to test.
     """
     right, total = 0.0, 0
     for fold in np.unique(fold_of):
         test, train = np.flatnonzero(fold_of == fold), np.flatnonzero(fold_of != fold)
         phi_train = _design(features[train], features, quadratic)
         i, j = _pairs(train, target, rng, _MAX_TRAIN_PAIRS)
+        if i.size == 0:  # every training row has the same target: nothing to learn here
+            continue
         d = phi_train[i] - phi_train[j]
         y = np.where(target[i] > target[j], 1.0, -1.0)
         w = _fit_logistic(d, y)
@@ -269,4 +272,6 @@ def table(rows: Sequence[tuple[str, str, np.ndarray, PhysicsConfig]], *, seed: i
 def _cell(value: float) -> str:
     if isinstance(value, int | np.integer):
         return str(value)
+    if math.isnan(value):  # e.g. no two controllers with different x at T/2
+        return "-"
     return f"{value:.3g}" if abs(value) >= 1 else f"{value:.3f}"

@@ -1,6 +1,7 @@
 """Bad input and faults, round three: files no check reads, tables given to --set, studies
 that trace back. Each case gets a correct result, or one line and exit status 2."""
 
+import numpy as np
 import pytest
 from command_line import exit_code
 from conftest import QUICK
@@ -68,3 +69,17 @@ def test_the_ode_pair_without_libode_is_one_line(monkeypatch, capsys):
     monkeypatch.setattr(ode_pair, "MISSING", "the ODE library is not installed: make ode")
     assert ode_pair.main([]) == 2
     assert capsys.readouterr().err == "ode_pair: the ODE library is not installed: make ode\n"
+
+
+def test_the_probe_of_robots_that_all_end_alike_warns_of_nothing_and_shows_no_nan(capsys):
+    import warnings
+
+    from repro import probe
+
+    rng = np.random.default_rng(0)
+    features, same = rng.normal(size=(20, 6)), np.zeros(20)  # e.g. motors without force
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        value = probe.pairwise_accuracy(features, same, np.arange(20) % 5, rng,
+                                        quadratic=False)
+    assert np.isnan(value) and probe._cell(value) == "-"
