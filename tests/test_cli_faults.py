@@ -128,7 +128,9 @@ def test_studies_refuse_corrupt_runs_and_mixed_configurations(runs, tmp_path, ca
     shutil.rmtree(root)
     root = _copy(runs, tmp_path)
     shutil.rmtree(_run_dir(root, 1))
-    assert exit_code([*RUN[:-1], "1", "--root", str(root), "--duration", "20"]) == 0
+    other = tmp_path / "other"  # a run refuses to be made there; copied in, the studies refuse
+    assert exit_code([*RUN[:-1], "1", "--root", str(other), "--duration", "20"]) == 0
+    shutil.copytree(_run_dir(other, 1), _run_dir(root, 1))
     capsys.readouterr()
     assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
     _one_line(capsys, "come from 2 configurations")
@@ -415,13 +417,12 @@ def test_extends_that_is_not_a_name_says_so(extends, tmp_path, capsys):
 def test_a_sweep_going_elsewhere_that_fails_is_the_error_alone(tmp_path, capsys):
     results = tmp_path / "results" / "quick"
     (results / "cadence=10" / "single").mkdir(parents=True)
-    # beyond --runs: a sweep reads every result saved (table1 reads none beyond --runs)
-    (results / "cadence=10" / "single" / "seed=0001.parquet").write_bytes(b"")
+    (results / "cadence=10" / "single" / "seed=0000.parquet").write_bytes(b"")  # a broken one
     (results / "sweep.csv").write_text("cadence_s,condition\n20,single\n")  # more than --values
     assert exit_code(["sweep", "cadence", "--values", "10", "--profile", str(QUICK), "--runs", "1",
                       "--conditions", "single", "--saved-only",
                       "--results", str(tmp_path / "results"), "--root", str(tmp_path / "r")]) == 2
-    _one_line(capsys, "seed=0001.parquet is not a readable Parquet file")  # no note before it
+    _one_line(capsys, "seed=0000.parquet is not a readable Parquet file")  # no note before it
 
 
 @pytest.fixture(scope="module")

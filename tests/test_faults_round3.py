@@ -83,3 +83,22 @@ def test_the_probe_of_robots_that_all_end_alike_warns_of_nothing_and_shows_no_na
         value = probe.pairwise_accuracy(features, same, np.arange(20) % 5, rng,
                                         quadratic=False)
     assert np.isnan(value) and probe._cell(value) == "-"
+
+
+@pytest.mark.parametrize("change", [["--duration", "60"], "file"])
+def test_a_run_beside_runs_of_another_configuration_of_its_name_is_refused(change, tmp_path,
+                                                                            capsys):
+    root = tmp_path / "runs"
+    argv = ["run", "--condition", "single", "--root", str(root)]
+    assert exit_code([*argv, "--seed", "0", "--profile", str(QUICK), "--duration", "25"]) == 0
+    if change == "file":  # a profile file under the quick profile's name, other physics
+        other = tmp_path / "mine.toml"
+        other.write_text(f'extends = "{QUICK}"\nname = "quick"\n[physics]\nmotor_force = 1.0\n')
+        change = ["--profile", str(other), "--duration", "25"]
+    else:
+        change = ["--profile", str(QUICK), *change]
+    capsys.readouterr()
+    assert exit_code([*argv, "--seed", "1", *change]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "was made by another configuration of profile quick" in err
+    assert not Run.of(load_profile(QUICK), "single", 1).path(root).exists()

@@ -44,6 +44,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     run = Run.of(config, args.condition, args.seed)
     path = run.path(args.root)
     _check_place(path, args)
+    _one_configuration_there(path, config, args.root)
     with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
@@ -69,6 +70,31 @@ def _check_place(path: Path, args: argparse.Namespace) -> None:
         if not path.is_dir():
             raise UsageError(f"{path} is not a run directory; it cannot be replaced")
         writable(path.parent, f"{path}: its directory")
+
+
+def _one_configuration_there(path: Path, config: Config, root: Path) -> None:
+    """Refuse a run beside runs of its profile and cadence made by another configuration.
+
+    Every study refuses a root whose runs of one profile and cadence mix configurations (a
+    profile file under a built-in profile's name, or ``--duration``), so the run is refused
+    first, in one line, with nothing made. One readable neighbour is read: they agree, or
+    the studies refuse them already.
+    """
+    from repro import store
+
+    for other in store.run_dirs(root, profile=config.name, cadence_s=config.clients.cadence_s):
+        if other == path:
+            continue
+        try:
+            sha = store.read_provenance(other).get("config_sha256")
+        except store.StoreError:
+            continue
+        if sha != config.sha256():
+            raise UsageError(f"{other} was made by another configuration of profile "
+                             f"{config.name}: runs of a changed profile need a name of their "
+                             f"own (name = ... in its file, or --set name=...), or another "
+                             f"--root")
+        return
 
 
 @contextlib.contextmanager
