@@ -118,10 +118,15 @@ class Run:
         return (provenance.get("condition"), provenance.get("index")) == (self.condition,
                                                                           str(self.index))
 
+    @property
+    def place_name(self) -> str:
+        """The last part of this run's place: ``seed=<NNNN>``."""
+        return f"seed={self.index:04d}"
+
     def path(self, root: str | Path) -> Path:
         """Return this run's directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>``."""
         return (Path(root) / self.profile / f"cadence={format_cadence(self.cadence_s)}"
-                / self.condition / f"seed={self.index:04d}")
+                / self.condition / self.place_name)
 
 
 SIDES = ("left", "right", "none")

@@ -24,6 +24,7 @@ import concurrent.futures as cf
 import contextlib
 import json
 import math
+import os
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -114,6 +115,25 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
         raise JobError(str(err)) from None
 
 
+def existing(tasks: Sequence[Task], root: str | Path, *, suffix: str = "") -> list[Task]:
+    """The tasks with an entry at their place under ``root`` (+ ``suffix``, e.g. ``.parquet``).
+
+    Each condition's directory is listed once, so that a plan of millions is quick.
+    """
+    listed: dict[tuple[str, float, str], set[str]] = {}
+    found = []
+    for task in tasks:
+        key = (task.profile, task.cadence_s, task.condition)
+        if key not in listed:
+            try:
+                listed[key] = set(os.listdir(task.path(root).parent))
+            except OSError:  # not there (yet), or not a directory
+                listed[key] = set()
+        if task.place_name + suffix in listed[key]:
+            found.append(task)
+    return found
+
+
 def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
             older_too: bool = False) -> list[Task]:
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
@@ -127,11 +147,12 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
 
     """
     todo, stale = [], []
+    there = set(existing(tasks, results, suffix=".parquet"))
     for task in tasks:
-        file = summaries.result_file(results, task)
-        if not file.exists():
+        if task not in there:
             todo.append(task)
             continue
+        file = summaries.result_file(results, task)
         row, made = summaries.read_result(file)
         if not provenance.made_by(made, config, task):
             stale.append(file)

@@ -146,11 +146,28 @@ def _clean_leftovers(path: Path) -> None:
     back it is garbage, whichever run it belonged to.
     """
     for leftover in path.parent.glob(f".tmp-{path.name}-*"):
-        shutil.rmtree(leftover, ignore_errors=True)
+        _remove(leftover)
     for leftover in path.parent.glob(".old-*"):
         match = _OLD_DIR.fullmatch(leftover.name)
         if match and (path.parent / match[1]).is_dir():
-            shutil.rmtree(leftover, ignore_errors=True)
+            _remove(leftover)
+
+
+def _remove(leftover: Path) -> None:
+    """Remove a leftover of ours: a symlink itself (not what it points to), or a tree.
+
+    A directory of the tree that is read-only (an old run made so by hand) is made writable.
+    """
+
+    def writable_then_again(func, name, _):
+        os.chmod(os.path.dirname(name), 0o700)
+        func(name)
+
+    with contextlib.suppress(OSError):
+        if leftover.is_symlink():
+            leftover.unlink()
+        else:
+            shutil.rmtree(leftover, onerror=writable_then_again)
 
 
 def _integrity(name: str, columns: list[str], provenance: Mapping[str, str]) -> bytes:
@@ -535,9 +552,13 @@ def runs_by_condition(root: str | Path, *, profile: str,
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
     shas: dict[str, Path] = {}
     for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
+        run = Run(profile, cadence_s, path.parent.name, index_of(path))
+        if run.path(root) != path:
+            raise StoreError(f"{path} is not a run's place (that is {run.path(root).name}): a "
+                             f"copy under another name would count twice; move it away")
         read_run(path)
         provenance = read_provenance(path)
-        if not Run(profile, cadence_s, path.parent.name, index_of(path)).named_in(provenance):
+        if not run.named_in(provenance):
             raise StoreError(f"{path} holds {provenance.get('condition')} run "
                              f"{provenance.get('index')}, not the run of its place (copied "
                              f"or moved there?)")
@@ -545,6 +566,19 @@ def runs_by_condition(root: str | Path, *, profile: str,
         grouped[path.parent.name].append(path)
     one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return grouped
+
+
+def a_configuration(root: str | Path, *, profile: str, cadence_s: float,
+                    besides: Path | None = None) -> tuple[Path, str] | None:
+    """A run of one profile and cadence under ``root`` (not ``besides``) and its config sha256.
+
+    The first readable one: the runs there agree, or every study refuses them already.
+    """
+    for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
+        if path != besides:
+            with contextlib.suppress(StoreError):
+                return path, read_provenance(path).get("config_sha256", "none")
+    return None
 
 
 def one_configuration(shas: Mapping[str, Path], *, profile: str, cadence_s: float) -> None:

@@ -99,8 +99,10 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         root: the runs root.
         profile: the profile name.
         cadence_s: the cadence.
-        results: also read the result files under this root; a run saved there is not read
-            from the runs root (which may hold the user's own runs of another configuration).
+        results: also read the result files under this root. A run saved there is read from
+            the runs root only if the saved summary is older (lacks the later columns) and
+            the run there is the same run (its config); the user's own runs of another
+            configuration under the runs root are not this table's.
         runs: only run indices ``0 .. runs - 1`` (all by default).
 
     Returns:
@@ -120,18 +122,25 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     sources = [] if results is None else [
         (file, *read_result(file)) for file in result_files(
             results, profile=profile, cadence_s=cadence_s) if asked_for(file)]
-    saved = {(file.parent.name, store.index_of(file)) for file, *_ in sources}
+    saved = {(row["condition"], row["index"]): (row, made.get("config_sha256"))
+             for _, row, made in sources}
     for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        if not asked_for(path) or (path.parent.name, store.index_of(path)) in saved:
+        key = (path.parent.name, store.index_of(path))
+        if not asked_for(path) or (key in saved and not store.older(saved[key][0])):
             continue
         row = store.read_run(path)["summary"].to_pylist()[0]
         expected = _run_of(row).path(root)
         if expected != path:
             raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign "
                              f"file)")
-        sources.append((path, row, store.read_provenance(path)))
-    for path, row, provenance in sources:
-        found[(row["condition"], row["index"])] = row
+        provenance = store.read_provenance(path)
+        if key in saved and provenance.get("config_sha256") != saved[key][1]:
+            continue  # not the saved run made again: the user's own, of another configuration
+        sources.append((path, row, provenance))
+    for path, row, provenance in sources:  # a fuller summary of a saved run replaces it
+        key = (row["condition"], row["index"])
+        if key not in found or store.older(found[key]):
+            found[key] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
     store.one_configuration(shas, profile=profile, cadence_s=cadence_s)
     return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

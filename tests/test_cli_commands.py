@@ -79,7 +79,7 @@ def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_what_results_hol
     """repro table1 and make table1 both take the 30 runs per condition results/ holds; the
     paper's 300 only when asked (it planned 810 runs, ~116 CPU-hours, by default)."""
     parser = build_parser()
-    assert parser.parse_args(["sweep", "cadence", "--values", "15,30"]).runs == 10
-    assert parser.parse_args(["table1"]).runs == 30
+    assert parser.parse_args(["sweep", "cadence", "--values", "15,30"]).default_runs == 10
+    assert parser.parse_args(["table1"]).default_runs == 30
     makefile = (Path(__file__).parents[1] / "Makefile").read_text()
     assert "RUNS    ?= 30\n" in makefile

@@ -100,5 +100,102 @@ def test_a_run_beside_runs_of_another_configuration_of_its_name_is_refused(chang
     capsys.readouterr()
     assert exit_code([*argv, "--seed", "1", *change]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "was made by another configuration of profile quick" in err
+    assert len(err.splitlines()) == 1
+    assert "was made by another configuration of profile quick" in err
     assert not Run.of(load_profile(QUICK), "single", 1).path(root).exists()
+
+
+@pytest.mark.parametrize("command", ["table1", "sweep"])
+def test_a_directory_where_a_table_goes_is_refused_before_any_run(command, tmp_path, capsys):
+    results = tmp_path / "results"
+    if command == "table1":
+        argv, what = ["table1", "--runs", "1", "--conditions", "single"], "Table 1"
+        blocked = results / "quick" / "cadence=10" / "table1.md"
+    else:
+        argv = ["sweep", "cadence", "--values", "10", "--runs", "1", "--conditions", "single"]
+        what, blocked = "the sweep", results / "quick" / "sweep.csv"
+    blocked.mkdir(parents=True)
+    assert exit_code([*argv, "--profile", str(QUICK), "--workers", "1", "--results",
+                      str(results), "--root", str(tmp_path / "runs")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"repro: error: {blocked} is not a file, so {what} cannot be written there: move it away")
+    assert not (tmp_path / "runs").exists() and not list(results.rglob("*.parquet"))
+
+
+def test_a_plan_is_checked_against_each_directory_listed_once(tmp_path, monkeypatch):
+    import os
+
+    from repro import jobs
+
+    config = load_profile(QUICK)
+    tasks = jobs.plan(root=tmp_path, config=config, conditions=["single", "allied"], runs=5000)
+    for task in (tasks[0], tasks[2], tasks[5001]):
+        task.path(tmp_path).mkdir(parents=True)
+    (tasks[3].path(tmp_path).parent / "seed=0003.parquet").write_bytes(b"")
+    listed = []
+    real = os.listdir
+    monkeypatch.setattr(os, "listdir", lambda p: listed.append(p) or real(p))
+    assert jobs.existing(tasks, tmp_path) == [tasks[0], tasks[2], tasks[5001]]
+    assert jobs.existing(tasks, tmp_path, suffix=".parquet") == [tasks[3]]
+    assert len(listed) == 4  # two conditions, twice
+
+
+@pytest.mark.parametrize("how", ["symlink", "read-only"])
+def test_force_over_a_symlinked_or_read_only_run_leaves_nothing_behind(how, tmp_path, capsys):
+    import os
+    import shutil
+    import stat
+
+    if how == "read-only" and os.geteuid() == 0:
+        pytest.skip("root may unlink in a read-only directory: the case does not arise")
+    root = tmp_path / "runs"
+    argv = ["run", "--condition", "single", "--seed", "0", "--profile", str(QUICK),
+            "--root", str(root), "--duration", "25"]
+    assert exit_code(argv) == 0
+    path = Run.of(load_profile(QUICK), "single", 0).path(root)
+    if how == "symlink":
+        elsewhere = tmp_path / "elsewhere"
+        shutil.move(path, elsewhere)
+        path.symlink_to(elsewhere, target_is_directory=True)
+    else:
+        for entry in [*path.iterdir(), path]:
+            entry.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    assert exit_code([*argv, "--force"]) == 0
+    assert sorted(p.name for p in path.parent.iterdir()) == ["seed=0000"]
+    assert path.is_dir() and not path.is_symlink()
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """A root with quick single runs 0 and 1, 25 virtual seconds each."""
+    root = tmp_path_factory.mktemp("two")
+    for seed in ("0", "1"):
+        assert exit_code(["run", "--condition", "single", "--seed", seed, "--profile",
+                          str(QUICK), "--root", str(root), "--duration", "25"]) == 0
+    return root
+
+
+def _studies(root):
+    return [["persistence", str(root)], ["learning", str(root)]]
+
+
+def test_studies_refuse_a_copy_of_a_run_under_another_name(two_runs, tmp_path, capsys):
+    import shutil
+
+    root = tmp_path / "copy"
+    shutil.copytree(two_runs, root)
+    run = Run.of(load_profile(QUICK), "single", 0).path(root)
+    shutil.copytree(run, run.with_name("seed=00000"))
+    for argv in _studies(root):
+        capsys.readouterr()
+        assert exit_code([*argv, "--profile", str(QUICK)]) == 2
+        assert "seed=00000 is not a run's place" in capsys.readouterr().err
+
+
+def test_a_set_that_cannot_change_what_a_study_reads_is_refused(two_runs, capsys):
+    for argv in _studies(two_runs):
+        capsys.readouterr()
+        assert exit_code([*argv, "--profile", str(QUICK), "--set", "physics.steps=500"]) == 2
+        assert capsys.readouterr().err.strip() == (
+            f"repro: error: --set physics.steps cannot change what {argv[0]} reads: it reads "
+            f"the runs of a profile's name and cadence as they were made")

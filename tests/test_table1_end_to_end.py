@@ -292,3 +292,17 @@ def test_docs_calibration_gives_the_generations_the_committed_table_shows(profil
     said = " ".join((top / "docs" / "calibration.md").read_text().split())
     assert (f"single {gens['single']}, allied {gens['allied']}, opposing {gens['opposing']} "
             f"generations per run") in said
+
+
+def test_a_batch_into_a_committed_study_makes_no_run_unless_its_size_is_named(tmp_path, capsys):
+    results = tmp_path / "results"
+    common = ["table1", "--profile", QUICK, "--workers", "1", "--results", str(results)]
+    assert main([*common, "--runs", "1", "--conditions", "single",
+                 "--root", str(tmp_path / "runs")]) == 0
+    saved = sorted(results.rglob("*"))
+    capsys.readouterr()
+    assert main([*common, "--root", str(tmp_path / "fresh")]) == 2  # 30 a condition by default
+    assert capsys.readouterr().err.strip() == (
+        f"repro: error: 89 of the 90 runs are not saved in {results}: to make them, name "
+        f"--runs or --conditions (or show what is saved with --saved-only)")
+    assert sorted(results.rglob("*")) == saved and not (tmp_path / "fresh" / "quick").exists()

@@ -26,22 +26,27 @@ from repro.cli.options import (
     whole,
     workers_of,
 )
-from repro.cli.places import no_empty_leftovers, writable, writing
+from repro.cli.places import no_empty_leftovers, replaceable, writable, writing
 from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, format_cadence
 
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
+TABLE_FILES = ("table1.md", "table1.csv", "table1.png")
+SWEEP_FILES = ("sweep.md", "sweep.csv", "trend.csv", "sweep.png")
 MAX_CALIBRATION = 1_000  # runs per condition: seeds 9000..9999 (calibrate.FIRST_INDEX on)
 
 
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
-    from repro import jobs
+    from repro import jobs, store
     from repro.stats import write_table1
 
     config = config_of(args)
     cadence_s = config.clients.cadence_s
     _batch_places(args)
+    for place in {args.out, *(store.cadence_dir(r, profile=config.name, cadence_s=cadence_s)
+                              for r in (args.results, args.root) if r is not None)} - {None}:
+        replaceable(place, TABLE_FILES, "Table 1")
     left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
                                               conditions=args.conditions, runs=args.runs))
     out_dir, note = _table_dir(args, config)
@@ -56,7 +61,14 @@ def cmd_table1(args: argparse.Namespace) -> int:
 
 
 def _batch_places(args: argparse.Namespace) -> None:
-    """Refuse, before any run, options at odds or a place that cannot be written."""
+    """Refuse, before any run, options at odds or a place that cannot be written.
+
+    It also fills in ``--runs`` and ``--conditions`` where not given, noting in
+    ``args.named_size`` whether either was (see :func:`_run_batch`).
+    """
+    args.named_size = args.runs is not None or args.conditions is not None
+    args.runs = args.default_runs if args.runs is None else args.runs
+    args.conditions = list(CONDITIONS) if args.conditions is None else args.conditions
     if args.saved_only and (args.workers is not None or args.dask is not None):
         raise UsageError("--saved-only makes no run: --workers and --dask have none to make")
     for option in ("root", "results", "out"):
@@ -77,19 +89,24 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     from repro import jobs, store, summaries
 
     if args.results is not None:  # each condition's place, e.g. not under a file
-        for place in dict.fromkeys(summaries.result_file(args.results, t).parent for t in planned):
-            writable(place, "--results")
+        firsts = {(t.profile, t.cadence_s, t.condition): t for t in reversed(planned)}
+        for task in reversed(firsts.values()):
+            writable(summaries.result_file(args.results, task).parent, "--results")
     tasks = planned
     if args.results is not None and not args.force:
         tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
     if args.saved_only:
-        there = [t for t in tasks if store.is_complete(t.path(args.root))]
+        there = [t for t in jobs.existing(tasks, args.root) if store.is_complete(t.path(args.root))]
         if odd := [t for t in there if not jobs.made_there(t, root=args.root, config=config)]:
             raise UsageError(f"{len(odd)} complete runs were made as another run or with "
                              f"another configuration, e.g. {odd[0].path(args.root)}: they are "
                              f"not this profile's; rename the changed profile, or move them away")
         return len(tasks) - len(there), len(planned)
     if len(planned) > len(tasks):
+        if tasks and not args.named_size:  # a committed study: hours of runs, never by default
+            raise UsageError(f"{len(tasks)} of the {len(planned)} runs are not saved in "
+                             f"{args.results}: to make them, name --runs or --conditions (or "
+                             f"show what is saved with --saved-only)")
         print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
               f"{args.results}", file=sys.stderr)
 
@@ -188,6 +205,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     config = config_of(args)
     _batch_places(args)
+    for place in {args.out, *(r / config.name for r in (args.results, args.root)
+                              if r is not None)} - {None}:
+        replaceable(place, SWEEP_FILES, "the sweep")
     left = _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
                                                     conditions=args.conditions, runs=args.runs,
                                                     cadence_values=args.values), older_too=True)
@@ -238,8 +258,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: str,
                    out: str) -> None:
     """The options of a batch of runs: how many, where computed and saved, what is shown."""
-    p.add_argument("--runs", type=run_count, default=runs,
+    p.add_argument("--runs", type=run_count, default=None,
                    help=f"runs per condition ({runs}; at most {MAX_RUNS})")
+    p.set_defaults(default_runs=runs)
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=processes, default=None,
                        help="local worker processes (one per core)")
@@ -254,7 +275,7 @@ def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: 
     p.add_argument("--results", type=nonempty_path, metavar="DIR",
                    help=f"committed run summaries: runs saved there are not redone, new runs "
                         f"are saved there, and {saved}")
-    p.add_argument("--conditions", type=condition_list, default=list(CONDITIONS),
+    p.add_argument("--conditions", type=condition_list, default=None,
                    metavar="LIST", help="run and show only these conditions, e.g. single "
                                         "(all three)")
     p.add_argument("--out", type=nonempty_path, metavar="DIR",

@@ -180,7 +180,7 @@ def _flat(key: str, value: object) -> Iterator[tuple[str, object]]:
         yield key, value
 
 
-def _every_set(args: argparse.Namespace) -> dict[str, object]:
+def every_set(args: argparse.Namespace) -> dict[str, object]:
     """The overrides of every ``--set`` as one; a key given twice is refused, not last-wins."""
     found: dict[str, object] = {}
     for text in getattr(args, "set", None) or []:
@@ -198,7 +198,7 @@ def config_of(args: argparse.Namespace) -> Config:
     ``--set`` or by its own option (``--cadence``, ``--duration``).
     """
     profile = load_profile(args.profile)
-    changes = _every_set(args)
+    changes = every_set(args)
     config = profile.replace(**changes) if changes else profile
     if args.writes and config.sha256() != profile.sha256():
         if config.name == profile.name:

@@ -44,8 +44,10 @@ def _run_around(place: Path) -> Path | None:
 
 @contextlib.contextmanager
 def no_empty_leftovers(directory: Path) -> Iterator[None]:
-    """On failure or a stop, remove the directories made under ``directory`` (and it and its
-    parents, if made now) that hold nothing: a stopped batch leaves its complete runs only."""
+    """On failure or a stop, remove the empty directories made under ``directory``.
+
+    It and its parents go too if made now and empty: a stopped batch leaves its complete runs.
+    """
     chain = [d for d in (directory, *directory.parents) if not os.path.lexists(d)]
     before = set(_directories(directory))
     try:
@@ -81,6 +83,14 @@ def file_out(path: Path, *, force: bool) -> Path:
                          f"{'is not a directory' if path.parent.exists() else 'does not exist'}")
     writable(path.parent, f"{path}: its directory")
     return path
+
+
+def replaceable(directory: Path, names: tuple[str, ...], what: str) -> None:
+    """Refuse, before any run, a file of ``names`` in ``directory`` that is not a file."""
+    for name in names:
+        if os.path.lexists(directory / name) and not (directory / name).is_file():
+            raise UsageError(f"{directory / name} is not a file, so {what} cannot be written "
+                             f"there: move it away")
 
 
 @contextlib.contextmanager

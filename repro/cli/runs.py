@@ -77,24 +77,16 @@ def _one_configuration_there(path: Path, config: Config, root: Path) -> None:
 
     Every study refuses a root whose runs of one profile and cadence mix configurations (a
     profile file under a built-in profile's name, or ``--duration``), so the run is refused
-    first, in one line, with nothing made. One readable neighbour is read: they agree, or
-    the studies refuse them already.
+    first, in one line, with nothing made.
     """
     from repro import store
 
-    for other in store.run_dirs(root, profile=config.name, cadence_s=config.clients.cadence_s):
-        if other == path:
-            continue
-        try:
-            sha = store.read_provenance(other).get("config_sha256")
-        except store.StoreError:
-            continue
-        if sha != config.sha256():
-            raise UsageError(f"{other} was made by another configuration of profile "
-                             f"{config.name}: runs of a changed profile need a name of their "
-                             f"own (name = ... in its file, or --set name=...), or another "
-                             f"--root")
-        return
+    found = store.a_configuration(root, profile=config.name,
+                                  cadence_s=config.clients.cadence_s, besides=path)
+    if found is not None and found[1] != config.sha256():
+        raise UsageError(f"{found[0]} was made by another configuration of profile "
+                         f"{config.name}: runs of a changed profile need a name of their own "
+                         f"(name = ... in its file, or --set name=...), or another --root")
 
 
 @contextlib.contextmanager

@@ -16,6 +16,7 @@ from repro.cli.options import (
     config_of,
     count,
     evaluations_of,
+    every_set,
     jobs_option,
     nonempty_path,
     nonnegative,
@@ -126,6 +127,9 @@ def _report(*tables: Callable[[str, float], str | None], args: argparse.Namespac
     from repro import store
 
     config = config_of(args)
+    if ignored := sorted(every_set(args).keys() - {"name", "clients.cadence_s"}):
+        raise UsageError(f"--set {', '.join(ignored)} cannot change what {args.command} reads: "
+                         f"it reads the runs of a profile's name and cadence as they were made")
     try:
         texts = [table(config.name, config.clients.cadence_s) for table in tables]
     except (ValueError, store.StoreError) as err:
