@@ -266,6 +266,8 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
     results = Path(__file__).parents[1] / "results"
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
+    assert exit_code(["table1", "--profile", "code_pose", "--runs", "5", *common, "--out",
+                      str(tmp_path / "pose")]) == 0
     assert exit_code(["table1", "--profile", "code_graded_oracle", "--runs", "10", *common,
                       "--out", str(tmp_path / "graded")]) == 0  # as docs/fidelity.md says
     for profile in ("paper", "oracle"):
@@ -274,6 +276,7 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
                           "--out", str(tmp_path / profile)]) == 0
     capsys.readouterr()
     for made, committed in [(tmp_path / "t", results / "paper" / "cadence=60"),
+                            (tmp_path / "pose", results / "code_pose" / "cadence=60"),
                             (tmp_path / "graded", results / "code_graded_oracle" / "cadence=60"),
                             (tmp_path / "paper", results / "paper"),
                             (tmp_path / "oracle", results / "oracle")]:
