@@ -199,3 +199,17 @@ def test_a_set_that_cannot_change_what_a_study_reads_is_refused(two_runs, capsys
         assert capsys.readouterr().err.strip() == (
             f"repro: error: --set physics.steps cannot change what {argv[0]} reads: it reads "
             f"the runs of a profile's name and cadence as they were made")
+
+
+def test_processes_are_capped_at_the_controllers_evaluated_at_once(monkeypatch):
+    import argparse
+
+    from repro import evaluations
+    from repro.cli.options import evaluations_of
+
+    made = []
+    monkeypatch.setattr(evaluations, "Evaluations", lambda jobs: made.append(jobs))
+    evaluations_of(argparse.Namespace(jobs=1024), most=30)
+    evaluations_of(argparse.Namespace(jobs=3), most=30)
+    evaluations_of(argparse.Namespace(jobs=8), most=0)
+    assert made == [30, 3, 1]

@@ -224,12 +224,15 @@ def workers_of(args: argparse.Namespace) -> int:
     return args.workers or cores()
 
 
-def evaluations_of(args: argparse.Namespace):  # -> repro.evaluations.Evaluations
-    """Where a run's physics goes: ``--jobs`` processes, or one per core available."""
+def evaluations_of(args: argparse.Namespace, *, most: int):  # -> evaluations.Evaluations
+    """Where a run's physics goes: ``--jobs`` processes, or one per core available.
+
+    Never more than ``most``, the controllers evaluated at once: a process more would idle.
+    """
     from repro.evaluations import Evaluations
     from repro.pool import cores
 
-    return Evaluations(args.jobs or cores())
+    return Evaluations(max(1, min(args.jobs or cores(), most)))
 
 
 def add_command(sub: argparse._SubParsersAction, name: str,

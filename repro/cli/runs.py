@@ -48,7 +48,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
-        with _progress(config) as shown, evaluations_of(args) as evaluations:
+        with (_progress(config) as shown,
+              evaluations_of(args, most=config.evolution.population) as evaluations):
             tables, provenance, timing = simulate(config, run, on_generation=shown,
                                                   evaluations=evaluations)
         store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
@@ -145,7 +146,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
             print(f"differs: answers ({' '.join(str(err).split())})")
             return 1
     else:
-        with _progress(config) as shown, evaluations_of(args) as evaluations:
+        with (_progress(config) as shown,
+              evaluations_of(args, most=config.evolution.population) as evaluations):
             tables, replayed, _ = simulate(config, run, on_generation=shown,
                                            evaluations=evaluations)
     if store.older(stored["summary"].to_pylist()[0]):
@@ -181,7 +183,8 @@ def _replay_result(args: argparse.Namespace) -> int:
                          f"are kept only in its run directory's answers.parquet")
     print(f"{args.run_dir} holds a run's summary alone: making {run.condition} seed "
           f"{run.index} again to compare it", file=sys.stderr)
-    with _progress(config) as shown, evaluations_of(args) as evaluations:
+    with (_progress(config) as shown,
+          evaluations_of(args, most=config.evolution.population) as evaluations):
         tables, _, _ = simulate(config, run, on_generation=shown, evaluations=evaluations)
     made = tables["summary"]
     if store.older(row):
@@ -209,7 +212,7 @@ def _replay_live(args: argparse.Namespace, provenance: dict[str, str], config: C
         users = answers.check_users(run.condition, provenance["users"].split(","))
     except ValueError as err:
         raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
-    with evaluations_of(args) as evaluations:
+    with evaluations_of(args, most=config.evolution.population) as evaluations:
         return answers.replay(config, run=run, users=users, answers=stored["answers"],
                               evaluations=evaluations)
 
@@ -242,7 +245,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except OSError as err:
         raise UsageError(f"cannot serve on {web.ADDRESS}:{args.port}: "
                          f"{err.strerror or err}") from None
-    evaluations = evaluations_of(args)
+    evaluations = evaluations_of(args, most=config.evolution.population)
     speed = session.machine_speed(config, evaluations) if args.speed is None else args.speed
     live = session.Session(config, run=run, users=users, speed=speed, path=path,
                            force=args.force, evaluations=evaluations)

@@ -59,7 +59,7 @@ def cmd_probe(args: argparse.Namespace) -> int:
         sets.append((f"evolved ({len(evolved)})", evolved))
     rows = [(label, name, weights, config.physics)
             for label, config in variants for name, weights in sets]
-    with evaluations_of(args) as evaluations:
+    with evaluations_of(args, most=max(len(weights) for *_, weights, _ in rows)) as evaluations:
         text = probe.table(rows, seed=args.draw, folds=args.folds, evaluations=evaluations)
     if args.out:
         with writing(args.out):
