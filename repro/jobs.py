@@ -293,10 +293,10 @@ def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
         means = {c: sum(v) / len(v) for c, v in seconds.items()}
         fallback = sum(every) / len(every)
         total = sum(means.get(t.condition, fallback) for t in todo)
-        source = f"by condition, from {len(every)} done"
+        source = f"by condition, from {len(every)} done, timed on the machine that made them"
     else:
         total = _probe(config) * len(todo)
-        source = "rough, from a physics probe"
+        source = "rough, from a physics probe on this machine now"
     per_run = total / max(len(todo), 1)
     return (f"{len(todo)} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
             f"~{interval(total)} of CPU time, "

@@ -76,8 +76,9 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
     assert len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
-    assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 15 done): ~00:04 of CPU "
-            "time, ~00:02 on 2 worker slots") in capsys.readouterr().err
+    assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 15 done, timed on the machine "
+            "that made them): ~00:04 of CPU time, ~00:02 on 2 worker slots"
+            ) in capsys.readouterr().err
     assert _outputs(tmp_path) == reference
 
 
@@ -88,8 +89,8 @@ def test_the_estimate_measures_the_runs_of_tasks_saved_elsewhere_too(tmp_path, c
     new = [t for t in planned if t.index == RUNS]  # the others' summaries count as saved
     jobs.run_tasks(new, root=tmp_path, config=CONFIG, workers=1, compute=synthetic.compute,
                    progress=False, measured=planned)
-    assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 18 done)"
-            in capsys.readouterr().err)
+    assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 18 done, timed on the machine "
+            "that made them)" in capsys.readouterr().err)
 
 
 def test_progress_in_a_log_is_a_line_per_run_not_a_redrawn_bar(tmp_path, capsys):
