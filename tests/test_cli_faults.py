@@ -242,7 +242,7 @@ def test_saved_only_refuses_runs_of_another_configuration_under_the_profiles_nam
     _one_line(capsys, "2 complete runs were made as another run or with another configuration")
 
 
-def test_table1_writes_its_three_files_all_or_none(tmp_path, capsys):
+def test_table1_refuses_a_directory_where_a_file_goes_and_writes_none(tmp_path, capsys):
     from pathlib import Path
 
     results = Path(__file__).parents[1] / "results"
@@ -250,7 +250,7 @@ def test_table1_writes_its_three_files_all_or_none(tmp_path, capsys):
     argv = ["table1", "--saved-only", "--results", str(results), "--runs", "30",
             "--root", str(tmp_path / "runs"), "--out", str(tmp_path)]
     assert exit_code(argv) == 2
-    _one_line(capsys, "table1.png: Is a directory")  # the error alone: no count line before it
+    _one_line(capsys, "table1.png is not a file, so Table 1 cannot be written there")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.png"]  # md, csv not written
 
 
