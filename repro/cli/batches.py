@@ -89,8 +89,8 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     from repro import jobs, store, summaries
 
     if args.results is not None:  # each condition's place, e.g. not under a file
-        firsts = {(t.profile, t.cadence_s, t.condition): t for t in reversed(planned)}
-        for task in reversed(firsts.values()):
+        one_each = {(t.profile, t.cadence_s, t.condition): t for t in planned}
+        for task in one_each.values():
             writable(summaries.result_file(args.results, task).parent, "--results")
     tasks = planned
     if args.results is not None and not args.force:
