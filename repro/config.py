@@ -34,6 +34,9 @@ MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of it
 MAX_STEPS, MAX_POPULATION, MAX_HIDDEN = 100_000, 1_000, 1_024
 MAX_FEATURE_STEPS = 64  # the most steps a series of user-model features may take
 FEATURE_SETS = ("paper", "pose", "sensors_series", "pose_series")  # repro.algo.features
+TEACHERS = ("exact", "stochastic", "mistake", "skip", "equal")  # repro.algo.teachers
+TIMINGS = ("fixed", "exponential", "lognormal")  # repro.events.clients
+MAX_USERS = 8  # the most users a condition may have
 MAX_WEIGHT = 1e3  # init ranges, mutation scale, learning rate: far past use, finite weights
 MAX_EXTENDS = 32  # the longest chain of ``extends`` a profile may have
 MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside int64
@@ -171,6 +174,17 @@ class ClientConfig:
     stop_on_barrier: bool = _spec()
     judge_steps: int = _switch(0, lo=0)
     newcomer: str = _switch("fittest", choices=("fittest", "previous_sort"))
+    # Who the users are and how they answer (repro.algo.teachers, repro.events.clients): the
+    # defaults are the paper's users, two in a two-user condition, each exact and punctual.
+    users: int = _switch(2, lo=2, hi=MAX_USERS)  # users of the allied and opposing conditions
+    opposing_users: int = _switch(1, lo=0)  # of them, leftmost ones in the opposing condition
+    teacher: str = _switch("exact", choices=TEACHERS)
+    teacher_beta: float = _switch(10.0, lo=1e-6, hi=1e6)  # stochastic: rationality, per metre
+    teacher_epsilon: float = _switch(0.0, lo=0.0, hi=1.0)  # mistake: chance of a flipped answer
+    teacher_threshold_m: float = _switch(0.05, lo=0.0, hi=100.0)  # skip, equal: |dx| below it
+    timing: str = _switch("fixed", choices=TIMINGS)  # the time between a pair and its answer
+    timing_cv: float = _switch(1.0, lo=0.0, hi=10.0)  # lognormal: its coefficient of variation
+    leave_s: float = _switch(0.0, lo=0.0)  # when each user leaves; 0: she stays to the end
 
 
 @dataclass(frozen=True)
@@ -319,6 +333,14 @@ def _check_consistency(config: Config) -> None:
     if models.features.endswith("_series") and models.feature_steps > p.middle_step:
         raise ConfigError(f"models.feature_steps must be at most physics.middle_step "
                           f"({p.middle_step}): the series' steps lie in (0, T/2]")
+    clients = config.clients
+    if clients.opposing_users >= clients.users:
+        raise ConfigError(f"clients.opposing_users must be below clients.users "
+                          f"({clients.users}): an opposing condition keeps a rightmost user")
+    if 2 * clients.users > config.evolution.population:
+        raise ConfigError(f"clients.users must be at most half of evolution.population "
+                          f"({config.evolution.population}): each user's first pair is two "
+                          f"controllers no other user has")
     judge = config.clients.judge_steps
     if judge and not p.middle_step < judge <= p.steps:
         raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}]: "

@@ -1,7 +1,8 @@
 """The experiment's vocabulary, on the ground floor: its conditions, a run's key, its summary.
 
 - :data:`USERS` (and :data:`CONDITIONS`, its keys): the paper's three conditions and the
-  surrogate rule of each of their users; every other module reads the conditions from here.
+  surrogate rule of each of their users; :func:`users`, the same with a crowd of users
+  (``clients.users``); every other module reads the conditions from here.
 - :class:`Run`: (profile, cadence, condition, run index), checked once when it is made; its
   seed (:meth:`Run.seed`), its directory under a runs root (:meth:`Run.path`) and the config
   it runs with (:meth:`Run.config`) all come from it.
@@ -37,7 +38,7 @@ import numpy as np
 from repro.config import MAX_SECONDS, ConfigError, check_name
 
 if TYPE_CHECKING:
-    from repro.config import Config
+    from repro.config import ClientConfig, Config
 
 USERS = {  # each condition's users, by the rule of their surrogate (repro.algo.surrogates)
     "single": ("rightmost",),
@@ -45,6 +46,19 @@ USERS = {  # each condition's users, by the rule of their surrogate (repro.algo.
     "opposing": ("rightmost", "leftmost"),
 }
 CONDITIONS = tuple(USERS)
+
+
+def users(condition: str, clients: ClientConfig) -> tuple[str, ...]:
+    """Each user's surrogate rule in ``condition``: :data:`USERS`, or a crowd of them.
+
+    ``clients.users`` users in the allied condition (all rightmost) and in the opposing one
+    (``clients.opposing_users`` of them leftmost, last); one in the single condition. At the
+    switches' defaults (2 and 1) these are :data:`USERS`.
+    """
+    if condition == "single":
+        return USERS["single"]
+    leftmost = clients.opposing_users if condition == "opposing" else 0
+    return ("rightmost",) * (clients.users - leftmost) + ("leftmost",) * leftmost
 MAX_RUNS = 1_000_000  # run indices are 0 .. MAX_RUNS - 1
 MIN_CADENCE_S = 1e-3
 

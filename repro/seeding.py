@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 STREAMS = ("evolution", "models")
+USER_STREAMS = ("teacher", "timing")  # one of each per user, after the run's own streams
 
 
 def streams(seed: np.random.SeedSequence) -> dict[str, np.random.Generator]:
@@ -17,4 +18,18 @@ def streams(seed: np.random.SeedSequence) -> dict[str, np.random.Generator]:
         name: np.random.Generator(np.random.PCG64(
             np.random.SeedSequence(seed.entropy, spawn_key=(*seed.spawn_key, i))))
         for i, name in enumerate(STREAMS)
+    }
+
+
+def user_streams(seed: np.random.SeedSequence, user: int) -> dict[str, np.random.Generator]:
+    """User ``user``'s own named Generators (her teacher's draws, her answers' timing).
+
+    Keyed after :data:`STREAMS`, so adding them changed no draw of the run's own streams; each
+    user's are independent of every other user's and of the other stream, so a noisier
+    teacher does not move a user's timing.
+    """
+    return {
+        name: np.random.Generator(np.random.PCG64(np.random.SeedSequence(
+            seed.entropy, spawn_key=(*seed.spawn_key, len(STREAMS) + i, user))))
+        for i, name in enumerate(USER_STREAMS)
     }

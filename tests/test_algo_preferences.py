@@ -170,7 +170,7 @@ def test_first_pairs_from_the_front_then_the_population():
 
 def test_first_pairs_errors():
     with pytest.raises(ValueError, match="n_users"):
-        first_pairs(ranked_front_ids=[1], ranked_population_ids=[1, 2], n_users=3)
+        first_pairs(ranked_front_ids=[1], ranked_population_ids=[1, 2], n_users=0)
     with pytest.raises(ValueError, match="need 4"):
         first_pairs(ranked_front_ids=[1], ranked_population_ids=[1, 2, 3], n_users=2)
     with pytest.raises(ValueError, match="front id"):

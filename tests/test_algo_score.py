@@ -72,7 +72,7 @@ def test_rule_3_max_of_the_individuals(coll_error):
 
 def test_coordinate_errors():
     with pytest.raises(ValueError, match="unknown model"):
-        rule({"u2": A}, {"u2": 1.0})
+        rule({"user2": A}, {"user2": 1.0})  # u2 names the third user of a crowd
     with pytest.raises(ValueError, match="3 finite"):
         rule({"u0": np.ones(4)}, {"u0": 2.0})
     with pytest.raises(ValueError, match="no error"):

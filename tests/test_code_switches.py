@@ -17,7 +17,7 @@ from repro.behavior import Behavior
 from repro.cli import main
 from repro.config import ConfigError, load_profile
 from repro.events import simulate
-from repro.events.clients import Query, client
+from repro.events.clients import Query, Timing, client
 from repro.experiment import SCHEMAS, Run
 from repro.physics import controller
 
@@ -161,7 +161,7 @@ def _answers(query, judge_steps):
     env = simpy.Environment()
     inbox, outbox = simpy.Store(env), simpy.Store(env)
     env.process(client(env, surrogate=Surrogate("rightmost"), inbox=inbox, outbox=outbox,
-                       start_us=0, cadence_us=10, barrier_y=3.0, stop_on_barrier=True,
+                       start_us=0, timing=Timing(10), barrier_y=3.0, stop_on_barrier=True,
                        judge_steps=judge_steps))
     inbox.put(query)
     env.run(until=100)

@@ -19,7 +19,7 @@ def _fresh_sigma(server):
     """Sigma recomputed from scratch for the server's current population and models."""
     features = np.array([server.evaluated[int(c)][0].features for c in server.population.ids])
     scores = {n: score.model_scores(server.trained[n].params, features)
-              for n in score.MODELS if n in server.trained}
+              for n in server.trained}
     errors = {n: server.trained[n].error for n in scores}
     sigma, _ = score.coordinate(scores=scores, errors=errors,
                                 initial=server.config.score.initial, size=len(features))

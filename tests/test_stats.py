@@ -184,10 +184,10 @@ def test_sweep_over_cadences(tmp_path):
     assert text.count("## ") == 4  # three conditions and the trends
     assert "training" not in text  # no run has the later columns: their rows are left out
     png = (out / "sweep.png").read_bytes()
-    write_sweep(tmp_path, profile="synthetic", cadence_values=[60.0, 7.5, 30.0])
+    write_sweep(tmp_path, profile="synthetic", values=[60.0, 7.5, 30.0])
     assert (out / "sweep.png").read_bytes() == png
     with pytest.raises(store.StoreError, match="cadence 15 s"):
-        write_sweep(tmp_path, profile="synthetic", cadence_values=[15.0])
+        write_sweep(tmp_path, profile="synthetic", values=[15.0])
 
 
 def test_a_sweep_of_one_run_a_cadence_says_it_has_too_few_for_a_trend(tmp_path):

@@ -172,6 +172,24 @@ class UserTable:
         self._asked += 1
         return self._ids[self._against]
 
+    def abandon(self) -> int:
+        """Drop the controller being inserted (its user skipped a question); return its id.
+
+        The table is as it was before :meth:`start_insertion`: every relation inferred for it
+        goes with it.
+
+        Raises:
+            RuntimeError: if no insertion is in progress.
+
+        """
+        if self._pending is None:
+            raise RuntimeError("no insertion is in progress")
+        dropped = self._ids.pop()
+        self._features = self._features[:-1]
+        self._p = self._p[:-1, :-1].copy()
+        self._pending = self._against = None
+        return dropped
+
     def _next_question(self, unknown: np.ndarray) -> int:
         """Pick the second question (the lowest score) or a later one (closest to the middle)."""
         new, s = self._pending, self._scores
@@ -190,25 +208,26 @@ def first_pairs(*, ranked_front_ids: Sequence[int], ranked_population_ids: Seque
                 n_users: int) -> list[tuple[int, int]]:
     """Make each user's first pair from the best four of the Pareto front (paper 3.3.2).
 
-    User 0 compares the 1st with the 2nd, user 1 the 3rd with the 4th. If the front holds
-    fewer controllers than needed, the rest are the fittest others of the population. With one
-    user, only the first pair is made.
+    User 0 compares the 1st with the 2nd, user 1 the 3rd with the 4th (and user k, in a
+    crowd, the (2k+1)th with the (2k+2)th). If the front holds fewer controllers than needed,
+    the rest are the fittest others of the population. With one user, only the first pair is
+    made.
 
     Args:
         ranked_front_ids: the front's ids, fittest first.
         ranked_population_ids: the whole population's ids, fittest first.
-        n_users: 1 or 2.
+        n_users: how many users (1 or more).
 
     Returns:
         One (a, b) pair per user: a is added to her archive, then b inserted against it.
 
     Raises:
-        ValueError: for n_users not 1 or 2, a front id not in the population, or a population
+        ValueError: for n_users below 1, a front id not in the population, or a population
             too small to give every user two controllers.
 
     """
-    if n_users not in (1, 2):
-        raise ValueError(f"n_users must be 1 or 2, got {n_users}")
+    if isinstance(n_users, bool) or not isinstance(n_users, int) or n_users < 1:
+        raise ValueError(f"n_users must be a whole number >= 1, got {n_users!r}")
     population = [int(c) for c in ranked_population_ids]
     front = [int(c) for c in ranked_front_ids]
     if not set(front) <= set(population):

@@ -16,6 +16,10 @@ Coordination (paper 3.3.4, edge cases as in the code's ``TAUS::score``):
 - both individual models: the collective's score ``"coll"`` if ``eps_C < eps_0`` and
   ``eps_C < eps_1`` (rule 2), otherwise ``max(sigma_0, sigma_1)``, ``"indiv"`` (rule 3);
 - a collective model alone (the server never makes one): its score, ``"coll"``.
+
+With a crowd of n users (``clients.users``) the same rules read over all of them: one user's
+model alone gives its score; two or more, the collective's if its error is below every one of
+theirs, else their elementwise maximum (:func:`coordinate`).
 """
 
 from __future__ import annotations
@@ -28,8 +32,6 @@ from repro.algo import arith
 from repro.algo.models import ModelParams, predict
 from repro.algo.surrogates import direction
 from repro.config import ScoreConfig
-
-MODELS = ("u0", "u1", "coll")
 
 
 def pair_predictions(params: ModelParams, features: np.ndarray) -> np.ndarray:
@@ -116,28 +118,37 @@ def source_scores(config: ScoreConfig, *, predictions: Mapping[str, np.ndarray],
     if config.source == "models":
         return {name: q.mean(axis=1) for name, q in predictions.items()}
     if config.source == "constant":
-        return {name: None for name in MODELS}
-    perfect = {user: oracle_scores(x_middle, strategy=s) if config.source == "oracle" else
-               graded_oracle_scores(x_middle, strategy=s, scale=config.oracle_scale_m)
-               for user, s in zip(("u0", "u1"), strategies, strict=False)}
+        return {}
+    perfect = {f"u{user}": oracle_scores(x_middle, strategy=s) if config.source == "oracle"
+               else graded_oracle_scores(x_middle, strategy=s, scale=config.oracle_scale_m)
+               for user, s in enumerate(strategies)}
     perfect["coll"] = np.mean(list(perfect.values()), axis=0)
-    return {name: perfect[name] if name in predictions else None for name in MODELS}
+    return {name: perfect[name] if name in predictions else None for name in perfect}
+
+
+def is_model(name: str) -> bool:
+    """Whether ``name`` names a model: a user's, ``"u<k>"``, or the collective ``"coll"``."""
+    return name == "coll" or (name[:1] == "u" and name[1:].isdigit()
+                              and str(int(name[1:])) == name[1:])
 
 
 def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, float | None],
                initial: float, size: int) -> tuple[np.ndarray, str]:
     """Combine the models' scores into sigma; return it and the rule used (module docstring).
 
+    With n users: one user's model alone gives its score; two or more give the collective's
+    if its error is below every one of theirs, else their elementwise maximum. For two users
+    these are the paper's rules 1-3.
+
     Args:
-        scores: model name (``"u0"``, ``"u1"``, ``"coll"``) to its (size,) scores, or None
-            (or absent) when the model does not exist yet.
+        scores: model name (``"u0"``, ``"u1"``, ..., ``"coll"``) to its (size,) scores, or
+            None (or absent) when the model does not exist yet.
         errors: model name to its error, given for every model that has scores.
         initial: sigma before any model exists (paper: 0.5).
         size: N, the population size.
 
     Returns:
-        (sigma (size,), rule), rule one of ``"none"``, ``"u0"``, ``"u1"``, ``"coll"``,
-        ``"indiv"``.
+        (sigma (size,), rule), rule one of ``"none"``, ``"u<k>"``, ``"coll"``, ``"indiv"``.
 
     Raises:
         ValueError: for an unknown model name, scores of the wrong shape or not finite, or a
@@ -145,8 +156,8 @@ def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, 
 
     """
     for name in (*scores, *errors):
-        if name not in MODELS:
-            raise ValueError(f"unknown model {name!r} (known: {', '.join(MODELS)})")
+        if not is_model(name):
+            raise ValueError(f"unknown model {name!r} (known: u0, u1, ..., coll)")
     have: dict[str, np.ndarray] = {}
     for name, value in scores.items():
         if value is None:
@@ -157,12 +168,12 @@ def coordinate(*, scores: Mapping[str, np.ndarray | None], errors: Mapping[str, 
         if errors.get(name) is None:
             raise ValueError(f"model {name!r} has scores but no error")
         have[name] = value
-    if "u0" in have and "u1" in have:
-        eps = {name: float(errors[name]) for name in have}
-        if "coll" in have and eps["coll"] < eps["u0"] and eps["coll"] < eps["u1"]:
+    users = sorted((n for n in have if n != "coll"), key=lambda n: int(n[1:]))
+    if len(users) >= 2:
+        if "coll" in have and all(float(errors["coll"]) < float(errors[n]) for n in users):
             return have["coll"].copy(), "coll"
-        return np.maximum(have["u0"], have["u1"]), "indiv"
-    for name in MODELS:
+        return np.maximum.reduce([have[n] for n in users]), "indiv"
+    for name in (*users, "coll"):
         if name in have:
             return have[name].copy(), name
     return np.full(size, float(initial)), "none"

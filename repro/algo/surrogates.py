@@ -48,6 +48,10 @@ class Surrogate:
         """Whether this user prefers ``a`` to ``b``, by x at the middle step; ties: ``a``."""
         return self.prefers_x(a.x_middle, b.x_middle)
 
+    def margin(self, a: Behavior, b: Behavior) -> float:
+        """How far, in metres, this user's rule favours ``a`` over ``b`` (< 0: it favours b)."""
+        return direction(self.strategy) * (a.x_middle - b.x_middle)
+
     def prefers_x(self, x_a: float, x_b: float) -> bool:
         """Whether this user prefers a body at x ``x_a`` at T/2 to one at ``x_b``; ties: ``a``."""
         return direction(self.strategy) * (x_a - x_b) >= 0.0

@@ -11,10 +11,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from repro.axes import AXES, Axis, AxisError
 from repro.cli.options import (
     UsageError,
     add_command,
-    cadence_list,
     common_options,
     condition_list,
     config_of,
@@ -23,6 +23,7 @@ from repro.cli.options import (
     nonempty_path,
     processes,
     run_count,
+    value_list,
     whole,
     workers_of,
 )
@@ -161,9 +162,10 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
 
 
 def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
-    """Where the sweep goes: ``--out``; else ``<results>/<profile>`` unless it would drop runs.
+    """Where the sweep goes: ``--out``; else its place under ``--results``, unless it drops runs.
 
-    A sweep saved there is replaced only by one that shows each of its cadences and conditions
+    Its place is ``<results>/<profile>`` for the cadence, ``.../sweep-<axis>`` for another axis.
+    A sweep saved there is replaced only by one that shows each of its points and conditions
     with as many runs a point; a sweep of fewer goes under ``--root``, with the note that says
     so (as :func:`_table_dir`'s).
     """
@@ -171,18 +173,19 @@ def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
 
     if args.out is not None or args.results is None:
         return args.out, None
-    place = args.results / config.name
+    axis = AXES[args.parameter]
+    place = axis.sweep_dir(args.results, config.name)
     try:
         with open(place / "sweep.csv", newline="") as file:
             rows = list(csv.DictReader(file))
-        shown = {(float(row["cadence_s"]), row["condition"]) for row in rows}
+        shown = {(float(row[axis.column]), row["condition"]) for row in rows}
         most = max((int(row["runs"]) for row in rows), default=0)
     except (OSError, KeyError, ValueError):
         return place, None  # none there yet (or not one of ours: it is replaced)
     asked = {(c, condition) for c in args.values for condition in args.conditions}
     if shown <= asked and most <= args.runs:
         return place, None
-    out = args.root / config.name
+    out = axis.sweep_dir(args.root, config.name)
     return out, _elsewhere(place, "sweep", out)
 
 
@@ -199,45 +202,68 @@ def _say(note: str | None) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """Table 1's conditions at each cadence, then the sweep's table and plot."""
+    """Table 1's conditions at each point of an axis, then the sweep's table and plot."""
     from repro import jobs
     from repro.stats import write_sweep
 
     config = config_of(args)
+    axis = AXES[args.parameter]
     _batch_places(args)
-    for place in {args.out, *(r / config.name for r in (args.results, args.root)
+    points = _points(axis, config, args.values)
+    for place in {args.out, *(axis.sweep_dir(r, config.name) for r in (args.results, args.root)
                               if r is not None)} - {None}:
         replaceable(place, SWEEP_FILES, "the sweep")
-    left = _run_batch(args, config, jobs.plan_sweep(root=args.root, config=config,
-                                                    conditions=args.conditions, runs=args.runs,
-                                                    cadence_values=args.values), older_too=True)
+    if axis.name == "cadence":  # one profile: one batch over every cadence
+        left = _run_batch(args, config, jobs.plan_sweep(
+            root=args.root, config=config, conditions=args.conditions, runs=args.runs,
+            cadence_values=args.values), older_too=True)
+    else:  # a profile per point: a batch each, in the order given
+        left = None
+        for value, point in points.items():
+            print(f"{axis.name} = {axis.text(value)}: profile {point.name}", file=sys.stderr)
+            still = _run_batch(args, point, jobs.plan(root=args.root, config=point,
+                                                      conditions=args.conditions,
+                                                      runs=args.runs), older_too=True)
+            left = still if left is None else (left[0] + still[0], left[1] + still[1])
     if args.saved_only:
-        args.values = _cadences_with_runs(args, config)
+        args.values = _values_with_runs(args, axis, points)
     out_dir, note = _sweep_dir(args, config)
     with writing(out_dir or "the sweep's files"):
-        text = write_sweep(args.root, profile=config.name, cadence_values=args.values,
-                           results=args.results, runs=args.runs, conditions=args.conditions,
-                           out_dir=out_dir)
+        text = write_sweep(args.root, profile=config.name, values=args.values, axis=axis.name,
+                           config=config, results=args.results, runs=args.runs,
+                           conditions=args.conditions, out_dir=out_dir)
     _say(note)
     print(text)
     _say_left(left)
     return 0
 
 
-def _cadences_with_runs(args: argparse.Namespace, config: Config) -> list[float]:
-    """The cadences of ``--values`` with a run saved or under ``--root``; a line per other."""
+def _points(axis: Axis, config: Config, values: list[float]) -> dict[float, Config]:
+    """Each point's config, all checked before any run (a bad value: one line)."""
+    try:
+        return {value: axis.point(config, value) for value in values}
+    except AxisError as err:
+        raise UsageError(f"--values: {err}") from None
+
+
+def _values_with_runs(args: argparse.Namespace, axis: Axis,
+                      points: dict[float, Config]) -> list[float]:
+    """The points of ``--values`` with a run saved or under ``--root``; a line per other."""
     from repro import store, summaries
 
-    def has_runs(cadence_s: float) -> bool:
-        places = {"profile": config.name, "cadence_s": cadence_s}
+    def has_runs(point: Config) -> bool:
+        places = {"profile": point.name, "cadence_s": point.clients.cadence_s}
         return bool(store.run_dirs(args.root, **places) or (
             args.results is not None and summaries.result_files(args.results, **places)))
 
-    kept = [c for c in args.values if has_runs(c)]
-    if not kept:  # the error alone, not a note per cadence before it
-        raise UsageError("--saved-only: no cadence of --values has a run yet")
-    for cadence_s in (c for c in args.values if c not in kept):
-        print(f"note: no run at {format_cadence(cadence_s)} s yet: left out", file=sys.stderr)
+    kept = [v for v in args.values if has_runs(points[v])]
+    what = "cadence" if axis.name == "cadence" else "point"
+    if not kept:  # the error alone, not a note per point before it
+        raise UsageError(f"--saved-only: no {what} of --values has a run yet")
+    for value in (v for v in args.values if v not in kept):
+        at = f"{format_cadence(value)} s" if axis.name == "cadence" else \
+            f"{axis.name} = {axis.text(value)}"
+        print(f"note: no run at {at} yet: left out", file=sys.stderr)
     return kept
 
 
@@ -293,11 +319,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                        "saved there")
 
     p = add_command(sub, "sweep", cmd_sweep,
-                    "Table 1's conditions over several cadences: each measure of a run per cadence"
-                    " with 95% intervals, its trend per doubling, one panel each (docs/cadence.md)",
+                    "Table 1's conditions along one axis (the cadence, the crowd, the teacher, "
+                    "the timing): each measure of a run per point with 95% intervals, its "
+                    "trend, one panel each (docs/cadence.md, docs/crowds.md)",
                     kept=RESUMABLE, writes=True)
-    p.add_argument("parameter", choices=["cadence"])
-    p.add_argument("--values", type=cadence_list, required=True, help="e.g. 15,30,60,120,240")
+    p.add_argument("parameter", choices=list(AXES), metavar="AXIS",
+                   help="what is swept: " + "; ".join(f"{a.name} ({a.key})"
+                                                      for a in AXES.values()))
+    p.add_argument("--values", type=value_list, required=True,
+                   help="e.g. 15,30,60,120,240 (cadence) or 2,4,8 (users)")
     common_options(p, cadence=False)
     _batch_options(p, runs=10, files="sweep.md, sweep.csv, trend.csv, sweep.png",  # the study's
                    saved="the sweep is written under DIR/<profile>; a result saved before the "

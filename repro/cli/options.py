@@ -106,17 +106,21 @@ def condition_list(text: str) -> list[str]:
     return names
 
 
-def cadence_list(text: str) -> list[float]:
-    """``--values`` of a cadence sweep: seconds, e.g. ``15,30,60``."""
+def value_list(text: str) -> list[float]:
+    """``--values`` of a sweep: the axis' values, e.g. ``15,30,60`` (each finite, given once).
+
+    Whether each is one the axis takes (a cadence > 0, a whole number of users) is the
+    config's to say, as the sweep makes each point's config.
+    """
     try:
-        values = [number(v) for v in _items(text, "cadences")]
+        values = [number(v) for v in _items(text, "values")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"not a comma-separated list of numbers: {text!r}")\
             from None
-    if any(not (v > 0 and math.isfinite(v)) for v in values):
-        raise argparse.ArgumentTypeError(f"cadences must be finite numbers > 0, got {text!r}")
+    if any(not math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"values must be finite numbers, got {text!r}")
     if len(set(values)) < len(values):
-        raise argparse.ArgumentTypeError(f"cadences are each given once, got {text!r}")
+        raise argparse.ArgumentTypeError(f"values are each given once, got {text!r}")
     return values
 
 

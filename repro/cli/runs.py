@@ -209,7 +209,8 @@ def _replay_live(args: argparse.Namespace, provenance: dict[str, str], config: C
         raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
                          f"answers.parquet")
     try:
-        users = answers.check_users(run.condition, provenance["users"].split(","))
+        users = answers.check_users(run.condition, provenance["users"].split(","),
+                                    config.clients)
     except ValueError as err:
         raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
     with evaluations_of(args, most=config.evolution.population) as evaluations:
@@ -230,13 +231,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     store.keep_pandas_out()
     config = config_of(args)
     try:
-        users = answers.check_users(args.condition, args.user)
+        users = answers.check_users(args.condition, args.user, config.clients)
     except ValueError as err:
         raise UsageError(f"--user: {err}") from None
-    index = args.seed
-    if index is None:  # the lowest index not taken, so that each session gets a place
-        index = next(i for i in range(MAX_RUNS)
-                     if not os.path.lexists(Run.of(config, args.condition, i).path(args.root)))
+    index = free_index(config, args.condition, args.root) if args.seed is None else args.seed
     run = Run.of(config, args.condition, index)
     path = run.path(args.root)
     _check_place(path, args)
@@ -261,6 +259,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
         tables = session.serve(live, sockets=sockets)
     _print_summary(tables["summary"].to_pylist()[0], None)
     return 0
+
+
+def free_index(config: Config, condition: str, root: Path) -> int:
+    """The lowest run index whose place is free: no run there, and no session serving it."""
+    from repro import store
+
+    return next(i for i in range(MAX_RUNS)
+                if not os.path.lexists(path := Run.of(config, condition, i).path(root))
+                and not store.claimed(path))
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:

@@ -8,17 +8,29 @@ a world moves bitwise as it does alone (``python -m benchmarks.ode_pair``), and 
 got as text (10 significant digits) are exact at 6 decimals, so its re-run is the server's
 evaluation cut to 1000 steps: what this client judges. (A shared PyBullet world would instead
 couple the two robots through its solver, an artefact the original did not have.)
+
+How a client answers is its user's: her teacher (:mod:`repro.algo.teachers`: exact, as the
+paper's users, or stochastic, mistaken, skipping, finding pairs equal) and her timing
+(:class:`Timing`: every answer a fixed cadence after its pair, as the paper's, or drawn; and
+when she leaves), each drawing from her own streams (:func:`repro.seeding.user_streams`).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
+import numpy as np
 import simpy
 
 from repro.algo.surrogates import Surrogate
+from repro.algo.teachers import Teacher
 from repro.behavior import Behavior
+from repro.config import ClientConfig
+from repro.events.costs import to_us
+
+EXACT = Teacher()  # the paper's users' teacher
 
 
 @dataclass(frozen=True)
@@ -42,19 +54,55 @@ class Answer:
 
     time_us: int
     query: Query
-    new_won: bool
+    new_won: bool | None  # None: she skipped the pair (a ``skip`` teacher)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """When a user answers: how long each pair takes her, and when she leaves.
+
+    ``fixed``: every answer ``cadence_us`` after the pair is taken (the paper's users);
+    ``exponential``: the times between are exponential with mean ``cadence_us``; ``lognormal``:
+    lognormal with that mean and coefficient of variation ``cv`` (at cv 0, fixed; no draw).
+    ``leave_us`` > 0: she answers nothing that would reach the server after it.
+    """
+
+    cadence_us: int
+    kind: str = "fixed"
+    cv: float = 0.0
+    leave_us: int = 0
+
+    @classmethod
+    def of(cls, clients: ClientConfig) -> Timing:
+        """The timing a config's clients answer with."""
+        return cls(to_us(clients.cadence_s), clients.timing, clients.timing_cv,
+                   to_us(clients.leave_s))
+
+    def wait_us(self, rng: np.random.Generator | None) -> int:
+        """The time this answer takes, drawn from the user's ``timing`` stream if not fixed."""
+        if self.kind == "exponential":
+            return to_us(rng.exponential(self.cadence_us / 1e6))
+        if self.kind == "lognormal" and self.cv > 0:
+            var = math.log1p(self.cv ** 2)
+            return to_us(rng.lognormal(math.log(self.cadence_us / 1e6) - var / 2, math.sqrt(var)))
+        return self.cadence_us
 
 
 def client(env: simpy.Environment, *, surrogate: Surrogate, inbox: simpy.Store,
-           outbox: simpy.Store, start_us: int, cadence_us: int, barrier_y: float,
-           stop_on_barrier: bool, judge_steps: int = 0) -> Generator:
-    """Answer each query ``cadence_us`` after receiving it; stop once shown a robot past Yb.
+           outbox: simpy.Store, start_us: int, timing: Timing, barrier_y: float,
+           stop_on_barrier: bool, judge_steps: int = 0, teacher: Teacher = EXACT,
+           rngs: dict[str, np.random.Generator] | None = None) -> Generator:
+    """Answer each query after her timing's wait; stop once shown a robot past Yb, or gone.
 
     The client starts at ``start_us`` (the second one later, as in the original code). The
-    cadence runs from the moment the client takes the pair to the answer reaching the server.
-    With ``judge_steps`` > 0 it sees, answers on and stops on only the first ``judge_steps``
-    steps of each robot's evaluation (module docstring).
+    wait runs from the moment the client takes the pair to the answer reaching the server.
+    Her ``teacher`` answers from the surrogate's margin; a skipped pair reaches the server as
+    an answer of None, after the same wait. With ``judge_steps`` > 0 she sees, answers on and
+    stops on only the first ``judge_steps`` steps of each robot's evaluation (module
+    docstring). ``rngs`` are her own streams (:func:`repro.seeding.user_streams`), needed
+    unless teacher and timing are exact and fixed.
     """
+    rngs = rngs or {}
     yield env.timeout(start_us)
     while True:
         query = yield inbox.get()
@@ -64,6 +112,10 @@ def client(env: simpy.Environment, *, surrogate: Surrogate, inbox: simpy.Store,
         if stop_on_barrier and (surrogate.stops(new, barrier_y)
                                 or surrogate.stops(against, barrier_y)):
             return
-        yield env.timeout(cadence_us)
+        wait = timing.wait_us(rngs.get("timing"))
+        if timing.leave_us and env.now + wait > timing.leave_us:
+            return
+        yield env.timeout(wait)
+        margin = surrogate.margin(new, against)
         outbox.put(Answer(time_us=env.now, query=query,
-                          new_won=surrogate.prefers_first(new, against)))
+                          new_won=teacher.answer(margin, rngs.get("teacher"))))

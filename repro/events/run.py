@@ -11,13 +11,14 @@ import simpy
 
 from repro import seeding
 from repro.algo.surrogates import Surrogate
+from repro.algo.teachers import Teacher
 from repro.config import Config
 from repro.evaluations import Evaluations
-from repro.events.clients import Answer, ClientMaker, client
+from repro.events.clients import Answer, ClientMaker, Timing, client
 from repro.events.costs import CostModel, network_scale, to_us
 from repro.events.records import Recorder
 from repro.events.server import Server
-from repro.experiment import SUMMARY_SCHEMA, USERS, Run, check_summary
+from repro.experiment import SUMMARY_SCHEMA, Run, check_summary, users
 from repro.provenance import make as provenance_of
 
 
@@ -57,7 +58,7 @@ def simulate(config: Config, run: Run, *,
     cpu_start = time.process_time()
     env = simpy.Environment() if env is None else env
     clients = clients or {}
-    strategies = USERS[condition]
+    strategies = users(condition, config.clients)
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
     recorder = Recorder()
@@ -70,6 +71,7 @@ def simulate(config: Config, run: Run, *,
                     rngs=seeding.streams(run.seed_sequence()), recorder=recorder, end_us=end_us,
                     evaluations=evaluations, on_read=on_read,
                     on_generation=_observed(on_generation, observe, lambda: server))
+    timing, teacher = Timing.of(config.clients), Teacher.of(config.clients)
     for user, strategy in enumerate(strategies):
         if user in clients:
             env.process(clients[user](inboxes[user], answers))
@@ -77,10 +79,10 @@ def simulate(config: Config, run: Run, *,
         env.process(client(env, surrogate=Surrogate(strategy), inbox=inboxes[user],
                            outbox=answers,
                            start_us=to_us(user * config.clients.second_client_delay_s),
-                           cadence_us=to_us(config.clients.cadence_s),
-                           barrier_y=config.physics.barrier_y,
+                           timing=timing, barrier_y=config.physics.barrier_y,
                            stop_on_barrier=config.clients.stop_on_barrier,
-                           judge_steps=config.clients.judge_steps))
+                           judge_steps=config.clients.judge_steps, teacher=teacher,
+                           rngs=seeding.user_streams(run.seed_sequence(), user)))
     env.process(server.run())
     env.run(until=end_us)
     tables = recorder.tables()
@@ -136,7 +138,7 @@ def success_readings(generations: pa.Table, *, window: int) -> dict[str, bool]:
 
 
 def shared_pairs(preferences: pa.Table) -> tuple[int, int]:
-    """How many pairs shown to both users they answered alike, and how many differently.
+    """How many pairs shown to several users they answered alike, and how many differently.
 
     The original's ``utils/alliedness_checker.py`` counted these to drop runs whose users were
     not what their condition says (allied users who disagree, opposing users who agree).
@@ -145,8 +147,8 @@ def shared_pairs(preferences: pa.Table) -> tuple[int, int]:
     for user, a, b, winner in zip(*(preferences.column(c).to_pylist() for c in
                                     ("user", "new_id", "against_id", "winner_id")), strict=True):
         winners.setdefault((min(a, b), max(a, b)), {})[user] = winner
-    both = [w for w in winners.values() if len(w) == 2]
-    agree = sum(w[0] == w[1] for w in both)
+    both = [w for w in winners.values() if len(w) >= 2]
+    agree = sum(len(set(w.values())) == 1 for w in both)
     return agree, len(both) - agree
 
 

@@ -223,6 +223,11 @@ class Server:
                 self.on_read(answer)
             q = answer.query
             table = self.tables[q.user]
+            if answer.new_won is None:  # she skipped the pair: its new controller leaves her table
+                table.abandon()
+                self.waiting[q.user] = True
+                self._offer_newcomers()
+                continue
             known = table.known_entries()
             next_against = table.record(new_won=answer.new_won)
             self.log.add(
@@ -241,12 +246,12 @@ class Server:
     # -- user models ------------------------------------------------------------------------
 
     def _train(self, user: int) -> Generator:
-        """Retrain ``user``'s model and, with two users, the collective one; then rescore.
+        """Retrain ``user``'s model and, with two users or more, the collective one; rescore.
 
         The server is blocked meanwhile (the training's cost in virtual time).
         """
         jobs = {f"u{user}": [self.tables[user].complete()]}
-        if len(self.tables) == 2:
+        if len(self.tables) >= 2:
             jobs["coll"] = [t.complete() for t in self.tables]
         cost = 0
         for name, tables in jobs.items():
@@ -285,7 +290,7 @@ class Server:
         scores = score.source_scores(
             self.config.score, predictions=self.predictions,
             x_middle=np.array([b.x_middle for b in behaviors]), strategies=self.strategies)
-        errors = {n: self.trained[n].error if n in self.trained else None for n in score.MODELS}
+        errors = {n: self.trained[n].error for n in self.trained}
         self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
                                                  initial=self.config.score.initial, size=size)
         self.sigma_ids = self.population.ids.copy()

@@ -21,11 +21,12 @@ from collections.abc import Callable, Generator, Sequence
 import pyarrow as pa
 import simpy
 
-from repro.config import Config
+from repro import experiment
+from repro.config import ClientConfig, Config
 from repro.evaluations import Evaluations
 from repro.events import simulate
 from repro.events.clients import Answer, Query
-from repro.experiment import USERS, Run
+from repro.experiment import Run
 
 ANSWERS_SCHEMA = pa.schema([
     ("user", pa.int64()), ("pair", pa.int64()), ("new_id", pa.int64()),
@@ -46,7 +47,8 @@ def users_label(users: Sequence[str]) -> str:
     return ",".join(users)
 
 
-def check_users(condition: str, users: Sequence[str] | None) -> tuple[str, ...]:
+def check_users(condition: str, users: Sequence[str] | None,
+                clients: ClientConfig) -> tuple[str, ...]:
     """Return who answers for each user of ``condition``: ``human`` or that user's surrogate.
 
     ``None``: a person for every user.
@@ -55,7 +57,7 @@ def check_users(condition: str, users: Sequence[str] | None) -> tuple[str, ...]:
         ValueError: the count is not the condition's, or a surrogate is not the condition's
             for its user (a surrogate keeps its condition's side; only people are added).
     """
-    strategies = USERS[condition]
+    strategies = experiment.users(condition, clients)
     users = [HUMAN] * len(strategies) if users is None else users
     if len(users) != len(strategies):
         raise ValueError(f"the {condition} condition has {len(strategies)} user(s), "
@@ -179,7 +181,7 @@ def replay(config: Config, *, run: Run, users: Sequence[str], answers: pa.Table,
         ValueError: ``users`` do not fit the condition.
         ReplayError: the answers do not fit the pairs the run asks.
     """
-    users = check_users(run.condition, users)
+    users = check_users(run.condition, users, config.clients)
     env = simpy.Environment()
     log = AnswerLog(env)
     recorded = Recorded(env, answers=answers, log=log)

@@ -88,7 +88,7 @@ class Session:
                  ) -> None:
         self.config, self.run, self.path, self.force = config, run, path, force
         self.evaluations = Evaluations() if evaluations is None else evaluations
-        self.users = check_users(run.condition, users)
+        self.users = check_users(run.condition, users, config.clients)
         self.env = LiveEnvironment(speed=speed)
         self.log = AnswerLog(self.env)
         people = [user for user, who in enumerate(self.users) if who == HUMAN]

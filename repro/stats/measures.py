@@ -63,7 +63,7 @@ def _collective_share(row: Row) -> float | None:
 MEASURES = (
     Measure("answers", "answers per run", _column("preferences")),
     Measure("answers_per_user", "answers per user",
-            lambda row: row["preferences"] / len(USERS[row["condition"]])),
+            lambda row: row["preferences"] / row.get("users", len(USERS[row["condition"]]))),
     Measure("generations", "generations per run", _column("generations")),
     Measure("training_share", "share of the run's time spent training", _column("training_share"),
             bounds=(0.0, 1.0)),
@@ -140,13 +140,14 @@ class Trend:
     p: float
 
 
-def trend(measure: Measure, by_cadence: Mapping[float, Sequence[Row]]) -> Trend:
-    """Fit ``measure`` over the runs of each cadence to log2 of the cadence."""
+def trend(measure: Measure, by_point: Mapping[float, Sequence[Row]], *,
+          log: bool = True) -> Trend:
+    """Fit ``measure`` over the runs of each point to log2 of its value (``log``) or the value."""
     xs, ys = [], []
-    for cadence_s, rows in by_cadence.items():
+    for value, rows in by_point.items():
         values = [v for v in map(measure.read, rows) if v is not None]
         if len(values) >= 2:
-            xs += [math.log2(cadence_s)] * len(values)
+            xs += [math.log2(value) if log else float(value)] * len(values)
             ys += values
     y = np.array(ys, dtype=float)
     if len(set(xs)) < 2 or y.size < 3:

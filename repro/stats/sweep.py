@@ -1,14 +1,17 @@
-"""The cadence sweep: what each measure of a run does as the users answer faster or slower.
+"""A sweep: what each measure of a run does along one axis (:mod:`repro.axes`).
 
-Reads every ``cadence=<s>`` directory under ``<root>/<profile>/`` (or the ones asked for), and
-the summaries saved under a results root if one is given, and writes:
+The cadence sweep (what answering faster or slower does) reads every ``cadence=<s>``
+directory under ``<root>/<profile>/`` (or the ones asked for); a sweep along another axis
+reads each point's profile (``<profile>-<axis>-<value>``) at the base cadence. Both read the
+summaries saved under a results root if one is given, and write:
 
 - ``sweep.md``: per condition, each measure of :data:`repro.stats.measures.MEASURES` at each
-  cadence (mean and 95% interval), then each measure's trend against log2 of the cadence;
-- ``sweep.csv``: the same cells, one row per cadence, condition and measure;
+  point (mean and 95% interval), then each measure's trend along the axis (against log2 of
+  the value for the cadence, the crowd's size and beta; against the value otherwise);
+- ``sweep.csv``: the same cells, one row per point, condition and measure;
 - ``trend.csv``: the trends, one row per measure and condition;
-- ``sweep.png``: one panel per measure against the cadence on a log axis, one line per
-  condition, the paper's 60 s marked.
+- ``sweep.png``: one panel per measure along the axis, one line per condition, the paper's
+  value marked.
 """
 
 from __future__ import annotations
@@ -19,7 +22,9 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from repro.experiment import CONDITIONS
+from repro.axes import AXES, Axis
+from repro.config import ClientConfig, Config
+from repro.experiment import CONDITIONS, USERS, users
 from repro.files import write_atomic_all
 from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
 from repro.stats.plots import figure, png_bytes
@@ -27,11 +32,12 @@ from repro.stats.table1 import fmt
 from repro.store import StoreError, cadences, format_cadence
 from repro.summaries import load_summaries
 
-PAPER_CADENCE_S = 60.0
-COLUMNS = ("cadence_s", "condition", "measure", "n", "runs", "mean", "low", "high")
+COLUMNS = ("condition", "measure", "n", "runs", "mean", "low", "high")  # after the axis'
 TREND_COLUMNS = ("measure", "condition", "n", "slope_per_doubling", "low", "high", "p")
 
-Rows = dict[float, dict[str, list[dict]]]  # summary rows by cadence, then condition
+Rows = dict[float, dict[str, list[dict]]]  # summary rows by point (the axis' value), then condition
+Points = dict[float, tuple[str, float, ClientConfig | None]]  # by the axis' value: each
+# point's (profile, cadence, clients: who its users are; None, the paper's)
 
 
 def _number(value: float) -> str:
@@ -56,18 +62,20 @@ def _trend_text(t: Trend) -> str:
     return f"{_number(t.slope)} [{_number(t.low)}, {_number(t.high)}], p = {t.p:.2g}"
 
 
-def _plot(rows: Rows, cells: dict, *, title: str) -> bytes:
-    """One panel per measure against the cadence (log axis), one line per condition: a PNG."""
+def _plot(rows: Rows, cells: dict, *, axis: Axis, title: str) -> bytes:
+    """One panel per measure along the axis, one line per condition: a PNG."""
     xs = list(rows)
     conditions = [c for c in CONDITIONS if any(c in rows[x] for x in xs)]
-    marked = xs[0] <= PAPER_CADENCE_S <= xs[-1]
+    marked = axis.paper is not None and xs[0] <= axis.paper <= xs[-1]
+    spread = 0.04 * (xs[-1] - xs[0] if len(xs) > 1 else 1.0)  # side by side, not on top
     ncols = 4
     nrows = math.ceil(len(MEASURES) / ncols)
     with figure(width=4.0 * ncols, height=3.2 * nrows, ncols=ncols, nrows=nrows) as (fig, axes):
         for ax, measure in zip(axes, MEASURES, strict=False):
             drawn = False
             for k, condition in enumerate(conditions):
-                points = [(x * 2 ** (0.04 * (k - 1)), cells[x, condition, measure.name])
+                points = [(x * 2 ** (0.04 * (k - 1)) if axis.log else x + spread * (k - 1),
+                           cells[x, condition, measure.name])
                           for x in xs if (x, condition, measure.name) in cells]
                 points = [(x, c) for x, c in points if c.n]
                 if not points:
@@ -83,11 +91,14 @@ def _plot(rows: Rows, cells: dict, *, title: str) -> bytes:
                 ax.text(0.5, 0.5, "no run has it", transform=ax.transAxes, ha="center",
                         color="0.5")
             if marked:
-                ax.axvline(PAPER_CADENCE_S, color="0.6", linestyle=":", zorder=0)
-            ax.set_xscale("log")
-            ax.set_xticks(xs, [format_cadence(x) for x in xs])
+                ax.axvline(axis.paper, color="0.6", linestyle=":", zorder=0)
+            if axis.log:
+                ax.set_xscale("log")
+            ax.set_xticks(xs, [axis.text(x) for x in xs])
             ax.minorticks_off()
-            ax.set_xlabel("cadence (s); dotted: the paper's 60 s" if marked else "cadence (s)")
+            paper = f"; dotted: the paper's {axis.text(axis.paper)}" if marked else ""
+            ax.set_xlabel(axis.label.replace("\n", " ") + paper if axis.name != "cadence" else
+                          "cadence (s); dotted: the paper's 60 s" if marked else "cadence (s)")
             ax.set_title(measure.label, fontsize=10)
         for ax in axes[len(MEASURES):]:
             ax.set_axis_off()
@@ -98,30 +109,34 @@ def _plot(rows: Rows, cells: dict, *, title: str) -> bytes:
         return png_bytes(fig)
 
 
-def _read(root: str | Path, *, profile: str, values: Sequence[float],
-          results: str | Path | None, runs: int | None, shown: list[str]) -> Rows:
+def _read(root: str | Path, *, points: Points, results: str | Path | None, runs: int | None,
+          shown: list[str]) -> Rows:
     rows: Rows = {}
-    for cadence_s in values:
-        summaries = [row for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
-                                                   results=results, runs=runs)
+    for value, (profile, cadence_s, clients) in points.items():
+        summaries = [{**row, "users": len(USERS[row["condition"]] if clients is None else
+                                          users(row["condition"], clients))}
+                     for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
+                                               results=results, runs=runs)
                      if row["condition"] in shown]
         if not summaries:
             raise StoreError(f"no complete runs of profile {profile!r} at cadence "
                              f"{format_cadence(cadence_s)} s under {root}"
                              + (f" or {results}" if results is not None else ""))
-        rows[cadence_s] = {c: [r for r in summaries if r["condition"] == c] for c in shown}
-        rows[cadence_s] = {c: found for c, found in rows[cadence_s].items() if found}
+        rows[value] = {c: [r for r in summaries if r["condition"] == c] for c in shown}
+        rows[value] = {c: found for c, found in rows[value].items() if found}
     return rows
 
 
-def _markdown(profile: str, rows: Rows, cells: dict, trends: dict) -> str:
-    lines = [f"# Cadence sweep: profile `{profile}`", "",
+def _markdown(profile: str, axis: Axis, rows: Rows, cells: dict, trends: dict) -> str:
+    title = "Cadence sweep" if axis.name == "cadence" else f"Sweep of {axis.name} ({axis.key})"
+    unit = " s" if axis.name == "cadence" else ""
+    lines = [f"# {title}: profile `{profile}`", "",
              "Each cell: the mean over the runs, its 95% interval (Wilson's for a win rate, "
              "Student's t otherwise), and n where fewer runs than all have the measure.", ""]
     conditions = [c for c in CONDITIONS if any(c in per for per in rows.values())]
     for condition in conditions:
         lines += [f"## {condition}", "", "| measure | "
-                  + " | ".join(f"{format_cadence(x)} s" for x in rows) + " |",
+                  + " | ".join(f"{axis.text(x)}{unit}" for x in rows) + " |",
                   "|---|" + "---|" * len(rows)]
         for measure in MEASURES:
             texts = [_cell_text(cells[x, condition, measure.name])
@@ -131,18 +146,21 @@ def _markdown(profile: str, rows: Rows, cells: dict, trends: dict) -> str:
             lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
         lines += ["| runs | " + " | ".join(str(len(rows[x].get(condition, ()))) for x in rows)
                   + " |", ""]
+    what = "cadence" if axis.name == "cadence" else "point"
     if len(rows) < 2:
-        return "\n".join([*lines, "One cadence: no trend to test.", ""])
+        return "\n".join([*lines, f"One {what}: no trend to test.", ""])
     table = []
     for measure in MEASURES:
         texts = [_trend_text(trends[measure.name, c]) for c in conditions]
         if not all(t == "-" for t in texts):
             table.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
     if not table:
-        return "\n".join([*lines, "Too few runs for a trend: it needs two cadences with two "
+        return "\n".join([*lines, f"Too few runs for a trend: it needs two {what}s with two "
                                    "runs or more.", ""])
-    lines += ["## Trend: change per doubling of the cadence", "",
-              "Least squares on log2(cadence) over the runs, HC3 standard errors, Student's t "
+    per, on = ((f"doubling of the {axis.name}", f"log2({axis.name})") if axis.log
+               else (f"unit of {axis.name}", axis.name))
+    lines += [f"## Trend: change per {per}", "",
+              f"Least squares on {on} over the runs, HC3 standard errors, Student's t "
               "(`repro.stats.measures`): slope [95% interval], two-sided p.", "",
               "| measure | " + " | ".join(conditions) + " |", "|---|" + "---|" * len(conditions),
               *table]
@@ -153,54 +171,70 @@ def _label(measure: Measure) -> str:
     return measure.label.replace("\n", " ")
 
 
-def write_sweep(root: str | Path, *, profile: str, cadence_values: Sequence[float] | None = None,
+def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | None = None,
+                axis: str = "cadence", config: Config | None = None,
                 out_dir: str | Path | None = None, results: str | Path | None = None,
                 runs: int | None = None, conditions: Sequence[str] = CONDITIONS) -> str:
-    """Write ``sweep.md``, ``sweep.csv``, ``trend.csv`` and ``sweep.png`` for several cadences.
+    """Write ``sweep.md``, ``sweep.csv``, ``trend.csv`` and ``sweep.png`` along an axis.
 
     Args:
         root: the runs root (e.g. ``runs``).
-        profile: the profile name.
-        cadence_values: the cadences to include; by default every ``cadence=<s>`` directory
-            under the runs root and the results root.
-        out_dir: where to write; by default ``<root>/<profile>/``.
+        profile: the (base) profile's name.
+        values: the points to include; for the cadence by default every ``cadence=<s>``
+            directory under the runs root and the results root.
+        axis: what is swept (:data:`repro.axes.AXES`).
+        config: the base profile's config: needed for any axis but the cadence, to name each
+            point's profile.
+        out_dir: where to write; by default the axis' place under the runs root
+            (:meth:`repro.axes.Axis.sweep_dir`).
         results: also the summaries saved under this results root (a run in both counts once).
-        runs: only run indices ``0 .. runs - 1`` at each cadence (all by default).
+        runs: only run indices ``0 .. runs - 1`` at each point (all by default).
         conditions: the conditions shown, in paper order.
 
     Returns:
         The Markdown text of ``sweep.md``.
 
     Raises:
-        StoreError: a cadence has no runs, or a run is corrupt, foreign or of another config.
+        StoreError: a point has no runs, or a run is corrupt, foreign or of another config.
+        ValueError: an axis other than the cadence without ``config`` or ``values``.
 
     """
-    if cadence_values is None:
+    line = AXES[axis]
+    if axis == "cadence" and values is None:
         found = {*cadences(root, profile=profile)}
         found |= {*cadences(results, profile=profile)} if results is not None else set()
         values = sorted(found)
-    else:
-        values = sorted(cadence_values)
-    if not values:
-        raise StoreError(f"no cadence directories under {Path(root) / profile}")
+        if not values:
+            raise StoreError(f"no cadence directories under {Path(root) / profile}")
+    if axis != "cadence" and (config is None or not values):
+        raise ValueError(f"a sweep of {axis} needs the base config and its values")
+    values = sorted(values)
+    clients = None if config is None else config.clients
+    points = {v: (profile, v, clients) if axis == "cadence" else
+              (line.point(config, v).name, config.clients.cadence_s, line.point(config, v).clients)
+              for v in values}
     shown = [c for c in CONDITIONS if c in conditions]
-    rows = _read(root, profile=profile, values=values, results=results, runs=runs, shown=shown)
+    rows = _read(root, points=points, results=results, runs=runs, shown=shown)
     cells = {(x, c, m.name): cell(m, found) for x, per in rows.items()
              for c, found in per.items() for m in MEASURES}
-    trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()})
+    trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()},
+                                 log=line.log)
               for m in MEASURES for c in shown}
-    text = _markdown(profile, rows, cells, trends)
+    text = _markdown(profile, line, rows, cells, trends)
+    title = f"cadence sweep, profile {profile}" if axis == "cadence" else \
+        f"sweep of {axis}, profile {profile}"
     files = {  # all made before any is written
         "sweep.md": text,
-        "sweep.csv": _csv(COLUMNS, (
-            [format_cadence(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"),
+        "sweep.csv": _csv((line.column, *COLUMNS), (
+            [line.text(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"),
              fmt(v.low, ".6g"), fmt(v.high, ".6g")] for (x, c, m), v in cells.items())),
-        "trend.csv": _csv(TREND_COLUMNS, (
+        "trend.csv": _csv(TREND_COLUMNS if line.log else
+                          (*TREND_COLUMNS[:3], "slope_per_unit", *TREND_COLUMNS[4:]), (
             [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
              fmt(t.p, ".6g")] for (m, c), t in trends.items())),
-        "sweep.png": _plot(rows, cells, title=f"cadence sweep, profile {profile}"),
+        "sweep.png": _plot(rows, cells, axis=line, title=title),
     }
-    out = Path(out_dir) if out_dir is not None else Path(root) / profile
+    out = Path(out_dir) if out_dir is not None else line.sweep_dir(root, profile)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic_all({out / name: data for name, data in files.items()})
     return text

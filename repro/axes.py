@@ -1,0 +1,107 @@
+"""What a sweep varies: its axes, and the profile of each point along one.
+
+The cadence is a run's own key (``cadence=<s>`` directories under one profile); every other
+axis is a config switch, so each of its points is a profile of its own, named after the base
+profile, the axis and the value (``code-users-4``): its runs have their own seeds and places,
+and the base profile's runs are left as they are. A point's config is the base config with
+that one key changed; its sha256 is recorded with each of its runs, as every run's is.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from repro.config import Config, ConfigError, check_name
+
+
+class AxisError(ConfigError):
+    """A sweep's axis or one of its values is not one a config can take."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One thing a sweep varies.
+
+    Attributes:
+        name: the axis on the command line (``repro sweep <name>``).
+        key: the config key it sets.
+        label: the x axis of its figure.
+        log: whether its trend is fitted (and drawn) against log2 of the value.
+        paper: the paper's value, marked on the figure (None: the paper has none).
+        sets: what else each point sets, so that the key means something: the teacher or the
+            timing it belongs to (``epsilon`` is a ``mistake`` teacher's).
+        needs: the values one of the base config's keys must have (the ``threshold`` is a
+            ``skip`` or an ``equal`` teacher's: the user says which).
+    """
+
+    name: str
+    key: str
+    label: str
+    log: bool
+    paper: float | None = None
+    sets: tuple[tuple[str, str], ...] = ()
+    needs: tuple[str, tuple[str, ...]] | None = None
+
+    @property
+    def column(self) -> str:
+        """The first column of ``sweep.csv``."""
+        return "cadence_s" if self.name == "cadence" else self.name
+
+    def text(self, value: float) -> str:
+        """A value as a place and a table show it: ``60``, ``0.1``, ``4``."""
+        return np.format_float_positional(float(value), trim="-")
+
+    def point(self, config: Config, value: float) -> Config:
+        """The config of the point at ``value``: its key set, and a name of its own.
+
+        The cadence is a run's own key, so its points keep the base profile's name.
+
+        Raises:
+            AxisError: the value is not one the key takes, or the name would be too long.
+        """
+        key_value = int(value) if self.key in INTEGER_KEYS and float(value).is_integer() \
+            else float(value)
+        if self.needs is not None:
+            key, allowed = self.needs
+            section, name = key.split(".")
+            if getattr(getattr(config, section), name) not in allowed:
+                raise AxisError(f"the {self.name} axis needs {key} = {' or '.join(allowed)} "
+                                f"(e.g. --set {key}={allowed[0]},name=...)")
+        changes = {**dict(self.sets), self.key: key_value}
+        if self.name != "cadence":
+            name = f"{config.name}-{self.name}-{self.text(value)}"
+            try:
+                check_name(name, "a sweep point's profile name")
+            except ConfigError as err:
+                raise AxisError(f"{err} (shorten the profile's name)") from None
+            changes["name"] = name
+        try:
+            return config.replace(**changes)
+        except ConfigError as err:
+            raise AxisError(f"{self.name} = {self.text(value)}: {err}") from None
+
+    def sweep_dir(self, root: str | Path, profile: str) -> Path:
+        """Where a sweep of ``profile`` along this axis goes under a root."""
+        place = Path(root) / profile
+        return place if self.name == "cadence" else place / f"sweep-{self.name}"
+
+
+INTEGER_KEYS = {"clients.users", "clients.opposing_users"}
+AXES = {axis.name: axis for axis in (
+    Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0),
+    Axis("users", "clients.users", "users in a two-user condition", log=True, paper=2.0),
+    Axis("opposing_users", "clients.opposing_users", "leftmost users of the opposing condition",
+         log=False, paper=1.0),
+    Axis("epsilon", "clients.teacher_epsilon", "a mistaken teacher's chance of a flipped answer",
+         log=False, paper=0.0, sets=(("clients.teacher", "mistake"),)),
+    Axis("beta", "clients.teacher_beta", "a stochastic teacher's rationality beta (per metre)",
+         log=True, sets=(("clients.teacher", "stochastic"),)),
+    Axis("threshold", "clients.teacher_threshold_m", "the teacher's threshold (m)", log=False,
+         needs=("clients.teacher", ("skip", "equal"))),
+    Axis("cv", "clients.timing_cv", "coefficient of variation of the time between answers\n"
+         "(lognormal)", log=False, paper=0.0, sets=(("clients.timing", "lognormal"),)),
+    Axis("leave", "clients.leave_s", "when each user leaves (s; 0: never)", log=False),
+)}
