@@ -440,6 +440,8 @@ def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
                             reason = " ".join(str(err).split())
                             failures.append(f"{futures[future].path(root)}: "
                                             f"{type(err).__name__}: {reason}")
+                            shown_bar.update(failed=True)
+                            continue
                         shown_bar.update()
                 finally:
                     for future in futures:

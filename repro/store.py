@@ -274,6 +274,23 @@ def clear_claim(path: str | Path) -> None:
         os.close(fd)
 
 
+def claimed(path: str | Path) -> bool:
+    """Whether a live writer holds the claim on a run now (:func:`claim`)."""
+    try:
+        fd = os.open(_lock_of(Path(path)), os.O_RDWR)
+    except OSError:
+        return False  # no lock file: nobody holds it
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)  # closing drops a lock this call took
+    return False
+
+
 def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
               provenance: Mapping[str, str], timing: Mapping[str, float],
               force: bool = False) -> None:

@@ -213,3 +213,53 @@ def test_processes_are_capped_at_the_controllers_evaluated_at_once(monkeypatch):
     evaluations_of(argparse.Namespace(jobs=3), most=30)
     evaluations_of(argparse.Namespace(jobs=8), most=0)
     assert made == [30, 3, 1]
+
+
+def test_persistence_of_a_run_of_no_generation_says_dash_not_nan(tmp_path, capsys):
+    assert exit_code(["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
+                      "--duration", "0.001", "--root", str(tmp_path)]) == 0
+    capsys.readouterr()
+    assert exit_code(["persistence", str(tmp_path), "--profile", str(QUICK)]) == 0
+    out = capsys.readouterr().out
+    assert "| single | 1 | - | - | 0 (0-0) | 0 (0) |" in out and "nan" not in out
+
+
+@pytest.mark.parametrize("study", ["persistence", "learning"])
+def test_a_study_of_a_root_that_is_not_there_says_so(study, tmp_path, capsys):
+    assert exit_code([study, str(tmp_path / "nothere"), "--profile", str(QUICK)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("(it is not a directory)") and len(err.splitlines()) == 1
+
+
+def test_a_second_serve_without_seed_takes_the_next_free_index(tmp_path):
+    from repro import store
+    from repro.cli.runs import free_index
+
+    config = load_profile(QUICK)
+    first = Run.of(config, "single", 0).path(tmp_path)
+    assert free_index(config, "single", tmp_path) == 0
+    with store.claim(first, wait=False):  # the first session serves seed 0, not written yet
+        assert store.claimed(first) and free_index(config, "single", tmp_path) == 1
+    assert not store.claimed(first) and free_index(config, "single", tmp_path) == 0
+
+
+@pytest.mark.parametrize(("limit", "said"), [
+    (("RLIMIT_NOFILE", 20), "this process may open 20 files (ulimit -n): raise the limit"),
+    (("RLIMIT_AS", 400_000 * 1024), "this process may use 391 MiB of address space (ulimit -v)"),
+])
+def test_a_process_limit_too_low_is_named_in_the_one_line(limit, said, tmp_path):
+    import resource
+    import subprocess
+    import sys
+
+    name, value = limit
+
+    def lowered():
+        resource.setrlimit(getattr(resource, name), (value, value))
+
+    done = subprocess.run([sys.executable, "-m", "repro", "run", "--profile", str(QUICK),
+                           "--condition", "single", "--seed", "0", "--duration", "5", "--root",
+                           str(tmp_path)], capture_output=True, text=True, preexec_fn=lowered)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and said in lines[-1] and lines[-1].startswith("repro: error:")
+    assert not list(tmp_path.glob("*/*/*/seed=*"))

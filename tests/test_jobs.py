@@ -296,3 +296,14 @@ def test_plan_bounds_the_number_of_runs(tmp_path):
     with pytest.raises(jobs.JobError, match="a sweep makes at most 3000000 runs"):
         jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single", "allied"],
                         runs=1_000_000, cadence_values=[15, 30])  # 4000000 tasks: not listed
+
+
+def test_a_failed_run_is_counted_as_failed_never_as_done(tmp_path, capsys):
+    tasks = [t for t in _plan(tmp_path) if t.index in (2, 3)][:2]  # index 3 fails
+    with pytest.raises(jobs.JobError, match="1 of 2 runs failed"):
+        jobs.run_tasks(tasks, root=tmp_path, config=CONFIG, workers=1,
+                       compute=synthetic.compute_failing_on_3, progress=True)
+    lines = [line.split(", ") for line in capsys.readouterr().err.splitlines()
+             if "runs done" in line]
+    assert [parts[0] for parts in lines] == ["1/2 runs done", "1/2 runs done"]
+    assert [parts[1] == "1 failed" for parts in lines] == [False, True]

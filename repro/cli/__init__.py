@@ -49,6 +49,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def limit_hint(err: BaseException) -> str:
+    """What a process limit has to do with ``err``, if one is the likely cause (else "")."""
+    import errno
+    import resource
+
+    if isinstance(err, OSError) and err.errno in (errno.EMFILE, errno.ENFILE):
+        soft = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+        return f"; this process may open {soft} files (ulimit -n): raise the limit"
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    if soft != resource.RLIM_INFINITY and (isinstance(err, MemoryError)
+                                           or "shared object" in str(err)):
+        return (f"; this process may use {soft / 2**20:.0f} MiB of address space (ulimit -v), "
+                f"too little to load its libraries or run: raise the limit")
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
     previous, installed = signal.SIG_DFL, False
@@ -79,7 +95,13 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except OSError as err:  # a path the system refuses (too long, no space left on stdout...)
         where = f" ({err.filename})" if err.filename else ""
-        print(f"repro: error: {err.strerror or err}{where}", file=sys.stderr)
+        text, hint = str(err.strerror or err), limit_hint(err)
+        if "address space" in hint:  # a loader's paragraph of guesses: its first sentence
+            text = text.split(". ")[0]
+        print(f"repro: error: {text}{where}{hint}", file=sys.stderr)
+        return EXIT_USAGE
+    except MemoryError as err:
+        print(f"repro: error: out of memory{limit_hint(err)}", file=sys.stderr)
         return EXIT_USAGE
     finally:
         if installed:

@@ -32,7 +32,8 @@ def table(root: str | Path, *, profile: str, cadence_s: float) -> str:
             "|---|---|---|---|---|---|"]
     by_condition = store.runs_by_condition(root, profile=profile, cadence_s=cadence_s)
     if not any(by_condition.values()):
-        raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}")
+        raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}"
+                         + ("" if Path(root).is_dir() else " (it is not a directory)"))
     for condition, paths in by_condition.items():
         if not paths:
             continue

@@ -19,6 +19,7 @@ and it was the least fit of an all-non-dominated population, replaced by the ran
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,6 +61,12 @@ def persistence(above: np.ndarray, ended: np.ndarray, *, window: int) -> Persist
 def _share(flags: np.ndarray) -> float:
     """The share of ``flags`` set; NaN, without a warning, for a run of no generation."""
     return float(flags.mean()) if flags.size else float("nan")
+
+
+def _percent(shares: list[float]) -> str:
+    """The mean share over the runs that made a generation, as a percentage; "-" if none did."""
+    made = [s for s in shares if not math.isnan(s)]
+    return f"{np.mean(made):.1%}" if made else "-"
 
 
 def run_persistence(path: str | Path, *, window: int) -> Persistence:
@@ -162,15 +169,16 @@ def table(root: str | Path, *, profile: str, cadence_s: float, window: int) -> s
                     for c, paths in store.runs_by_condition(
                         root, profile=profile, cadence_s=cadence_s).items()}
     if not any(by_condition.values()):
-        raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}")
+        raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}"
+                         + ("" if Path(root).is_dir() else " (it is not a directory)"))
     for condition, found in by_condition.items():
         if not found:
             continue
         last = [p.ended_last for p in found]
         streak = [p.longest_streak for p in found]
         rows.append(f"| {condition} | {len(found)} "
-                    f"| {np.mean([p.above_share for p in found]):.1%} "
-                    f"| {np.mean([p.ended_share for p in found]):.1%} "
+                    f"| {_percent([p.above_share for p in found])} "
+                    f"| {_percent([p.ended_share for p in found])} "
                     f"| {np.median(last):g} ({min(last)}-{max(last)}) "
                     f"| {np.median(streak):g} ({max(streak)}) |")
     return "\n".join(rows)
