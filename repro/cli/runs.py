@@ -304,7 +304,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                         "person, on her page) or the condition's surrogate for that user, "
                         "e.g. --user human leftmost (default: a person for every user)")
     p.add_argument("--seed", type=run_index,
-                   help="run index (default: the lowest with no directory under --root)")
+                   help="run index (default: the lowest with no run under --root and no "
+                        "session serving it)")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="S|machine",
                    help="virtual seconds per wall second (1: the cost model paces the server "
                         "in real time, as the paper's server ran); machine: measured, as fast "

@@ -19,15 +19,25 @@ one whose ``Host`` is not 127.0.0.1, localhost or [::1] at its port is refused w
 page of another site whose name a DNS rebinding points at 127.0.0.1 can neither read a view nor
 post an answer. What cannot be read is refused with 400, never a 500: a body nested too deeply
 for the JSON parser, a user number of more than :data:`USER_DIGITS` digits.
+
+What the server holds is bounded (:class:`_Bounded`): at most :func:`most_connections` at once
+(fewer under a low ``ulimit -n``, so that the run keeps the files it needs to save), each one
+past it answered 503 and closed; at most :data:`STREAMS_PER_USER` event streams per person
+(503 past it); a connection idle for :data:`IDLE_S` closed. A burst of refusals, or a system
+out of file descriptors, is one line on stderr, not one per connection.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import errno
 import json
+import resource
 import socket
+import sys
 import threading
+import time
 from pathlib import Path
 
 import tornado.httpserver
@@ -43,6 +53,24 @@ PING_S = 15.0  # a comment line on an idle event stream, so a closed page is not
 LINGER_S = 0.5  # after the run, time for every open page to be told it ended
 USER_DIGITS = 9  # the longest user number read; a longer one is refused, not converted
 LOOPBACK = ("127.0.0.1", "localhost", "[::1]")  # the names a page of this server is at
+MOST_CONNECTIONS = 256  # connections held at once, at most (fewer under a low ulimit -n)
+RESERVED_FILES = 48  # file descriptors left to the run (its Parquet files, its workers' pipes)
+STREAMS_PER_USER = 8  # event streams one person may hold open (a page each)
+IDLE_S = 60.0  # a connection with no request for this long is closed
+PAUSE_S = 0.5  # out of file descriptors: accept nothing for this long
+SAID_EVERY_S = 10.0  # refusals are told at most once in this long
+OUT_OF_FILES = (errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM)
+BUSY = (b"HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\n"
+        b"Connection: close\r\nContent-Length: 57\r\n\r\n"
+        b'{"error": "this server holds no more connections: retry"}')
+
+
+def most_connections() -> int:
+    """The connections the server holds at once: what the file limit leaves the run."""
+    soft = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+    if soft == resource.RLIM_INFINITY:
+        return MOST_CONNECTIONS
+    return max(4, min(MOST_CONNECTIONS, soft - RESERVED_FILES))
 
 
 def listen(port: int) -> list[socket.socket]:
@@ -69,6 +97,7 @@ class _Changes:
         self.event = asyncio.Event()
         self.closing = False  # the server is closing: every stream ends when woken
         self.streams: set[asyncio.Task] = set()  # the event streams being served
+        self.per_user: dict[int, int] = {}  # of them, each person's
 
     def __call__(self) -> None:
         with contextlib.suppress(RuntimeError):  # the loop is closed: no page is left to tell
@@ -128,17 +157,28 @@ class _View(_Person):
 
 class _Events(_Person):
     async def get(self, user: str) -> None:
+        held = self.changes.per_user.get(self.user, 0)
+        if held >= STREAMS_PER_USER:
+            return self.refuse(503, f"user {self.user} has {held} pages open already, the most "
+                                    f"this server serves: close one")
         self.set_header("Content-Type", "text/event-stream")
+        self.gone = asyncio.Event()  # the page closed its end: the stream ends at once
         stream = asyncio.current_task()
         self.changes.streams.add(stream)
+        self.changes.per_user[self.user] = held + 1
         try:
             await self._stream()
         finally:
             self.changes.streams.discard(stream)
+            self.changes.per_user[self.user] -= 1
+
+    def on_connection_close(self) -> None:  # noqa: D102 (tornado's)
+        if hasattr(self, "gone"):
+            self.gone.set()
 
     async def _stream(self) -> None:
         sent = None
-        while not self.changes.closing:
+        while not self.changes.closing and not self.gone.is_set():
             view = self.desk.view(self.user)
             if view["version"] != sent:
                 sent = view["version"]
@@ -155,11 +195,14 @@ class _Events(_Person):
                 return
 
     async def _changed(self) -> bool:
-        try:
-            await asyncio.wait_for(self.changes.event.wait(), timeout=PING_S)
-        except TimeoutError:
-            return False
-        return True
+        """Wait for a change (True), the page to go (True: the loop then ends) or a ping's time."""
+        waits = {asyncio.ensure_future(self.changes.event.wait()),
+                 asyncio.ensure_future(self.gone.wait())}
+        done, pending = await asyncio.wait(waits, timeout=PING_S,
+                                           return_when=asyncio.FIRST_COMPLETED)
+        for wait in pending:
+            wait.cancel()
+        return bool(done)
 
 
 class _Answer(_Person):
@@ -215,6 +258,73 @@ def _quiet(handler: tornado.web.RequestHandler) -> None:
     """No access log: refusals are the page's to show; errors still go to tornado's log."""
 
 
+class _Bounded(tornado.httpserver.HTTPServer):
+    """An HTTP server that holds at most ``most`` connections and survives running out of files.
+
+    Its own accept loop (in place of tornado's, which raises on every try while the process
+    is out of file descriptors): a connection past ``most`` is answered :data:`BUSY` and closed;
+    out of descriptors, it stops accepting for :data:`PAUSE_S`. Each is told on stderr at
+    most once every :data:`SAID_EVERY_S`.
+    """
+
+    most = MOST_CONNECTIONS
+
+    def add_sockets(self, sockets) -> None:  # noqa: D102 (tornado's)
+        self._said = {}
+        for sock in sockets:
+            self._sockets[sock.fileno()] = sock
+            self._handlers[sock.fileno()] = self._listen(sock)
+
+    def _listen(self, sock: socket.socket):
+        loop = asyncio.get_running_loop()
+        loop.add_reader(sock.fileno(), self._accept, sock)
+        return lambda: loop.remove_reader(sock.fileno())
+
+    def _accept(self, sock: socket.socket) -> None:
+        for _ in range(128):  # then let the loop serve the others
+            try:
+                connection, address = sock.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            except ConnectionAbortedError:
+                continue
+            except OSError as err:
+                if err.errno not in OUT_OF_FILES:
+                    raise
+                self._say("files", f"repro serve: out of file descriptors ({err.strerror}): "
+                                   f"accepting no connection for {PAUSE_S:g} s")
+                self._pause(sock)
+                return
+            if len(self._connections) >= self.most:
+                self._say("busy", f"repro serve: {self.most} connections held, the most it "
+                                  f"holds: answering more with 503")
+                with contextlib.suppress(OSError):
+                    connection.setblocking(False)
+                    connection.recv(65536)  # what of its request is here: no reset on close
+                with contextlib.suppress(OSError):
+                    connection.send(BUSY)
+                    connection.shutdown(socket.SHUT_WR)
+                connection.close()
+                continue
+            self._handle_connection(connection, address)
+
+    def _pause(self, sock: socket.socket) -> None:
+        loop = asyncio.get_running_loop()
+        loop.remove_reader(sock.fileno())
+
+        def resume() -> None:
+            if sock.fileno() in self._sockets:  # not stopped meanwhile
+                loop.add_reader(sock.fileno(), self._accept, sock)
+
+        loop.call_later(PAUSE_S, resume)
+
+    def _say(self, what: str, line: str) -> None:
+        now = time.monotonic()
+        if now - self._said.get(what, -SAID_EVERY_S) >= SAID_EVERY_S:
+            self._said[what] = now
+            print(line, file=sys.stderr, flush=True)
+
+
 class Site:
     """The pages of one desk, served on ``sockets`` from a thread of their own until closed.
 
@@ -243,8 +353,9 @@ class Site:
         self._loop, self._closing = asyncio.get_running_loop(), asyncio.Event()
         changes = _Changes(self._loop)
         self.desk.watch(changes)
-        server = tornado.httpserver.HTTPServer(app(self.desk, changes,
-                                                   port=port_of(self.sockets)))
+        server = _Bounded(app(self.desk, changes, port=port_of(self.sockets)),
+                          idle_connection_timeout=IDLE_S)
+        server.most = most_connections()
         server.add_sockets(self.sockets)
         self._ready.set()
         await self._closing.wait()
