@@ -1,6 +1,9 @@
 """Bad input and faults, round three: files no check reads, tables given to --set, studies
 that trace back. Each case gets a correct result, or one line and exit status 2."""
 
+import sys
+import time
+
 import numpy as np
 import pytest
 from command_line import exit_code
@@ -263,3 +266,29 @@ def test_a_process_limit_too_low_is_named_in_the_one_line(limit, said, tmp_path)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and said in lines[-1] and lines[-1].startswith("repro: error:")
     assert not list(tmp_path.glob("*/*/*/seed=*"))
+
+
+def test_a_stop_inside_a_callback_from_c_is_raised_again_not_lost():
+    """ctypes swallows an exception raised in a callback (numba's compiler calls back into
+    llvmlite's Python): a SIGTERM there once let a batch run to its end with exit 0."""
+    import signal
+    import threading
+
+    from repro import cli
+
+    came = threading.Event()
+    before = signal.signal(signal.SIGTERM, lambda *_: came.set())
+    try:
+        fake = compile("def notify(handler):\n    return handler(15, sys._getframe())\n",
+                       "/x/llvmlite/binding/executionengine.py", "exec")
+        scope = {"sys": __import__("sys")}
+        exec(fake, scope)
+        assert scope["notify"](cli._on_sigterm) is None  # not raised inside the callback
+        deadline = time.monotonic() + 5
+        while not came.is_set() and time.monotonic() < deadline:
+            time.sleep(0.01)  # the main thread takes the signal between bytecodes
+        assert came.is_set()
+    finally:
+        signal.signal(signal.SIGTERM, before)
+    with pytest.raises(cli.Terminated):
+        cli._on_sigterm(signal.SIGTERM, sys._getframe())

@@ -18,6 +18,8 @@ import importlib.metadata
 import os
 import signal
 import sys
+import threading
+import types
 
 from repro.cli import batches, figures, runs, studies
 from repro.cli.options import EXIT_USAGE, Parser, UsageError
@@ -30,7 +32,22 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C."""
 
 
-def _on_sigterm(signum: int, frame: object) -> None:
+CALLBACKS = (f"{os.sep}llvmlite{os.sep}binding{os.sep}",)  # Python called back from C code
+RETRY_S = 0.05  # a stop that came inside such a callback is raised again after this long
+
+
+def _on_sigterm(signum: int, frame: types.FrameType | None) -> None:
+    """Raise :class:`Terminated`, unless in a callback from C, where it would be swallowed.
+
+    ctypes prints an exception raised in a callback ("Exception ignored on calling ctypes
+    callback function") and goes on: the stop would be lost and the batch would run to its
+    end. So there the signal is sent again a moment later, once out of it.
+    """
+    while frame is not None:
+        if any(part in frame.f_code.co_filename for part in CALLBACKS):
+            threading.Timer(RETRY_S, signal.raise_signal, (signum,)).start()
+            return
+        frame = frame.f_back
     raise Terminated
 
 
