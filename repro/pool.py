@@ -18,8 +18,10 @@ import collections
 import concurrent.futures as cf
 import contextlib
 import ctypes
+import errno
 import functools
 import multiprocessing
+import multiprocessing.spawn
 import os
 import signal
 import threading
@@ -76,6 +78,23 @@ def _stops_held() -> Iterator[None]:
             signal.raise_signal(held[0])  # to the handler it was meant for
 
 
+def _check_interpreter() -> None:
+    """Refuse at once a pool whose workers could not start: its interpreter is not executable.
+
+    Spawning from such an interpreter fails inside multiprocessing (its resource tracker's
+    pipe breaks, or the pool's callbacks swallow the failure and wait for ever).
+
+    Raises:
+        PermissionError: the interpreter workers are spawned with is not executable here.
+    """
+    executable = multiprocessing.spawn.get_executable()
+    if isinstance(executable, bytes):
+        executable = os.fsdecode(executable)
+    if not os.access(executable, os.X_OK):
+        raise PermissionError(errno.EACCES, "cannot start worker processes: this user may not "
+                                            "execute their interpreter", executable)
+
+
 def cores() -> int:
     """The cores this process may use (its CPU affinity where the system tells it)."""
     try:
@@ -113,6 +132,7 @@ class Pool(cf.Executor):
                  initializer: Callable[[], None] | None = None):
         if workers < 1:
             raise ValueError(f"a pool needs at least 1 worker, got {workers}")
+        _check_interpreter()
         self._context = multiprocessing.get_context("spawn")
         self._initializer = initializer
         self._lock = threading.RLock()

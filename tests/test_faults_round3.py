@@ -292,3 +292,28 @@ def test_a_stop_inside_a_callback_from_c_is_raised_again_not_lost():
         signal.signal(signal.SIGTERM, before)
     with pytest.raises(cli.Terminated):
         cli._on_sigterm(signal.SIGTERM, sys._getframe())
+
+
+@pytest.mark.parametrize("argv", [
+    ["table1", "--runs", "1", "--conditions", "single", "--workers", "2"],
+    ["run", "--condition", "single", "--seed", "0", "--jobs", "2"],
+])
+def test_workers_that_cannot_start_are_one_line_and_exit_2_at_once(argv, tmp_path):
+    """A user who may not execute the interpreter the workers are spawned with: the batch once
+    exited 0 with no output (multiprocessing's broken pipe taken for stdout's), or hung."""
+    import subprocess
+
+    interpreter = tmp_path / "python"
+    interpreter.write_text("#!/bin/sh\nexit 126\n")
+    interpreter.chmod(0o644)  # not executable
+    wrapper = ("import multiprocessing, sys\n"
+               f"multiprocessing.set_executable({str(interpreter)!r})\n"
+               "from repro.cli import main\nsys.exit(main(sys.argv[1:]))\n")
+    root = tmp_path / "runs"
+    done = subprocess.run([sys.executable, "-c", wrapper, *argv, "--profile", str(QUICK),
+                           "--root", str(root)], capture_output=True, text=True, timeout=120)
+    last = done.stderr.strip().splitlines()[-1]
+    assert done.returncode == 2 and last == (f"repro: error: cannot start worker processes: this "
+                                             f"user may not execute their interpreter "
+                                             f"({interpreter})")
+    assert not list(root.glob("*/*/*/seed=*"))

@@ -66,6 +66,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _stdout_open() -> bool:
+    """Whether standard output still has a reader (a broken pipe may have been another's)."""
+    import select
+
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        events = poll.poll(0)
+    except (OSError, ValueError):
+        return False
+    return not any(mask & (select.POLLERR | select.POLLHUP) for _, mask in events)
+
+
 def limit_hint(err: BaseException) -> str:
     """What a process limit has to do with ``err``, if one is the likely cause (else "")."""
     import errno
@@ -107,7 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ConfigError, StoreError, JobError) as err:
         print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_USAGE
-    except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): not an error of ours
+    except BrokenPipeError as err:  # the reader of stdout left (`| head`): not an error of ours
+        if _stdout_open():  # another pipe broke: a worker's, multiprocessing's own
+            print(f"repro: error: a pipe to another process broke ({err.strerror}): it could "
+                  f"not start or died", file=sys.stderr)
+            return EXIT_USAGE
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as err:  # a path the system refuses (too long, no space left on stdout...)
