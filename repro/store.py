@@ -557,13 +557,17 @@ def run_dirs(root: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
     return [entry for *_, entry in sorted(found)]
 
 
-def runs_by_condition(root: str | Path, *, profile: str,
-                      cadence_s: float) -> dict[str, list[Path]]:
+def runs_by_condition(root: str | Path, *, profile: str, cadence_s: float,
+                      config_sha256: str | None = None) -> dict[str, list[Path]]:
     """:func:`run_dirs` grouped by condition, every condition a key (in paper order).
+
+    With ``config_sha256`` (the profile's config at that cadence), every run must have been
+    made with it: a profile file that takes another's name makes runs that are not its.
 
     Raises:
         StoreError: a run is corrupt or foreign (each is read whole), holds another run than
-            its directory names, or the runs were made with different configurations.
+            its directory names, or the runs were made with different configurations (or
+            not with ``config_sha256``).
 
     """
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
@@ -582,6 +586,12 @@ def runs_by_condition(root: str | Path, *, profile: str,
         shas.setdefault(provenance.get("config_sha256", "none"), path)
         grouped[path.parent.name].append(path)
     one_configuration(shas, profile=profile, cadence_s=cadence_s)
+    for sha, path in shas.items():
+        if config_sha256 is not None and sha != config_sha256:
+            raise StoreError(f"{path} was made with another configuration of profile "
+                             f"{profile!r} than the one given (config sha256 {sha[:12]}, not "
+                             f"{config_sha256[:12]}; another --duration?): its runs are not "
+                             f"this profile's")
     return grouped
 
 

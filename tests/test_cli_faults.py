@@ -56,7 +56,8 @@ def test_a_full_stdout_is_one_line(runs, capsys):
 
     with open("/dev/full", "w") as full:
         done = subprocess.run([sys.executable, "-m", "repro", "persistence", str(runs),
-                               "--profile", str(QUICK)], stdout=full, stderr=subprocess.PIPE,
+                               "--profile", str(QUICK), "--duration", "25"], stdout=full,
+                              stderr=subprocess.PIPE,
                               text=True)
     assert done.returncode == 2
     assert done.stderr.strip() == "repro: error: No space left on device", done.stderr
@@ -118,12 +119,12 @@ def test_studies_refuse_corrupt_runs_and_mixed_configurations(runs, tmp_path, ca
     summary = _run_dir(root) / "summary.parquet"
     summary.unlink()
     summary.mkdir()
-    assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
+    assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "summary.parquet")
     shutil.rmtree(root)
     root = _copy(runs, tmp_path)
     (_run_dir(root) / "generations.parquet").write_bytes(b"")
-    assert exit_code(["learning", str(root), "--profile", str(QUICK)]) == 2
+    assert exit_code(["learning", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "generations.parquet")
     shutil.rmtree(root)
     root = _copy(runs, tmp_path)
@@ -132,7 +133,7 @@ def test_studies_refuse_corrupt_runs_and_mixed_configurations(runs, tmp_path, ca
     assert exit_code([*RUN[:-1], "1", "--root", str(other), "--duration", "20"]) == 0
     shutil.copytree(_run_dir(other, 1), _run_dir(root, 1))
     capsys.readouterr()
-    assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
+    assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "come from 2 configurations")
 
 
@@ -224,7 +225,7 @@ def test_a_run_copied_to_another_runs_place_is_not_that_run(runs, tmp_path, caps
     root = _copy(runs, tmp_path)
     shutil.rmtree(_run_dir(root, 1))
     shutil.copytree(_run_dir(root, 0), _run_dir(root, 1))
-    assert exit_code(["persistence", str(root), "--profile", str(QUICK)]) == 2
+    assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "holds single run 0, not the run of its place")
     config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
     made = store.read_provenance(_run_dir(runs, 0))

@@ -179,7 +179,9 @@ def two_runs(tmp_path_factory):
 
 
 def _studies(root):
-    return [["persistence", str(root)], ["learning", str(root)]]
+    """The studies of ``root``'s runs (made at 25 virtual seconds)."""
+    return [["persistence", str(root), "--duration", "25"],
+            ["learning", str(root), "--duration", "25"]]
 
 
 def test_studies_refuse_a_copy_of_a_run_under_another_name(two_runs, tmp_path, capsys):
@@ -222,7 +224,8 @@ def test_persistence_of_a_run_of_no_generation_says_dash_not_nan(tmp_path, capsy
     assert exit_code(["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
                       "--duration", "0.001", "--root", str(tmp_path)]) == 0
     capsys.readouterr()
-    assert exit_code(["persistence", str(tmp_path), "--profile", str(QUICK)]) == 0
+    assert exit_code(["persistence", str(tmp_path), "--profile", str(QUICK), "--duration",
+                      "0.001"]) == 0
     out = capsys.readouterr().out
     assert "| single | 1 | - | - | 0 (0-0) | 0 (0) |" in out and "nan" not in out
 
@@ -317,3 +320,23 @@ def test_workers_that_cannot_start_are_one_line_and_exit_2_at_once(argv, tmp_pat
                                              f"user may not execute their interpreter "
                                              f"({interpreter})")
     assert not list(root.glob("*/*/*/seed=*"))
+
+
+def test_a_study_reads_only_the_runs_its_config_made(tmp_path, capsys):
+    """A profile file that takes the quick profile's name with other physics: its runs are not
+    the quick profile's, in persistence and learning as in table1 (issue 35, item 2)."""
+    other = tmp_path / "other.toml"
+    other.write_text(f'extends = "{QUICK}"\nname = "quick"\n[physics]\nsteps = 180\n'
+                     f'middle_step = 90\n')
+    root = tmp_path / "runs"
+    assert exit_code(["run", "--profile", str(other), "--condition", "single", "--seed", "0",
+                      "--duration", "5", "--root", str(root)]) == 0
+    capsys.readouterr()
+    for study in ("persistence", "learning"):
+        assert exit_code([study, str(root), "--profile", str(QUICK), "--duration", "5"]) == 2
+        assert "was made with another configuration of profile 'quick'" in \
+            capsys.readouterr().err
+        assert exit_code([study, str(root), "--profile", str(other)]) == 2  # made at 5 s
+        capsys.readouterr()
+        assert exit_code([study, str(root), "--profile", str(other), "--duration", "5"]) == 0
+        assert "| single | 1 |" in capsys.readouterr().out

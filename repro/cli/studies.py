@@ -119,10 +119,10 @@ def _probe_columns() -> str:
     return text.split("Everything is seeded", 1)[0].rstrip()
 
 
-def _report(*tables: Callable[[str, float], str | None], args: argparse.Namespace) -> int:
-    """Print what ``table(profile, cadence_s)`` makes for each table (None: left out).
+def _report(*tables: Callable[[Config], str | None], args: argparse.Namespace) -> int:
+    """Print what ``table(config)`` makes for each table (None: left out).
 
-    Bad input (no runs there, a corrupt run) is one line.
+    Bad input (no runs there, a corrupt run, runs of another configuration) is one line.
     """
     from repro import store
 
@@ -131,39 +131,44 @@ def _report(*tables: Callable[[str, float], str | None], args: argparse.Namespac
         raise UsageError(f"--set {', '.join(ignored)} cannot change what {args.command} reads: "
                          f"it reads the runs of a profile's name and cadence as they were made")
     try:
-        texts = [table(config.name, config.clients.cadence_s) for table in tables]
+        texts = [table(config) for table in tables]
     except (ValueError, store.StoreError) as err:
         raise UsageError(str(err)) from None
     print("\n\n".join(text for text in texts if text is not None))
     return 0
 
 
+def _made_by(config: Config) -> dict:
+    """What a study of stored runs reads: the profile's runs at its cadence, made by its config."""
+    return {"profile": config.name, "cadence_s": config.clients.cadence_s,
+            "config_sha256": config.sha256()}
+
+
 def cmd_persistence(args: argparse.Namespace) -> int:
     """How long runs keep a controller past the line, and how each streak ended."""
     from repro.stats import persistence
 
-    def ends(profile: str, cadence_s: float) -> str | None:
-        table = persistence.endings_table(args.root, profile=profile, cadence_s=cadence_s)
+    def ends(config: Config) -> str | None:
+        table = persistence.endings_table(args.root, **_made_by(config))
         return None if table is None else f"How each streak ended:\n\n{table}"
 
-    return _report(lambda profile, cadence_s: persistence.table(
-        args.root, profile=profile, cadence_s=cadence_s, window=args.window), ends, args=args)
+    return _report(lambda config: persistence.table(args.root, window=args.window,
+                                                    **_made_by(config)), ends, args=args)
 
 
 def cmd_learning(args: argparse.Namespace) -> int:
     """What the user models learn: their archives, and the population."""
     from repro.stats import learning
 
-    return _report(lambda profile, cadence_s: learning.table(
-        args.root, profile=profile, cadence_s=cadence_s), args=args)
+    return _report(lambda config: learning.table(args.root, **_made_by(config)), args=args)
 
 
 def cmd_paired(args: argparse.Namespace) -> int:
     """Two results roots compared seed by seed."""
     from repro.stats import paired
 
-    return _report(lambda profile, cadence_s: paired.table(
-        args.a, args.b, profile=profile, cadence_s=cadence_s), args=args)
+    return _report(lambda config: paired.table(
+        args.a, args.b, profile=config.name, cadence_s=config.clients.cadence_s), args=args)
 
 
 def cmd_learnability(args: argparse.Namespace) -> int:
@@ -235,6 +240,9 @@ def _of_runs(sub: argparse._SubParsersAction, name: str,
     p.add_argument("root", type=nonempty_path,
                    help="a runs root holding run directories (not results)")
     common_options(p, root=None)
+    p.add_argument("--duration", type=positive,
+                   help="virtual seconds the runs were made with, if not the profile's "
+                        "(repro run --duration): a study reads only the runs of its config")
     return p
 
 

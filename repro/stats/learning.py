@@ -20,7 +20,8 @@ import numpy as np
 from repro import store
 
 
-def table(root: str | Path, *, profile: str, cadence_s: float) -> str:
+def table(root: str | Path, *, profile: str, cadence_s: float,
+          config_sha256: str | None = None) -> str:
     """A Markdown table, one row per condition with runs under ``root``.
 
     Raises:
@@ -30,7 +31,8 @@ def table(root: str | Path, *, profile: str, cadence_s: float) -> str:
     rows = ["| condition | runs | trainings | trained to no error | error, median (u0 / "
             "collective) | u0 orders the population's pairs as its surrogate (median) |",
             "|---|---|---|---|---|---|"]
-    by_condition = store.runs_by_condition(root, profile=profile, cadence_s=cadence_s)
+    by_condition = store.runs_by_condition(root, profile=profile, cadence_s=cadence_s,
+                                           config_sha256=config_sha256)
     if not any(by_condition.values()):
         raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}"
                          + ("" if Path(root).is_dir() else " (it is not a directory)"))

@@ -132,10 +132,12 @@ def run_streak_ends(path: str | Path) -> list[StreakEnd] | None:
     return streak_ends(generations["ended_above"].to_numpy(), extras["endings"].to_pylist())
 
 
-def endings_table(root: str | Path, *, profile: str, cadence_s: float) -> str | None:
+def endings_table(root: str | Path, *, profile: str, cadence_s: float,
+                  config_sha256: str | None = None) -> str | None:
     """A Markdown table of how streaks ended, per condition; None if no run logged endings."""
     runs = {c: [run_streak_ends(path) for path in paths] for c, paths in
-            store.runs_by_condition(root, profile=profile, cadence_s=cadence_s).items()}
+            store.runs_by_condition(root, profile=profile, cadence_s=cadence_s,
+                                    config_sha256=config_sha256).items()}
     if all(ends is None for found in runs.values() for ends in found):
         return None  # no run logged its endings
     by_condition = {c: [e for ends in found if ends is not None for e in ends]
@@ -155,7 +157,8 @@ def endings_table(root: str | Path, *, profile: str, cadence_s: float) -> str | 
     return "\n".join(rows)
 
 
-def table(root: str | Path, *, profile: str, cadence_s: float, window: int) -> str:
+def table(root: str | Path, *, profile: str, cadence_s: float, window: int,
+          config_sha256: str | None = None) -> str:
     """A Markdown table, one row per condition with runs under ``root``.
 
     Raises:
@@ -167,7 +170,8 @@ def table(root: str | Path, *, profile: str, cadence_s: float, window: int) -> s
             "| longest streak of generations (median, max) |", "|---|---|---|---|---|---|"]
     by_condition = {c: [run_persistence(path, window=window) for path in paths]
                     for c, paths in store.runs_by_condition(
-                        root, profile=profile, cadence_s=cadence_s).items()}
+                        root, profile=profile, cadence_s=cadence_s,
+                        config_sha256=config_sha256).items()}
     if not any(by_condition.values()):
         raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}"
                          + ("" if Path(root).is_dir() else " (it is not a directory)"))
