@@ -2,6 +2,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -413,7 +414,9 @@ def test_keeping_pandas_out_leaves_statistics_working():
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 
-def test_every_bit_flip_of_a_footer_is_a_store_error_or_changes_nothing(tmp_path):
+def test_a_bit_flip_anywhere_in_a_footer_is_a_store_error_or_changes_nothing(tmp_path):
+    """400 of the footer's bytes, drawn seeded, and its length and magic: each flipped once
+    (trying every byte took over 100 s and found nothing these do not)."""
     path = _path(tmp_path)
     store.write_run(path, _tables(), provenance=synthetic.provenance(CONFIG), timing={})
     original = store.read_run(path)
@@ -421,7 +424,10 @@ def test_every_bit_flip_of_a_footer_is_a_store_error_or_changes_nothing(tmp_path
     data = file.read_bytes()
     footer = int.from_bytes(data[-8:-4], "little") + 8  # the footer, its length and the magic
     outcomes = {"error": 0, "same": 0}
-    for position in range(len(data) - footer, len(data)):
+    start = len(data) - footer
+    drawn = np.random.default_rng(0).choice(footer - 8, size=min(400, footer - 8), replace=False)
+    positions = sorted({*(start + int(k) for k in drawn), *range(len(data) - 8, len(data))})
+    for position in positions:
         flipped = bytearray(data)
         flipped[position] ^= 1 << (position % 8)
         file.write_bytes(bytes(flipped))
@@ -433,7 +439,7 @@ def test_every_bit_flip_of_a_footer_is_a_store_error_or_changes_nothing(tmp_path
             continue
         assert back.equals(original["summary"]), f"byte {position} changed the summary silently"
         outcomes["same"] += 1
-    assert outcomes["error"] > 0 and sum(outcomes.values()) == footer
+    assert outcomes["error"] > 0 and sum(outcomes.values()) == len(positions)
 
 
 def test_a_column_of_another_type_is_corrupt(tmp_path):
