@@ -11,13 +11,20 @@
 - :mod:`persistence`: how long runs keep a controller past the barrier line.
 - :mod:`paired`: two results roots compared seed by seed.
 
-Everything here reads only what :mod:`repro.store` wrote.
+Everything here reads only what :mod:`repro.store` wrote. The names below are imported from
+their modules at first use (scipy and statsmodels take seconds to import).
 """
 
-from repro.stats.conditions import ConditionStats, aggregate
-from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
-from repro.stats.sweep import write_sweep
-from repro.stats.table1 import write_table1
+import importlib
 
-__all__ = ["ConditionStats", "aggregate", "ttest", "ttest_from_stats", "wilson",
-           "write_sweep", "write_table1", "ztest_larger"]
+_WHERE = {"ConditionStats": "conditions", "aggregate": "conditions", "ttest": "significance",
+          "ttest_from_stats": "significance", "wilson": "significance",
+          "ztest_larger": "significance", "write_sweep": "sweep", "write_table1": "table1"}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> object:
+    """Each name from its module at first use: importing ``repro.stats`` imports no study."""
+    if name not in _WHERE:
+        raise AttributeError(f"module 'repro.stats' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"repro.stats.{_WHERE[name]}"), name)
