@@ -27,6 +27,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from repro.errors import ReproError
+
 PROFILE_DIR = resources.files("repro") / "profiles"
 MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of its own
 # What a run may allocate: the sizes are bounded so that its largest arrays (an evaluation's
@@ -43,7 +45,7 @@ MAX_SECONDS = 1e9  # every ``*_s`` field: virtual microseconds stay far inside i
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 
 
-class ConfigError(ValueError):
+class ConfigError(ReproError, ValueError):
     """A profile or an override is malformed; the message names the key."""
 
 

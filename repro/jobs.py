@@ -34,13 +34,14 @@ import pyarrow as pa
 
 from repro import pool, provenance, store, summaries
 from repro.config import Config
+from repro.errors import ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
 from repro.progress import bar, interval, say
 
 RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
 
 
-class JobError(RuntimeError):
+class JobError(ReproError, RuntimeError):
     """A batch cannot start or some of its runs failed; the message says which."""
 
 

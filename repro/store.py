@@ -45,6 +45,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from repro.errors import ReproError
 from repro.experiment import (
     CONDITIONS,
     LATER,
@@ -77,7 +78,7 @@ _SEED_DIR = re.compile(r"seed=(\d{4,})")
 _OLD_DIR = re.compile(r"\.old-(.+)-[0-9a-f]{32}")
 
 
-class StoreError(RuntimeError):
+class StoreError(ReproError, RuntimeError):
     """A run directory or file is missing, corrupt, foreign or in the way; names the path."""
 
 

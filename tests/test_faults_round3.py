@@ -340,3 +340,17 @@ def test_a_study_reads_only_the_runs_its_config_made(tmp_path, capsys):
         capsys.readouterr()
         assert exit_code([study, str(root), "--profile", str(other), "--duration", "5"]) == 0
         assert "| single | 1 |" in capsys.readouterr().out
+
+
+def test_every_error_meant_for_the_user_has_one_root():
+    from repro.cli.options import UsageError
+    from repro.config import ConfigError
+    from repro.errors import ReproError
+    from repro.jobs import JobError
+    from repro.live.answers import ReplayError
+    from repro.store import StoreError
+
+    for kind, base in ((ConfigError, ValueError), (StoreError, RuntimeError),
+                       (JobError, RuntimeError), (ReplayError, ValueError),
+                       (UsageError, Exception)):
+        assert issubclass(kind, ReproError) and issubclass(kind, base)

@@ -23,7 +23,7 @@ import types
 
 from repro.cli import batches, figures, runs, studies
 from repro.cli.options import EXIT_USAGE, Parser, UsageError
-from repro.config import ConfigError
+from repro.errors import ReproError
 
 EXIT_TERMINATED = 128 + signal.SIGTERM
 
@@ -102,9 +102,6 @@ def main(argv: list[str] | None = None) -> int:
         previous, installed = signal.signal(signal.SIGTERM, _on_sigterm), True
     args = argparse.Namespace(kept="nothing was written")  # until the command is known
     try:
-        from repro.jobs import JobError
-        from repro.store import StoreError
-
         if sys.stdout is None:  # started with its stdout closed (`>&-`): what it says is lost
             raise UsageError("standard output is closed; give it a file (> FILE) or /dev/null")
         args, extra = build_parser().parse_known_args(argv)
@@ -117,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"repro: interrupted; {args.kept}", file=sys.stderr)
         return 130
-    except (UsageError, ConfigError, StoreError, JobError) as err:
+    except ReproError as err:  # bad input, a store or job that cannot be used: one line
         print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError as err:  # the reader of stdout left (`| head`): not an error of ours

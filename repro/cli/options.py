@@ -13,13 +13,14 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from repro.config import Config, load_profile, registered
+from repro.errors import ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS
 
 EXIT_USAGE = 2
 MAX_PROCESSES = 1_024  # --jobs, --workers: each process costs open files before it starts
 
 
-class UsageError(Exception):
+class UsageError(ReproError):
     """Input the user can fix; shown as one line, exit status 2."""
 
 

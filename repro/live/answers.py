@@ -23,6 +23,7 @@ import simpy
 
 from repro import experiment
 from repro.config import ClientConfig, Config
+from repro.errors import ReproError
 from repro.evaluations import Evaluations
 from repro.events import simulate
 from repro.events.clients import Answer, Query
@@ -35,7 +36,7 @@ ANSWERS_SCHEMA = pa.schema([
 ])
 
 
-class ReplayError(ValueError):
+class ReplayError(ReproError, ValueError):
     """The recorded answers do not fit the run being replayed (it asked other pairs)."""
 
 
