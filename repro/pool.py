@@ -24,10 +24,12 @@ import multiprocessing
 import multiprocessing.spawn
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
+from multiprocessing import resource_tracker
 from typing import Any
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
@@ -95,6 +97,39 @@ def _check_interpreter() -> None:
                                             "execute their interpreter", executable)
 
 
+def _quiet_relaunch() -> None:
+    """Have multiprocessing relaunch a dead resource tracker without the stderr it would flood.
+
+    Its resource tracker, killed mid-batch, is started again at the next semaphore; the new one
+    is then told to forget semaphores it never saw and prints a ``KeyError`` traceback for
+    each (the batch's result is right). Relaunched here, its stderr is /dev/null (the
+    process inherits file descriptor 2 as it is at its spawn), and the relaunch is one note.
+    """
+    tracker = resource_tracker._resource_tracker
+    if getattr(tracker.ensure_running, "quiet", False):
+        return
+    launch = tracker.ensure_running
+
+    def ensure_running() -> None:
+        if tracker._fd is None or tracker._check_alive():
+            return launch()
+        sys.stderr.flush()
+        kept, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)  # for the new tracker, and the warning that it was relaunched
+        try:
+            launch()
+        finally:
+            os.dup2(kept, 2)
+            os.close(kept)
+            os.close(null)
+        print("note: multiprocessing's resource tracker had died; a new one took its place",
+              file=sys.stderr)
+        return None
+
+    ensure_running.quiet = True
+    tracker.ensure_running = ensure_running
+
+
 def cores() -> int:
     """The cores this process may use (its CPU affinity where the system tells it)."""
     try:
@@ -133,6 +168,7 @@ class Pool(cf.Executor):
         if workers < 1:
             raise ValueError(f"a pool needs at least 1 worker, got {workers}")
         _check_interpreter()
+        _quiet_relaunch()
         self._context = multiprocessing.get_context("spawn")
         self._initializer = initializer
         self._lock = threading.RLock()

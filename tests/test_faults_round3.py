@@ -3,6 +3,7 @@ that trace back. Each case gets a correct result, or one line and exit status 2.
 
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -354,3 +355,48 @@ def test_every_error_meant_for_the_user_has_one_root():
                        (JobError, RuntimeError), (ReplayError, ValueError),
                        (UsageError, Exception)):
         assert issubclass(kind, ReproError) and issubclass(kind, base)
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "--condition", "single", "--seed", "0"],
+    ["table1", "--runs", "1", "--conditions", "single"],
+])
+def test_a_profile_file_may_not_make_runs_under_a_built_in_name(argv, tmp_path, capsys):
+    """Its runs would pass for the built-in's (issue 35, item 3); `--set name=code` was
+    refused already, a file saying `name = "code"` was not."""
+    borrowed = tmp_path / "borrowed.toml"
+    borrowed.write_text('extends = "code"\nname = "code"\n[run]\nsuccess_window = 10\n')
+    root = tmp_path / "runs"
+    assert exit_code([*argv, "--profile", str(borrowed), "--root", str(root)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"repro: error: profile file {borrowed} calls itself 'code', a built-in "
+                   f"profile's name, with another configuration: its runs would pass for that "
+                   f"profile's; give it a name of its own (name = \"...\")")
+    assert not root.exists() or not list(root.rglob("seed=*"))
+
+
+def test_a_profile_file_under_a_built_in_name_still_reads_what_its_runs_left(tmp_path, capsys):
+    """docs/paper-libm.toml: the paper's name, libm arithmetic, its 90 runs in results/libm."""
+    top = Path(__file__).parents[1]
+    assert exit_code(["table1", "--profile", str(top / "docs" / "paper-libm.toml"), "--runs",
+                      "30", "--results", str(top / "results" / "libm"), "--root",
+                      str(tmp_path / "runs"), "--out", str(tmp_path / "t")]) == 0
+    assert "| single | ours | 0/30 |" in capsys.readouterr().out
+
+
+def test_a_resource_tracker_killed_mid_batch_costs_one_note_not_tracebacks():
+    """Its relaunch once printed a KeyError traceback per semaphore (issue 35, item 6)."""
+    import subprocess
+
+    code = ("import os, signal, time\n"
+            "from multiprocessing import resource_tracker\n"
+            "from repro.pool import Pool\n"
+            "with Pool(2) as pool:\n    print(pool.submit(abs, -1).result())\n"
+            "os.kill(resource_tracker._resource_tracker._pid, signal.SIGKILL)\n"
+            "time.sleep(0.5)\n"
+            "with Pool(2) as pool:\n    print(pool.submit(abs, -2).result())\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert (done.returncode, done.stdout.split()) == (0, ["1", "2"])
+    assert done.stderr.strip() == ("note: multiprocessing's resource tracker had died; a new "
+                                   "one took its place")

@@ -22,6 +22,7 @@ from repro.cli.options import (
     dask_address,
     nonempty_path,
     processes,
+    refuse_borrowed_name,
     run_count,
     value_list,
     whole,
@@ -103,6 +104,8 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                              f"another configuration, e.g. {odd[0].path(args.root)}: they are "
                              f"not this profile's; rename the changed profile, or move them away")
         return len(tasks) - len(there), len(planned)
+    if tasks:
+        refuse_borrowed_name(args)
     if len(planned) > len(tasks):
         if tasks and not args.named_size:  # a committed study: hours of runs, never by default
             raise UsageError(f"{len(tasks)} of the {len(planned)} runs are not saved in "

@@ -196,6 +196,24 @@ def every_set(args: argparse.Namespace) -> dict[str, object]:
     return found
 
 
+def refuse_borrowed_name(args: argparse.Namespace) -> None:
+    """Refuse to make runs of a profile file under a built-in name with another configuration.
+
+    Its runs would pass for that profile's runs.
+
+    Reading what such a file's runs left (``docs/paper-libm.toml``, whose config is that of
+    the runs kept in ``results/libm``) stays allowed: only making runs is refused.
+    """
+    source = str(args.profile)
+    if source in registered():
+        return
+    loaded = load_profile(source)
+    if loaded.name in registered() and loaded != load_profile(loaded.name):
+        raise UsageError(f"profile file {source} calls itself {loaded.name!r}, a built-in "
+                         f"profile's name, with another configuration: its runs would pass "
+                         f"for that profile's; give it a name of its own (name = \"...\")")
+
+
 def config_of(args: argparse.Namespace) -> Config:
     """The profile with the command line's overrides (``--set``, then the named options).
 

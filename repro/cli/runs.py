@@ -19,6 +19,7 @@ from repro.cli.options import (
     jobs_option,
     nonempty_path,
     positive,
+    refuse_borrowed_name,
     run_index,
     whole,
 )
@@ -41,6 +42,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     store.keep_pandas_out()
     config = config_of(args)
+    refuse_borrowed_name(args)
     run = Run.of(config, args.condition, args.seed)
     path = run.path(args.root)
     _check_place(path, args)
@@ -230,6 +232,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     store.keep_pandas_out()
     config = config_of(args)
+    refuse_borrowed_name(args)
     try:
         users = answers.check_users(args.condition, args.user, config.clients)
     except ValueError as err:
