@@ -45,9 +45,6 @@ class JobError(ReproError, RuntimeError):
     """A batch cannot start or some of its runs failed; the message says which."""
 
 
-Task = Run  # one task is one run
-
-
 @dataclass(frozen=True)
 class JobReport:
     """What :func:`run_tasks` did.
@@ -66,7 +63,7 @@ class JobReport:
     redone: int
 
 
-def simulate_task(config: Config, task: Task, jobs: int = 1) -> RunOutput:
+def simulate_task(config: Config, task: Run, jobs: int = 1) -> RunOutput:
     """Compute one real run with :func:`repro.events.simulate` (the default task function).
 
     Its evaluations are spread over ``jobs`` processes (:mod:`repro.evaluations`): the same
@@ -79,7 +76,7 @@ def simulate_task(config: Config, task: Task, jobs: int = 1) -> RunOutput:
         return simulate(config, task, evaluations=evaluations)
 
 
-def task_config(config: Config, task: Task) -> Config:
+def task_config(config: Config, task: Run) -> Config:
     """Return ``config`` at the task's cadence (the only field a task may change)."""
     try:
         return task.config(config)
@@ -87,7 +84,7 @@ def task_config(config: Config, task: Task) -> Config:
         raise JobError(str(err)) from None
 
 
-def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int) -> list[Task]:
+def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int) -> list[Run]:
     """List the tasks of ``runs`` runs of each condition at the config's cadence.
 
     Args:
@@ -111,12 +108,12 @@ def plan(*, root: str | Path, config: Config, conditions: Sequence[str], runs: i
     if Path(root).exists() and not Path(root).is_dir():
         raise JobError(f"runs root {root} is not a directory")
     try:
-        return [Task.of(config, c, i) for c in dict.fromkeys(conditions) for i in range(runs)]
+        return [Run.of(config, c, i) for c in dict.fromkeys(conditions) for i in range(runs)]
     except RunError as err:
         raise JobError(str(err)) from None
 
 
-def existing(tasks: Sequence[Task], root: str | Path, *, suffix: str = "") -> list[Task]:
+def existing(tasks: Sequence[Run], root: str | Path, *, suffix: str = "") -> list[Run]:
     """The tasks with an entry at their place under ``root`` (+ ``suffix``, e.g. ``.parquet``).
 
     Each condition's directory is listed once, so that a plan of millions is quick.
@@ -135,8 +132,8 @@ def existing(tasks: Sequence[Task], root: str | Path, *, suffix: str = "") -> li
     return found
 
 
-def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
-            older_too: bool = False) -> list[Task]:
+def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
+            older_too: bool = False) -> list[Run]:
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
 
     With ``older_too`` a result saved before the summary's later columns existed
@@ -167,7 +164,7 @@ def unsaved(tasks: Sequence[Task], *, results: str | Path, config: Config,
 
 
 def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], runs: int,
-               cadence_values: Iterable[float]) -> list[Task]:
+               cadence_values: Iterable[float]) -> list[Run]:
     """List the tasks of :func:`plan` at each cadence, each cadence its own directory.
 
     Raises:
@@ -185,8 +182,8 @@ def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], r
                              conditions=conditions, runs=runs)]
 
 
-def execute(task: Task, *, root: str | Path, config: Config, force: bool,
-            compute: Callable[[Config, Task, int], RunOutput], wait: bool = True,
+def execute(task: Run, *, root: str | Path, config: Config, force: bool,
+            compute: Callable[[Config, Run, int], RunOutput], wait: bool = True,
             jobs: int = 1) -> bool:
     """Claim one task's run, compute it and write its run directory; runs in a worker.
 
@@ -223,8 +220,8 @@ def execute(task: Task, *, root: str | Path, config: Config, force: bool,
     return True
 
 
-def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
-            force: bool) -> tuple[list[Task], list[Task], int]:
+def _triage(tasks: Sequence[Run], *, root: str | Path, config: Config,
+            force: bool) -> tuple[list[Run], list[Run], int]:
     """Split tasks into (done, todo) and count the corrupt runs among todo."""
     done, todo, corrupt, stale, foreign = [], [], 0, [], []
     for task in tasks:
@@ -256,7 +253,7 @@ def _triage(tasks: Sequence[Task], *, root: str | Path, config: Config,
     return done, todo, corrupt
 
 
-def made_there(task: Task, *, root: str | Path, config: Config) -> bool:
+def made_there(task: Run, *, root: str | Path, config: Config) -> bool:
     """Whether ``root`` holds a run of ``task`` made under ``config`` (by its provenance)."""
     with contextlib.suppress(store.StoreError):
         return provenance.made_by(store.read_provenance(task.path(root)), config, task)
@@ -276,7 +273,7 @@ def _probe(config: Config) -> float:
     return per_evaluation * config.run.duration_s / max(config.cost.evaluation_s, 1e-9)
 
 
-def _estimate(done: Sequence[Task], todo: Sequence[Task], *, root: str | Path,
+def _estimate(done: Sequence[Run], todo: Sequence[Run], *, root: str | Path,
               config: Config, slots: int) -> str:
     """Estimate the CPU time of ``todo`` from the timing of ``done`` or a probe, as one line.
 
@@ -347,11 +344,11 @@ def _executor(*, workers: int, dask_address: str | None,
             yield executor, max(slots, 1)
 
 
-def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, workers: int,
+def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers: int,
               dask_address: str | None = None, force: bool = False, progress: bool = True,
-              compute: Callable[[Config, Task, int], RunOutput] = simulate_task,
-              on_done: Callable[[Task], None] | None = None,
-              measured: Sequence[Task] = ()) -> JobReport:
+              compute: Callable[[Config, Run, int], RunOutput] = simulate_task,
+              on_done: Callable[[Run], None] | None = None,
+              measured: Sequence[Run] = ()) -> JobReport:
     """Run the tasks whose run is not complete yet, in parallel, with a progress bar.
 
     Args:
@@ -401,10 +398,10 @@ def run_tasks(tasks: Sequence[Task], *, root: str | Path, config: Config, worker
     return JobReport(total=len(tasks), skipped=len(tasks) - ran, ran=ran, redone=corrupt)
 
 
-def _run_todo(todo: list[Task], *, done: list[Task], measured: Sequence[Task],
+def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
               root: str | Path, config: Config, workers: int, dask_address: str | None,
-              force: bool, progress: bool, compute: Callable[[Config, Task, int], RunOutput],
-              on_done: Callable[[Task], None] | None, failures: list[str]) -> int:
+              force: bool, progress: bool, compute: Callable[[Config, Run, int], RunOutput],
+              on_done: Callable[[Run], None] | None, failures: list[str]) -> int:
     """Run ``todo`` (:func:`run_tasks`); return how many ran, adding failures to ``failures``."""
     ran = 0
 

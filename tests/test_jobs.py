@@ -48,7 +48,7 @@ def test_plan_lists_conditions_then_indices(tmp_path):
     tasks = jobs.plan(root=tmp_path, config=CONFIG, conditions=["allied", "single"], runs=2)
     assert [(t.condition, t.index) for t in tasks] == [
         ("allied", 0), ("allied", 1), ("single", 0), ("single", 1)]
-    assert tasks[0] == jobs.Task("synthetic", 60.0, "allied", 0)
+    assert tasks[0] == Run("synthetic", 60.0, "allied", 0)
     assert tasks[0].path(tmp_path) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
     sweep = jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single"], runs=2,
                             cadence_values=[30, 7.5, 30])

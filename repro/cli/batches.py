@@ -114,7 +114,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
         print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
               f"{args.results}", file=sys.stderr)
 
-    def save(task: jobs.Task) -> None:
+    def save(task: Run) -> None:
         summaries.save_summary(task.path(args.root), args.results)
 
     try:
