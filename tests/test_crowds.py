@@ -10,7 +10,7 @@ from command_line import exit_code
 from conftest import QUICK
 
 from repro import seeding, summaries
-from repro.algo import score
+from repro.algo import diagnostics, score
 from repro.algo.preferences import UserTable, first_pairs
 from repro.algo.teachers import Teacher
 from repro.config import ConfigError, from_dict, load_profile
@@ -158,7 +158,17 @@ def _run(config, condition, **overrides):
 
 
 def test_a_crowd_run_trains_a_model_per_user_and_a_collective_one(quick_config):
-    _, tables = _run(quick_config, "opposing", **CROWD)
+    config = quick_config.replace(**CROWD)
+    last = {}
+
+    def agreement_of_user_1(server):  # as logged: user 1 judged by her own (rightmost) side
+        if "u1" in server.predictions:
+            x = np.array([b.x_middle for b in server._behaviors()])
+            last["u1"] = diagnostics.pair_agreement(server.predictions["u1"], x,
+                                                    strategy="rightmost")
+
+    tables, _, _ = simulate(config, Run.of(config, "opposing", 1), observe=agreement_of_user_1)
+    assert tables["generations"].column("agree_u1").to_pylist()[-1] == pytest.approx(last["u1"])
     assert set(tables["preferences"].column("user").to_pylist()) == {0, 1, 2, 3}
     assert set(tables["models"].column("model").to_pylist()) == {"u0", "u1", "u2", "u3", "coll"}
     prefs = tables["preferences"].to_pylist()

@@ -307,7 +307,7 @@ class Server:
         behaviors = self._behaviors()
         behavior, fu = self.evaluated[best]
         x_middle = np.array([b.x_middle for b in behaviors])
-        judges = {"u0": self.strategies[0], "u1": self.strategies[-1],
+        judges = {"u0": self.strategies[0], "u1": self.strategies[min(1, len(self.strategies) - 1)],
                   "coll": self.strategies[0]}  # the collective model: by user 0's surrogate
         agree = {f"agree_{name}": _or_null(diagnostics.pair_agreement(
             self.predictions[name], x_middle, strategy=judge))
