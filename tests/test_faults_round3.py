@@ -400,3 +400,28 @@ def test_a_resource_tracker_killed_mid_batch_costs_one_note_not_tracebacks():
     assert (done.returncode, done.stdout.split()) == (0, ["1", "2"])
     assert done.stderr.strip() == ("note: multiprocessing's resource tracker had died; a new "
                                    "one took its place")
+
+
+def test_a_root_with_spaces_a_newline_and_non_ascii_runs_and_replays(tmp_path, capsys):
+    """A round of our own (issue 34): odd but legal paths hold."""
+    root = tmp_path / "sp ace" / "ü\nnl"
+    assert exit_code(["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
+                      "--duration", "5", "--root", str(root)]) == 0
+    run = next(root.glob("quick/cadence=10/single/seed=0000"))
+    capsys.readouterr()
+    assert exit_code(["replay", str(run)]) == 0
+    assert capsys.readouterr().out.strip() == "identical"
+
+
+def test_a_temporary_directory_that_is_not_there_is_no_bar(tmp_path):
+    """TMPDIR naming no directory (a round of our own, issue 34): Python's tempfile falls back,
+    and a batch with workers still runs."""
+    import os
+    import subprocess
+
+    done = subprocess.run([sys.executable, "-m", "repro", "table1", "--profile", str(QUICK),
+                           "--runs", "1", "--conditions", "single", "--workers", "2", "--root",
+                           str(tmp_path / "runs")], capture_output=True, text=True,
+                          env={**os.environ, "TMPDIR": str(tmp_path / "nothere")}, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "| single | ours | " in done.stdout
