@@ -12,9 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from repro.config import Config, ConfigError, check_name
+from repro.experiment import format_cadence
 
 
 class AxisError(ConfigError):
@@ -51,8 +50,8 @@ class Axis:
         return "cadence_s" if self.name == "cadence" else self.name
 
     def text(self, value: float) -> str:
-        """A value as a place and a table show it: ``60``, ``0.1``, ``4``."""
-        return np.format_float_positional(float(value), trim="-")
+        """A value as a place and a table show it: ``60``, ``0.1``, ``4`` (as a cadence's)."""
+        return format_cadence(value)
 
     def point(self, config: Config, value: float) -> Config:
         """The config of the point at ``value``: its key set, and a name of its own.

@@ -59,6 +59,7 @@ def simulate(config: Config, run: Run, *,
     env = simpy.Environment() if env is None else env
     clients = clients or {}
     strategies = users(condition, config.clients)
+    seed = run.seed_sequence()  # the run's streams and each user's
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
     recorder = Recorder()
@@ -68,7 +69,7 @@ def simulate(config: Config, run: Run, *,
     costs = CostModel(config.cost, network_scale(config.models))
     server = Server(env, config=config, n_users=len(strategies), strategies=strategies,
                     inboxes=inboxes, answers=answers, costs=costs,
-                    rngs=seeding.streams(run.seed_sequence()), recorder=recorder, end_us=end_us,
+                    rngs=seeding.streams(seed), recorder=recorder, end_us=end_us,
                     evaluations=evaluations, on_read=on_read,
                     on_generation=_observed(on_generation, observe, lambda: server))
     timing, teacher = Timing.of(config.clients), Teacher.of(config.clients)
@@ -82,7 +83,7 @@ def simulate(config: Config, run: Run, *,
                            timing=timing, barrier_y=config.physics.barrier_y,
                            stop_on_barrier=config.clients.stop_on_barrier,
                            judge_steps=config.clients.judge_steps, teacher=teacher,
-                           rngs=seeding.user_streams(run.seed_sequence(), user)))
+                           rngs=seeding.user_streams(seed, user)))
     env.process(server.run())
     env.run(until=end_us)
     tables = recorder.tables()

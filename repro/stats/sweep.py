@@ -209,10 +209,12 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
     if axis != "cadence" and (config is None or not values):
         raise ValueError(f"a sweep of {axis} needs the base config and its values")
     values = sorted(values)
-    clients = None if config is None else config.clients
-    points = {v: (profile, v, clients) if axis == "cadence" else
-              (line.point(config, v).name, config.clients.cadence_s, line.point(config, v).clients)
-              for v in values}
+    if axis == "cadence":
+        clients = None if config is None else config.clients
+        points = {v: (profile, v, clients) for v in values}
+    else:
+        made = {v: line.point(config, v) for v in values}  # each point's config, made once
+        points = {v: (c.name, c.clients.cadence_s, c.clients) for v, c in made.items()}
     shown = [c for c in CONDITIONS if c in conditions]
     rows = _read(root, points=points, results=results, runs=runs, shown=shown)
     cells = {(x, c, m.name): cell(m, found) for x, per in rows.items()
