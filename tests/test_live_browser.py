@@ -8,7 +8,6 @@ import re
 import shutil
 import subprocess
 import sys
-import time
 
 import pytest
 from conftest import QUICK
@@ -61,13 +60,14 @@ def browser():
 
 
 def blue_pixels(driver):
-    """How many pixels of robot A's colour its canvas shows now."""
+    """Where robot A's colour is on its canvas now: [how many pixels, the sum of their indices]."""
     return driver.execute_script("""
         const c = document.getElementById('canvas-0'), [r, g, b] = arguments[0];
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-        let n = 0;
-        for (let k = 0; k < d.length; k += 4) n += d[k] === r && d[k+1] === g && d[k+2] === b;
-        return n;""", list(ROBOT_BLUE))
+        let n = 0, at = 0;
+        for (let k = 0; k < d.length; k += 4)
+            if (d[k] === r && d[k+1] === g && d[k+2] === b) { n += 1; at += k / 4; }
+        return [n, at];""", list(ROBOT_BLUE))
 
 
 def test_pick_a_robot_and_see_the_next_pair_arrive(served, browser):
@@ -80,8 +80,9 @@ def test_pick_a_robot_and_see_the_next_pair_arrive(served, browser):
     assert a.is_enabled() and b.is_enabled() and text("#count") == "0"
     assert "Pair 1" in text("#status")
     first = blue_pixels(browser)
-    time.sleep(0.3)
-    assert first > 0 and blue_pixels(browser) != first  # robot A is drawn, and moves
+    assert first[0] > 0  # robot A is drawn
+    WebDriverWait(browser, 10, poll_frequency=0.05).until(
+        lambda d: blue_pixels(d) != first)  # and moves (a loaded machine may draw slowly)
 
     picked = [int(a.get_attribute("data-winner"))]
     a.click()
