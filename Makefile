@@ -5,6 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RUNS    ?= 30
 WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
+TEST_WORKERS ?= $(WORKERS)
 CADENCE ?= 60
 PROFILE ?= paper
 RESULTS ?= results
@@ -39,8 +40,8 @@ browser: ## install headless Chromium and its driver for the browser test (Debia
 		|| apt-get install -y -q --no-install-recommends chromium chromium-driver \
 		|| (apt-get update -q && apt-get install -y -q --no-install-recommends chromium chromium-driver)
 
-test: $(STAMP) ## run the test suite
-	$(BIN)/python -m pytest
+test: $(STAMP) ## run the test suite, one pytest worker per core (TEST_WORKERS=nproc)
+	$(BIN)/python -m pytest -n $(TEST_WORKERS)
 
 lint: $(STAMP) ## ruff check
 	$(BIN)/ruff check repro tests benchmarks
