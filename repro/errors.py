@@ -10,3 +10,11 @@ store or a job), so code that catches those still does.
 
 class ReproError(Exception):
     """Bad input, a store that cannot be used, a job that cannot run: one line to the user."""
+
+
+class StoreError(ReproError, RuntimeError):
+    """A run directory or file is missing, corrupt, foreign or in the way; names the path.
+
+    Here, not in :mod:`repro.store`, because :mod:`repro.layout` (below the store) raises it
+    for a place that names no run.
+    """

@@ -4,8 +4,8 @@
   surrogate rule of each of their users; :func:`users`, the same with a crowd of users
   (``clients.users``); every other module reads the conditions from here.
 - :class:`Run`: (profile, cadence, condition, run index), checked once when it is made; its
-  seed (:meth:`Run.seed`), its directory under a runs root (:meth:`Run.path`) and the config
-  it runs with (:meth:`Run.config`) all come from it.
+  seed (:meth:`Run.seed_sequence`) and the config it runs with (:meth:`Run.config`) come from
+  it, its place from :mod:`repro.layout`.
 - :data:`SCHEMAS` (a run's logs) and :data:`SUMMARY_SCHEMA` with :func:`check_summary` (the
   one-row summary every run stores): the contract between a run, the store and the
   statistics. ``endings`` is kept only with ``run.log_endings``: a row per controller that
@@ -14,8 +14,8 @@
   the whole population was non-dominated and it was the least fit survivor, replaced by the
   random genome).
 
-Words: the *run index* is the ``seed=NNNN`` of a run's directory and ``--seed`` on the command
-line; the run's *seed* is the ``SeedSequence`` of :meth:`Run.seed`, whose entropy words
+Words: the *run index* is the ``seed=NNNN`` of a run's place and ``--seed`` on the command
+line; the run's *seed* is the ``SeedSequence`` of :meth:`Run.seed_sequence`, whose entropy words
 (:meth:`Run.entropy`) a run records under the provenance key ``seed``; the *generators* are the
 named streams :func:`repro.seeding.streams` derives from it. The seed key holds the cadence, so
 runs at different cadences draw independent random numbers (no common random numbers across a
@@ -30,7 +30,6 @@ import math
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -131,16 +130,6 @@ class Run:
         """Whether a provenance records this run's condition and index (not another run's)."""
         return (provenance.get("condition"), provenance.get("index")) == (self.condition,
                                                                           str(self.index))
-
-    @property
-    def place_name(self) -> str:
-        """The last part of this run's place: ``seed=<NNNN>``."""
-        return f"seed={self.index:04d}"
-
-    def path(self, root: str | Path) -> Path:
-        """Return this run's directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>``."""
-        return (Path(root) / self.profile / f"cadence={format_cadence(self.cadence_s)}"
-                / self.condition / self.place_name)
 
 
 SIDES = ("left", "right", "none")

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from repro import pool, provenance, store, summaries
+from repro import layout, pool, provenance, store, summaries
 from repro.config import Config
 from repro.errors import ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
@@ -124,10 +124,10 @@ def existing(tasks: Sequence[Run], root: str | Path, *, suffix: str = "") -> lis
         key = (task.profile, task.cadence_s, task.condition)
         if key not in listed:
             try:
-                listed[key] = set(os.listdir(task.path(root).parent))
+                listed[key] = set(os.listdir(layout.run_dir(root, task).parent))
             except OSError:  # not there (yet), or not a directory
                 listed[key] = set()
-        if task.place_name + suffix in listed[key]:
+        if layout.place_name(task) + suffix in listed[key]:
             found.append(task)
     return found
 
@@ -150,7 +150,7 @@ def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
         if task not in there:
             todo.append(task)
             continue
-        file = summaries.result_file(results, task)
+        file = layout.result_file(results, task)
         row, made = summaries.read_result(file)
         if not provenance.made_by(made, config, task):
             stale.append(file)
@@ -203,7 +203,7 @@ def execute(task: Run, *, root: str | Path, config: Config, force: bool,
         another batch's run).
 
     """
-    path = task.path(root)
+    path = layout.run_dir(root, task)
     if not force and store.is_complete(path):
         return False
     with store.claim(path, wait=wait):
@@ -225,7 +225,7 @@ def _triage(tasks: Sequence[Run], *, root: str | Path, config: Config,
     """Split tasks into (done, todo) and count the corrupt runs among todo."""
     done, todo, corrupt, stale, foreign = [], [], 0, [], []
     for task in tasks:
-        path = task.path(root)
+        path = layout.run_dir(root, task)
         if force or not path.exists():
             todo.append(task)
             continue
@@ -249,14 +249,15 @@ def _triage(tasks: Sequence[Run], *, root: str | Path, config: Config,
                        f"{foreign[0]}: move them away, or use --force to replace them")
     if stale:
         raise JobError(f"{len(stale)} complete runs were made as another run or with another "
-                       f"configuration, e.g. {stale[0].path(root)}; use --force to replace them")
+                       f"configuration, e.g. {layout.run_dir(root, stale[0])}; use --force to "
+                       f"replace them")
     return done, todo, corrupt
 
 
 def made_there(task: Run, *, root: str | Path, config: Config) -> bool:
     """Whether ``root`` holds a run of ``task`` made under ``config`` (by its provenance)."""
     with contextlib.suppress(store.StoreError):
-        return provenance.made_by(store.read_provenance(task.path(root)), config, task)
+        return provenance.made_by(store.read_provenance(layout.run_dir(root, task)), config, task)
     return False
 
 
@@ -283,7 +284,7 @@ def _estimate(done: Sequence[Run], todo: Sequence[Run], *, root: str | Path,
     seconds: dict[str, list[float]] = {}
     for task in done:  # timing.json is outside the integrity check: a value edited is no bar
         with contextlib.suppress(store.StoreError, KeyError, TypeError, ValueError):
-            cpu = float(store.read_timing(task.path(root))["cpu_s"])
+            cpu = float(store.read_timing(layout.run_dir(root, task))["cpu_s"])
             if math.isfinite(cpu) and cpu >= 0:
                 seconds.setdefault(task.condition, []).append(cpu)
     every = [s for values in seconds.values() for s in values]
@@ -388,7 +389,7 @@ def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers
                         progress=progress, compute=compute, on_done=on_done, failures=failures)
     except BaseException:  # stopped: the workers killed on their runs left their claims
         for task in todo:
-            store.clear_claim(task.path(root))
+            store.clear_claim(layout.run_dir(root, task))
         raise
     if failures:
         for failure in failures:
@@ -406,7 +407,8 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
     ran = 0
 
     def redo(args: tuple) -> None:
-        say(f"a worker died computing {args[0].path(root)}; computing it again in a new one")
+        say(f"a worker died computing {layout.run_dir(root, args[0])}; computing it again in a "
+            f"new one")
 
     with _executor(workers=workers, dask_address=dask_address, on_death=redo) as (executor,
                                                                                   slots):
@@ -436,7 +438,7 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
                             continue
                         except Exception as err:  # reported below; the batch goes on
                             reason = " ".join(str(err).split())
-                            failures.append(f"{futures[future].path(root)}: "
+                            failures.append(f"{layout.run_dir(root, futures[future])}: "
                                             f"{type(err).__name__}: {reason}")
                             shown_bar.update(failed=True)
                             continue

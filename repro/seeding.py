@@ -1,4 +1,4 @@
-"""A run's random numbers: named, independent generators from its seed (:meth:`Run.seed`).
+"""A run's random numbers: named, independent generators from its seed (:meth:`Run.seed_sequence`).
 
 No module keeps global random state: every draw of a run comes from one of these streams, so a
 run is a pure function of its config and its :class:`repro.experiment.Run`.

@@ -1,6 +1,6 @@
 """Parquet in and out of ``runs/``: one directory per run, written whole or not at all.
 
-Layout: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/`` holding
+A run's directory (its place: :mod:`repro.layout`) holds
 ``generations.parquet``, ``preferences.parquet``, ``models.parquet``, ``summary.parquet`` (one
 row, :data:`repro.experiment.SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a
 hidden temp directory beside its final place, fsynced, then renamed into place, so a directory
@@ -45,13 +45,13 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from repro.errors import ReproError
+from repro import layout
+from repro.errors import StoreError
 from repro.experiment import (
     CONDITIONS,
     LATER,
     SCHEMAS,
     SUMMARY_SCHEMA,
-    Run,
     format_cadence,
 )
 from repro.files import fsync
@@ -74,12 +74,7 @@ _WRITE_OPTIONS = {
     "store_schema": True,
     "write_page_checksum": True,
 }
-_SEED_DIR = re.compile(r"seed=(\d{4,})")
 _OLD_DIR = re.compile(r"\.old-(.+)-[0-9a-f]{32}")
-
-
-class StoreError(ReproError, RuntimeError):
-    """A run directory or file is missing, corrupt, foreign or in the way; names the path."""
 
 
 class RunExistsError(StoreError):
@@ -114,11 +109,6 @@ def keep_pandas_out() -> None:
         pa.array([0])  # pyarrow asks for pandas here, once per process
     finally:
         sys.meta_path.remove(finder)
-
-
-def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:
-    """Return the directory holding every run of one profile at one cadence."""
-    return Path(root) / profile / f"cadence={format_cadence(cadence_s)}"
 
 
 def one_line(err: BaseException) -> str:
@@ -298,7 +288,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     """Write a run directory whole, atomically.
 
     Args:
-        path: the run directory (:meth:`repro.experiment.Run.path`).
+        path: the run directory (:func:`repro.layout.run_dir`).
         tables: the four tables of :data:`TABLES` (and those of :data:`EXTRA_TABLES` the
             run makes, written the same way); ``summary`` must fit
             :data:`repro.experiment.SUMMARY_SCHEMA` with one row (columns are reordered
@@ -538,29 +528,9 @@ def is_complete(path: str | Path) -> bool:
     return True
 
 
-def index_of(place: str | Path) -> int:
-    """The run index its place names: a directory ``seed=NNNN`` or a ``seed=NNNN.parquet``."""
-    return int(_SEED_DIR.fullmatch(Path(place).stem)[1])
-
-
-def run_dirs(root: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
-    """Return every run directory under one profile and cadence, by condition then index.
-
-    Hidden leftovers of killed writers and entries that are not ``seed=<NNNN>`` are skipped.
-    """
-    base = cadence_dir(root, profile=profile, cadence_s=cadence_s)
-    found = []
-    for rank, condition in enumerate(CONDITIONS):
-        for entry in (base / condition).glob("seed=*"):
-            match = _SEED_DIR.fullmatch(entry.name)
-            if match and entry.is_dir():
-                found.append((rank, int(match[1]), entry))
-    return [entry for *_, entry in sorted(found)]
-
-
 def runs_by_condition(root: str | Path, *, profile: str, cadence_s: float,
                       config_sha256: str | None = None) -> dict[str, list[Path]]:
-    """:func:`run_dirs` grouped by condition, every condition a key (in paper order).
+    """:func:`repro.layout.run_dirs` grouped by condition, every condition a key (in paper order).
 
     With ``config_sha256`` (the profile's config at that cadence), every run must have been
     made with it: a profile file that takes another's name makes runs that are not its.
@@ -573,11 +543,8 @@ def runs_by_condition(root: str | Path, *, profile: str, cadence_s: float,
     """
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
     shas: dict[str, Path] = {}
-    for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
-        run = Run(profile, cadence_s, path.parent.name, index_of(path))
-        if run.path(root) != path:
-            raise StoreError(f"{path} is not a run's place (that is {run.path(root).name}): a "
-                             f"copy under another name would count twice; move it away")
+    for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
+        run = layout.run_named(path)
         read_run(path)
         provenance = read_provenance(path)
         if not run.named_in(provenance):
@@ -602,7 +569,7 @@ def a_configuration(root: str | Path, *, profile: str, cadence_s: float,
 
     The first readable one: the runs there agree, or every study refuses them already.
     """
-    for path in run_dirs(root, profile=profile, cadence_s=cadence_s):
+    for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
         if path != besides:
             with contextlib.suppress(StoreError):
                 return path, read_provenance(path).get("config_sha256", "none")
@@ -615,18 +582,3 @@ def one_configuration(shas: Mapping[str, Path], *, profile: str, cadence_s: floa
         examples = " and ".join(map(str, list(shas.values())[:2]))
         raise StoreError(f"runs of {profile} at cadence {format_cadence(cadence_s)} come from "
                          f"{len(shas)} configurations, e.g. {examples}")
-
-
-def cadences(root: str | Path, *, profile: str) -> list[float]:
-    """Return the cadences with a ``cadence=<s>`` directory under ``<root>/<profile>``."""
-    values = []
-    for entry in (Path(root) / profile).glob("cadence=*"):
-        text = entry.name.removeprefix("cadence=")
-        try:
-            value = float(text)
-        except ValueError:
-            raise StoreError(f"{entry} is not a cadence directory") from None
-        if format_cadence(value) != text:
-            raise StoreError(f"{entry} is not a canonical cadence directory name")
-        values.append(value)
-    return sorted(values)

@@ -1,30 +1,20 @@
 """The run summaries that ``results/`` commits: each run's summary alone, small enough to commit.
 
-A complete run's ``summary.parquet`` is copied to
-``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet`` (:func:`save_summary`), each
-checked on every read against the place it is in (:func:`read_result`). Tables are built from
-those files and any run directories (:func:`load_summaries`), so a later batch only adds the
-runs that are missing.
+A complete run's ``summary.parquet`` is copied to its result file (:func:`repro.layout.result_file`)
+by :func:`save_summary`, each checked on every read against the place it is in
+(:func:`read_result`). Tables are built from those files and any run directories
+(:func:`load_summaries`), so a later batch only adds the runs that are missing.
 """
 
 from __future__ import annotations
 
-import re
 from collections.abc import Mapping
 from pathlib import Path
 
-from repro import store
+from repro import layout, store
 from repro.experiment import CONDITIONS, LATER, Run, RunError
 from repro.files import write_atomic
 from repro.store import StoreError
-
-_RESULT = re.compile(r"seed=(\d{4,})\.parquet")
-
-
-def result_file(results: str | Path, run: Run) -> Path:
-    """Return the file holding a run's summary under a results root."""
-    path = run.path(results)
-    return path.with_name(path.name + ".parquet")
 
 
 def _run_of(row: Mapping[str, object]) -> Run:
@@ -50,7 +40,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     """
     path = Path(path)
     row = store.read_run(path)["summary"].to_pylist()[0]
-    target = result_file(results, _run_of(row))
+    target = layout.result_file(results, _run_of(row))
     if target.exists():
         saved = read_result(target)[0]
         if {**saved, **dict.fromkeys(LATER)} != {**row, **dict.fromkeys(LATER)}:
@@ -71,24 +61,10 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     """Return a result file's summary row and provenance, checked against its name."""
     file = Path(file)
     row, provenance = store.summary_file(file)
-    expected = result_file(file.parents[3], _run_of(row))
+    expected = layout.result_file(layout.results_root(file), _run_of(row))
     if expected != file:
         raise StoreError(f"{file} belongs to {expected} (foreign file)")
     return row, provenance
-
-
-def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
-    """Return every result file of one profile and cadence, by condition then index."""
-    base = store.cadence_dir(results, profile=profile, cadence_s=cadence_s)
-    found = []
-    for rank, condition in enumerate(CONDITIONS):
-        for entry in (base / condition).glob("seed=*.parquet"):
-            match = _RESULT.fullmatch(entry.name)
-            if match and not entry.is_file():
-                raise StoreError(f"{entry} is not a file")
-            if match:
-                found.append((rank, int(match[1]), entry))
-    return [entry for *_, entry in sorted(found)]
 
 
 def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
@@ -117,19 +93,19 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
     shas: dict[str, Path] = {}
 
     def asked_for(path: Path) -> bool:  # one not asked for is not read: a broken one is no bar
-        return runs is None or store.index_of(path) < runs
+        return runs is None or layout.index_of(path) < runs
 
     sources = [] if results is None else [
-        (file, *read_result(file)) for file in result_files(
+        (file, *read_result(file)) for file in layout.result_files(
             results, profile=profile, cadence_s=cadence_s) if asked_for(file)]
     saved = {(row["condition"], row["index"]): (row, made.get("config_sha256"))
              for _, row, made in sources}
-    for path in store.run_dirs(root, profile=profile, cadence_s=cadence_s):
-        key = (path.parent.name, store.index_of(path))
+    for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
+        key = (path.parent.name, layout.index_of(path))
         if not asked_for(path) or (key in saved and not store.older(saved[key][0])):
             continue
         row = store.read_run(path)["summary"].to_pylist()[0]
-        expected = _run_of(row).path(root)
+        expected = layout.run_dir(root, _run_of(row))
         if expected != path:
             raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign "
                              f"file)")

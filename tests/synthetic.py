@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from repro import seeding, store
+from repro import layout, seeding, store
 from repro.experiment import READINGS, SUMMARY_SCHEMA, Run
 
 RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
@@ -66,7 +66,7 @@ def tables_for(*, profile, condition, cadence_s, index, **row):
 
 def write(root, config, *, condition, index, **row):
     """Write one synthetic run of ``config`` under ``root``; return its directory."""
-    path = Run(config.name, config.clients.cadence_s, condition, index).path(root)
+    path = layout.run_dir(root, Run(config.name, config.clients.cadence_s, condition, index))
     tables = tables_for(profile=config.name, condition=condition,
                         cadence_s=config.clients.cadence_s, index=index, **row)
     store.write_run(path, tables, provenance=provenance(config, condition, index),

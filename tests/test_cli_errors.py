@@ -10,7 +10,7 @@ import pytest
 from command_line import exit_code
 from conftest import QUICK as QUICK_PATH
 
-from repro import jobs, store
+from repro import jobs, layout, store
 from repro.cli import main
 from repro.experiment import Run
 
@@ -230,7 +230,7 @@ def test_a_failed_sweep_leaves_no_empty_directories(tmp_path, monkeypatch, capsy
 
 def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
     root = tmp_path / "runs"
-    path = Run("quick", 10.0, "single", 0).path(root)
+    path = layout.run_dir(root, Run("quick", 10.0, "single", 0))
     with store.claim(path):
         assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
                      "--seed", "0"]) == 2

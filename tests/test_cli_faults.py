@@ -7,6 +7,7 @@ import pytest
 from command_line import exit_code
 from conftest import QUICK
 
+from repro import layout
 from repro.config import load_profile
 from repro.experiment import Run
 
@@ -36,7 +37,7 @@ def _copy(runs, tmp_path):
 
 def _run_dir(root, seed=0):
     config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
-    return Run.of(config, "single", seed).path(root)
+    return layout.run_dir(root, Run.of(config, "single", seed))
 
 
 @pytest.mark.parametrize("argv", [
@@ -106,7 +107,7 @@ def test_set_that_changes_a_profile_under_its_own_name_is_refused(tmp_path, caps
 
 
 def test_a_directory_with_someone_elses_files_is_not_replaced(tmp_path, capsys):
-    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path)
+    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code([*RUN, "--root", str(tmp_path)]) == 2
@@ -185,7 +186,7 @@ def test_an_unknown_option_points_to_its_commands_help(capsys):
 # -- a run's place, round four: each is refused before any work ---------------------------------
 
 def test_serve_refuses_a_directory_with_someone_elses_files_before_it_serves(tmp_path, capsys):
-    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path)
+    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code(["serve", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
@@ -197,19 +198,20 @@ def test_serve_refuses_a_directory_with_someone_elses_files_before_it_serves(tmp
 
 def test_a_batch_refuses_a_run_directory_with_someone_elses_files_before_its_first_run(
         tmp_path, capsys):
-    path = Run.of(load_profile(QUICK), "single", 1).path(tmp_path)
+    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 1))
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
                       "single", "--workers", "1", "--root", str(tmp_path)]) == 2
     _one_line(capsys, f"1 run directories hold files a run does not write, e.g. {path} "
                       f"(notes.txt)")
-    assert not Run.of(load_profile(QUICK), "single", 0).path(tmp_path).exists()  # none made
+    none = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
+    assert not none.exists()  # none made
     assert [p.name for p in path.iterdir()] == ["notes.txt"]
 
 
 def test_a_batch_leaves_a_file_where_a_run_goes(tmp_path, capsys):
-    path = Run.of(load_profile(QUICK), "single", 0).path(tmp_path)
+    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
     path.parent.mkdir(parents=True)
     path.write_text("mine")
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--conditions",
@@ -279,9 +281,8 @@ def test_saved_only_with_what_makes_runs_is_refused(extra, tmp_path, capsys):
 
 @pytest.mark.parametrize("saved_only", [True, False])
 def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_path, capsys):
-    from repro import summaries
 
-    place = summaries.result_file(tmp_path / "results", Run.of(load_profile(QUICK), "single", 0))
+    place = layout.result_file(tmp_path / "results", Run.of(load_profile(QUICK), "single", 0))
     (place / "inside").mkdir(parents=True)
     argv = ["table1", "--profile", str(QUICK), "--runs", "1",
             "--conditions", "single", "--results", str(tmp_path / "results"),

@@ -9,7 +9,7 @@ import pytest
 import simpy
 from conftest import QUICK, QUICK_CODE
 
-from repro import store
+from repro import layout, store
 from repro.algo import afpo, preferences, score
 from repro.algo.models import predict, train_model
 from repro.algo.surrogates import Surrogate
@@ -191,7 +191,7 @@ def code_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK_CODE), "--root", str(root), "--condition",
                  "allied", "--seed", "1"]) == 0
-    return Run("quick_code", 10.0, "allied", 1).path(root)
+    return layout.run_dir(root, Run("quick_code", 10.0, "allied", 1))
 
 
 def test_a_code_profile_run_replays_identical_with_its_endings(code_run, capsys):

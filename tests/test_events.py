@@ -12,7 +12,7 @@ import synthetic
 from command_line import exit_code
 from conftest import QUICK
 
-from repro import store, summaries
+from repro import layout, store, summaries
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
@@ -32,7 +32,7 @@ def allied(config, tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
                  "--seed", "3"]) == 0
-    return Run("quick", config.clients.cadence_s, "allied", 3).path(root)
+    return layout.run_dir(root, Run("quick", config.clients.cadence_s, "allied", 3))
 
 
 def _bytes(path):

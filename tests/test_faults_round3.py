@@ -10,6 +10,7 @@ import pytest
 from command_line import exit_code
 from conftest import QUICK
 
+from repro import layout
 from repro.config import load_profile
 from repro.experiment import Run
 
@@ -20,7 +21,8 @@ def test_a_timing_file_edited_by_hand_does_not_stop_a_batch(timing, tmp_path, ca
     root = tmp_path / "runs"
     argv = ["--profile", str(QUICK), "--root", str(root)]
     assert exit_code(["run", "--condition", "single", "--seed", "0", *argv]) == 0
-    (Run.of(load_profile(QUICK), "single", 0).path(root) / "timing.json").write_text(timing)
+    run = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
+    (run / "timing.json").write_text(timing)
     capsys.readouterr()
     assert exit_code(["table1", "--conditions", "single", "--runs", "2", "--workers", "1",
                       *argv]) == 0
@@ -106,7 +108,7 @@ def test_a_run_beside_runs_of_another_configuration_of_its_name_is_refused(chang
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert "was made by another configuration of profile quick" in err
-    assert not Run.of(load_profile(QUICK), "single", 1).path(root).exists()
+    assert not layout.run_dir(root, Run.of(load_profile(QUICK), "single", 1)).exists()
 
 
 @pytest.mark.parametrize("command", ["table1", "sweep"])
@@ -134,8 +136,8 @@ def test_a_plan_is_checked_against_each_directory_listed_once(tmp_path, monkeypa
     config = load_profile(QUICK)
     tasks = jobs.plan(root=tmp_path, config=config, conditions=["single", "allied"], runs=5000)
     for task in (tasks[0], tasks[2], tasks[5001]):
-        task.path(tmp_path).mkdir(parents=True)
-    (tasks[3].path(tmp_path).parent / "seed=0003.parquet").write_bytes(b"")
+        layout.run_dir(tmp_path, task).mkdir(parents=True)
+    (layout.run_dir(tmp_path, tasks[3]).parent / "seed=0003.parquet").write_bytes(b"")
     listed = []
     real = os.listdir
     monkeypatch.setattr(os, "listdir", lambda p: listed.append(p) or real(p))
@@ -156,7 +158,7 @@ def test_force_over_a_symlinked_or_read_only_run_leaves_nothing_behind(how, tmp_
     argv = ["run", "--condition", "single", "--seed", "0", "--profile", str(QUICK),
             "--root", str(root), "--duration", "25"]
     assert exit_code(argv) == 0
-    path = Run.of(load_profile(QUICK), "single", 0).path(root)
+    path = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
     if how == "symlink":
         elsewhere = tmp_path / "elsewhere"
         shutil.move(path, elsewhere)
@@ -190,7 +192,7 @@ def test_studies_refuse_a_copy_of_a_run_under_another_name(two_runs, tmp_path, c
 
     root = tmp_path / "copy"
     shutil.copytree(two_runs, root)
-    run = Run.of(load_profile(QUICK), "single", 0).path(root)
+    run = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
     shutil.copytree(run, run.with_name("seed=00000"))
     for argv in _studies(root):
         capsys.readouterr()
@@ -243,7 +245,7 @@ def test_a_second_serve_without_seed_takes_the_next_free_index(tmp_path):
     from repro.cli.runs import free_index
 
     config = load_profile(QUICK)
-    first = Run.of(config, "single", 0).path(tmp_path)
+    first = layout.run_dir(tmp_path, Run.of(config, "single", 0))
     assert free_index(config, "single", tmp_path) == 0
     with store.claim(first, wait=False):  # the first session serves seed 0, not written yet
         assert store.claimed(first) and free_index(config, "single", tmp_path) == 1

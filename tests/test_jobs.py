@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import synthetic
 
-from repro import jobs, store
+from repro import jobs, layout, store
 from repro.config import load_profile
 from repro.experiment import CONDITIONS, Run
 from repro.stats import write_table1
@@ -49,7 +49,7 @@ def test_plan_lists_conditions_then_indices(tmp_path):
     assert [(t.condition, t.index) for t in tasks] == [
         ("allied", 0), ("allied", 1), ("single", 0), ("single", 1)]
     assert tasks[0] == Run("synthetic", 60.0, "allied", 0)
-    assert tasks[0].path(tmp_path) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
+    assert layout.run_dir(tmp_path, tasks[0]) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
     sweep = jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single"], runs=2,
                             cadence_values=[30, 7.5, 30])
     assert [(t.cadence_s, t.index) for t in sweep] == [(30.0, 0), (30.0, 1), (7.5, 0), (7.5, 1)]
@@ -73,7 +73,7 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
                                                                       capsys):
     with pytest.raises(jobs.JobError, match=r"3 of 18 runs failed.*synthetic failure"):
         _run(tmp_path, compute=synthetic.compute_failing_on_3)
-    assert len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
+    assert len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
     assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 15 done, timed on the machine "
@@ -106,13 +106,14 @@ def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
     seen = []
 
     def on_done(task):  # the run is already complete on disk when we hear of it
-        assert store.is_complete(task.path(tmp_path))
+        assert store.is_complete(layout.run_dir(tmp_path, task))
         seen.append(task)
 
     with pytest.raises(jobs.JobError):
         _run(tmp_path, compute=synthetic.compute_failing_on_3, on_done=on_done)
     assert len(seen) == len(set(seen)) == 15
-    assert set(seen) == {t for t in _plan(tmp_path) if store.is_complete(t.path(tmp_path))}
+    assert set(seen) == {t for t in _plan(tmp_path)
+                         if store.is_complete(layout.run_dir(tmp_path, t))}
 
 
 def test_a_stopped_batch_leaves_no_lock_files(tmp_path):
@@ -122,7 +123,7 @@ def test_a_stopped_batch_leaves_no_lock_files(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         _run(tmp_path, compute=synthetic.compute_slow, on_done=stop)
     assert not list(tmp_path.rglob(".lock-*"))
-    assert sum(store.is_complete(t.path(tmp_path)) for t in _plan(tmp_path)) >= 1
+    assert sum(store.is_complete(layout.run_dir(tmp_path, t)) for t in _plan(tmp_path)) >= 1
 
 
 def test_clear_claim_leaves_a_lock_that_is_held(tmp_path):
@@ -149,7 +150,7 @@ def test_a_run_whose_worker_dies_twice_fails_alone(tmp_path, reference):
     with pytest.raises(jobs.JobError, match="3 of 18 runs failed.*WorkerDied"):
         _run(tmp_path, compute=synthetic.compute_dying_on_3)
     done = {p.parent.name + p.name for p in
-            store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)}
+            layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)}
     assert done == {f"{c}seed={i:04d}" for c in CONDITIONS for i in range(RUNS) if i != 3}
     assert _run(tmp_path).ran == 3
     assert _outputs(tmp_path) == reference
@@ -167,15 +168,16 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
     proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], env=env,
                             start_new_session=True, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 30
-    while len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 4:
+    while len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 4:
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
+    done = len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
     assert 4 <= done < 18
     # a writer killed mid-write leaves a hidden temp dir; it is ignored
-    leftover = Run("synthetic", 60.0, "opposing", 5).path(tmp_path).parent / ".tmp-seed=0005-killed"
+    place = layout.run_dir(tmp_path, Run("synthetic", 60.0, "opposing", 5))
+    leftover = place.parent / ".tmp-seed=0005-killed"
     leftover.mkdir(parents=True, exist_ok=True)
     (leftover / "summary.parquet").write_bytes(b"PAR1 half")
     assert _run(tmp_path).ran == 18 - done
@@ -185,7 +187,7 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
 
 def test_a_corrupt_run_is_redone(tmp_path, reference, capsys):
     _run(tmp_path)
-    path = Run("synthetic", 60.0, "single", 2).path(tmp_path)
+    path = layout.run_dir(tmp_path, Run("synthetic", 60.0, "single", 2))
     (path / "preferences.parquet").write_bytes(b"garbage")
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=17, ran=1, redone=1)
@@ -225,10 +227,10 @@ def test_a_second_writer_finding_the_run_complete_leaves_it(tmp_path):
     task = _plan(tmp_path)[0]
     kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=synthetic.compute)
     assert jobs.execute(task, **kwargs) is True
-    before = (task.path(tmp_path) / "summary.parquet").stat().st_mtime_ns
+    before = (layout.run_dir(tmp_path, task) / "summary.parquet").stat().st_mtime_ns
     assert jobs.execute(task, **kwargs) is False
-    assert (task.path(tmp_path) / "summary.parquet").stat().st_mtime_ns == before
-    assert store.read_timing(task.path(tmp_path))["cpu_s"] == 1.5
+    assert (layout.run_dir(tmp_path, task) / "summary.parquet").stat().st_mtime_ns == before
+    assert store.read_timing(layout.run_dir(tmp_path, task))["cpu_s"] == 1.5
 
 
 def test_bad_executor_settings(tmp_path):
@@ -245,10 +247,10 @@ def _must_not_compute(config, task):
 def test_a_run_claimed_by_another_writer_is_passed_over(tmp_path):
     task = _plan(tmp_path)[0]
     kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=_must_not_compute)
-    with store.claim(task.path(tmp_path)):
+    with store.claim(layout.run_dir(tmp_path, task)):
         with pytest.raises(store.RunBusyError, match="another writer"):
             jobs.execute(task, wait=False, **kwargs)
-    assert not task.path(tmp_path).exists()
+    assert not layout.run_dir(tmp_path, task).exists()
 
 
 def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, reference):
@@ -257,19 +259,19 @@ def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, referen
 
     held = _plan(tmp_path)[4]
     reports = []
-    with store.claim(held.path(tmp_path)):
+    with store.claim(layout.run_dir(tmp_path, held)):
         batch = threading.Thread(target=lambda: reports.append(_run(tmp_path)))
         batch.start()
         deadline = time.monotonic() + 60
-        while len(store.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 17:
+        while len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 17:
             assert batch.is_alive() and time.monotonic() < deadline
             time.sleep(0.02)
         tables, provenance, _ = synthetic.compute(CONFIG, held)
-        store.write_run(held.path(tmp_path), tables, provenance=provenance,
+        store.write_run(layout.run_dir(tmp_path, held), tables, provenance=provenance,
                         timing={"cpu_s": 99.0})
     batch.join(timeout=60)
     assert reports == [jobs.JobReport(total=18, skipped=1, ran=17, redone=0)]
-    assert store.read_timing(held.path(tmp_path)) == {"cpu_s": 99.0}
+    assert store.read_timing(layout.run_dir(tmp_path, held)) == {"cpu_s": 99.0}
     assert _outputs(tmp_path) == reference
 
 
@@ -279,7 +281,7 @@ def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
     import pyarrow.parquet as pq
 
     _run(tmp_path)
-    file = Run("synthetic", 60.0, "allied", 1).path(tmp_path) / "summary.parquet"
+    file = layout.run_dir(tmp_path, Run("synthetic", 60.0, "allied", 1)) / "summary.parquet"
     data = file.read_bytes()
     blob = pq.ParquetFile(file).metadata.metadata[b"ARROW:schema"]
     raw = base64.b64decode(blob).replace(b'"cadence_s":60.0', b'"cadence_s":61.0')

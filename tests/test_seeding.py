@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from repro import layout
 from repro.experiment import Run
 from repro.seeding import streams
 
@@ -48,8 +49,9 @@ def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
     seed = run_seed(profile="paper", condition="allied", cadence_s=60.0, index=17)
     assert run.seed_sequence().entropy == seed.entropy
     assert run.entropy() == ",".join(str(w) for w in seed.entropy)
-    assert run.path(tmp_path) == tmp_path / "paper" / "cadence=60" / "allied" / "seed=0017"
-    assert Run("p", 7.5, "single", 12345).path("r").parts == (
+    assert layout.run_dir(tmp_path, run) == (tmp_path / "paper" / "cadence=60" / "allied"
+                                             / "seed=0017")
+    assert layout.run_dir("r", Run("p", 7.5, "single", 12345)).parts == (
         "r", "p", "cadence=7.5", "single", "seed=12345")
 
 

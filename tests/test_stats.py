@@ -7,7 +7,7 @@ import pytest
 import synthetic
 from scipy.stats import norm
 
-from repro import store, summaries
+from repro import layout, store, summaries
 from repro.config import load_profile
 from repro.experiment import Run, check_summary
 from repro.stats import (
@@ -77,7 +77,7 @@ def _write_hand(root, order):
 
 
 def _csv(root):
-    text = (store.cadence_dir(root, profile="synthetic", cadence_s=60.0) / "table1.csv")
+    text = (layout.cadence_dir(root, profile="synthetic", cadence_s=60.0) / "table1.csv")
     return {(r["quantity"], r["condition"]): r for r in csv.DictReader(io.StringIO(
         text.read_text()))}
 
@@ -108,7 +108,7 @@ def test_table1_by_hand(tmp_path):
         "1", "1", "0"]
     assert "| single | ours | 1/4 | 0.25 [0.0456, 0.699] | 315 ± 12.9 | 0/1260 (0%) |" in text
     assert "1 right, 1 left, 0 none (of 2)" in text
-    out = store.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0)
+    out = layout.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0)
     assert (out / "table1.md").read_text() == text
     assert (out / "table1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -129,7 +129,7 @@ def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
 
 def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
-    path = Run("synthetic", 60.0, "allied", 2).path(tmp_path)
+    path = layout.run_dir(tmp_path, Run("synthetic", 60.0, "allied", 2))
     (path / "models.parquet").write_bytes(b"garbage")
     with pytest.raises(store.StoreError, match="allied/seed=0002/models.parquet"):
         write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
@@ -202,11 +202,11 @@ def test_a_sweep_of_one_run_a_cadence_says_it_has_too_few_for_a_trend(tmp_path):
 def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
     _write_hand(tmp_path / "runs", range(len(HAND)))
     results = tmp_path / "results"
-    for path in store.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0):
+    for path in layout.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0):
         summaries.save_summary(path, results)
     text = write_table1(tmp_path / "empty", profile="synthetic", cadence_s=60.0,
                         success_rule=RULE, results=results)
-    out = store.cadence_dir(results, profile="synthetic", cadence_s=60.0)
+    out = layout.cadence_dir(results, profile="synthetic", cadence_s=60.0)
     assert (out / "table1.md").read_text() == text
     assert "| single | ours | 1/4 |" in text
     # an extra run beyond --runs does not count; the first two of each condition do
@@ -218,7 +218,7 @@ def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
 
 def test_a_saved_result_is_kept_and_checked(tmp_path):
     _write_hand(tmp_path / "runs", range(2))
-    first = store.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0)[0]
+    first = layout.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0)[0]
     saved = summaries.save_summary(first, tmp_path / "results")
     assert saved.name == "seed=0000.parquet" and saved.parent.name == "single"
     before = saved.read_bytes()
@@ -226,7 +226,7 @@ def test_a_saved_result_is_kept_and_checked(tmp_path):
     other = tmp_path / "other"
     synthetic.write(other, CONFIG, condition="single", index=0, generations=999)
     with pytest.raises(store.StoreError, match="another run"):
-        summaries.save_summary(store.run_dirs(other, profile="synthetic", cadence_s=60.0)[0],
+        summaries.save_summary(layout.run_dirs(other, profile="synthetic", cadence_s=60.0)[0],
                            tmp_path / "results")
     assert saved.read_bytes() == before
     moved = saved.with_name("seed=0005.parquet")
@@ -247,5 +247,5 @@ def test_readings_and_the_alliedness_filter_in_table1(tmp_path):
     rows = _csv(tmp_path)
     assert rows["wins_any_step", "allied"]["ours"] == "3"
     assert float(rows["rate_ci_low", "allied"]["ours"]) == 0.0
-    png = store.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0) / "table1.png"
+    png = layout.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0) / "table1.png"
     assert png.read_bytes()[:4] == b"\x89PNG"

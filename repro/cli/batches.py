@@ -11,6 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from repro import layout
 from repro.axes import AXES, Axis, AxisError
 from repro.cli.options import (
     UsageError,
@@ -40,13 +41,13 @@ MAX_CALIBRATION = 1_000  # runs per condition: seeds 9000..9999 (calibrate.FIRST
 
 def cmd_table1(args: argparse.Namespace) -> int:
     """Run every missing (condition, seed) of Table 1, then compute and write the table."""
-    from repro import jobs, store
+    from repro import jobs
     from repro.stats import write_table1
 
     config = config_of(args)
     cadence_s = config.clients.cadence_s
     _batch_places(args)
-    for place in {args.out, *(store.cadence_dir(r, profile=config.name, cadence_s=cadence_s)
+    for place in {args.out, *(layout.cadence_dir(r, profile=config.name, cadence_s=cadence_s)
                               for r in (args.results, args.root) if r is not None)} - {None}:
         replaceable(place, TABLE_FILES, "Table 1")
     left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
@@ -93,16 +94,18 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     if args.results is not None:  # each condition's place, e.g. not under a file
         one_each = {(t.profile, t.cadence_s, t.condition): t for t in planned}
         for task in one_each.values():
-            writable(summaries.result_file(args.results, task).parent, "--results")
+            writable(layout.result_file(args.results, task).parent, "--results")
     tasks = planned
     if args.results is not None and not args.force:
         tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
     if args.saved_only:
-        there = [t for t in jobs.existing(tasks, args.root) if store.is_complete(t.path(args.root))]
+        there = [t for t in jobs.existing(tasks, args.root)
+                 if store.is_complete(layout.run_dir(args.root, t))]
         if odd := [t for t in there if not jobs.made_there(t, root=args.root, config=config)]:
             raise UsageError(f"{len(odd)} complete runs were made as another run or with "
-                             f"another configuration, e.g. {odd[0].path(args.root)}: they are "
-                             f"not this profile's; rename the changed profile, or move them away")
+                             f"another configuration, e.g. {layout.run_dir(args.root, odd[0])}: "
+                             f"they are not this profile's; rename the changed profile, or "
+                             f"move them away")
         return len(tasks) - len(there), len(planned)
     if tasks:
         refuse_borrowed_name(args)
@@ -115,7 +118,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
               f"{args.results}", file=sys.stderr)
 
     def save(task: Run) -> None:
-        summaries.save_summary(task.path(args.root), args.results)
+        summaries.save_summary(layout.run_dir(args.root, task), args.results)
 
     try:
         with no_empty_leftovers(args.root / config.name):
@@ -126,7 +129,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     finally:
         failed = []
         for task in tasks if args.results is not None else ():
-            if store.is_complete(task.path(args.root)):
+            if store.is_complete(layout.run_dir(args.root, task)):
                 try:
                     save(task)
                 except store.StoreError as err:  # the others are still saved
@@ -149,18 +152,16 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
     runs or conditions goes under ``--root`` instead, with the note that says so (for stderr
     once the table is written: an error is then its one line).
     """
-    from repro import store, summaries
-
     if args.out is not None or args.results is None:
         return args.out, None
     cadence_s = config.clients.cadence_s
-    saved = summaries.result_files(args.results, profile=config.name, cadence_s=cadence_s)
+    saved = layout.result_files(args.results, profile=config.name, cadence_s=cadence_s)
     # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
-    if all(store.index_of(f) < args.runs and f.parent.name in args.conditions
+    if all(layout.index_of(f) < args.runs and f.parent.name in args.conditions
            for f in saved):
         return None, None
-    out = store.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
-    return out, _elsewhere(store.cadence_dir(args.results, profile=config.name,
+    out = layout.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
+    return out, _elsewhere(layout.cadence_dir(args.results, profile=config.name,
                                              cadence_s=cadence_s), "table", out)
 
 
@@ -252,12 +253,11 @@ def _points(axis: Axis, config: Config, values: list[float]) -> dict[float, Conf
 def _values_with_runs(args: argparse.Namespace, axis: Axis,
                       points: dict[float, Config]) -> list[float]:
     """The points of ``--values`` with a run saved or under ``--root``; a line per other."""
-    from repro import store, summaries
 
     def has_runs(point: Config) -> bool:
         places = {"profile": point.name, "cadence_s": point.clients.cadence_s}
-        return bool(store.run_dirs(args.root, **places) or (
-            args.results is not None and summaries.result_files(args.results, **places)))
+        return bool(layout.run_dirs(args.root, **places) or (
+            args.results is not None and layout.result_files(args.results, **places)))
 
     kept = [v for v in args.values if has_runs(points[v])]
     what = "cadence" if axis.name == "cadence" else "point"

@@ -10,6 +10,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+from repro import layout
 from repro.cli.options import (
     UsageError,
     add_command,
@@ -44,7 +45,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = config_of(args)
     refuse_borrowed_name(args)
     run = Run.of(config, args.condition, args.seed)
-    path = run.path(args.root)
+    path = layout.run_dir(args.root, run)
     _check_place(path, args)
     _one_configuration_there(path, config, args.root)
     with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
@@ -239,7 +240,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         raise UsageError(f"--user: {err}") from None
     index = free_index(config, args.condition, args.root) if args.seed is None else args.seed
     run = Run.of(config, args.condition, index)
-    path = run.path(args.root)
+    path = layout.run_dir(args.root, run)
     _check_place(path, args)
     try:
         sockets = web.listen(args.port)
@@ -269,7 +270,7 @@ def free_index(config: Config, condition: str, root: Path) -> int:
     from repro import store
 
     return next(i for i in range(MAX_RUNS)
-                if not os.path.lexists(path := Run.of(config, condition, i).path(root))
+                if not os.path.lexists(path := layout.run_dir(root, Run.of(config, condition, i)))
                 and not store.claimed(path))
 
 

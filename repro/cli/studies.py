@@ -9,6 +9,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from repro import layout
 from repro.cli.options import (
     UsageError,
     add_command,
@@ -173,14 +174,14 @@ def cmd_paired(args: argparse.Namespace) -> int:
 
 def cmd_learnability(args: argparse.Namespace) -> int:
     """Learning curves of the user models, offline: agreement by feature set and table size."""
-    from repro import learnability, store
+    from repro import learnability
     from repro.experiment import Run
     from repro.files import write_atomic_all
     from repro.pool import Pool, cores
 
     config = config_of(args)
     runs = [Run.of(config, args.condition, k) for k in range(args.runs)]
-    place = store.cadence_dir(args.root / "learnability", profile=config.name,
+    place = layout.cadence_dir(args.root / "learnability", profile=config.name,
                               cadence_s=config.clients.cadence_s) / args.condition
     out = args.out or place
     names = {kind: out / f"curve.{kind}" for kind in ("md", "csv", "png")}

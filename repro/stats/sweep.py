@@ -24,12 +24,13 @@ from pathlib import Path
 
 from repro.axes import AXES, Axis
 from repro.config import ClientConfig, Config
-from repro.experiment import CONDITIONS, USERS, users
+from repro.experiment import CONDITIONS, USERS, format_cadence, users
 from repro.files import write_atomic_all
+from repro.layout import cadences
 from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
 from repro.stats.plots import figure, png_bytes
 from repro.stats.table1 import fmt
-from repro.store import StoreError, cadences, format_cadence
+from repro.store import StoreError
 from repro.summaries import load_summaries
 
 COLUMNS = ("condition", "measure", "n", "runs", "mean", "low", "high")  # after the axis'
