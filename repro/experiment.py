@@ -1,4 +1,4 @@
-"""The experiment's vocabulary, on the ground floor: its conditions, a run's key, its summary.
+"""The experiment's vocabulary, on the ground floor: its conditions, a run's key, its logs.
 
 - :data:`USERS` (and :data:`CONDITIONS`, its keys): the paper's three conditions and the
   surrogate rule of each of their users; :func:`users`, the same with a crowd of users
@@ -6,13 +6,12 @@
 - :class:`Run`: (profile, cadence, condition, run index), checked once when it is made; its
   seed (:meth:`Run.seed_sequence`) and the config it runs with (:meth:`Run.config`) come from
   it, its place from :mod:`repro.layout`.
-- :data:`SCHEMAS` (a run's logs) and :data:`SUMMARY_SCHEMA` with :func:`check_summary` (the
-  one-row summary every run stores): the contract between a run, the store and the
-  statistics. ``endings`` is kept only with ``run.log_endings``: a row per controller that
-  had ended its evaluation past the barrier line and left the population in a generation
-  step, with the dominator nearest to it (the least fit of those that dominated it; none when
-  the whole population was non-dominated and it was the least fit survivor, replaced by the
-  random genome).
+- :data:`SCHEMAS`, a run's logs (its one-row summary: :mod:`repro.summary`), the contract
+  between a run, the store and the statistics. ``endings`` is kept only with
+  ``run.log_endings``: a row per controller that had ended its evaluation past the barrier
+  line and left the population in a generation step, with the dominator nearest to it (the
+  least fit of those that dominated it; none when the whole population was non-dominated and
+  it was the least fit survivor, replaced by the random genome).
 
 Words: the *run index* is the ``seed=NNNN`` of a run's place and ``--seed`` on the command
 line; the run's *seed* is the ``SeedSequence`` of :meth:`Run.seed_sequence`, whose entropy words
@@ -132,13 +131,9 @@ class Run:
                                                                           str(self.index))
 
 
-SIDES = ("left", "right", "none")
-READINGS = ("any_step", "each_generation", "final_each_generation")
-
-
 @functools.cache
-def _schemas() -> tuple[dict, object]:
-    """The logs' schemas and the summary's, built at first use: pyarrow is imported only then."""
+def _schemas() -> dict:
+    """The logs' schemas, built at first use: pyarrow is imported only then."""
     import pyarrow as pa
 
     schemas = {
@@ -172,65 +167,15 @@ def _schemas() -> tuple[dict, object]:
             ("checks", pa.int64()), ("success", pa.bool_()), ("error", pa.float64()),
         ]),
     }
-    summary = pa.schema([
-        ("profile", pa.string()),
-        ("condition", pa.string()),
-        ("cadence_s", pa.float64()),
-        ("index", pa.int64()),
-        ("success", pa.bool_()),
-        ("success_any_step", pa.bool_()),
-        ("success_each_generation", pa.bool_()),
-        ("success_final_each_generation", pa.bool_()),
-        ("generations", pa.int64()),
-        ("generations_collective", pa.int64()),
-        ("side", pa.string()),
-        ("evaluations", pa.int64()),
-        ("preferences", pa.int64()),
-        ("shared_agree", pa.int64()),
-        ("shared_disagree", pa.int64()),
-        ("spearman_sigma_x_median", pa.float64()),
-        ("agree_u0_median", pa.float64()),
-        ("training_share", pa.float64()),
-        ("ended_share", pa.float64()),
-        ("longest_streak", pa.int64()),
-    ])
-    return schemas, summary
+    return schemas
 
 
 def __getattr__(name: str) -> object:
-    """:data:`SCHEMAS` and :data:`SUMMARY_SCHEMA`, made at first use (PEP 562).
+    """:data:`SCHEMAS`, made at first use (PEP 562).
 
     A process that never reads or writes a table (a worker of evaluations, ``repro --help``)
     then never imports pyarrow: about 50 MB resident and 50 ms less.
     """
     if name == "SCHEMAS":
-        return _schemas()[0]
-    if name == "SUMMARY_SCHEMA":
-        return _schemas()[1]
+        return _schemas()
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
-# The last columns, for the cadence study: the share of the run's virtual time spent training
-# models, the share of generations with a controller that ended past the line, and the most
-# consecutive such generations. Summaries made before they existed lack them; the store reads
-# those as null (see repro.store).
-LATER = ("training_share", "ended_share", "longest_streak")
-
-
-def check_summary(row: Mapping[str, object]) -> None:
-    """Raise ValueError unless a summary row (:data:`SUMMARY_SCHEMA`) holds values a run makes.
-
-    Args:
-        row: one summary row as a mapping of column names to Python values.
-
-    Raises:
-        ValueError: a column other than :data:`NULLABLE` or :data:`LATER` is null, or the
-            condition or side is not one of :data:`CONDITIONS` or :data:`SIDES`.
-    """
-    nulls = [key for key in _schemas()[1].names
-             if key not in NULLABLE + LATER and row.get(key) is None]
-    if nulls:
-        raise ValueError(f"summary has nulls in {nulls}")
-    if row["condition"] not in CONDITIONS or row["side"] not in SIDES:
-        raise ValueError(f"summary has condition {row['condition']!r}, side {row['side']!r}")

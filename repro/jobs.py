@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from repro import layout, pool, provenance, store, summaries
+from repro import layout, pool, provenance, store, summaries, summary
 from repro.config import Config
 from repro.errors import ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
@@ -137,7 +137,7 @@ def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
 
     With ``older_too`` a result saved before the summary's later columns existed
-    (:data:`repro.experiment.LATER`) is not done either: its run is made again to fill them.
+    (:data:`repro.summary.LATER`) is not done either: its run is made again to fill them.
 
     Raises:
         JobError: a saved result was made with another configuration than its task's (the
@@ -154,7 +154,7 @@ def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
         row, made = summaries.read_result(file)
         if not provenance.made_by(made, config, task):
             stale.append(file)
-        elif older_too and store.older(row):
+        elif older_too and summary.older(row):
             todo.append(task)
     if stale:
         raise JobError(f"{len(stale)} saved results were made with another configuration of "

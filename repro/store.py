@@ -2,7 +2,7 @@
 
 A run's directory (its place: :mod:`repro.layout`) holds
 ``generations.parquet``, ``preferences.parquet``, ``models.parquet``, ``summary.parquet`` (one
-row, :data:`repro.experiment.SUMMARY_SCHEMA`) and ``timing.json``. A run is written into a
+row, :data:`repro.summary.SCHEMA`) and ``timing.json``. A run is written into a
 hidden temp directory beside its final place, fsynced, then renamed into place, so a directory
 under its final name is always whole; leftovers of a killed writer (``.tmp-*``, ``.old-*``) are
 ignored by readers; a run's ``.tmp-*`` are removed by the next write of that run, and every
@@ -45,15 +45,9 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from repro import layout
+from repro import layout, summary
 from repro.errors import StoreError
-from repro.experiment import (
-    CONDITIONS,
-    LATER,
-    SCHEMAS,
-    SUMMARY_SCHEMA,
-    format_cadence,
-)
+from repro.experiment import CONDITIONS, SCHEMAS, format_cadence
 from repro.files import fsync
 
 TABLES = ("generations", "preferences", "models", "summary")
@@ -177,7 +171,7 @@ def _provenance_of(file: Path, meta: Mapping[bytes, bytes]) -> dict[str, str]:
         raise StoreError(f"{file} has corrupt provenance (not UTF-8: {one_line(err)})") from None
 
 
-_TYPES = {**SCHEMAS, "summary": SUMMARY_SCHEMA}  # the tables whose column types are known
+_TYPES = {**SCHEMAS, "summary": summary.SCHEMA}  # the tables whose column types are known
 
 
 def _check_types(file: Path, name: str, schema: pa.Schema) -> None:
@@ -291,7 +285,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         path: the run directory (:func:`repro.layout.run_dir`).
         tables: the four tables of :data:`TABLES` (and those of :data:`EXTRA_TABLES` the
             run makes, written the same way); ``summary`` must fit
-            :data:`repro.experiment.SUMMARY_SCHEMA` with one row (columns are reordered
+            :data:`repro.summary.SCHEMA` with one row (columns are reordered
             and safely cast to it; its values are the caller's to check).
         provenance: string metadata with at least :data:`PROVENANCE_KEYS`; keys starting
             with ``repro.`` or ``ARROW:`` are reserved.
@@ -323,7 +317,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
         raise StoreError(f"{path} holds files a run does not write ({', '.join(odd)}): move "
                          f"them away, or use --force to replace the directory")
     canonical = {name: tables[name] for name in (*TABLES, *extra)}
-    canonical["summary"] = _canonical("summary", tables["summary"], SUMMARY_SCHEMA)
+    canonical["summary"] = _canonical("summary", tables["summary"], summary.SCHEMA)
     provenance = {k: str(provenance[k]) for k in sorted(provenance)}
     meta = {k.encode(): v.encode() for k, v in provenance.items()}
 
@@ -393,7 +387,7 @@ def _read(file: Path, name: str) -> pa.Table:
     # the footer holds the metadata twice (plain and in ARROW:schema); readers see either
     _verify(file, name, table.column_names, table.schema.metadata or {})
     _check_types(file, name, table.schema)
-    return _summary_table(file, table) if name == "summary" else table
+    return summary.current(file, table) if name == "summary" else table
 
 
 def read_table(path: str | Path, name: str) -> pa.Table:
@@ -448,38 +442,6 @@ def read_extras(path: str | Path) -> dict[str, pa.Table]:
     if extras:
         _one_run(path, {"summary": read_table(path, "summary"), **extras})
     return extras
-
-
-_OLDER_SUMMARY = pa.schema([f for f in SUMMARY_SCHEMA if f.name not in LATER])
-
-
-def _summary_table(file: Path, table: pa.Table) -> pa.Table:
-    """The summary table in :data:`SUMMARY_SCHEMA`: an older one's :data:`LATER` columns null.
-
-    Raises:
-        StoreError: it is neither layout, or has other than one row.
-    """
-    schema = table.schema.remove_metadata()
-    if table.num_rows != 1 or not (schema.equals(SUMMARY_SCHEMA) or schema.equals(_OLDER_SUMMARY)):
-        raise StoreError(f"{file} does not hold one summary row")
-    for name in LATER:
-        if name not in schema.names:
-            field = SUMMARY_SCHEMA.field(name)
-            table = table.append_column(field, pa.nulls(1, field.type))
-    return table
-
-
-def without_later(summary: pa.Table) -> pa.Table:
-    """A summary table as one made before its :data:`LATER` columns existed (them null)."""
-    for name in LATER:
-        k = summary.schema.get_field_index(name)
-        summary = summary.set_column(k, summary.schema.field(k), pa.nulls(1, summary.field(k).type))
-    return summary
-
-
-def older(row: Mapping[str, object]) -> bool:
-    """Whether a summary row was made before its :data:`LATER` columns existed."""
-    return all(row[name] is None for name in LATER)
 
 
 def _row(file: Path, table: pa.Table) -> dict:

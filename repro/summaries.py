@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from repro import layout, store
-from repro.experiment import CONDITIONS, LATER, Run, RunError
+from repro import layout, store, summary
+from repro.experiment import CONDITIONS, Run, RunError
 from repro.files import write_atomic
 from repro.store import StoreError
 
@@ -29,7 +29,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     """Copy a complete run's summary into ``results``; a result already there is kept.
 
     Unless that result is the same run's, saved before its
-    :data:`~repro.experiment.LATER` columns existed: then the fuller summary replaces it.
+    :data:`~repro.summary.LATER` columns existed: then the fuller summary replaces it.
 
     Returns:
         The result file.
@@ -43,10 +43,10 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     target = layout.result_file(results, _run_of(row))
     if target.exists():
         saved = read_result(target)[0]
-        if {**saved, **dict.fromkeys(LATER)} != {**row, **dict.fromkeys(LATER)}:
+        if {**saved, **dict.fromkeys(summary.LATER)} != {**row, **dict.fromkeys(summary.LATER)}:
             raise StoreError(f"{target} holds another run than {path} (remove it to replace "
                              f"it)")
-        if not store.older(saved) or store.older(row):
+        if not summary.older(saved) or summary.older(row):
             return target
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -102,7 +102,7 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
              for _, row, made in sources}
     for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
         key = (path.parent.name, layout.index_of(path))
-        if not asked_for(path) or (key in saved and not store.older(saved[key][0])):
+        if not asked_for(path) or (key in saved and not summary.older(saved[key][0])):
             continue
         row = store.read_run(path)["summary"].to_pylist()[0]
         expected = layout.run_dir(root, _run_of(row))
@@ -115,7 +115,7 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         sources.append((path, row, provenance))
     for path, row, provenance in sources:  # a fuller summary of a saved run replaces it
         key = (row["condition"], row["index"])
-        if key not in found or store.older(found[key]):
+        if key not in found or summary.older(found[key]):
             found[key] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
     store.one_configuration(shas, profile=profile, cadence_s=cadence_s)

@@ -13,7 +13,8 @@ import numpy as np
 import pyarrow as pa
 
 from repro import layout, seeding, store
-from repro.experiment import READINGS, SUMMARY_SCHEMA, Run
+from repro import summary as run_summary
+from repro.experiment import Run
 
 RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
 
@@ -25,7 +26,7 @@ def summary(*, profile, condition, cadence_s, index, success, generations, colle
 
     The later columns (``LATER``) are null unless given, as in a summary made before them.
     """
-    wins = {reading: success for reading in READINGS} | (readings or {})
+    wins = {reading: success for reading in run_summary.READINGS} | (readings or {})
     return pa.Table.from_pylist([dict(
         profile=profile, condition=condition, cadence_s=float(cadence_s), index=index,
         success=success, **{f"success_{k}": v for k, v in wins.items()},
@@ -33,7 +34,7 @@ def summary(*, profile, condition, cadence_s, index, success, generations, colle
         evaluations=generations * 30 if evaluations is None else evaluations,
         preferences=preferences, shared_agree=shared[0], shared_disagree=shared[1],
         spearman_sigma_x_median=None, agree_u0_median=None, training_share=training_share,
-        ended_share=ended_share, longest_streak=longest_streak)], schema=SUMMARY_SCHEMA)
+        ended_share=ended_share, longest_streak=longest_streak)], schema=run_summary.SCHEMA)
 
 
 def provenance(config, condition="single", index=0):
@@ -114,9 +115,8 @@ def as_older(file):
     """Rewrite a summary file as an earlier commit wrote it: without the ``LATER`` columns."""
     import pyarrow.parquet as pq
 
-    from repro.experiment import LATER
 
-    older = pq.read_table(file).drop_columns(list(LATER))
+    older = pq.read_table(file).drop_columns(list(run_summary.LATER))
     meta = dict(older.schema.metadata)
     provenance = {k.decode(): v.decode() for k, v in meta.items()
                   if not k.startswith((b"repro.", b"ARROW:"))}

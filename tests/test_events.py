@@ -12,7 +12,7 @@ import synthetic
 from command_line import exit_code
 from conftest import QUICK
 
-from repro import layout, store, summaries
+from repro import layout, store, summaries, summary
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
@@ -106,7 +106,7 @@ def test_a_run_saved_before_the_later_columns_replays_without_them(allied, tmp_p
     copy = tmp_path / "seed=0003"
     shutil.copytree(allied, copy)
     synthetic.as_older(copy / "summary.parquet")
-    assert store.older(store.read_summary(copy))
+    assert summary.older(store.read_summary(copy))
     assert main(["replay", str(copy)]) == 0
     out, err = capsys.readouterr()
     assert out.strip() == "identical" and "made before its columns" in err
@@ -138,18 +138,18 @@ def test_the_logs_are_consistent(config, allied):
             prefs["against_x_middle"], prefs["winner_id"], strict=True):
         assert winner == (new if x_new >= x_against else against)
     assert set(models["model"]) <= {"u0", "u1", "coll"}
-    summary = t["summary"].to_pylist()[0]
-    assert summary["generations"] == len(times)
-    assert summary["generations_collective"] == gens["rule"].count("coll")
-    assert summary["preferences"] == len(prefs["time_s"])
+    row = t["summary"].to_pylist()[0]
+    assert row["generations"] == len(times)
+    assert row["generations_collective"] == gens["rule"].count("coll")
+    assert row["preferences"] == len(prefs["time_s"])
     ended = [n > 0 for n in gens["ended_above"]]
     streaks = "".join("x" if e else " " for e in ended).split()
-    assert summary["ended_share"] == sum(ended) / len(ended)
-    assert summary["longest_streak"] == max(map(len, streaks), default=0)
+    assert row["ended_share"] == sum(ended) / len(ended)
+    assert row["longest_streak"] == max(map(len, streaks), default=0)
     costs = CostModel(config.cost)  # each training's updates and checks, at the model's cost
     blocked_us = sum(costs.training(u) + costs.scoring(c)
                      for u, c in zip(models["updates"], models["checks"], strict=True))
-    assert 0 < summary["training_share"] == blocked_us / to_us(config.run.duration_s) < 1
+    assert 0 < row["training_share"] == blocked_us / to_us(config.run.duration_s) < 1
 
 
 def test_single_user_runs_use_one_model_only(config):

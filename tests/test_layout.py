@@ -1,4 +1,4 @@
-"""Every place is formatted and parsed by repro.layout: a run's place names that run, and only it."""
+"""repro.layout formats and parses every place: a run's place names that run, and only it."""
 
 import pytest
 from hypothesis import given

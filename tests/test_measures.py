@@ -10,10 +10,9 @@ import pytest
 import synthetic
 from scipy import stats
 
-from repro import jobs, store, summaries
+from repro import jobs, store, summaries, summary
 from repro.config import load_profile
-from repro.events.run import longest_streak
-from repro.experiment import LATER, SUMMARY_SCHEMA, Run
+from repro.experiment import Run
 from repro.stats import write_sweep
 from repro.stats.measures import MEASURES, cell, trend
 
@@ -22,9 +21,9 @@ BY_NAME = {m.name: m for m in MEASURES}
 
 
 def row(condition="single", **fields):
-    summary = synthetic.summary(profile="synthetic", condition=condition, cadence_s=60.0,
-                                index=0, success=False, generations=300, **fields)
-    return summary.to_pylist()[0]
+    made = synthetic.summary(profile="synthetic", condition=condition, cadence_s=60.0,
+                             index=0, success=False, generations=300, **fields)
+    return made.to_pylist()[0]
 
 
 def test_a_mean_has_students_interval_and_a_win_rate_wilsons():
@@ -96,28 +95,12 @@ def test_a_cadence_with_one_run_is_left_out_of_the_trend():
                                                  60.0: [row(preferences=25)]}).slope)
 
 
-def test_longest_streak():
-    assert [longest_streak(np.array(f, dtype=bool)) for f in
-            ([], [0, 0], [1], [1, 1, 0, 1, 1, 1, 0], [0, 1, 1, 1])] == [0, 0, 1, 3, 3]
-
-
-def test_a_summary_saved_before_the_later_columns_reads_them_as_null(tmp_path):
-    path = synthetic.write(tmp_path, CONFIG, condition="single", index=0, training_share=0.5,
-                           ended_share=0.25, longest_streak=3)
-    fuller = store.read_summary(path)
-    synthetic.as_older(path / "summary.parquet")
-    older = store.read_summary(path)
-    assert all(older[name] is None for name in LATER) and store.older(older)
-    assert older == {**fuller, **dict.fromkeys(LATER)} and not store.older(fuller)
-    assert store.read_run(path)["summary"].schema.names == list(SUMMARY_SCHEMA.names)
-
-
 def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
     results = tmp_path / "results"
     path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
     old = summaries.save_summary(path, results)
     before = old.read_bytes()
-    assert store.older(summaries.read_result(old)[0])
+    assert summary.older(summaries.read_result(old)[0])
     tables = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
                                   index=0, training_share=0.25, ended_share=0.1,
                                   longest_streak=4)

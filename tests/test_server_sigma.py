@@ -2,14 +2,12 @@
 
 
 import numpy as np
-import pyarrow as pa
 import pytest
 from conftest import QUICK
 
 from repro.algo import afpo, diagnostics, score
 from repro.algo.fitness import scaled_fitness
 from repro.config import load_profile
-from repro.events import run as run_module
 from repro.events import server as server_module
 from repro.events import simulate
 from repro.experiment import Run
@@ -71,32 +69,6 @@ def test_sigma_from_another_population_is_refused():
     srv.sigma_ids = srv.population.ids + 1
     with pytest.raises(RuntimeError, match="another population"):
         srv._fitness()
-
-
-def _generations(above, ended):
-    return pa.table({"above_barrier": above, "ended_above": ended})
-
-
-def test_the_three_readings_of_a_win():
-    window = 3
-    read = run_module.success_readings
-    assert read(_generations([0, 0, 1, 0, 0], [0] * 5), window=window) == {
-        "any_step": True, "each_generation": False, "final_each_generation": False}
-    assert read(_generations([0, 2, 1, 1], [0, 0, 1, 0]), window=window) == {
-        "any_step": True, "each_generation": True, "final_each_generation": False}
-    assert read(_generations([1, 1, 1], [1, 2, 1]), window=window) == {
-        "any_step": True, "each_generation": True, "final_each_generation": True}
-    assert read(_generations([1, 1], [1, 1]), window=window)["final_each_generation"] is False
-
-
-def test_shared_pairs_count_agreements_either_way_round():
-    prefs = pa.table({"user": [0, 1, 0, 1, 1], "new_id": [5, 7, 3, 5, 9],
-                      "against_id": [7, 5, 4, 3, 8], "winner_id": [5, 5, 3, 3, 9]})
-    # (5, 7): both chose 5; (3, 5) and (3, 4), (8, 9) were seen by one user only
-    assert run_module.shared_pairs(prefs) == (1, 0)
-    prefs = pa.table({"user": [0, 1], "new_id": [5, 7], "against_id": [7, 5],
-                      "winner_id": [5, 7]})
-    assert run_module.shared_pairs(prefs) == (0, 1)
 
 
 def test_spearman_matches_a_direct_rank_computation():

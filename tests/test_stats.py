@@ -9,7 +9,7 @@ from scipy.stats import norm
 
 from repro import layout, store, summaries
 from repro.config import load_profile
-from repro.experiment import Run, check_summary
+from repro.experiment import Run
 from repro.stats import (
     aggregate,
     ttest,
@@ -139,18 +139,6 @@ def test_table1_refuses_a_summary_no_run_makes(tmp_path):
     synthetic.write(tmp_path, CONFIG, condition="single", index=0, side="up")
     with pytest.raises(store.StoreError, match="run 0 of 'synthetic': .*side 'up'"):
         write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
-
-
-def test_check_summary_refuses_nulls_and_unknown_values():
-    row = synthetic.summary(profile="p", condition="single", cadence_s=60, index=0,
-                            success=False, generations=5).to_pylist()[0]
-    check_summary(row)
-    check_summary(row | {"agree_u0_median": None})  # nullable: no model in the run
-    for change, message in [({"preferences": None}, r"nulls in \['preferences'\]"),
-                            ({"condition": "both"}, "condition 'both'"),
-                            ({"side": "up"}, "side 'up'")]:
-        with pytest.raises(ValueError, match=message):
-            check_summary(row | change)
 
 
 def test_table1_without_runs_is_an_error(tmp_path):

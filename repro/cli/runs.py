@@ -130,9 +130,8 @@ def _progress(config: Config) -> Iterator:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """Re-run a run directory from its recorded config and seed; compare every table."""
-    from repro import difference, store
+    from repro import difference, store, summary
     from repro.events import simulate
-    from repro.experiment import LATER
     from repro.provenance import recorded
 
     store.keep_pandas_out()
@@ -153,9 +152,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
               evaluations_of(args, most=config.evolution.population) as evaluations):
             tables, replayed, _ = simulate(config, run, on_generation=shown,
                                            evaluations=evaluations)
-    if store.older(stored["summary"].to_pylist()[0]):
-        tables["summary"] = store.without_later(tables["summary"])
-        print(f"note: the stored summary was made before its columns {', '.join(LATER)}; "
+    if summary.older(stored["summary"].to_pylist()[0]):
+        tables["summary"] = summary.without_later(tables["summary"])
+        print(f"note: the stored summary was made before its columns "
+              f"{', '.join(summary.LATER)}; "
               "compared without them", file=sys.stderr)
     differ = {name: line for name in sorted({*tables, *stored})
               if (line := difference.describe(name, stored.get(name), tables.get(name)))}
@@ -175,7 +175,7 @@ def _replay_result(args: argparse.Namespace) -> int:
     """Make a saved result's run again and compare the summaries (a result holds no more)."""
     import pyarrow as pa
 
-    from repro import difference, store, summaries
+    from repro import difference, summaries, summary
     from repro.events import simulate
     from repro.provenance import checked
 
@@ -190,8 +190,8 @@ def _replay_result(args: argparse.Namespace) -> int:
           evaluations_of(args, most=config.evolution.population) as evaluations):
         tables, _, _ = simulate(config, run, on_generation=shown, evaluations=evaluations)
     made = tables["summary"]
-    if store.older(row):
-        made = store.without_later(made)
+    if summary.older(row):
+        made = summary.without_later(made)
     line = difference.describe("summary", pa.Table.from_pylist([row]),
                                pa.Table.from_pylist(made.to_pylist()))
     if line:

@@ -5,11 +5,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 
-import numpy as np
 import pyarrow as pa
 import simpy
 
-from repro import seeding
+from repro import seeding, summary
 from repro.algo.surrogates import Surrogate
 from repro.algo.teachers import Teacher
 from repro.config import Config
@@ -18,7 +17,7 @@ from repro.events.clients import Answer, ClientMaker, Timing, client
 from repro.events.costs import CostModel, network_scale, to_us
 from repro.events.records import Recorder
 from repro.events.server import Server
-from repro.experiment import SUMMARY_SCHEMA, Run, check_summary, users
+from repro.experiment import Run, users
 from repro.provenance import make as provenance_of
 
 
@@ -54,11 +53,10 @@ def simulate(config: Config, run: Run, *,
             population (:mod:`repro.stats.learnability`); it must change nothing.
     """
     config = run.config(config)
-    condition, index = run.condition, run.index
     cpu_start = time.process_time()
     env = simpy.Environment() if env is None else env
     clients = clients or {}
-    strategies = users(condition, config.clients)
+    strategies = users(run.condition, config.clients)
     seed = run.seed_sequence()  # the run's streams and each user's
     inboxes = [simpy.Store(env) for _ in strategies]
     answers = simpy.Store(env)
@@ -89,7 +87,7 @@ def simulate(config: Config, run: Run, *,
     tables = recorder.tables()
     if not config.run.log_endings:
         del tables["endings"]
-    tables["summary"] = _summary(config, condition, index, tables, server)
+    tables["summary"] = _summary(config, run, tables, server)
     provenance = provenance_of(config, run)
     elsewhere_s = evaluations.elsewhere_s - elsewhere_before
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start + elsewhere_s,
@@ -112,73 +110,9 @@ def _observed(on_generation: Callable[[int, int], None] | None,
     return told
 
 
-def longest_streak(flags: np.ndarray) -> int:
-    """The most consecutive True values in ``flags`` (e.g. generations past the line)."""
-    flags = np.concatenate([[False], np.asarray(flags, dtype=bool), [False]])
-    edges = np.flatnonzero(np.diff(flags.astype(np.int8)))
-    return int(np.max(edges[1::2] - edges[::2])) if edges.size else 0
-
-
-def success_readings(generations: pa.Table, *, window: int) -> dict[str, bool]:
-    """Whether the run won, under each reading of a win over its last ``window`` generations.
-
-    - ``any_step``: some controller reached y >= Yb at some step in some of those generations
-      (the paper's sentence read loosely);
-    - ``each_generation``: in each of them some controller reached y >= Yb at some step;
-    - ``final_each_generation``: in each of them some controller ENDED its evaluation past
-      Yb, the rule that counted the paper's Table 1 (the original's ``utils/success_calc.sh``).
-
-    A run shorter than the window wins under none of the "each" readings.
-    """
-    above = np.asarray(generations.column("above_barrier"))[-window:] > 0
-    ended = np.asarray(generations.column("ended_above"))[-window:] > 0
-    full = above.size == window
-    return {"any_step": bool(above.any()),
-            "each_generation": bool(full and above.all()),
-            "final_each_generation": bool(full and ended.all())}
-
-
-def shared_pairs(preferences: pa.Table) -> tuple[int, int]:
-    """How many pairs shown to several users they answered alike, and how many differently.
-
-    The original's ``utils/alliedness_checker.py`` counted these to drop runs whose users were
-    not what their condition says (allied users who disagree, opposing users who agree).
-    """
-    winners: dict[tuple[int, int], dict[int, int]] = {}
-    for user, a, b, winner in zip(*(preferences.column(c).to_pylist() for c in
-                                    ("user", "new_id", "against_id", "winner_id")), strict=True):
-        winners.setdefault((min(a, b), max(a, b)), {})[user] = winner
-    both = [w for w in winners.values() if len(w) >= 2]
-    agree = sum(len(set(w.values())) == 1 for w in both)
-    return agree, len(both) - agree
-
-
-def _median(values: pa.ChunkedArray) -> float | None:
-    """The median of a column's values that are not null, None if there are none."""
-    present = values.drop_null().to_numpy()
-    return float(np.median(present)) if present.size else None
-
-
-def _summary(config: Config, condition: str, index: int, tables: dict[str, pa.Table],
-             server: Server) -> pa.Table:
-    generations = tables["generations"]
+def _summary(config: Config, run: Run, tables: dict[str, pa.Table], server: Server) -> pa.Table:
+    """The run's summary (:func:`repro.summary.make`) with what only its server knows."""
     first = server.first_past_barrier
-    side = first.side(config.physics.barrier_y) if first is not None else "none"
-    rules = generations.column("rule").to_pylist()
-    readings = success_readings(generations, window=config.run.success_window)
-    ended = np.asarray(generations.column("ended_above")) > 0
-    agree, disagree = shared_pairs(tables["preferences"])
-    row = dict(profile=config.name, condition=condition, cadence_s=config.clients.cadence_s,
-               index=index, success=readings[config.run.success_rule],
-               **{f"success_{name}": won for name, won in readings.items()},
-               generations=generations.num_rows, generations_collective=rules.count("coll"),
-               side=side, evaluations=int(np.sum(generations.column("evaluations"))),
-               preferences=tables["preferences"].num_rows,
-               shared_agree=agree, shared_disagree=disagree,
-               spearman_sigma_x_median=_median(generations.column("spearman_sigma_x")),
-               agree_u0_median=_median(generations.column("agree_u0")),
-               training_share=min(server.training_us, server.end_us) / server.end_us,
-               ended_share=float(np.mean(ended)) if ended.size else 0.0,
-               longest_streak=longest_streak(ended))
-    check_summary(row)
-    return pa.Table.from_pylist([row], schema=SUMMARY_SCHEMA)
+    return summary.make(config, run, tables,
+                        side="none" if first is None else first.side(config.physics.barrier_y),
+                        training_share=min(server.training_us, server.end_us) / server.end_us)

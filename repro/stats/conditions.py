@@ -8,9 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from repro.experiment import CONDITIONS, READINGS, SIDES, check_summary
+from repro.experiment import CONDITIONS
 from repro.stats.significance import wilson
 from repro.store import StoreError
+from repro.summary import READINGS, SIDES, check
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,8 @@ class ConditionStats:
         runs: number of runs.
         wins: successful runs under the profile's success rule (the summaries' ``success``).
         ci: Wilson 95% interval of the success rate (NaN without runs).
-        wins_by_reading: successful runs under each reading of a win (``records.READINGS``).
+        wins_by_reading: successful runs under each reading of a win
+            (:data:`repro.summary.READINGS`).
         dropped: runs the original's alliedness filter would drop (allied or single users
             who disagreed on a pair both saw; opposing users who agreed on one).
         spearman_median: median over runs of each run's median Spearman(sigma, x at T/2).
@@ -74,7 +76,7 @@ class ConditionStats:
 
 
 def aggregate(summaries: Iterable[dict]) -> dict[str, ConditionStats]:
-    """Aggregate summary rows (``experiment.SUMMARY_SCHEMA``) per condition, in paper order.
+    """Aggregate summary rows (``repro.summary.SCHEMA``) per condition, in paper order.
 
     Args:
         summaries: summary rows; only their condition, index, success, generations,
@@ -85,13 +87,13 @@ def aggregate(summaries: Iterable[dict]) -> dict[str, ConditionStats]:
         One :class:`ConditionStats` per condition of :data:`repro.experiment.CONDITIONS`.
 
     Raises:
-        StoreError: a row does not hold values a run makes (:func:`repro.experiment.check_summary`).
+        StoreError: a row does not hold values a run makes (:func:`repro.summary.check`).
 
     """
     summaries = list(summaries)
     for row in summaries:
         try:
-            check_summary(row)
+            check(row)
         except ValueError as err:
             raise StoreError(f"run {row.get('index')} of {row.get('profile')!r}: {err}") from None
     rows = sorted(summaries, key=lambda r: (CONDITIONS.index(r["condition"]), r["index"]))

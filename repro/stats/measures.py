@@ -21,8 +21,9 @@ import numpy as np
 import statsmodels.api as sm
 from statsmodels.stats.weightstats import DescrStatsW
 
-from repro.experiment import READINGS, USERS
+from repro.experiment import USERS
 from repro.stats.significance import wilson
+from repro.summary import READINGS
 
 Row = Mapping[str, object]
 

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
-from repro.events.run import longest_streak
+from repro.summary import longest_streak
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from repro.experiment import CONDITIONS, READINGS, format_cadence
+from repro.experiment import CONDITIONS, format_cadence
 from repro.files import write_atomic_all
 from repro.layout import cadence_dir
 from repro.stats.conditions import ConditionStats, aggregate
@@ -29,6 +29,7 @@ from repro.stats.plots import figure, png_bytes
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
 from repro.store import StoreError
 from repro.summaries import load_summaries
+from repro.summary import READINGS
 
 
 @dataclass(frozen=True)
