@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from statsmodels.stats.weightstats import DescrStatsW
 
 from repro.algo import diagnostics, features, models, preferences, score
 from repro.algo.surrogates import Surrogate
@@ -38,6 +37,7 @@ from repro.config import Config
 from repro.events import simulate
 from repro.experiment import USERS, Run
 from repro.files import write_atomic
+from repro.stats.significance import t_interval
 
 
 @dataclass(frozen=True)
@@ -170,7 +170,7 @@ def _point(name: str, n: int, per_run: list[float]) -> Point:
     if values.size < 2 or np.ptp(values) == 0:
         low = high = float(values.mean()) if values.size else math.nan
     else:
-        low, high = (float(v) for v in DescrStatsW(values).tconfint_mean(alpha=0.05))
+        low, high = t_interval(values)
     return Point(name, n, int(values.size), float(values.mean()) if values.size else math.nan,
                  max(low, 0.0), min(high, 1.0))
 

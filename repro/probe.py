@@ -30,7 +30,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize
 
 from repro.config import PhysicsConfig
 from repro.evaluations import Evaluations
@@ -200,6 +199,8 @@ def _fit_logistic(d: np.ndarray, y: np.ndarray, l2: float = 1e-3) -> np.ndarray:
         value = np.logaddexp(0.0, -m).mean() + l2 * w @ w
         grad = -(d.T @ (y * _sigmoid(-m))) / y.size + 2.0 * l2 * w
         return float(value), grad
+
+    from scipy import optimize
 
     result = optimize.minimize(loss, np.zeros(d.shape[1]), jac=True, method="L-BFGS-B",
                                options={"maxiter": 500})

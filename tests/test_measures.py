@@ -8,7 +8,6 @@ import shutil
 import numpy as np
 import pytest
 import synthetic
-from scipy import stats
 
 from repro import jobs, store, summaries, summary
 from repro.config import load_profile
@@ -29,6 +28,8 @@ def row(condition="single", **fields):
 def test_a_mean_has_students_interval_and_a_win_rate_wilsons():
     rows = [row(preferences=p) for p in (20, 24, 31, 25)]
     c = cell(BY_NAME["answers"], rows)
+    from scipy import stats
+
     low, high = stats.t.interval(0.95, 3, loc=25.0, scale=stats.sem([20, 24, 31, 25]))
     assert (c.n, c.runs, c.mean) == (4, 4, 25.0)
     assert math.isclose(c.low, low) and math.isclose(c.high, high)

@@ -3,7 +3,6 @@
 import numpy as np
 import synthetic
 from command_line import exit_code
-from scipy import stats
 
 from repro import summaries
 from repro.config import load_profile
@@ -27,6 +26,8 @@ def _profile(tmp_path):
 
 
 def test_pairs_seeds_of_both_roots_and_tests_them(tmp_path, capsys):
+    from scipy import stats
+
     a, b = tmp_path / "a", tmp_path / "b"
     left, right = [300, 290, 310, 305], [300, 280, 312, 300]
     for i, (ga, gb) in enumerate(zip(left, right, strict=True)):

@@ -2,10 +2,11 @@ import csv
 import io
 import math
 import random
+import subprocess
+import sys
 
 import pytest
 import synthetic
-from scipy.stats import norm
 
 from repro import layout, store, summaries
 from repro.config import load_profile
@@ -24,6 +25,11 @@ from repro.stats.table1 import PAPER
 
 CONFIG = load_profile("paper").replace(name="synthetic")
 RULE = "final_each_generation"
+
+
+def _normal_tail(z):
+    """P(Z > z) for a standard normal Z."""
+    return 0.5 * math.erfc(z / math.sqrt(2))
 
 
 def test_the_papers_success_rate_tests_from_its_own_counts():
@@ -50,7 +56,7 @@ def test_tests_by_hand():
     # pooled: p = 3/8, se = sqrt(p (1 - p) (1/4 + 1/4))
     z, p = ztest_larger(2, 4, 1, 4)
     assert z == pytest.approx(0.25 / math.sqrt(0.375 * 0.625 * 0.5))
-    assert p == pytest.approx(norm.sf(z))
+    assert p == pytest.approx(_normal_tail(z))
     low, high = wilson(1, 4)
     assert (low, high) == pytest.approx((0.04559, 0.69936), abs=1e-5)
     t, p = ttest([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
@@ -95,7 +101,7 @@ def test_table1_by_hand(tmp_path):
     assert rows["generations_collective", "allied"]["ours"] == "350"
     assert rows["generations_total", "allied"]["ours"] == "1000"
     assert float(rows["allied_gt_single_p", ""]["ours"]) == pytest.approx(
-        norm.sf(0.25 / math.sqrt(0.375 * 0.625 * 0.5)), rel=1e-5)
+        _normal_tail(0.25 / math.sqrt(0.375 * 0.625 * 0.5)), rel=1e-5)
     assert float(rows["allied_gt_single_p", ""]["paper_computed"]) == pytest.approx(
         7.03427e-4, rel=1e-5)
     assert rows["allied_gt_single_p", ""]["paper"] == "p <= 7e-4"
@@ -237,3 +243,13 @@ def test_readings_and_the_alliedness_filter_in_table1(tmp_path):
     assert float(rows["rate_ci_low", "allied"]["ours"]) == 0.0
     png = layout.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0) / "table1.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_importing_the_statistics_leaves_their_heavy_libraries_for_first_use():
+    """scipy.stats, statsmodels and matplotlib (about 4 s) load when a test or figure needs them."""
+    code = ("import sys, repro.stats.table1, repro.stats.sweep, repro.stats.measures, "
+            "repro.stats.paired, repro.stats.figure5, repro.stats.topview, repro.learnability, "
+            "repro.probe, repro.cli; "
+            "print([m for m in ('scipy.stats', 'statsmodels', 'matplotlib') if m in sys.modules])")
+    done = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    assert done.stdout.strip() == "[]"

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
-from matplotlib.figure import Figure
 
 RULES = ("none", "u0", "u1", "indiv", "coll")
 PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
@@ -27,6 +26,8 @@ def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> 
     The sixth panel shows, per generation, Spearman(sigma, x at T/2) over the population and
     the fraction of the population's pairs each model orders as its surrogate would.
     """
+    from matplotlib.figure import Figure
+
     t = np.asarray(generations.column("time_s"))
     rules = generations.column("rule").to_pylist()
     none_above = np.asarray(generations.column("above_barrier")) == 0

@@ -18,11 +18,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import statsmodels.api as sm
-from statsmodels.stats.weightstats import DescrStatsW
 
 from repro.experiment import USERS
-from repro.stats.significance import wilson
+from repro.stats.significance import t_interval, wilson
 from repro.summary import READINGS
 
 Row = Mapping[str, object]
@@ -115,7 +113,7 @@ def cell(measure: Measure, rows: Sequence[Row]) -> Cell:
     elif np.ptp(values) == 0:
         low = high = float(values[0])
     else:
-        low, high = (float(v) for v in DescrStatsW(values).tconfint_mean(alpha=0.05))
+        low, high = t_interval(values)
     low, high = max(low, measure.bounds[0]), min(high, measure.bounds[1])
     return Cell(n, len(rows), float(values.mean()), float(low), float(high))
 
@@ -144,6 +142,8 @@ class Trend:
 def trend(measure: Measure, by_point: Mapping[float, Sequence[Row]], *,
           log: bool = True) -> Trend:
     """Fit ``measure`` over the runs of each point to log2 of its value (``log``) or the value."""
+    import statsmodels.api as sm
+
     xs, ys = [], []
     for value, rows in by_point.items():
         values = [v for v in map(measure.read, rows) if v is not None]

@@ -16,7 +16,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from repro import summaries
 from repro.experiment import CONDITIONS
@@ -51,6 +50,8 @@ def pairs(a: str | Path, b: str | Path, *, profile: str,
 
 def table(a: str | Path, b: str | Path, *, profile: str, cadence_s: float) -> str:
     """A Markdown table, one row per condition with seeds in both roots (errors: :func:`pairs`)."""
+    from scipy import stats
+
     lines = ["| condition | seeds | generations/run, A | B | paired t (p) "
              "| same generation count | `any_step` A / B (Fisher p) |",
              "|---|---|---|---|---|---|---|"]
@@ -73,6 +74,8 @@ def _paired_t(ga: np.ndarray, gb: np.ndarray) -> str:
         return "- (one pair)"
     if np.all(ga == gb):
         return "- (every pair equal)"
+    from scipy import stats
+
     t, p = stats.ttest_rel(ga, gb)
     return f"{t:.2f} ({p:.2f})"
 

@@ -8,10 +8,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-from matplotlib.figure import Figure
-from matplotlib.patches import Rectangle
-
 from repro.behavior import Behavior
 from repro.config import PhysicsConfig
 
@@ -37,6 +33,10 @@ def plot_topview(*, behaviors: Sequence[Behavior], labels: Sequence[str], physic
     Raises:
         ValueError: if there are not as many labels as behaviours.
     """
+    import matplotlib
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
     if len(labels) != len(behaviors):
         raise ValueError(f"{len(behaviors)} behaviors but {len(labels)} labels")
     path = Path(path)
