@@ -2,6 +2,7 @@
 
 
 import numpy as np
+import pyarrow as pa
 import pytest
 from conftest import QUICK
 
@@ -137,3 +138,20 @@ def test_figure5_shows_what_the_models_know(tmp_path):
     assert path.read_bytes()[:4] == b"\x89PNG"
     values = figure5._series(tables["generations"], "agree_u0")
     assert np.isnan(values[0]) and np.isfinite(values).any()
+
+
+def test_figure5_of_a_crowd_shows_each_users_model_among_the_rules(tmp_path):
+    from repro.stats import figure5
+
+    assert figure5.rules_of(["none", "u0", "coll"]) == figure5.RULES
+    assert figure5.rules_of(["u3", "indiv"]) == ("none", "u0", "u1", "u2", "u3", "indiv", "coll")
+    config = load_profile(QUICK).replace(**{"clients.users": 4, "name": "quick_crowd"})
+    generations = simulate(config, Run.of(config, "allied", 0))[0]["generations"]
+    rules = generations.column("rule").to_pylist()
+    assert "indiv" in rules  # a crowd's rule; and user 3's model alone, as with only her table:
+    k = generations.schema.get_field_index("rule")
+    alone = pa.array(["u3" if r == "none" else r for r in rules])
+    path = tmp_path / "figure5.png"
+    figure5.plot(generations.set_column(k, "rule", alone), barrier_y=3.0, path=path,
+                 title="a crowd of four")
+    assert path.read_bytes()[:4] == b"\x89PNG"

@@ -10,7 +10,13 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-RULES = ("none", "u0", "u1", "indiv", "coll")
+RULES = ("none", "u0", "u1", "indiv", "coll")  # the rules of a run of one or two users
+
+
+def rules_of(rules: list[str]) -> tuple[str, ...]:
+    """The rule panel's levels: :data:`RULES`, with a user model's of each user of a crowd."""
+    users = max([int(r[1:]) for r in rules if r[:1] == "u" and r[1:].isdigit()], default=1)
+    return ("none", *(f"u{k}" for k in range(max(users, 1) + 1)), "indiv", "coll")
 PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
 
 
@@ -40,8 +46,9 @@ def plot(generations: pa.Table, *, barrier_y: float, path: Path, title: str) -> 
     axes[1].set_ylabel("age")
     axes[2].step(t, generations.column("best_sigma"), where="post", lw=1)
     axes[2].set_ylabel("sigma")
-    axes[3].step(t, [RULES.index(r) for r in rules], where="post", lw=1)
-    axes[3].set_yticks(range(len(RULES)), RULES)
+    levels = rules_of(rules)
+    axes[3].step(t, [levels.index(r) for r in rules], where="post", lw=1)
+    axes[3].set_yticks(range(len(levels)), levels)
     axes[3].set_ylabel("model")
     axes[4].step(t, none_above.astype(int), where="post", lw=1)
     axes[4].set_yticks([0, 1], ["false", "true"])
