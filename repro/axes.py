@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from repro.config import Config, ConfigError, check_name
-from repro.experiment import format_cadence
+from repro.experiment import CONDITIONS, format_cadence
 
 
 class AxisError(ConfigError):
@@ -34,6 +34,8 @@ class Axis:
             timing it belongs to (``epsilon`` is a ``mistake`` teacher's).
         needs: the values one of the base config's keys must have (the ``threshold`` is a
             ``skip`` or an ``equal`` teacher's: the user says which).
+        conditions: the conditions the key changes, and so a sweep's by default (the crowd's
+            size is not the single condition's: it has one user).
     """
 
     name: str
@@ -43,6 +45,7 @@ class Axis:
     paper: float | None = None
     sets: tuple[tuple[str, str], ...] = ()
     needs: tuple[str, tuple[str, ...]] | None = None
+    conditions: tuple[str, ...] = CONDITIONS
 
     @property
     def column(self) -> str:
@@ -91,9 +94,10 @@ class Axis:
 INTEGER_KEYS = {"clients.users", "clients.opposing_users"}
 AXES = {axis.name: axis for axis in (
     Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0),
-    Axis("users", "clients.users", "users in a two-user condition", log=True, paper=2.0),
+    Axis("users", "clients.users", "users in a two-user condition", log=True, paper=2.0,
+         conditions=("allied", "opposing")),
     Axis("opposing_users", "clients.opposing_users", "leftmost users of the opposing condition",
-         log=False, paper=1.0),
+         log=False, paper=1.0, conditions=("opposing",)),
     Axis("epsilon", "clients.teacher_epsilon", "a mistaken teacher's chance of a flipped answer",
          log=False, paper=0.0, sets=(("clients.teacher", "mistake"),)),
     Axis("beta", "clients.teacher_beta", "a stochastic teacher's rationality beta (per metre)",

@@ -239,12 +239,23 @@ def test_a_sweep_of_users_makes_a_profile_a_point_and_rebuilds_from_results(tmp_
     assert {f.name: f.read_bytes() for f in place.iterdir()} == made
 
 
+def test_a_sweep_of_the_crowds_size_makes_no_single_user_runs(tmp_path):
+    short = ["--set", "run.duration_s=15,name=quick_short"]
+    assert exit_code(_sweep("users", "--values", "3", "--root", str(tmp_path), *short)) == 0
+    made = tmp_path / "quick_short-users-3" / "cadence=10"
+    assert sorted(p.name for p in made.iterdir()) == ["allied", "opposing"]
+
+
 @pytest.mark.parametrize(("argv", "message"), [
     (["users", "--values", "2,9"], "--values: users = 9: clients.users must be <= 8"),
     (["users", "--values", "2.5"], "clients.users must be a whole number"),
     (["threshold", "--values", "0.1"], "the threshold axis needs clients.teacher = skip or "
                                        "equal"),
     (["opposing_users", "--values", "2"], "opposing_users must be below clients.users"),
+    (["users", "--values", "2,4", "--conditions", "single,allied"],
+     "--conditions: the users axis changes only the allied and opposing conditions, not single"),
+    (["opposing_users", "--values", "1", "--conditions", "allied,opposing"],
+     "the opposing_users axis changes only the opposing condition, not allied"),
 ])
 def test_a_point_that_cannot_be_is_one_line_and_exit_2_before_any_run(argv, message, tmp_path,
                                                                        capsys):

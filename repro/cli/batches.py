@@ -63,15 +63,15 @@ def cmd_table1(args: argparse.Namespace) -> int:
     return 0
 
 
-def _batch_places(args: argparse.Namespace) -> None:
+def _batch_places(args: argparse.Namespace, *, conditions: tuple[str, ...] = CONDITIONS) -> None:
     """Refuse, before any run, options at odds or a place that cannot be written.
 
-    It also fills in ``--runs`` and ``--conditions`` where not given, noting in
-    ``args.named_size`` whether either was (see :func:`_run_batch`).
+    It also fills in ``--runs`` and ``--conditions`` (``conditions``) where not given, noting
+    in ``args.named_size`` whether either was (see :func:`_run_batch`).
     """
     args.named_size = args.runs is not None or args.conditions is not None
     args.runs = args.default_runs if args.runs is None else args.runs
-    args.conditions = list(CONDITIONS) if args.conditions is None else args.conditions
+    args.conditions = list(conditions) if args.conditions is None else args.conditions
     if args.saved_only and (args.workers is not None or args.dask is not None):
         raise UsageError("--saved-only makes no run: --workers and --dask have none to make")
     for option in ("root", "results", "out"):
@@ -212,7 +212,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     config = config_of(args)
     axis = AXES[args.parameter]
-    _batch_places(args)
+    if odd := [c for c in args.conditions or () if c not in axis.conditions]:
+        raise UsageError(f"--conditions: the {axis.name} axis changes only the "
+                         f"{' and '.join(axis.conditions)} condition"
+                         f"{'s' if len(axis.conditions) > 1 else ''}, not {', '.join(odd)}")
+    _batch_places(args, conditions=axis.conditions)
     points = _points(axis, config, args.values)
     for place in {args.out, *(axis.sweep_dir(r, config.name) for r in (args.results, args.root)
                               if r is not None)} - {None}:
