@@ -50,11 +50,15 @@ class Surrogate:
 
     def margin(self, a: Behavior, b: Behavior) -> float:
         """How far, in metres, this user's rule favours ``a`` over ``b`` (< 0: it favours b)."""
-        return direction(self.strategy) * (a.x_middle - b.x_middle)
+        return self.margin_x(a.x_middle, b.x_middle)
+
+    def margin_x(self, x_a: float, x_b: float) -> float:
+        """How far this user's rule favours a body at x ``x_a`` at T/2 over one at ``x_b``."""
+        return direction(self.strategy) * (x_a - x_b)
 
     def prefers_x(self, x_a: float, x_b: float) -> bool:
         """Whether this user prefers a body at x ``x_a`` at T/2 to one at ``x_b``; ties: ``a``."""
-        return direction(self.strategy) * (x_a - x_b) >= 0.0
+        return self.margin_x(x_a, x_b) >= 0.0
 
     @staticmethod
     def stops(shown: Behavior, barrier_y: float) -> bool:
