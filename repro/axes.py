@@ -36,6 +36,8 @@ class Axis:
             ``skip`` or an ``equal`` teacher's: the user says which).
         conditions: the conditions the key changes, and so a sweep's by default (the crowd's
             size is not the single condition's: it has one user).
+        of_runs: the key is part of a run's own key (the cadence): every point is a run of the
+            base profile, in seconds. Everything an axis says differently for it is said here.
     """
 
     name: str
@@ -46,11 +48,42 @@ class Axis:
     sets: tuple[tuple[str, str], ...] = ()
     needs: tuple[str, tuple[str, ...]] | None = None
     conditions: tuple[str, ...] = CONDITIONS
+    of_runs: bool = False
 
     @property
     def column(self) -> str:
         """The first column of ``sweep.csv``."""
-        return "cadence_s" if self.name == "cadence" else self.name
+        return "cadence_s" if self.of_runs else self.name
+
+    @property
+    def noun(self) -> str:
+        """What one of its values is called: ``cadence`` or ``point``."""
+        return "cadence" if self.of_runs else "point"
+
+    @property
+    def unit(self) -> str:
+        """What follows a value in a table's header: ``" s"`` or nothing."""
+        return " s" if self.of_runs else ""
+
+    def title(self, profile: str) -> str:
+        """The sweep table's heading."""
+        name = "Cadence sweep" if self.of_runs else f"Sweep of {self.name} ({self.key})"
+        return f"{name}: profile `{profile}`"
+
+    def figure_title(self, profile: str) -> str:
+        """The sweep figure's title."""
+        return f"{'cadence sweep' if self.of_runs else f'sweep of {self.name}'}, profile {profile}"
+
+    def xlabel(self, *, marked: bool) -> str:
+        """The figure's x label; ``marked``: with the paper's value, dotted."""
+        if self.of_runs:
+            return f"{self.label}; dotted: the paper's 60 s" if marked else self.label
+        paper = f"; dotted: the paper's {self.text(self.paper)}" if marked else ""
+        return self.label.replace("\n", " ") + paper
+
+    def at(self, value: float) -> str:
+        """A value in a sentence: ``60 s``, ``users = 4``."""
+        return f"{self.text(value)} s" if self.of_runs else f"{self.name} = {self.text(value)}"
 
     def text(self, value: float) -> str:
         """A value as a place and a table show it: ``60``, ``0.1``, ``4`` (as a cadence's)."""
@@ -73,7 +106,7 @@ class Axis:
                 raise AxisError(f"the {self.name} axis needs {key} = {' or '.join(allowed)} "
                                 f"(e.g. --set {key}={allowed[0]},name=...)")
         changes = {**dict(self.sets), self.key: key_value}
-        if self.name != "cadence":
+        if not self.of_runs:
             name = f"{config.name}-{self.name}-{self.text(value)}"
             try:
                 check_name(name, "a sweep point's profile name")
@@ -88,12 +121,12 @@ class Axis:
     def sweep_dir(self, root: str | Path, profile: str) -> Path:
         """Where a sweep of ``profile`` along this axis goes under a root."""
         place = Path(root) / profile
-        return place if self.name == "cadence" else place / f"sweep-{self.name}"
+        return place if self.of_runs else place / f"sweep-{self.name}"
 
 
 INTEGER_KEYS = {"clients.users", "clients.opposing_users"}
 AXES = {axis.name: axis for axis in (
-    Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0),
+    Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0, of_runs=True),
     Axis("users", "clients.users", "users in a two-user condition", log=True, paper=2.0,
          conditions=("allied", "opposing")),
     Axis("opposing_users", "clients.opposing_users", "leftmost users of the opposing condition",

@@ -31,7 +31,7 @@ from repro.cli.options import (
 )
 from repro.cli.places import no_empty_leftovers, replaceable, writable, writing
 from repro.config import Config
-from repro.experiment import CONDITIONS, MAX_RUNS, Run, format_cadence
+from repro.experiment import CONDITIONS, MAX_RUNS, Run
 
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
 TABLE_FILES = ("table1.md", "table1.csv", "table1.png")
@@ -221,7 +221,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for place in {args.out, *(axis.sweep_dir(r, config.name) for r in (args.results, args.root)
                               if r is not None)} - {None}:
         replaceable(place, SWEEP_FILES, "the sweep")
-    if axis.name == "cadence":  # one profile: one batch over every cadence
+    if axis.of_runs:  # one profile: one batch over every cadence
         left = _run_batch(args, config, jobs.plan_sweep(
             root=args.root, config=config, conditions=args.conditions, runs=args.runs,
             cadence_values=args.values), older_too=True)
@@ -264,13 +264,10 @@ def _values_with_runs(args: argparse.Namespace, axis: Axis,
             args.results is not None and layout.result_files(args.results, **places)))
 
     kept = [v for v in args.values if has_runs(points[v])]
-    what = "cadence" if axis.name == "cadence" else "point"
     if not kept:  # the error alone, not a note per point before it
-        raise UsageError(f"--saved-only: no {what} of --values has a run yet")
+        raise UsageError(f"--saved-only: no {axis.noun} of --values has a run yet")
     for value in (v for v in args.values if v not in kept):
-        at = f"{format_cadence(value)} s" if axis.name == "cadence" else \
-            f"{axis.name} = {axis.text(value)}"
-        print(f"note: no run at {at} yet: left out", file=sys.stderr)
+        print(f"note: no run at {axis.at(value)} yet: left out", file=sys.stderr)
     return kept
 
 

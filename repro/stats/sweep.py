@@ -97,9 +97,7 @@ def _plot(rows: Rows, cells: dict, *, axis: Axis, title: str) -> bytes:
                 ax.set_xscale("log")
             ax.set_xticks(xs, [axis.text(x) for x in xs])
             ax.minorticks_off()
-            paper = f"; dotted: the paper's {axis.text(axis.paper)}" if marked else ""
-            ax.set_xlabel(axis.label.replace("\n", " ") + paper if axis.name != "cadence" else
-                          "cadence (s); dotted: the paper's 60 s" if marked else "cadence (s)")
+            ax.set_xlabel(axis.xlabel(marked=marked))
             ax.set_title(measure.label, fontsize=10)
         for ax in axes[len(MEASURES):]:
             ax.set_axis_off()
@@ -129,15 +127,13 @@ def _read(root: str | Path, *, points: Points, results: str | Path | None, runs:
 
 
 def _markdown(profile: str, axis: Axis, rows: Rows, cells: dict, trends: dict) -> str:
-    title = "Cadence sweep" if axis.name == "cadence" else f"Sweep of {axis.name} ({axis.key})"
-    unit = " s" if axis.name == "cadence" else ""
-    lines = [f"# {title}: profile `{profile}`", "",
+    lines = [f"# {axis.title(profile)}", "",
              "Each cell: the mean over the runs, its 95% interval (Wilson's for a win rate, "
              "Student's t otherwise), and n where fewer runs than all have the measure.", ""]
     conditions = [c for c in CONDITIONS if any(c in per for per in rows.values())]
     for condition in conditions:
         lines += [f"## {condition}", "", "| measure | "
-                  + " | ".join(f"{axis.text(x)}{unit}" for x in rows) + " |",
+                  + " | ".join(f"{axis.text(x)}{axis.unit}" for x in rows) + " |",
                   "|---|" + "---|" * len(rows)]
         for measure in MEASURES:
             texts = [_cell_text(cells[x, condition, measure.name])
@@ -147,16 +143,15 @@ def _markdown(profile: str, axis: Axis, rows: Rows, cells: dict, trends: dict) -
             lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
         lines += ["| runs | " + " | ".join(str(len(rows[x].get(condition, ()))) for x in rows)
                   + " |", ""]
-    what = "cadence" if axis.name == "cadence" else "point"
     if len(rows) < 2:
-        return "\n".join([*lines, f"One {what}: no trend to test.", ""])
+        return "\n".join([*lines, f"One {axis.noun}: no trend to test.", ""])
     table = []
     for measure in MEASURES:
         texts = [_trend_text(trends[measure.name, c]) for c in conditions]
         if not all(t == "-" for t in texts):
             table.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
     if not table:
-        return "\n".join([*lines, f"Too few runs for a trend: it needs two {what}s with two "
+        return "\n".join([*lines, f"Too few runs for a trend: it needs two {axis.noun}s with two "
                                    "runs or more.", ""])
     per, on = ((f"doubling of the {axis.name}", f"log2({axis.name})") if axis.log
                else (f"unit of {axis.name}", axis.name))
@@ -201,16 +196,16 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
 
     """
     line = AXES[axis]
-    if axis == "cadence" and values is None:
+    if line.of_runs and values is None:
         found = {*cadences(root, profile=profile)}
         found |= {*cadences(results, profile=profile)} if results is not None else set()
         values = sorted(found)
         if not values:
             raise StoreError(f"no cadence directories under {Path(root) / profile}")
-    if axis != "cadence" and (config is None or not values):
+    if not line.of_runs and (config is None or not values):
         raise ValueError(f"a sweep of {axis} needs the base config and its values")
     values = sorted(values)
-    if axis == "cadence":
+    if line.of_runs:
         clients = None if config is None else config.clients
         points = {v: (profile, v, clients) for v in values}
     else:
@@ -224,8 +219,7 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
                                  log=line.log)
               for m in MEASURES for c in shown}
     text = _markdown(profile, line, rows, cells, trends)
-    title = f"cadence sweep, profile {profile}" if axis == "cadence" else \
-        f"sweep of {axis}, profile {profile}"
+    title = line.figure_title(profile)
     files = {  # all made before any is written
         "sweep.md": text,
         "sweep.csv": _csv((line.column, *COLUMNS), (
