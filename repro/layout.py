@@ -6,12 +6,13 @@
 - Listings, in the order tables use (condition, then index): :func:`run_dirs` and
   :func:`result_files` under one profile and cadence, and :func:`cadences` of a profile.
 
-A place names a run (:func:`run_named`, :func:`index_of`); whether what lies there is that run
-is for the store (its files) and the provenance (what made it) to say.
+A place names a run (:func:`run_named`, :func:`result_named`, :func:`index_of`); whether what
+lies there is that run is for the store (its files) and the provenance (what made it) to say.
 """
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -69,6 +70,15 @@ def run_named(place: str | Path) -> Run:
         raise StoreError(f"{place} is not a run's place (that is {place_name(run)}): a copy "
                          f"under another name would count twice; move it away")
     return run
+
+
+def result_named(file: str | Path) -> Run:
+    """The run a result file's place names (as :func:`run_named`)."""
+    file = Path(file)
+    with contextlib.suppress(StoreError):
+        if file.suffix == RESULT_SUFFIX:
+            return run_named(file.with_suffix(""))
+    raise StoreError(f"{file} is not a result's place")
 
 
 def results_root(file: str | Path) -> Path:

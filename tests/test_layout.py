@@ -21,6 +21,7 @@ def test_a_runs_place_names_that_run_and_its_result_lies_under_its_results_root(
     file = layout.result_file("results", run)
     assert file.name == place.name + ".parquet" and file.parent.parts[1:] == place.parent.parts[1:]
     assert layout.results_root(file).name == "results" and layout.index_of(file) == run.index
+    assert layout.result_named(file) == run
 
 
 @pytest.mark.parametrize("place", [
@@ -34,6 +35,13 @@ def test_a_runs_place_names_that_run_and_its_result_lies_under_its_results_root(
 def test_a_place_that_names_no_run_is_refused_naming_it(place):
     with pytest.raises(StoreError, match=f"{place} is not a run's place"):
         layout.run_named(place)
+
+
+def test_a_result_is_named_by_its_run_and_its_suffix():
+    with pytest.raises(StoreError, match="seed=0017.csv is not a result's place"):
+        layout.result_named("results/paper/cadence=60/allied/seed=0017.csv")
+    with pytest.raises(StoreError, match="seed=017.parquet is not a result's place"):
+        layout.result_named("results/paper/cadence=60/allied/seed=017.parquet")
 
 
 def test_listings_are_by_condition_then_index_and_skip_what_is_not_a_run(tmp_path):

@@ -156,9 +156,8 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
         return args.out, None
     cadence_s = config.clients.cadence_s
     saved = layout.result_files(args.results, profile=config.name, cadence_s=cadence_s)
-    # a result's place names its run (<condition>/seed=NNNN.parquet); the table reads them whole
-    if all(layout.index_of(f) < args.runs and f.parent.name in args.conditions
-           for f in saved):
+    named = [layout.result_named(f) for f in saved]  # the table reads each whole
+    if all(run.index < args.runs and run.condition in args.conditions for run in named):
         return None, None
     out = layout.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
     return out, _elsewhere(layout.cadence_dir(args.results, profile=config.name,
