@@ -81,61 +81,34 @@ def _batch_places(args: argparse.Namespace, *, conditions: tuple[str, ...] = CON
 
 def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                older_too: bool = False) -> tuple[int, int] | None:
-    """Run what ``planned`` lacks; with ``--results``, skip what it holds and save there.
+    """Make what ``planned`` lacks (:class:`repro.batch.Batch`), saving under ``--results``.
 
-    Every place it will save in is checked first. Each summary is saved as soon as its run is
-    complete, and what is complete is saved even after a failure or a stop. With
-    ``older_too`` a result saved before the summary's later columns existed counts as lacking
-    (:func:`repro.jobs.unsaved`). With ``--saved-only`` it runs nothing and returns (runs
-    still to make, runs planned), for :func:`_say_left` once the table is written.
+    Every place it will save in is checked first. With ``--saved-only`` it makes nothing and
+    returns (runs still to make, runs planned), for :func:`_say_left` once the table is
+    written.
     """
-    from repro import jobs, store, summaries
+    from repro.batch import Batch
 
     if args.results is not None:  # each condition's place, e.g. not under a file
         one_each = {(t.profile, t.cadence_s, t.condition): t for t in planned}
         for task in one_each.values():
             writable(layout.result_file(args.results, task).parent, "--results")
-    tasks = planned
-    if args.results is not None and not args.force:
-        tasks = jobs.unsaved(planned, results=args.results, config=config, older_too=older_too)
+    batch = Batch(config, tuple(planned), args.root, args.results, force=args.force,
+                  older_too=older_too)
     if args.saved_only:
-        there = [t for t in jobs.existing(tasks, args.root)
-                 if store.is_complete(layout.run_dir(args.root, t))]
-        if odd := [t for t in there if not jobs.made_there(t, root=args.root, config=config)]:
-            raise UsageError(f"{len(odd)} complete runs were made as another run or with "
-                             f"another configuration, e.g. {layout.run_dir(args.root, odd[0])}: "
-                             f"they are not this profile's; rename the changed profile, or "
-                             f"move them away")
-        return len(tasks) - len(there), len(planned)
-    if tasks:
+        return batch.left(), len(planned)
+    if batch.todo:
         refuse_borrowed_name(args)
-    if len(planned) > len(tasks):
-        if tasks and not args.named_size:  # a committed study: hours of runs, never by default
-            raise UsageError(f"{len(tasks)} of the {len(planned)} runs are not saved in "
+    if len(planned) > len(batch.todo):
+        if batch.todo and not args.named_size:  # a committed study: hours of runs, never by default
+            raise UsageError(f"{len(batch.todo)} of the {len(planned)} runs are not saved in "
                              f"{args.results}: to make them, name --runs or --conditions (or "
                              f"show what is saved with --saved-only)")
-        print(f"{len(planned) - len(tasks)} of {len(planned)} runs are saved in "
+        print(f"{len(planned) - len(batch.todo)} of {len(planned)} runs are saved in "
               f"{args.results}", file=sys.stderr)
-
-    def save(task: Run) -> None:
-        summaries.save_summary(layout.run_dir(args.root, task), args.results)
-
-    try:
-        with no_empty_leftovers(args.root / config.name):
-            jobs.run_tasks(tasks, root=args.root, config=config, workers=workers_of(args),
-                           dask_address=args.dask, force=args.force,
-                           on_done=save if args.results is not None else None,
-                           measured=planned)
-    finally:
-        failed = []
-        for task in tasks if args.results is not None else ():
-            if store.is_complete(layout.run_dir(args.root, task)):
-                try:
-                    save(task)
-                except store.StoreError as err:  # the others are still saved
-                    failed.append(err)
-        if failed:
-            raise failed[0]
+    with no_empty_leftovers(args.root / config.name):
+        batch.make(workers=workers_of(args), dask_address=args.dask)
+    return None
 
 
 def _say_left(left: tuple[int, int] | None) -> None:
