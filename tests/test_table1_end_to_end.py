@@ -266,7 +266,7 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
     results = Path(__file__).parents[1] / "results"
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
-    assert exit_code(["table1", "--profile", "code_pose", "--runs", "20", *common, "--out",
+    assert exit_code(["table1", "--profile", "code_pose", "--runs", "30", *common, "--out",
                       str(tmp_path / "pose")]) == 0
     assert exit_code(["table1", "--profile", "code_graded_oracle", "--runs", "10", *common,
                       "--out", str(tmp_path / "graded")]) == 0  # as docs/fidelity.md says
