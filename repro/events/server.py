@@ -68,6 +68,9 @@ class Server:
         width = features.width(config.models)
         self.tables = [preferences.UserTable(width) for _ in range(n_users)]
         self.waiting = [False] * n_users
+        in_order = config.clients.newcomer == "previous_sort"  # who is shown: chosen once
+        self._first_pairs = self._first_pairs_in_order if in_order else self._first_pairs_fittest
+        self._newcomer = self._newcomer_in_order if in_order else self._newcomer_fittest
         self.trained: dict[str, models.TrainResult] = {}
         self.predictions: dict[str, np.ndarray] = {}  # each model's Q over ``sigma_ids``
         self.sigma = np.full(size, config.score.initial)
@@ -163,34 +166,49 @@ class Server:
             self._send(user, new_id, against)
 
     def _send_first_pairs(self) -> None:
-        """Each user's first pair: the paper's (the front's best four) or the original's.
-
-        With ``clients.newcomer = "previous_sort"`` (``tau.cpp``), user 0 gets the random
-        population's first two and user 1 the next two of :func:`preferences.pick_in_order`.
-        """
-        if self.config.clients.newcomer == "previous_sort":
-            ids = [int(c) for c in self.population.ids]
-            pairs, taken = [(ids[0], ids[1])], {ids[0], ids[1]}
-            for _ in range(1, len(self.tables)):
-                pair = []
-                for _ in range(2):
-                    pick = self._pick_in_order(taken)
-                    if pick is None:
-                        raise RuntimeError("no controller left for a first pair")
-                    pair.append(pick)
-                    taken.add(pick)
-                pairs.append(tuple(pair))
-        else:
-            front = afpo.pareto_front(fitness=self._fitness(), ages=self.population.ages,
-                                      ids=self.population.ids)
-            pairs = preferences.first_pairs(ranked_front_ids=self.ranked_ids(front),
-                                            ranked_population_ids=self.ranked_ids(),
-                                            n_users=len(self.tables))
+        """Each user's first pair: the paper's (the front's best four) or the original's."""
+        pairs = self._first_pairs()
         for user, (a, b) in enumerate(pairs):
             self._start(user, a)
             self._start(user, b)
         for user in range(len(pairs), len(self.tables)):
             self.waiting[user] = True
+
+    def _first_pairs_fittest(self) -> list[tuple[int, int]]:
+        """The paper's first pairs: the Pareto front's best, by the current ranking."""
+        front = afpo.pareto_front(fitness=self._fitness(), ages=self.population.ages,
+                                  ids=self.population.ids)
+        return preferences.first_pairs(ranked_front_ids=self.ranked_ids(front),
+                                       ranked_population_ids=self.ranked_ids(),
+                                       n_users=len(self.tables))
+
+    def _first_pairs_in_order(self) -> list[tuple[int, int]]:
+        """The original's first pairs (``tau.cpp``).
+
+        User 0 gets the random population's first two, each next user the next two of
+        :func:`preferences.pick_in_order`.
+        """
+        ids = [int(c) for c in self.population.ids]
+        pairs, taken = [(ids[0], ids[1])], {ids[0], ids[1]}
+        for _ in range(1, len(self.tables)):
+            pair = []
+            for _ in range(2):
+                pick = self._pick_in_order(taken)
+                if pick is None:
+                    raise RuntimeError("no controller left for a first pair")
+                pair.append(pick)
+                taken.add(pick)
+            pairs.append(tuple(pair))
+        return pairs
+
+    def _newcomer_fittest(self) -> int | None:
+        """The paper's newcomer: the fittest nobody has seen, by the current ranking."""
+        return preferences.pick_newcomer(ranked_population_ids=self.ranked_ids(),
+                                         seen=self.shown.keys())
+
+    def _newcomer_in_order(self) -> int | None:
+        """The original's newcomer: :meth:`_pick_in_order` over those nobody has seen."""
+        return self._pick_in_order(self.shown)
 
     def _pick_in_order(self, excluded: Collection[int]) -> int | None:
         """The original's pick over the population in its order (``Genome_Get_Best_But_Not``)."""
@@ -201,17 +219,13 @@ class Server:
     def _offer_newcomers(self) -> None:
         """Give each user whose insertion is done the next controller nobody has seen.
 
-        The paper's rule: the fittest by the current ranking; with ``clients.newcomer =
-        "previous_sort"`` the original's, :meth:`_pick_in_order`.
+        The paper's rule (``clients.newcomer = "fittest"``) or the original's
+        (``"previous_sort"``), chosen when the server is made.
         """
         for user, waiting in enumerate(self.waiting):
             if not waiting:
                 continue
-            if self.config.clients.newcomer == "previous_sort":
-                newcomer = self._pick_in_order(self.shown)
-            else:
-                newcomer = preferences.pick_newcomer(ranked_population_ids=self.ranked_ids(),
-                                                     seen=self.shown.keys())
+            newcomer = self._newcomer()
             if newcomer is not None:
                 self.waiting[user] = False
                 self._start(user, newcomer)
