@@ -118,6 +118,7 @@ def test_compiled_loop_matches_plain_numpy(seed, diagonal):
 
 
 @pytest.mark.parametrize("arithmetic", ["libm", "portable"])
+@pytest.mark.slow
 def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables(arithmetic):
     rng = np.random.default_rng(12)
     outcomes = set()

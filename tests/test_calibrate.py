@@ -38,6 +38,7 @@ def test_no_positive_cost_model_is_an_error():
         calibrate.solve(means, config=load_profile("paper"))
 
 
+@pytest.mark.slow
 def test_calibrate_prints_a_cost_table_the_same_from_any_workers_or_jobs(capsys):
     printed = []
     for workers, jobs in (("1", "1"), ("2", "1"), ("1", "2")):

@@ -194,6 +194,7 @@ def code_run(tmp_path_factory):
     return layout.run_dir(root, Run("quick_code", 10.0, "allied", 1))
 
 
+@pytest.mark.slow
 def test_a_code_profile_run_replays_identical_with_its_endings(code_run, capsys):
     assert (code_run / "endings.parquet").is_file()
     capsys.readouterr()

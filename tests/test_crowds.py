@@ -157,6 +157,7 @@ def _run(config, condition, **overrides):
     return config, tables
 
 
+@pytest.mark.slow
 def test_a_crowd_run_trains_a_model_per_user_and_a_collective_one(quick_config):
     config = quick_config.replace(**CROWD)
     last = {}
@@ -178,6 +179,7 @@ def test_a_crowd_run_trains_a_model_per_user_and_a_collective_one(quick_config):
         assert new_won == ((new_x >= against_x) if row["user"] < 2 else (new_x <= against_x))
 
 
+@pytest.mark.slow
 def test_a_skipping_teacher_answers_only_pairs_she_can_tell_apart(quick_config):
     config, tables = _run(quick_config, "allied", **{"clients.teacher": "skip",
                                                     "clients.teacher_threshold_m": 0.05})
@@ -201,6 +203,7 @@ def test_a_mistaken_teacher_errs_and_a_leaving_user_stops(quick_config):
     assert prefs and max(r["time_s"] for r in prefs) <= leave
 
 
+@pytest.mark.slow
 def test_a_crowd_run_is_the_same_bytes_with_any_jobs_and_replays(tmp_path):
     profile = tmp_path / "crowd.toml"
     profile.write_text(f'extends = "{QUICK}"\nname = "quick-crowd"\n[clients]\nusers = 3\n'
@@ -213,6 +216,7 @@ def _sweep(*argv, workers=("--workers", "1")):
     return ["sweep", *argv, "--profile", str(QUICK), "--runs", "1", *workers]
 
 
+@pytest.mark.slow
 def test_a_sweep_of_users_makes_a_profile_a_point_and_rebuilds_from_results(tmp_path, capsys):
     results, root = tmp_path / "results", tmp_path / "runs"
     argv = _sweep("users", "--values", "3,2", "--conditions", "allied", "--root", str(root),

@@ -6,12 +6,14 @@ from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
+import pytest
 from conftest import QUICK
 
 sys.path.insert(0, str(Path(__file__).parents[1]))
 from benchmarks import determinism  # noqa: E402
 
 
+@pytest.mark.slow
 def test_every_condition_is_the_same_bytes_with_any_jobs_beside_a_busy_core(capsys):
     assert determinism.main(["--profile", str(QUICK), "--seeds", "3"]) == 0
     out = capsys.readouterr().out.splitlines()

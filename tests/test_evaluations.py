@@ -57,6 +57,7 @@ def test_jobs_must_be_positive():
 
 
 @pytest.mark.parametrize("profile, duration", [(str(QUICK), None), ("paper", "40")])
+@pytest.mark.slow
 def test_a_run_is_the_same_bytes_with_1_2_or_3_jobs_and_replays_with_any(tmp_path, capsys,
                                                                        profile, duration):
     made = {}
@@ -75,6 +76,7 @@ def test_a_run_is_the_same_bytes_with_1_2_or_3_jobs_and_replays_with_any(tmp_pat
     assert capsys.readouterr().out.strip().endswith("identical")
 
 
+@pytest.mark.slow
 def test_a_batch_with_fewer_runs_than_workers_spreads_them_the_same_bytes(tmp_path):
     argv = ["--profile", str(QUICK), "--condition", "single", "--seed", "0"]
     assert exit_code(["run", *argv, "--root", str(tmp_path / "alone"), "--jobs", "1"]) == 0

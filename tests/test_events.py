@@ -88,6 +88,7 @@ def test_replay_says_which_rows_and_columns_differ_and_by_how_much(allied, tmp_p
         f"largest difference 0.25 in best_sigma, row 2 ({was + 0.25!r} stored, {was!r} made)")
 
 
+@pytest.mark.slow
 def test_a_saved_result_replays_by_its_summary(allied, tmp_path, capsys):
     saved = summaries.save_summary(allied, tmp_path / "results")
     assert main(["replay", str(saved)]) == 0

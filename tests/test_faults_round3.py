@@ -17,6 +17,7 @@ from repro.experiment import Run
 
 @pytest.mark.parametrize("timing", ['{"cpu_s": Infinity}', '{"cpu_s": NaN}', "garbage",
                                     '{"cpu_s": -5}', '{"cpu_s": "fast"}'])
+@pytest.mark.slow
 def test_a_timing_file_edited_by_hand_does_not_stop_a_batch(timing, tmp_path, capsys):
     root = tmp_path / "runs"
     argv = ["--profile", str(QUICK), "--root", str(root)]
@@ -147,6 +148,7 @@ def test_a_plan_is_checked_against_each_directory_listed_once(tmp_path, monkeypa
 
 
 @pytest.mark.parametrize("how", ["symlink", "read-only"])
+@pytest.mark.slow
 def test_force_over_a_symlinked_or_read_only_run_leaves_nothing_behind(how, tmp_path, capsys):
     import os
     import shutil
@@ -415,6 +417,7 @@ def test_a_root_with_spaces_a_newline_and_non_ascii_runs_and_replays(tmp_path, c
     assert capsys.readouterr().out.strip() == "identical"
 
 
+@pytest.mark.slow
 def test_a_temporary_directory_that_is_not_there_is_no_bar(tmp_path):
     """TMPDIR naming no directory (a round of our own, issue 34): Python's tempfile falls back,
     and a batch with workers still runs."""

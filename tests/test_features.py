@@ -87,6 +87,7 @@ def _files(root):
 
 
 @pytest.mark.parametrize("name", ["pose", "sensors_series"])
+@pytest.mark.slow
 def test_a_run_with_wider_or_narrower_models_is_the_same_bytes_with_1_or_2_jobs(tmp_path, name):
     made = {}
     for jobs in ("1", "2"):

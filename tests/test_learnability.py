@@ -1,6 +1,7 @@
 """repro learnability: the offline learning curve, its files, its cache, its determinism."""
 
 import numpy as np
+import pytest
 from command_line import exit_code
 from conftest import QUICK
 
@@ -9,6 +10,7 @@ from repro.config import load_profile
 from repro.experiment import Run
 
 
+@pytest.mark.slow
 def test_the_curve_is_written_whole_and_remade_the_same_from_its_cache(tmp_path, capsys):
     argv = ["learnability", "--profile", str(QUICK), "--runs", "1", "--every", "10",
             "--sizes", "2,4", "--features", "paper,pose", "--root", str(tmp_path), "--jobs", "1"]

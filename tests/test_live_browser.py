@@ -70,6 +70,7 @@ def blue_pixels(driver):
         return [n, at];""", list(ROBOT_BLUE))
 
 
+@pytest.mark.slow
 def test_pick_a_robot_and_see_the_next_pair_arrive(served, browser):
     serve, url, run_dir = served
     wait = WebDriverWait(browser, 60, poll_frequency=0.05)

@@ -10,6 +10,7 @@ import sys
 import threading
 import time
 
+import pytest
 from conftest import QUICK
 
 FILES = 64  # the session's file limit
@@ -50,6 +51,7 @@ def _request(port: int, method: str, path: str, body: dict | None = None) -> tup
     return int(head.split(b" ")[1]), json.loads(text) if text else {}
 
 
+@pytest.mark.slow
 def test_a_session_under_200_connections_and_a_low_file_limit_is_saved_and_replays(tmp_path):
     root = tmp_path / "live"
     serve = subprocess.Popen(

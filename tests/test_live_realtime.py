@@ -177,6 +177,7 @@ def test_the_run_goes_at_its_speed(live):
     assert timing["wall_s"] >= live.config.run.duration_s / 20.0
 
 
+@pytest.mark.slow
 def test_replay_of_the_live_run_gives_the_same_bytes(live, tmp_path, capsys):
     assert main(["replay", str(live.path)]) == 0
     assert capsys.readouterr().out.strip() == "identical"

@@ -131,6 +131,7 @@ def _run_bytes(root, profile, env=None):
     return path, {n: (path / f"{n}.parquet").read_bytes() for n in store.TABLES}
 
 
+@pytest.mark.slow
 def test_a_run_does_not_depend_on_the_cpus_blas_kernel(tmp_path):
     # another CPU's OpenBLAS kernel (as on an older cluster node) rounds BLAS products
     # differently; the portable arithmetic uses none, so a run keeps its bytes

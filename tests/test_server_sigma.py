@@ -140,6 +140,7 @@ def test_figure5_shows_what_the_models_know(tmp_path):
     assert np.isnan(values[0]) and np.isfinite(values).any()
 
 
+@pytest.mark.slow
 def test_figure5_of_a_crowd_shows_each_users_model_among_the_rules(tmp_path):
     from repro.stats import figure5
 

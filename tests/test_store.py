@@ -395,6 +395,7 @@ def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
                                  results=results)
 
 
+@pytest.mark.slow
 def test_a_run_process_imports_neither_pandas_nor_plotting_nor_statistics(tmp_path):
     quick = QUICK
     code = ("import sys; from repro.cli import main; "

@@ -22,6 +22,7 @@ def _snapshot(root):
             if p.is_file() and p.name != "timing.json"}
 
 
+@pytest.mark.slow
 def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
     one, two = tmp_path / "one", tmp_path / "two"
     assert _table1(one, 1) == 0
@@ -52,6 +53,7 @@ def test_bad_batch_input_is_one_line_and_exit_2(capsys):
         assert len(err.splitlines()) == 1 and "error" in err
 
 
+@pytest.mark.slow
 def test_a_corrupt_run_is_redone_and_a_foreign_one_refused(tmp_path, capsys):
     root = tmp_path / "runs"
     argv = ["table1", "--profile", QUICK, "--root", str(root), "--runs", "1",
@@ -136,6 +138,7 @@ def test_sigterm_stops_the_pool_workers_and_says_so(tmp_path):
         proc.wait()
 
 
+@pytest.mark.slow
 def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["table1", "--profile", QUICK, "--runs", "1", "--workers", "2",
@@ -193,6 +196,7 @@ def test_kill_9_of_a_batch_leaves_no_worker_behind(tmp_path):
                 os.kill(pid, signal.SIGKILL)
 
 
+@pytest.mark.slow
 def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--runs", "1",
@@ -220,6 +224,7 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
     assert "## allied" in (sweep / "sweep.md").read_text()
 
 
+@pytest.mark.slow
 def test_a_sweep_shows_the_runs_asked_for_and_leaves_a_fuller_one_saved(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5", "--profile", QUICK, "--conditions", "single",
@@ -234,6 +239,7 @@ def test_a_sweep_shows_the_runs_asked_for_and_leaves_a_fuller_one_saved(tmp_path
     assert "| runs | 1 |" in (tmp_path / "runs" / "quick" / "sweep.md").read_text()
 
 
+@pytest.mark.slow
 def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--conditions", "single",
@@ -262,6 +268,7 @@ def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
     assert tables in (top / "docs" / "cadence.md").read_text()
 
 
+@pytest.mark.slow
 def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, capsys):
     results = Path(__file__).parents[1] / "results"
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
