@@ -258,7 +258,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: str,
-                   out: str) -> None:
+                   out: str, conditions: str = "all three") -> None:
     """The options of a batch of runs: how many, where computed and saved, what is shown."""
     p.add_argument("--runs", type=run_count, default=None,
                    help=f"runs per condition ({runs}; at most {MAX_RUNS})")
@@ -279,7 +279,7 @@ def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: 
                         f"are saved there, and {saved}")
     p.add_argument("--conditions", type=condition_list, default=None,
                    metavar="LIST", help="run and show only these conditions, e.g. single "
-                                        "(all three)")
+                                        f"({conditions})")
     p.add_argument("--out", type=nonempty_path, metavar="DIR",
                    help=f"write {files} here (default: {out})")
 
@@ -308,7 +308,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     _batch_options(p, runs=10, files="sweep.md, sweep.csv, trend.csv, sweep.png",  # the study's
                    saved="the sweep is written under DIR/<profile>; a result saved before the "
                          "summary's later columns is made again to fill them",
-                   out="under --results, else beside the runs")
+                   out="under --results, else beside the runs",
+                   conditions="all three; of " + ", ".join(
+                       f"{a.name}: {','.join(a.conditions)}" for a in AXES.values()
+                       if a.conditions != CONDITIONS))
 
     p = add_command(sub, "calibrate", cmd_calibrate,
                     "fit the cost model to the paper's generation counts: real runs (--runs per "
