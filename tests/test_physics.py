@@ -384,10 +384,12 @@ def test_importing_the_physics_leaves_matplotlib_out():
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 
-def test_importing_the_figures_leaves_matplotlibs_backend_alone():
+def test_importing_and_drawing_the_figures_leaves_matplotlibs_backend_alone():
     code = ("import matplotlib as m; m.use('svg'); "
             "import repro.stats.topview, repro.stats.figure5, repro.stats.table1, "
-            "repro.stats.sweep; assert m.get_backend() == 'svg', m.get_backend()")
+            "repro.stats.sweep\nfrom repro.stats.plots import figure, png_bytes\n"
+            "with figure(width=2, height=2) as (fig, _): png_bytes(fig)\n"
+            "assert m.get_backend() == 'svg', m.get_backend()")
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 

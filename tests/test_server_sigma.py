@@ -140,13 +140,13 @@ def test_figure5_shows_what_the_models_know(tmp_path):
     assert np.isnan(values[0]) and np.isfinite(values).any()
 
 
-@pytest.mark.slow
 def test_figure5_of_a_crowd_shows_each_users_model_among_the_rules(tmp_path):
     from repro.stats import figure5
 
     assert figure5.rules_of(["none", "u0", "coll"]) == figure5.RULES
     assert figure5.rules_of(["u3", "indiv"]) == ("none", "u0", "u1", "u2", "u3", "indiv", "coll")
-    config = load_profile(QUICK).replace(**{"clients.users": 4, "name": "quick_crowd"})
+    config = load_profile(QUICK).replace(**{"clients.users": 4, "name": "quick_crowd",
+                                            "run.duration_s": 45.0})  # half a quick run
     generations = simulate(config, Run.of(config, "allied", 0))[0]["generations"]
     rules = generations.column("rule").to_pylist()
     assert "indiv" in rules  # a crowd's rule; and user 3's model alone, as with only her table:
