@@ -72,13 +72,12 @@ class Axis:
 
     def figure_title(self, profile: str) -> str:
         """The sweep figure's title."""
-        return f"{'cadence sweep' if self.of_runs else f'sweep of {self.name}'}, profile {profile}"
+        name = "cadence sweep" if self.of_runs else f"sweep of {self.name}"
+        return f"{name}, profile {profile}"
 
     def xlabel(self, *, marked: bool) -> str:
         """The figure's x label; ``marked``: with the paper's value, dotted."""
-        if self.of_runs:
-            return f"{self.label}; dotted: the paper's 60 s" if marked else self.label
-        paper = f"; dotted: the paper's {self.text(self.paper)}" if marked else ""
+        paper = f"; dotted: the paper's {self.text(self.paper)}{self.unit}" if marked else ""
         return self.label.replace("\n", " ") + paper
 
     def at(self, value: float) -> str:

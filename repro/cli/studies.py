@@ -182,7 +182,7 @@ def cmd_learnability(args: argparse.Namespace) -> int:
     config = config_of(args)
     runs = [Run.of(config, args.condition, k) for k in range(args.runs)]
     place = layout.cadence_dir(args.root / "learnability", profile=config.name,
-                              cadence_s=config.clients.cadence_s) / args.condition
+                               cadence_s=config.clients.cadence_s) / args.condition
     out = args.out or place
     names = {kind: out / f"curve.{kind}" for kind in ("md", "csv", "png")}
     for path in names.values():

@@ -11,13 +11,13 @@ import numpy as np
 import pyarrow as pa
 
 RULES = ("none", "u0", "u1", "indiv", "coll")  # the rules of a run of one or two users
+PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
 
 
 def rules_of(rules: list[str]) -> tuple[str, ...]:
     """The rule panel's levels: :data:`RULES`, with a user model's of each user of a crowd."""
-    users = max([int(r[1:]) for r in rules if r[:1] == "u" and r[1:].isdigit()], default=1)
-    return ("none", *(f"u{k}" for k in range(max(users, 1) + 1)), "indiv", "coll")
-PLATEAU = 0.88  # the paper's estimate of the best fu short of going around the barrier
+    last = max([1, *(int(r[1:]) for r in rules if r[:1] == "u" and r[1:].isdigit())])
+    return ("none", *(f"u{k}" for k in range(last + 1)), "indiv", "coll")
 
 
 def _series(generations: pa.Table, name: str) -> np.ndarray:
