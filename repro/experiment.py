@@ -3,9 +3,10 @@
 - :data:`USERS` (and :data:`CONDITIONS`, its keys): the paper's three conditions and the
   surrogate rule of each of their users; :func:`users`, the same with a crowd of users
   (``clients.users``); every other module reads the conditions from here.
-- :class:`Run`: (profile, cadence, condition, run index), checked once when it is made; its
-  seed (:meth:`Run.seed_sequence`) and the config it runs with (:meth:`Run.config`) come from
-  it, its place from :mod:`repro.layout`.
+- :class:`Cell`: a profile at a cadence, what a table or a sweep point is made of, and the
+  config its runs run with (:meth:`Cell.config`); :class:`Run`: a cell, a condition and a run
+  index, checked once when made; its seed (:meth:`Run.seed_sequence`) comes from it, its place
+  from :mod:`repro.layout`.
 - :data:`SCHEMAS`, a run's logs (its one-row summary: :mod:`repro.summary`), the contract
   between a run, the store and the statistics. ``endings`` is kept only with
   ``run.log_endings``: a row per controller that had ended its evaluation past the barrier
@@ -80,13 +81,15 @@ def check_cadence(cadence_s: object) -> float:
 
 
 @dataclass(frozen=True)
-class Run:
-    """One run: (profile, cadence, condition, run index), validated when made."""
+class Cell:
+    """A profile at a cadence: what a table or a sweep point is made of, checked when made.
+
+    Every run of a cell runs with one config, the profile's at the cell's cadence
+    (:meth:`config`); the cadence is held here and in that config, nowhere else.
+    """
 
     profile: str
     cadence_s: float
-    condition: str
-    index: int
 
     def __post_init__(self) -> None:  # noqa: D105
         try:
@@ -94,6 +97,32 @@ class Run:
         except ConfigError as err:
             raise RunError(str(err)) from None
         object.__setattr__(self, "cadence_s", check_cadence(self.cadence_s))
+
+    @classmethod
+    def of(cls, config: Config) -> Cell:
+        """The cell of ``config``: its name and cadence."""
+        return cls(config.name, config.clients.cadence_s)
+
+    def config(self, config: Config) -> Config:
+        """Return ``config`` at this cell's cadence; its profile must be this cell's."""
+        if config.name != self.profile:
+            raise RunError(f"run of profile {self.profile!r} given config {config.name!r}")
+        if config.clients.cadence_s == self.cadence_s:
+            return config
+        return config.replace(**{"clients.cadence_s": self.cadence_s})
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run: a cell, a condition and a run index, validated when made."""
+
+    cell: Cell
+    condition: str
+    index: int
+
+    def __post_init__(self) -> None:  # noqa: D105
+        if not isinstance(self.cell, Cell):
+            raise RunError(f"a run's cell is a Cell, got {self.cell!r}")
         if self.condition not in CONDITIONS:
             raise RunError(f"unknown condition {self.condition!r} "
                            f"(known: {', '.join(CONDITIONS)})")
@@ -104,16 +133,22 @@ class Run:
 
     @classmethod
     def of(cls, config: Config, condition: str, index: int) -> Run:
-        """Return run ``index`` of ``condition`` under ``config`` (its name and cadence)."""
-        return cls(config.name, config.clients.cadence_s, condition, index)
+        """Return run ``index`` of ``condition`` in the cell of ``config``."""
+        return cls(Cell.of(config), condition, index)
+
+    @property
+    def profile(self) -> str:
+        """The cell's profile."""
+        return self.cell.profile
+
+    @property
+    def cadence_s(self) -> float:
+        """The cell's cadence."""
+        return self.cell.cadence_s
 
     def config(self, config: Config) -> Config:
-        """Return ``config`` at this run's cadence; its profile must be this run's."""
-        if config.name != self.profile:
-            raise RunError(f"run of profile {self.profile!r} given config {config.name!r}")
-        if config.clients.cadence_s == self.cadence_s:
-            return config
-        return config.replace(**{"clients.cadence_s": self.cadence_s})
+        """Return the config this run runs with (:meth:`Cell.config`)."""
+        return self.cell.config(config)
 
     def seed_sequence(self) -> np.random.SeedSequence:
         """Return this run's SeedSequence (rebuildable alone)."""

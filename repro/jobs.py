@@ -35,7 +35,7 @@ import pyarrow as pa
 from repro import layout, pool, provenance, store, summaries, summary
 from repro.config import Config
 from repro.errors import ReproError
-from repro.experiment import CONDITIONS, MAX_RUNS, Run, RunError
+from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run, RunError
 from repro.progress import bar, interval, say
 
 RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
@@ -121,7 +121,7 @@ def existing(tasks: Sequence[Run], root: str | Path, *, suffix: str = "") -> lis
     listed: dict[tuple[str, float, str], set[str]] = {}
     found = []
     for task in tasks:
-        key = (task.profile, task.cadence_s, task.condition)
+        key = (task.cell, task.condition)
         if key not in listed:
             try:
                 listed[key] = set(os.listdir(layout.run_dir(root, task).parent))
@@ -178,7 +178,7 @@ def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], r
                        f"Table 1; got {len(values)} cadences x {len(conditions)} conditions x "
                        f"{runs} runs")
     return [task for cadence_s in values
-            for task in plan(root=root, config=config.replace(**{"clients.cadence_s": cadence_s}),
+            for task in plan(root=root, config=Cell(config.name, cadence_s).config(config),
                              conditions=conditions, runs=runs)]
 
 

@@ -4,7 +4,7 @@
 - Its summary in a results root: ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet``
   (:func:`result_file`).
 - Listings, in the order tables use (condition, then index): :func:`run_dirs` and
-  :func:`result_files` under one profile and cadence, and :func:`cadences` of a profile.
+  :func:`result_files` of one cell (a profile at a cadence), and :func:`cadences` of a profile.
 
 A place names a run (:func:`run_named`, :func:`result_named`, :func:`index_of`); whether what
 lies there is that run is for the store (its files) and the provenance (what made it) to say.
@@ -17,16 +17,16 @@ import re
 from pathlib import Path
 
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, Run, RunError, format_cadence
+from repro.experiment import CONDITIONS, Cell, Run, RunError, format_cadence
 
 _SEED = re.compile(r"seed=(\d{4,})")
 _CADENCE = "cadence="
 RESULT_SUFFIX = ".parquet"
 
 
-def cadence_dir(root: str | Path, *, profile: str, cadence_s: float) -> Path:
-    """The directory holding every run (or result) of one profile at one cadence."""
-    return Path(root) / profile / f"{_CADENCE}{format_cadence(cadence_s)}"
+def cadence_dir(root: str | Path, cell: Cell) -> Path:
+    """The directory holding every run (or result) of one cell (a profile at a cadence)."""
+    return Path(root) / cell.profile / f"{_CADENCE}{format_cadence(cell.cadence_s)}"
 
 
 def place_name(run: Run) -> str:
@@ -36,7 +36,7 @@ def place_name(run: Run) -> str:
 
 def run_dir(root: str | Path, run: Run) -> Path:
     """A run's directory under a runs root."""
-    base = cadence_dir(root, profile=run.profile, cadence_s=run.cadence_s)
+    base = cadence_dir(root, run.cell)
     return base / run.condition / place_name(run)
 
 
@@ -63,7 +63,8 @@ def run_named(place: str | Path) -> Run:
     try:
         if not (match and cadence.startswith(_CADENCE)):
             raise ValueError
-        run = Run(profile, float(cadence.removeprefix(_CADENCE)), condition, int(match[1]))
+        run = Run(Cell(profile, float(cadence.removeprefix(_CADENCE))), condition,
+                  int(match[1]))
     except (ValueError, RunError):
         raise StoreError(f"{place} is not a run's place") from None
     if run_dir(place.parents[3], run) != place:
@@ -86,29 +87,29 @@ def results_root(file: str | Path) -> Path:
     return Path(file).parents[3]
 
 
-def run_dirs(root: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
-    """Every run directory under one profile and cadence, by condition then index.
+def run_dirs(root: str | Path, cell: Cell) -> list[Path]:
+    """Every run directory of one cell, by condition then index.
 
     Hidden leftovers of killed writers and entries that are not ``seed=<NNNN>`` are skipped.
     """
-    return [entry for entry in _listed(root, profile, cadence_s, "") if entry.is_dir()]
+    return [entry for entry in _listed(root, cell, "") if entry.is_dir()]
 
 
-def result_files(results: str | Path, *, profile: str, cadence_s: float) -> list[Path]:
-    """Every result file of one profile and cadence, by condition then index.
+def result_files(results: str | Path, cell: Cell) -> list[Path]:
+    """Every result file of one cell, by condition then index.
 
     Raises:
         StoreError: an entry named as a result is not a file.
     """
-    found = _listed(results, profile, cadence_s, RESULT_SUFFIX)
+    found = _listed(results, cell, RESULT_SUFFIX)
     if odd := [entry for entry in found if not entry.is_file()]:
         raise StoreError(f"{odd[0]} is not a file")
     return found
 
 
-def _listed(root: str | Path, profile: str, cadence_s: float, suffix: str) -> list[Path]:
+def _listed(root: str | Path, cell: Cell, suffix: str) -> list[Path]:
     """The entries ``seed=<NNNN><suffix>`` of each condition, by condition then index."""
-    base = cadence_dir(root, profile=profile, cadence_s=cadence_s)
+    base = cadence_dir(root, cell)
     found = []
     for rank, condition in enumerate(CONDITIONS):
         for entry in (base / condition).glob(f"seed=*{suffix}"):

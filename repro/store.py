@@ -47,7 +47,7 @@ import pyarrow.parquet as pq
 
 from repro import layout, summary
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, SCHEMAS, format_cadence
+from repro.experiment import CONDITIONS, SCHEMAS, Cell, format_cadence
 from repro.files import fsync
 
 TABLES = ("generations", "preferences", "models", "summary")
@@ -412,21 +412,22 @@ def read_run(path: str | Path) -> dict[str, pa.Table]:
         StoreError: the directory or a file is missing, corrupt or foreign.
 
     """
-    return _one_run(path, {name: read_table(path, name) for name in TABLES})
+    tables = {name: read_table(path, name) for name in TABLES}
+    _one_run(path, {name: table.schema for name, table in tables.items()})
+    return tables
 
 
-def _one_run(path: str | Path, tables: dict[str, pa.Table]) -> dict[str, pa.Table]:
-    """``tables`` if each carries the same run's provenance (seed, config, condition, index)."""
+def _one_run(path: str | Path, schemas: Mapping[str, pa.Schema]) -> None:
+    """Raise StoreError unless each table carries one run's provenance (seed, config, ...)."""
     keys = ("config_sha256", "seed", "condition", "index")
     seen = {}
-    for name, table in tables.items():
-        meta = table.schema.metadata or {}
+    for name, schema in schemas.items():
+        meta = schema.metadata or {}
         seen[name] = tuple(meta.get(k.encode()) for k in keys)
     if len(set(seen.values())) > 1:
         odd = sorted(seen, key=lambda n: list(seen.values()).count(seen[n]))[0]
         raise StoreError(f"{Path(path) / (odd + '.parquet')} belongs to another run than the "
                          f"rest of {path} (foreign file)")
-    return tables
 
 
 def read_extras(path: str | Path) -> dict[str, pa.Table]:
@@ -440,7 +441,9 @@ def read_extras(path: str | Path) -> dict[str, pa.Table]:
     extras = {name: read_table(path, name) for name in EXTRA_TABLES
               if (path / f"{name}.parquet").exists()}
     if extras:
-        _one_run(path, {"summary": read_table(path, "summary"), **extras})
+        _one_run(path, {name: table.schema
+                        for name, table in {"summary": read_table(path, "summary"),
+                                            **extras}.items()})
     return extras
 
 
@@ -490,11 +493,11 @@ def is_complete(path: str | Path) -> bool:
     return True
 
 
-def runs_by_condition(root: str | Path, *, profile: str, cadence_s: float,
+def runs_by_condition(root: str | Path, cell: Cell, *,
                       config_sha256: str | None = None) -> dict[str, list[Path]]:
     """:func:`repro.layout.run_dirs` grouped by condition, every condition a key (in paper order).
 
-    With ``config_sha256`` (the profile's config at that cadence), every run must have been
+    With ``config_sha256`` (the config of the cell), every run must have been
     made with it: a profile file that takes another's name makes runs that are not its.
 
     Raises:
@@ -505,42 +508,42 @@ def runs_by_condition(root: str | Path, *, profile: str, cadence_s: float,
     """
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
     shas: dict[str, Path] = {}
-    for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
+    for path in layout.run_dirs(root, cell):
         run = layout.run_named(path)
-        read_run(path)
-        provenance = read_provenance(path)
+        made = read_run(path)["summary"].schema.metadata or {}
+        provenance = _provenance_of(path / "summary.parquet", made)
         if not run.named_in(provenance):
             raise StoreError(f"{path} holds {provenance.get('condition')} run "
                              f"{provenance.get('index')}, not the run of its place (copied "
                              f"or moved there?)")
         shas.setdefault(provenance.get("config_sha256", "none"), path)
         grouped[path.parent.name].append(path)
-    one_configuration(shas, profile=profile, cadence_s=cadence_s)
+    one_configuration(shas, cell)
     for sha, path in shas.items():
         if config_sha256 is not None and sha != config_sha256:
             raise StoreError(f"{path} was made with another configuration of profile "
-                             f"{profile!r} than the one given (config sha256 {sha[:12]}, not "
+                             f"{cell.profile!r} than the one given (config sha256 {sha[:12]}, not "
                              f"{config_sha256[:12]}; another --duration?): its runs are not "
                              f"this profile's")
     return grouped
 
 
-def a_configuration(root: str | Path, *, profile: str, cadence_s: float,
+def a_configuration(root: str | Path, cell: Cell, *,
                     besides: Path | None = None) -> tuple[Path, str] | None:
-    """A run of one profile and cadence under ``root`` (not ``besides``) and its config sha256.
+    """A run of one cell under ``root`` (not ``besides``) and its config sha256.
 
     The first readable one: the runs there agree, or every study refuses them already.
     """
-    for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
+    for path in layout.run_dirs(root, cell):
         if path != besides:
             with contextlib.suppress(StoreError):
                 return path, read_provenance(path).get("config_sha256", "none")
     return None
 
 
-def one_configuration(shas: Mapping[str, Path], *, profile: str, cadence_s: float) -> None:
+def one_configuration(shas: Mapping[str, Path], cell: Cell) -> None:
     """Raise StoreError if runs (a path each, by config sha256) come from several configs."""
     if len(shas) > 1:
         examples = " and ".join(map(str, list(shas.values())[:2]))
-        raise StoreError(f"runs of {profile} at cadence {format_cadence(cadence_s)} come from "
-                         f"{len(shas)} configurations, e.g. {examples}")
+        raise StoreError(f"runs of {cell.profile} at cadence {format_cadence(cell.cadence_s)} "
+                         f"come from {len(shas)} configurations, e.g. {examples}")

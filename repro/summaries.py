@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from repro import layout, store, summary
-from repro.experiment import CONDITIONS, Run, RunError
+from repro.experiment import CONDITIONS, Cell, Run, RunError
 from repro.files import write_atomic
 from repro.store import StoreError
 
@@ -20,7 +20,7 @@ from repro.store import StoreError
 def _run_of(row: Mapping[str, object]) -> Run:
     """The run a summary row says it is, or StoreError."""
     try:
-        return Run(row["profile"], row["cadence_s"], row["condition"], row["index"])
+        return Run(Cell(row["profile"], row["cadence_s"]), row["condition"], row["index"])
     except RunError as err:
         raise StoreError(str(err)) from None
 
@@ -67,14 +67,13 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     return row, provenance
 
 
-def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
+def load_summaries(root: str | Path, cell: Cell, *,
                    results: str | Path | None = None, runs: int | None = None) -> list[dict]:
-    """Return the summaries of one profile and cadence, each run or result file checked whole.
+    """Return the summaries of one cell, each run or result file checked whole.
 
     Args:
         root: the runs root.
-        profile: the profile name.
-        cadence_s: the cadence.
+        cell: the profile and cadence.
         results: also read the result files under this root. A run saved there is read from
             the runs root only if the saved summary is older (lacks the later columns) and
             the run there is the same run (its config); the user's own runs of another
@@ -96,11 +95,11 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         return runs is None or layout.index_of(path) < runs
 
     sources = [] if results is None else [
-        (file, *read_result(file)) for file in layout.result_files(
-            results, profile=profile, cadence_s=cadence_s) if asked_for(file)]
+        (file, *read_result(file)) for file in layout.result_files(results, cell)
+        if asked_for(file)]
     saved = {(row["condition"], row["index"]): (row, made.get("config_sha256"))
              for _, row, made in sources}
-    for path in layout.run_dirs(root, profile=profile, cadence_s=cadence_s):
+    for path in layout.run_dirs(root, cell):
         key = (path.parent.name, layout.index_of(path))
         if not asked_for(path) or (key in saved and not summary.older(saved[key][0])):
             continue
@@ -118,5 +117,5 @@ def load_summaries(root: str | Path, *, profile: str, cadence_s: float,
         if key not in found or summary.older(found[key]):
             found[key] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
-    store.one_configuration(shas, profile=profile, cadence_s=cadence_s)
+    store.one_configuration(shas, cell)
     return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]

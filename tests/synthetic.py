@@ -14,7 +14,7 @@ import pyarrow as pa
 
 from repro import layout, seeding, store
 from repro import summary as run_summary
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 
 RATES = {"single": 0.18, "allied": 0.29, "opposing": 0.08}
 
@@ -45,7 +45,7 @@ def provenance(config, condition="single", index=0):
 
 def tables_for(*, profile, condition, cadence_s, index, **row):
     """Four tables of one run; summary fields in ``row`` override the seeded ones."""
-    seed = Run(profile, cadence_s, condition, index).seed_sequence()
+    seed = Run(Cell(profile, cadence_s), condition, index).seed_sequence()
     rng = seeding.streams(seed)["evolution"]
     n = int(rng.integers(200, 320))
     success = bool(rng.random() < RATES[condition])
@@ -67,7 +67,7 @@ def tables_for(*, profile, condition, cadence_s, index, **row):
 
 def write(root, config, *, condition, index, **row):
     """Write one synthetic run of ``config`` under ``root``; return its directory."""
-    path = layout.run_dir(root, Run(config.name, config.clients.cadence_s, condition, index))
+    path = layout.run_dir(root, Run.of(config, condition, index))
     tables = tables_for(profile=config.name, condition=condition,
                         cadence_s=config.clients.cadence_s, index=index, **row)
     store.write_run(path, tables, provenance=provenance(config, condition, index),

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import simpy
-from conftest import QUICK, QUICK_CODE
+from testdata import QUICK, QUICK_CODE
 
 from repro import layout, store
 from repro.algo import afpo, preferences, score
@@ -18,7 +18,7 @@ from repro.cli import main
 from repro.config import ConfigError, load_profile
 from repro.events import simulate
 from repro.events.clients import Query, Timing, client
-from repro.experiment import SCHEMAS, Run
+from repro.experiment import SCHEMAS, Cell, Run
 from repro.physics import controller
 
 PAPER = load_profile("paper")
@@ -191,7 +191,7 @@ def code_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK_CODE), "--root", str(root), "--condition",
                  "allied", "--seed", "1"]) == 0
-    return layout.run_dir(root, Run("quick_code", 10.0, "allied", 1))
+    return layout.run_dir(root, Run(Cell("quick_code", 10.0), "allied", 1))
 
 
 @pytest.mark.slow

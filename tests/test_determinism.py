@@ -1,16 +1,13 @@
 """make determinism: whole runs with --jobs 1, 2 and 3 beside a busy core, and their replays."""
 
 import shutil
-import sys
-from pathlib import Path
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from conftest import QUICK
+from testdata import QUICK
 
-sys.path.insert(0, str(Path(__file__).parents[1]))
-from benchmarks import determinism  # noqa: E402
+from benchmarks import determinism
 
 
 @pytest.mark.slow

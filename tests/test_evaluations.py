@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK, TESTS
 
 from repro import layout, physics, pool, store
 from repro.config import load_profile
@@ -37,7 +37,7 @@ def test_spread_evaluations_are_bitwise_those_made_here(quick_config):
 
 def test_with_workers_this_process_never_compiles_the_physics_loop(quick_config):
     code = ("import sys, numpy as np; sys.path[:0] = sys.argv[1:]; "
-            "from conftest import QUICK; from repro.config import load_profile; "
+            "from testdata import QUICK; from repro.config import load_profile; "
             "from repro.evaluations import Evaluations; from repro.physics import bullet; "
             "c = load_profile(QUICK).physics; "
             "e = Evaluations(2); e.__enter__(); e(np.zeros((3, 44)), c); e.__exit__(None); "
@@ -45,7 +45,7 @@ def test_with_workers_this_process_never_compiles_the_physics_loop(quick_config)
     import subprocess
     import sys
 
-    here = str(Path(__file__).parent)
+    here = str(TESTS)
     out = subprocess.run([sys.executable, "-c", code, here], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "0"

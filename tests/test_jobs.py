@@ -8,10 +8,11 @@ from pathlib import Path
 
 import pytest
 import synthetic
+from testdata import TESTS
 
 from repro import jobs, layout, store
 from repro.config import load_profile
-from repro.experiment import CONDITIONS, Run
+from repro.experiment import CONDITIONS, Cell, Run
 from repro.stats import write_table1
 
 CONFIG = load_profile("paper").replace(name="synthetic")
@@ -30,7 +31,7 @@ def _run(root, compute=synthetic.compute, workers=2, **kwargs):
 
 def _outputs(root):
     """Every Parquet file of the runs and the Table 1 files, by relative path."""
-    write_table1(root, profile="synthetic", cadence_s=60.0, success_rule=RULE, out_dir=root)
+    write_table1(root, Cell("synthetic", 60.0), success_rule=RULE, out_dir=root)
     files = sorted(Path(root).rglob("*.parquet")) + [
         Path(root) / n for n in ("table1.md", "table1.csv", "table1.png")]
     return {str(f.relative_to(root)): f.read_bytes() for f in files}
@@ -48,7 +49,7 @@ def test_plan_lists_conditions_then_indices(tmp_path):
     tasks = jobs.plan(root=tmp_path, config=CONFIG, conditions=["allied", "single"], runs=2)
     assert [(t.condition, t.index) for t in tasks] == [
         ("allied", 0), ("allied", 1), ("single", 0), ("single", 1)]
-    assert tasks[0] == Run("synthetic", 60.0, "allied", 0)
+    assert tasks[0] == Run(Cell("synthetic", 60.0), "allied", 0)
     assert layout.run_dir(tmp_path, tasks[0]) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
     sweep = jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single"], runs=2,
                             cadence_values=[30, 7.5, 30])
@@ -73,7 +74,7 @@ def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, 
                                                                       capsys):
     with pytest.raises(jobs.JobError, match=r"3 of 18 runs failed.*synthetic failure"):
         _run(tmp_path, compute=synthetic.compute_failing_on_3)
-    assert len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) == 15
+    assert len(layout.run_dirs(tmp_path, Cell("synthetic", 60.0))) == 15
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=15, ran=3, redone=0)
     assert ("3 runs to do at ~1.5 CPU-s each (by condition, from 15 done, timed on the machine "
@@ -150,7 +151,7 @@ def test_a_run_whose_worker_dies_twice_fails_alone(tmp_path, reference):
     with pytest.raises(jobs.JobError, match="3 of 18 runs failed.*WorkerDied"):
         _run(tmp_path, compute=synthetic.compute_dying_on_3)
     done = {p.parent.name + p.name for p in
-            layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)}
+            layout.run_dirs(tmp_path, Cell("synthetic", 60.0))}
     assert done == {f"{c}seed={i:04d}" for c in CONDITIONS for i in range(RUNS) if i != 3}
     assert _run(tmp_path).ran == 3
     assert _outputs(tmp_path) == reference
@@ -164,19 +165,19 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
         f"tasks = jobs.plan(root=sys.argv[1], config=config, conditions=CONDITIONS, runs={RUNS})\n"
         "jobs.run_tasks(tasks, root=sys.argv[1], config=config, workers=2, progress=False, "
         "compute=synthetic.compute_slow)\n")
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    env = {**os.environ, "PYTHONPATH": str(TESTS)}
     proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], env=env,
                             start_new_session=True, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 30
-    while len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 4:
+    while len(layout.run_dirs(tmp_path, Cell("synthetic", 60.0))) < 4:
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    done = len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0))
+    done = len(layout.run_dirs(tmp_path, Cell("synthetic", 60.0)))
     assert 4 <= done < 18
     # a writer killed mid-write leaves a hidden temp dir; it is ignored
-    place = layout.run_dir(tmp_path, Run("synthetic", 60.0, "opposing", 5))
+    place = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "opposing", 5))
     leftover = place.parent / ".tmp-seed=0005-killed"
     leftover.mkdir(parents=True, exist_ok=True)
     (leftover / "summary.parquet").write_bytes(b"PAR1 half")
@@ -187,7 +188,7 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
 
 def test_a_corrupt_run_is_redone(tmp_path, reference, capsys):
     _run(tmp_path)
-    path = layout.run_dir(tmp_path, Run("synthetic", 60.0, "single", 2))
+    path = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "single", 2))
     (path / "preferences.parquet").write_bytes(b"garbage")
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=17, ran=1, redone=1)
@@ -263,7 +264,7 @@ def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, referen
         batch = threading.Thread(target=lambda: reports.append(_run(tmp_path)))
         batch.start()
         deadline = time.monotonic() + 60
-        while len(layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0)) < 17:
+        while len(layout.run_dirs(tmp_path, Cell("synthetic", 60.0))) < 17:
             assert batch.is_alive() and time.monotonic() < deadline
             time.sleep(0.02)
         tables, provenance, _ = synthetic.compute(CONFIG, held)
@@ -281,7 +282,7 @@ def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
     import pyarrow.parquet as pq
 
     _run(tmp_path)
-    file = layout.run_dir(tmp_path, Run("synthetic", 60.0, "allied", 1)) / "summary.parquet"
+    file = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "allied", 1)) / "summary.parquet"
     data = file.read_bytes()
     blob = pq.ParquetFile(file).metadata.metadata[b"ARROW:schema"]
     raw = base64.b64decode(blob).replace(b'"cadence_s":60.0', b'"cadence_s":61.0')

@@ -6,11 +6,11 @@ from hypothesis import strategies as st
 
 from repro import layout
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, MAX_RUNS, Run
+from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
 
-RUNS = st.builds(Run, st.from_regex(r"[a-z][a-z0-9_]{0,11}", fullmatch=True),
-                 st.sampled_from([0.5, 7.5, 15.0, 60.0, 240.0, 1800.0]),
-                 st.sampled_from(CONDITIONS), st.integers(0, MAX_RUNS - 1))
+CELLS = st.builds(Cell, st.from_regex(r"[a-z][a-z0-9_]{0,11}", fullmatch=True),
+                  st.sampled_from([0.5, 7.5, 15.0, 60.0, 240.0, 1800.0]))
+RUNS = st.builds(Run, CELLS, st.sampled_from(CONDITIONS), st.integers(0, MAX_RUNS - 1))
 
 
 @given(RUNS)
@@ -45,27 +45,27 @@ def test_a_result_is_named_by_its_run_and_its_suffix():
 
 
 def test_listings_are_by_condition_then_index_and_skip_what_is_not_a_run(tmp_path):
-    runs = [Run("p", 60.0, c, i) for c in reversed(CONDITIONS) for i in (12, 3)]
+    runs = [Run(Cell("p", 60.0), c, i) for c in reversed(CONDITIONS) for i in (12, 3)]
     for run in runs:
         layout.run_dir(tmp_path, run).mkdir(parents=True)
         layout.result_file(tmp_path, run).write_bytes(b"")
-    base = layout.cadence_dir(tmp_path, profile="p", cadence_s=60.0)
+    base = layout.cadence_dir(tmp_path, Cell("p", 60.0))
     (base / "single" / ".tmp-seed=0004-killed").mkdir()
     (base / "single" / "seed=7").mkdir()
     (base / "single" / "seed=0005.parquet.tmp").write_bytes(b"")
     ordered = sorted(runs, key=lambda r: (CONDITIONS.index(r.condition), r.index))
-    assert layout.run_dirs(tmp_path, profile="p", cadence_s=60.0) == [
+    assert layout.run_dirs(tmp_path, Cell("p", 60.0)) == [
         layout.run_dir(tmp_path, r) for r in ordered]
-    assert layout.result_files(tmp_path, profile="p", cadence_s=60.0) == [
+    assert layout.result_files(tmp_path, Cell("p", 60.0)) == [
         layout.result_file(tmp_path, r) for r in ordered]
     (base / "allied" / "seed=0001.parquet").mkdir()
     with pytest.raises(StoreError, match="seed=0001.parquet is not a file"):
-        layout.result_files(tmp_path, profile="p", cadence_s=60.0)
+        layout.result_files(tmp_path, Cell("p", 60.0))
 
 
 def test_cadences_are_read_from_canonical_directory_names_only(tmp_path):
     for s in (60.0, 7.5, 240.0):
-        layout.cadence_dir(tmp_path, profile="p", cadence_s=s).mkdir(parents=True)
+        layout.cadence_dir(tmp_path, Cell("p", s)).mkdir(parents=True)
     assert layout.cadences(tmp_path, profile="p") == [7.5, 60.0, 240.0]
     (tmp_path / "p" / "cadence=60.0").mkdir()
     with pytest.raises(StoreError, match="not a canonical cadence directory name"):

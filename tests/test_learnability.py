@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK
 
 from repro import learnability
 from repro.config import load_profile

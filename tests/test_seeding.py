@@ -2,12 +2,12 @@ import numpy as np
 import pytest
 
 from repro import layout
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 from repro.seeding import streams
 
 
 def run_seed(*, profile, condition, cadence_s, index):
-    return Run(profile, cadence_s, condition, index).seed_sequence()
+    return Run(Cell(profile, cadence_s), condition, index).seed_sequence()
 
 
 def _draws(seed):
@@ -43,15 +43,15 @@ def test_bad_keys_are_errors():
 def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
     from repro.experiment import Run
 
-    run = Run("paper", 60, "allied", 17)
+    run = Run(Cell("paper", 60), "allied", 17)
     assert run.cadence_s == 60.0 and isinstance(run.cadence_s, float)
-    assert run == Run("paper", 60.0, "allied", np.int64(17))
+    assert run == Run(Cell("paper", 60.0), "allied", np.int64(17))
     seed = run_seed(profile="paper", condition="allied", cadence_s=60.0, index=17)
     assert run.seed_sequence().entropy == seed.entropy
     assert run.entropy() == ",".join(str(w) for w in seed.entropy)
     assert layout.run_dir(tmp_path, run) == (tmp_path / "paper" / "cadence=60" / "allied"
                                              / "seed=0017")
-    assert layout.run_dir("r", Run("p", 7.5, "single", 12345)).parts == (
+    assert layout.run_dir("r", Run(Cell("p", 7.5), "single", 12345)).parts == (
         "r", "p", "cadence=7.5", "single", "seed=12345")
 
 
@@ -71,4 +71,23 @@ def test_a_bad_run_is_refused_when_made(key, message):
     from repro.experiment import Run, RunError
 
     with pytest.raises(RunError, match=message):
-        Run(*key)
+        Run(Cell(*key[:2]), *key[2:])
+
+
+def test_a_cell_gives_its_runs_config_and_holds_the_cadence_once():
+    from repro.config import load_profile
+    from repro.experiment import RunError
+
+    config = load_profile("paper")
+    cell = Cell.of(config)
+    assert (cell.profile, cell.cadence_s) == ("paper", config.clients.cadence_s)
+    assert cell.config(config) is config
+    faster = Cell("paper", 15).config(config)
+    assert faster.clients.cadence_s == 15.0 and faster.name == "paper"
+    assert Run(Cell("paper", 15), "single", 0).config(config) == faster
+    run = Run.of(faster, "allied", 3)
+    assert (run.cell, run.profile, run.cadence_s) == (Cell("paper", 15.0), "paper", 15.0)
+    with pytest.raises(RunError, match="given config 'paper'"):
+        Cell("code", 60).config(config)
+    with pytest.raises(RunError, match="a Cell"):
+        Run("paper", "single", 0)

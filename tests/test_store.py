@@ -7,11 +7,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import synthetic
-from conftest import QUICK
+from testdata import QUICK
 
 from repro import files, layout, store, summaries
 from repro.config import load_profile
-from repro.experiment import Run, RunError
+from repro.experiment import Cell, Run, RunError
 
 CONFIG = load_profile("paper").replace(name="synthetic")
 
@@ -22,7 +22,7 @@ def _tables(index=0, condition="allied"):
 
 
 def _path(root, index=0, condition="allied"):
-    return layout.run_dir(root, Run("synthetic", 60.0, condition, index))
+    return layout.run_dir(root, Run(Cell("synthetic", 60.0), condition, index))
 
 
 def _bytes(path):
@@ -30,15 +30,15 @@ def _bytes(path):
 
 
 def test_run_dir_layout_is_canonical(tmp_path):
-    assert layout.run_dir(tmp_path, Run("paper", 60.0, "single", 3)) == \
+    assert layout.run_dir(tmp_path, Run(Cell("paper", 60.0), "single", 3)) == \
         tmp_path / "paper" / "cadence=60" / "single" / "seed=0003"
     assert store.format_cadence(7.5) == "7.5"
     assert store.format_cadence(0.001) == "0.001"
     assert store.format_cadence(240) == "240"
-    assert layout.run_dir(tmp_path, Run("p", 7.5, "allied", 12345)).parts[-3:] == \
+    assert layout.run_dir(tmp_path, Run(Cell("p", 7.5), "allied", 12345)).parts[-3:] == \
         ("cadence=7.5", "allied", "seed=12345")
     with pytest.raises(RunError, match="unknown condition"):
-        layout.run_dir(tmp_path, Run("p", 1, "both", 0))
+        layout.run_dir(tmp_path, Run(Cell("p", 1), "both", 0))
 
 
 def test_round_trip_keeps_tables_provenance_and_timing(tmp_path):
@@ -196,17 +196,17 @@ def test_leftovers_of_a_killed_writer_are_ignored_then_cleaned(tmp_path):
     leftover = path.parent / ".tmp-seed=0000-dead"
     leftover.mkdir(parents=True)
     (leftover / "generations.parquet").write_bytes(b"half")
-    assert layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0) == []
+    assert layout.run_dirs(tmp_path, Cell("synthetic", 60.0)) == []
     assert not store.is_complete(path)
     store.write_run(path, _tables(), provenance=synthetic.provenance(CONFIG), timing={})
     assert not leftover.exists()
-    assert layout.run_dirs(tmp_path, profile="synthetic", cadence_s=60.0) == [path]
+    assert layout.run_dirs(tmp_path, Cell("synthetic", 60.0)) == [path]
 
 
 def test_load_summaries_orders_checks_location_and_config(tmp_path):
     for condition, index in [("opposing", 1), ("single", 2), ("allied", 0), ("single", 0)]:
         synthetic.write(tmp_path, CONFIG, condition=condition, index=index)
-    rows = summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+    rows = summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
     assert [(r["condition"], r["index"]) for r in rows] == [
         ("single", 0), ("single", 2), ("allied", 0), ("opposing", 1)]
     assert layout.cadences(tmp_path, profile="synthetic") == [60.0]
@@ -214,7 +214,7 @@ def test_load_summaries_orders_checks_location_and_config(tmp_path):
     other = CONFIG.replace(**{"run.success_window": 7})
     synthetic.write(tmp_path, other, condition="allied", index=1)
     with pytest.raises(store.StoreError, match="2 configurations"):
-        summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+        summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
 def test_a_run_saved_in_results_is_not_read_from_the_users_own_runs(tmp_path):
@@ -224,12 +224,12 @@ def test_a_run_saved_in_results_is_not_read_from_the_users_own_runs(tmp_path):
                                                index=index), results)
     other = CONFIG.replace(**{"run.success_window": 7})  # a run of the user's, same name
     synthetic.write(tmp_path / "runs", other, condition="single", index=1)
-    rows = summaries.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+    rows = summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                     results=results)
     assert [r["index"] for r in rows] == [0, 1]
     synthetic.write(tmp_path / "runs", other, condition="single", index=2)  # not saved there
     with pytest.raises(store.StoreError, match="2 configurations"):
-        summaries.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+        summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                  results=results)
 
 
@@ -239,7 +239,7 @@ def test_a_run_copied_to_another_place_is_foreign(tmp_path):
     path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
     shutil.copytree(path, path.parent / "seed=0005")
     with pytest.raises(store.StoreError, match="seed=0005.*belongs to"):
-        summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+        summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
 def test_timing_is_plain_json(tmp_path):
@@ -363,9 +363,9 @@ def test_a_run_dir_under_a_plain_file_is_one_store_error(tmp_path):
 
 def test_unsafe_profile_names_are_refused_by_the_layout(tmp_path):
     with pytest.raises(RunError, match="profile name"):
-        layout.run_dir(tmp_path, Run("../../x", 60.0, "single", 0))
+        layout.run_dir(tmp_path, Run(Cell("../../x", 60.0), "single", 0))
     with pytest.raises(RunError, match="cadence"):
-        layout.run_dir(tmp_path, Run("p", float("inf"), "single", 0))
+        layout.run_dir(tmp_path, Run(Cell("p", float("inf")), "single", 0))
 
 
 def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
@@ -374,10 +374,10 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
     stray = _path(tmp_path, index=7, condition="single")
     stray.mkdir()
     (stray / "summary.parquet").write_bytes(b"half a run")
-    rows = summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0, runs=2)
+    rows = summaries.load_summaries(tmp_path, Cell("synthetic", 60.0), runs=2)
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match="seed=0007"):
-        summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=60.0)
+        summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
 def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
@@ -385,13 +385,13 @@ def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
     for index in range(3):
         summaries.save_summary(synthetic.write(tmp_path / "runs", CONFIG, condition="single",
                                                index=index), results)
-    stray = layout.result_file(results, Run("synthetic", 60.0, "single", 7))
+    stray = layout.result_file(results, Run(Cell("synthetic", 60.0), "single", 7))
     stray.write_bytes(b"half a summary")
-    rows = summaries.load_summaries(tmp_path / "none", profile="synthetic", cadence_s=60.0,
+    rows = summaries.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
                                     results=results, runs=2)
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match="seed=0007"):
-        summaries.load_summaries(tmp_path / "none", profile="synthetic", cadence_s=60.0,
+        summaries.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
                                  results=results)
 
 

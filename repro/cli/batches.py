@@ -31,7 +31,7 @@ from repro.cli.options import (
 )
 from repro.cli.places import no_empty_leftovers, replaceable, writable, writing
 from repro.config import Config
-from repro.experiment import CONDITIONS, MAX_RUNS, Run
+from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
 
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
 TABLE_FILES = ("table1.md", "table1.csv", "table1.png")
@@ -45,16 +45,15 @@ def cmd_table1(args: argparse.Namespace) -> int:
     from repro.stats import write_table1
 
     config = config_of(args)
-    cadence_s = config.clients.cadence_s
     _batch_places(args)
-    for place in {args.out, *(layout.cadence_dir(r, profile=config.name, cadence_s=cadence_s)
+    for place in {args.out, *(layout.cadence_dir(r, Cell.of(config))
                               for r in (args.results, args.root) if r is not None)} - {None}:
         replaceable(place, TABLE_FILES, "Table 1")
     left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
                                               conditions=args.conditions, runs=args.runs))
     out_dir, note = _table_dir(args, config)
     with writing(out_dir or "Table 1's files"):
-        text = write_table1(args.root, profile=config.name, cadence_s=cadence_s,
+        text = write_table1(args.root, Cell.of(config),
                             success_rule=config.run.success_rule, results=args.results,
                             runs=args.runs, conditions=args.conditions, out_dir=out_dir)
     _say(note)
@@ -90,7 +89,7 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     from repro.batch import Batch
 
     if args.results is not None:  # each condition's place, e.g. not under a file
-        one_each = {(t.profile, t.cadence_s, t.condition): t for t in planned}
+        one_each = {(t.cell, t.condition): t for t in planned}
         for task in one_each.values():
             writable(layout.result_file(args.results, task).parent, "--results")
     batch = Batch(config, tuple(planned), args.root, args.results, force=args.force,
@@ -127,14 +126,12 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
     """
     if args.out is not None or args.results is None:
         return args.out, None
-    cadence_s = config.clients.cadence_s
-    saved = layout.result_files(args.results, profile=config.name, cadence_s=cadence_s)
+    saved = layout.result_files(args.results, Cell.of(config))
     named = [layout.result_named(f) for f in saved]  # the table reads each whole
     if all(run.index < args.runs and run.condition in args.conditions for run in named):
         return None, None
-    out = layout.cadence_dir(args.root, profile=config.name, cadence_s=cadence_s)
-    return out, _elsewhere(layout.cadence_dir(args.results, profile=config.name,
-                                             cadence_s=cadence_s), "table", out)
+    out = layout.cadence_dir(args.root, Cell.of(config))
+    return out, _elsewhere(layout.cadence_dir(args.results, Cell.of(config)), "table", out)
 
 
 def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
@@ -231,9 +228,9 @@ def _values_with_runs(args: argparse.Namespace, axis: Axis,
     """The points of ``--values`` with a run saved or under ``--root``; a line per other."""
 
     def has_runs(point: Config) -> bool:
-        places = {"profile": point.name, "cadence_s": point.clients.cadence_s}
-        return bool(layout.run_dirs(args.root, **places) or (
-            args.results is not None and layout.result_files(args.results, **places)))
+        cell = Cell.of(point)
+        return bool(layout.run_dirs(args.root, cell) or (
+            args.results is not None and layout.result_files(args.results, cell)))
 
     kept = [v for v in args.values if has_runs(points[v])]
     if not kept:  # the error alone, not a note per point before it

@@ -26,7 +26,7 @@ from repro.cli.options import (
 )
 from repro.cli.places import no_empty_leftovers, writable
 from repro.config import Config
-from repro.experiment import CONDITIONS, MAX_RUNS, Run
+from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
 
 
 def _print_summary(summary: dict, cpu_s: float | None) -> None:
@@ -85,8 +85,7 @@ def _one_configuration_there(path: Path, config: Config, root: Path) -> None:
     """
     from repro import store
 
-    found = store.a_configuration(root, profile=config.name,
-                                  cadence_s=config.clients.cadence_s, besides=path)
+    found = store.a_configuration(root, Cell.of(config), besides=path)
     if found is not None and found[1] != config.sha256():
         raise UsageError(f"{found[0]} was made by another configuration of profile "
                          f"{config.name}: runs of a changed profile need a name of their own "

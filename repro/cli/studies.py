@@ -27,6 +27,7 @@ from repro.cli.options import (
 )
 from repro.cli.places import file_out, writing
 from repro.config import FEATURE_SETS, Config
+from repro.experiment import Cell
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"  # in a source checkout only
 MAX_PROBE, MAX_MUTANTS = 100_000, 1_000  # the probe's controllers: hours of physics already
@@ -140,9 +141,8 @@ def _report(*tables: Callable[[Config], str | None], args: argparse.Namespace) -
 
 
 def _made_by(config: Config) -> dict:
-    """What a study of stored runs reads: the profile's runs at its cadence, made by its config."""
-    return {"profile": config.name, "cadence_s": config.clients.cadence_s,
-            "config_sha256": config.sha256()}
+    """What a study of stored runs reads: the runs of the config's cell, made by that config."""
+    return {"cell": Cell.of(config), "config_sha256": config.sha256()}
 
 
 def cmd_persistence(args: argparse.Namespace) -> int:
@@ -169,7 +169,7 @@ def cmd_paired(args: argparse.Namespace) -> int:
     from repro.stats import paired
 
     return _report(lambda config: paired.table(
-        args.a, args.b, profile=config.name, cadence_s=config.clients.cadence_s), args=args)
+        args.a, args.b, Cell.of(config)), args=args)
 
 
 def cmd_learnability(args: argparse.Namespace) -> int:
@@ -181,8 +181,7 @@ def cmd_learnability(args: argparse.Namespace) -> int:
 
     config = config_of(args)
     runs = [Run.of(config, args.condition, k) for k in range(args.runs)]
-    place = layout.cadence_dir(args.root / "learnability", profile=config.name,
-                               cadence_s=config.clients.cadence_s) / args.condition
+    place = layout.cadence_dir(args.root / "learnability", Cell.of(config)) / args.condition
     out = args.out or place
     names = {kind: out / f"curve.{kind}" for kind in ("md", "csv", "png")}
     for path in names.values():

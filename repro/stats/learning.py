@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
+from repro.experiment import Cell
 
 
-def table(root: str | Path, *, profile: str, cadence_s: float,
-          config_sha256: str | None = None) -> str:
+def table(root: str | Path, cell: Cell, *, config_sha256: str | None = None) -> str:
     """A Markdown table, one row per condition with runs under ``root``.
 
     Raises:
@@ -31,10 +31,10 @@ def table(root: str | Path, *, profile: str, cadence_s: float,
     rows = ["| condition | runs | trainings | trained to no error | error, median (u0 / "
             "collective) | u0 orders the population's pairs as its surrogate (median) |",
             "|---|---|---|---|---|---|"]
-    by_condition = store.runs_by_condition(root, profile=profile, cadence_s=cadence_s,
-                                           config_sha256=config_sha256)
+    by_condition = store.runs_by_condition(root, cell, config_sha256=config_sha256)
     if not any(by_condition.values()):
-        raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}"
+        raise ValueError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
+                         f"under {root}"
                          + ("" if Path(root).is_dir() else " (it is not a directory)"))
     for condition, paths in by_condition.items():
         if not paths:

@@ -2,7 +2,7 @@
 
 Each :class:`Measure` reads one number from a run's summary row (or nothing: a summary made
 before its column existed, a run without a model, a collective share of a single user). Over
-the runs of one cadence and condition a :class:`Cell` gives its mean and 95% interval: Wilson's
+the runs of one cadence and condition an :class:`Estimate` gives its mean and 95% interval: Wilson's
 for a win (a proportion), Student's t for the rest. Across cadences :func:`trend` fits the
 measure to log2 of the cadence by least squares with HC3 standard errors (``statsmodels``):
 the slope is the change per doubling of the cadence, one scale for every measure, wins
@@ -82,7 +82,7 @@ MEASURES = (
 
 
 @dataclass(frozen=True)
-class Cell:
+class Estimate:
     """A measure over the runs of one cadence and condition.
 
     Attributes:
@@ -100,12 +100,12 @@ class Cell:
     high: float
 
 
-def cell(measure: Measure, rows: Sequence[Row]) -> Cell:
+def estimate(measure: Measure, rows: Sequence[Row]) -> Estimate:
     """``measure`` over ``rows``: its mean and 95% interval."""
     values = np.array([v for v in map(measure.read, rows) if v is not None], dtype=float)
     n = int(values.size)
     if n == 0:
-        return Cell(0, len(rows), math.nan, math.nan, math.nan)
+        return Estimate(0, len(rows), math.nan, math.nan, math.nan)
     if measure.binary:
         low, high = wilson(int(values.sum()), n)
     elif n < 2:
@@ -115,7 +115,7 @@ def cell(measure: Measure, rows: Sequence[Row]) -> Cell:
     else:
         low, high = t_interval(values)
     low, high = max(low, measure.bounds[0]), min(high, measure.bounds[1])
-    return Cell(n, len(rows), float(values.mean()), float(low), float(high))
+    return Estimate(n, len(rows), float(values.mean()), float(low), float(high))
 
 
 @dataclass(frozen=True)

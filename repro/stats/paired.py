@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from repro import summaries
-from repro.experiment import CONDITIONS
+from repro.experiment import CONDITIONS, Cell
 
 
-def pairs(a: str | Path, b: str | Path, *, profile: str,
-          cadence_s: float) -> dict[str, tuple[list[dict], list[dict]]]:
+def pairs(a: str | Path, b: str | Path, cell: Cell) -> dict[str, tuple[list[dict], list[dict]]]:
     """The summaries of the seeds both roots hold, by condition: (rows of a, rows of b).
 
     Raises:
@@ -34,12 +33,12 @@ def pairs(a: str | Path, b: str | Path, *, profile: str,
     # a results root holds no run directories, so as the runs root too it adds nothing; the
     # load checks every file and that the root holds one configuration
     rows = [{(r["condition"], r["index"]): r for r in summaries.load_summaries(
-        root, profile=profile, cadence_s=cadence_s, results=root)} for root in (a, b)]
+        root, cell, results=root)} for root in (a, b)]
     common = sorted(rows[0].keys() & rows[1].keys(),
                     key=lambda k: (CONDITIONS.index(k[0]), k[1]))
     if not common:
-        raise ValueError(f"{a} and {b} hold no run of profile {profile!r} at cadence "
-                         f"{cadence_s:g} with the same condition and seed")
+        raise ValueError(f"{a} and {b} hold no run of profile {cell.profile!r} at cadence "
+                         f"{cell.cadence_s:g} with the same condition and seed")
     paired: dict[str, tuple[list[dict], list[dict]]] = {}
     for key in common:
         left, right = paired.setdefault(key[0], ([], []))
@@ -48,14 +47,14 @@ def pairs(a: str | Path, b: str | Path, *, profile: str,
     return paired
 
 
-def table(a: str | Path, b: str | Path, *, profile: str, cadence_s: float) -> str:
+def table(a: str | Path, b: str | Path, cell: Cell) -> str:
     """A Markdown table, one row per condition with seeds in both roots (errors: :func:`pairs`)."""
     from scipy import stats
 
     lines = ["| condition | seeds | generations/run, A | B | paired t (p) "
              "| same generation count | `any_step` A / B (Fisher p) |",
              "|---|---|---|---|---|---|---|"]
-    for condition, (left, right) in pairs(a, b, profile=profile, cadence_s=cadence_s).items():
+    for condition, (left, right) in pairs(a, b, cell).items():
         ga = np.array([r["generations"] for r in left], dtype=float)
         gb = np.array([r["generations"] for r in right], dtype=float)
         same = int(np.sum(ga == gb))

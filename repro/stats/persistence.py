@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
+from repro.experiment import Cell
 from repro.summary import longest_streak
 
 
@@ -132,12 +133,11 @@ def run_streak_ends(path: str | Path) -> list[StreakEnd] | None:
     return streak_ends(generations["ended_above"].to_numpy(), extras["endings"].to_pylist())
 
 
-def endings_table(root: str | Path, *, profile: str, cadence_s: float,
+def endings_table(root: str | Path, cell: Cell, *,
                   config_sha256: str | None = None) -> str | None:
     """A Markdown table of how streaks ended, per condition; None if no run logged endings."""
     runs = {c: [run_streak_ends(path) for path in paths] for c, paths in
-            store.runs_by_condition(root, profile=profile, cadence_s=cadence_s,
-                                    config_sha256=config_sha256).items()}
+            store.runs_by_condition(root, cell, config_sha256=config_sha256).items()}
     if all(ends is None for found in runs.values() for ends in found):
         return None  # no run logged its endings
     by_condition = {c: [e for ends in found if ends is not None for e in ends]
@@ -157,7 +157,7 @@ def endings_table(root: str | Path, *, profile: str, cadence_s: float,
     return "\n".join(rows)
 
 
-def table(root: str | Path, *, profile: str, cadence_s: float, window: int,
+def table(root: str | Path, cell: Cell, *, window: int,
           config_sha256: str | None = None) -> str:
     """A Markdown table, one row per condition with runs under ``root``.
 
@@ -170,10 +170,10 @@ def table(root: str | Path, *, profile: str, cadence_s: float, window: int,
             "| longest streak of generations (median, max) |", "|---|---|---|---|---|---|"]
     by_condition = {c: [run_persistence(path, window=window) for path in paths]
                     for c, paths in store.runs_by_condition(
-                        root, profile=profile, cadence_s=cadence_s,
-                        config_sha256=config_sha256).items()}
+                        root, cell, config_sha256=config_sha256).items()}
     if not any(by_condition.values()):
-        raise ValueError(f"no runs of profile {profile!r} at cadence {cadence_s:g} under {root}"
+        raise ValueError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
+                         f"under {root}"
                          + ("" if Path(root).is_dir() else " (it is not a directory)"))
     for condition, found in by_condition.items():
         if not found:

@@ -8,7 +8,7 @@ summaries saved under a results root if one is given, and write:
 - ``sweep.md``: per condition, each measure of :data:`repro.stats.measures.MEASURES` at each
   point (mean and 95% interval), then each measure's trend along the axis (against log2 of
   the value for the cadence, the crowd's size and beta; against the value otherwise);
-- ``sweep.csv``: the same cells, one row per point, condition and measure;
+- ``sweep.csv``: the same estimates, one row per point, condition and measure;
 - ``trend.csv``: the trends, one row per measure and condition;
 - ``sweep.png``: one panel per measure along the axis, one line per condition, the paper's
   value marked.
@@ -24,10 +24,10 @@ from pathlib import Path
 
 from repro.axes import AXES, Axis
 from repro.config import ClientConfig, Config
-from repro.experiment import CONDITIONS, USERS, format_cadence, users
+from repro.experiment import CONDITIONS, USERS, Cell, format_cadence, users
 from repro.files import write_atomic_all
 from repro.layout import cadences
-from repro.stats.measures import MEASURES, Cell, Measure, Trend, cell, trend
+from repro.stats.measures import MEASURES, Estimate, Measure, Trend, estimate, trend
 from repro.stats.plots import figure, png_bytes
 from repro.stats.table1 import fmt
 from repro.store import StoreError
@@ -37,8 +37,8 @@ COLUMNS = ("condition", "measure", "n", "runs", "mean", "low", "high")  # after 
 TREND_COLUMNS = ("measure", "condition", "n", "slope_per_doubling", "low", "high", "p")
 
 Rows = dict[float, dict[str, list[dict]]]  # summary rows by point (the axis' value), then condition
-Points = dict[float, tuple[str, float, ClientConfig | None]]  # by the axis' value: each
-# point's (profile, cadence, clients: who its users are; None, the paper's)
+Points = dict[float, tuple[Cell, ClientConfig | None]]  # by the axis' value: each point's
+# cell (profile and cadence) and clients (who its users are; None, the paper's)
 
 
 def _number(value: float) -> str:
@@ -46,7 +46,7 @@ def _number(value: float) -> str:
     return fmt(value, ".3g") if abs(value) >= 1e-3 or value == 0 else format(value, ".1e")
 
 
-def _cell_text(c: Cell) -> str:
+def _estimate_text(c: Estimate) -> str:
     if c.n == 0:
         return "-"
     text = _number(c.mean)
@@ -63,7 +63,7 @@ def _trend_text(t: Trend) -> str:
     return f"{_number(t.slope)} [{_number(t.low)}, {_number(t.high)}], p = {t.p:.2g}"
 
 
-def _plot(rows: Rows, cells: dict, *, axis: Axis, title: str) -> bytes:
+def _plot(rows: Rows, estimates: dict, *, axis: Axis, title: str) -> bytes:
     """One panel per measure along the axis, one line per condition: a PNG."""
     xs = list(rows)
     conditions = [c for c in CONDITIONS if any(c in rows[x] for x in xs)]
@@ -76,8 +76,8 @@ def _plot(rows: Rows, cells: dict, *, axis: Axis, title: str) -> bytes:
             drawn = False
             for k, condition in enumerate(conditions):
                 points = [(x * 2 ** (0.04 * (k - 1)) if axis.log else x + spread * (k - 1),
-                           cells[x, condition, measure.name])
-                          for x in xs if (x, condition, measure.name) in cells]
+                           estimates[x, condition, measure.name])
+                          for x in xs if (x, condition, measure.name) in estimates]
                 points = [(x, c) for x, c in points if c.n]
                 if not points:
                     continue
@@ -111,22 +111,21 @@ def _plot(rows: Rows, cells: dict, *, axis: Axis, title: str) -> bytes:
 def _read(root: str | Path, *, points: Points, results: str | Path | None, runs: int | None,
           shown: list[str]) -> Rows:
     rows: Rows = {}
-    for value, (profile, cadence_s, clients) in points.items():
+    for value, (point, clients) in points.items():
         summaries = [{**row, "users": len(USERS[row["condition"]] if clients is None else
                                           users(row["condition"], clients))}
-                     for row in load_summaries(root, profile=profile, cadence_s=cadence_s,
-                                               results=results, runs=runs)
+                     for row in load_summaries(root, point, results=results, runs=runs)
                      if row["condition"] in shown]
         if not summaries:
-            raise StoreError(f"no complete runs of profile {profile!r} at cadence "
-                             f"{format_cadence(cadence_s)} s under {root}"
+            raise StoreError(f"no complete runs of profile {point.profile!r} at cadence "
+                             f"{format_cadence(point.cadence_s)} s under {root}"
                              + (f" or {results}" if results is not None else ""))
         rows[value] = {c: [r for r in summaries if r["condition"] == c] for c in shown}
         rows[value] = {c: found for c, found in rows[value].items() if found}
     return rows
 
 
-def _markdown(profile: str, axis: Axis, rows: Rows, cells: dict, trends: dict) -> str:
+def _markdown(profile: str, axis: Axis, rows: Rows, estimates: dict, trends: dict) -> str:
     lines = [f"# {axis.title(profile)}", "",
              "Each cell: the mean over the runs, its 95% interval (Wilson's for a win rate, "
              "Student's t otherwise), and n where fewer runs than all have the measure.", ""]
@@ -136,8 +135,8 @@ def _markdown(profile: str, axis: Axis, rows: Rows, cells: dict, trends: dict) -
                   + " | ".join(f"{axis.text(x)}{axis.unit}" for x in rows) + " |",
                   "|---|" + "---|" * len(rows)]
         for measure in MEASURES:
-            texts = [_cell_text(cells[x, condition, measure.name])
-                     if (x, condition, measure.name) in cells else "-" for x in rows]
+            texts = [_estimate_text(estimates[x, condition, measure.name])
+                     if (x, condition, measure.name) in estimates else "-" for x in rows]
             if all(t == "-" for t in texts):
                 continue
             lines.append(f"| {_label(measure)} | " + " | ".join(texts) + " |")
@@ -207,29 +206,29 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
     values = sorted(values)
     if line.of_runs:
         clients = None if config is None else config.clients
-        points = {v: (profile, v, clients) for v in values}
+        points = {v: (Cell(profile, v), clients) for v in values}
     else:
         made = {v: line.point(config, v) for v in values}  # each point's config, made once
-        points = {v: (c.name, c.clients.cadence_s, c.clients) for v, c in made.items()}
+        points = {v: (Cell.of(c), c.clients) for v, c in made.items()}
     shown = [c for c in CONDITIONS if c in conditions]
     rows = _read(root, points=points, results=results, runs=runs, shown=shown)
-    cells = {(x, c, m.name): cell(m, found) for x, per in rows.items()
+    estimates = {(x, c, m.name): estimate(m, found) for x, per in rows.items()
              for c, found in per.items() for m in MEASURES}
     trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()},
                                  log=line.log)
               for m in MEASURES for c in shown}
-    text = _markdown(profile, line, rows, cells, trends)
+    text = _markdown(profile, line, rows, estimates, trends)
     title = line.figure_title(profile)
     files = {  # all made before any is written
         "sweep.md": text,
         "sweep.csv": _csv((line.column, *COLUMNS), (
             [line.text(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"),
-             fmt(v.low, ".6g"), fmt(v.high, ".6g")] for (x, c, m), v in cells.items())),
+             fmt(v.low, ".6g"), fmt(v.high, ".6g")] for (x, c, m), v in estimates.items())),
         "trend.csv": _csv(TREND_COLUMNS if line.log else
                           (*TREND_COLUMNS[:3], "slope_per_unit", *TREND_COLUMNS[4:]), (
             [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
              fmt(t.p, ".6g")] for (m, c), t in trends.items())),
-        "sweep.png": _plot(rows, cells, axis=line, title=title),
+        "sweep.png": _plot(rows, estimates, axis=line, title=title),
     }
     out = Path(out_dir) if out_dir is not None else line.sweep_dir(root, profile)
     out.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from repro.experiment import CONDITIONS, format_cadence
+from repro.experiment import CONDITIONS, Cell, format_cadence
 from repro.files import write_atomic_all
 from repro.layout import cadence_dir
 from repro.stats.conditions import ConditionStats, aggregate
@@ -197,12 +197,11 @@ def _readings(stats: dict[str, ConditionStats], success_rule: str,
     return lines
 
 
-def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, *,
-              profile: str, cadence_s: float, success_rule: str,
-              conditions: Sequence[str]) -> str:
+def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, cell: Cell, *,
+              success_rule: str, conditions: Sequence[str]) -> str:
     """Table 1 and its tests as Markdown, the paper's line above ours for every condition."""
     lines = [
-        f"# Table 1: profile `{profile}`, cadence {format_cadence(cadence_s)} s",
+        f"# Table 1: profile `{cell.profile}`, cadence {format_cadence(cell.cadence_s)} s",
         "",
         f"Wins by the profile's success rule, `{success_rule}`.",
         "",
@@ -273,7 +272,7 @@ def _plot(stats: dict[str, ConditionStats], *, title: str,
         return png_bytes(fig)
 
 
-def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_rule: str,
+def write_table1(root: str | Path, cell: Cell, *, success_rule: str,
                  results: str | Path | None = None, runs: int | None = None,
                  out_dir: str | Path | None = None,
                  conditions: Sequence[str] = CONDITIONS) -> str:
@@ -281,8 +280,7 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_ru
 
     Args:
         root: the runs root (e.g. ``runs``).
-        profile: the profile name.
-        cadence_s: the clients' cadence in seconds.
+        cell: the profile and the clients' cadence.
         success_rule: the profile's success rule (which reading ``success`` holds).
         results: also the result files (committed summaries) under this root.
         runs: only run indices ``0 .. runs - 1`` of each condition (all by default).
@@ -296,22 +294,20 @@ def write_table1(root: str | Path, *, profile: str, cadence_s: float, success_ru
         StoreError: there are no runs, or a run is corrupt, foreign or of another config.
 
     """
-    summaries = load_summaries(root, profile=profile, cadence_s=cadence_s, results=results,
-                               runs=runs)
-    source = cadence_dir(root if results is None else results, profile=profile,
-                         cadence_s=cadence_s)
+    summaries = load_summaries(root, cell, results=results, runs=runs)
+    source = cadence_dir(root if results is None else results, cell)
     if not summaries:
         raise StoreError(f"no complete runs under {source}")
     conditions = [c for c in CONDITIONS if c in conditions]
     stats = aggregate(summaries)
     paper_tests, ours = _paper_tests(), _our_tests(stats)
-    text = _markdown(stats, paper_tests, ours, profile=profile, cadence_s=cadence_s,
-                     success_rule=success_rule, conditions=conditions)
+    text = _markdown(stats, paper_tests, ours, cell, success_rule=success_rule,
+                     conditions=conditions)
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["quantity", "condition", "paper", "paper_computed", "ours"])
     writer.writerows(_csv_rows(stats, paper_tests, ours, conditions))
-    png = _plot(stats, title=f"{profile}, cadence {format_cadence(cadence_s)} s",
+    png = _plot(stats, title=f"{cell.profile}, cadence {format_cadence(cell.cadence_s)} s",
                 conditions=conditions)
     out = Path(out_dir) if out_dir is not None else source
     out.mkdir(parents=True, exist_ok=True)

@@ -4,7 +4,8 @@ from pathlib import Path
 
 import pytest
 from command_line import exit_code
-from conftest import QUICK as QUICK_PATH
+from testdata import QUICK as QUICK_PATH
+from testdata import TESTS, TOP
 
 from repro.cli import main
 
@@ -174,7 +175,7 @@ def test_kill_9_of_a_batch_leaves_no_worker_behind(tmp_path):
         "tasks = jobs.plan(root=sys.argv[1], config=config, conditions=CONDITIONS, runs=20)\n"
         "jobs.run_tasks(tasks, root=sys.argv[1], config=config, workers=2, progress=False, "
         "compute=synthetic.compute_slow)\n")
-    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parent)}
+    env = {**os.environ, "PYTHONPATH": str(TESTS)}
     proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path)], env=env,
                             start_new_session=True, stderr=subprocess.DEVNULL)
     workers = []
@@ -262,7 +263,7 @@ def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
 
 @pytest.mark.parametrize("profile", ["paper", "oracle"])
 def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
-    top = Path(__file__).parents[1]
+    top = TOP
     sweep = (top / "results" / profile / "sweep.md").read_text()
     tables = sweep.split("\n", 2)[2].strip().replace("## ", "#### ")  # under its profile
     assert tables in (top / "docs" / "cadence.md").read_text()
@@ -270,7 +271,7 @@ def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
 
 @pytest.mark.slow
 def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, capsys):
-    results = Path(__file__).parents[1] / "results"
+    results = TOP / "results"
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
     assert exit_code(["table1", "--profile", "code_pose", "--runs", "30", *common, "--out",
@@ -295,7 +296,7 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
 def test_docs_calibration_gives_the_generations_the_committed_table_shows(profile):
     import re
 
-    top = Path(__file__).parents[1]
+    top = TOP
     table = (top / "results" / profile / "cadence=60" / "table1.md").read_text()
     gens = {c: re.search(rf"\| {c} \| ours \| [^|]+\| [^|]+\| (\d+) ±", table)[1]
             for c in ("single", "allied", "opposing")}

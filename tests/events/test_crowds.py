@@ -1,14 +1,13 @@
 """Users as configuration: crowds, imperfect teachers and human timing (issue 32, items 1-2)."""
 
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK, TOP
 
+from benchmarks import determinism
 from repro import seeding, summaries
 from repro.algo import diagnostics, score
 from repro.algo.preferences import UserTable, first_pairs
@@ -16,10 +15,7 @@ from repro.algo.teachers import Teacher
 from repro.config import ConfigError, from_dict, load_profile
 from repro.events import simulate
 from repro.events.clients import Timing
-from repro.experiment import USERS, Run, users
-
-sys.path.insert(0, str(Path(__file__).parents[1]))
-from benchmarks import determinism  # noqa: E402
+from repro.experiment import USERS, Cell, Run, users
 
 CROWD = {"clients.users": 4, "clients.opposing_users": 2}
 
@@ -142,7 +138,7 @@ def test_a_skipped_insertion_leaves_the_table_as_it_was():
 
 
 def test_each_users_streams_are_her_own_and_leave_the_runs_alone():
-    seed = Run("paper", 60.0, "allied", 3).seed_sequence()
+    seed = Run(Cell("paper", 60.0), "allied", 3).seed_sequence()
     mine = [seeding.user_streams(seed, u)["teacher"].random(4).tolist() for u in (0, 1)]
     assert mine[0] != mine[1] and mine[0] == seeding.user_streams(seed, 0)["teacher"].random(
         4).tolist()
@@ -271,7 +267,7 @@ def test_a_point_that_cannot_be_is_one_line_and_exit_2_before_any_run(argv, mess
 
 def test_every_committed_results_config_keeps_its_identity():
     """The new switches at their defaults: each committed run's config is the same JSON."""
-    files = sorted((Path(__file__).parents[1] / "results").glob("*/cadence=*/*/seed=*.parquet"))
+    files = sorted((TOP / "results").glob("*/cadence=*/*/seed=*.parquet"))
     assert len(files) > 500
     configs = {}
     for file in files:

@@ -4,7 +4,7 @@
 import numpy as np
 import pyarrow as pa
 import pytest
-from conftest import QUICK
+from testdata import QUICK
 
 from repro.algo import afpo, diagnostics, score
 from repro.algo.fitness import scaled_fitness

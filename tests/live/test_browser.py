@@ -10,7 +10,7 @@ import subprocess
 import sys
 
 import pytest
-from conftest import QUICK
+from testdata import QUICK
 
 from repro import store
 

@@ -8,11 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK as QUICK_PATH
+from testdata import QUICK as QUICK_PATH
+from testdata import TOP
 
 from repro import jobs, layout, store
 from repro.cli import main
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 
 QUICK = str(QUICK_PATH)
 UNWRITABLE = Path("/proc/repro-no-such-place/runs")  # /proc takes no new entries, even as root
@@ -230,7 +231,7 @@ def test_a_failed_sweep_leaves_no_empty_directories(tmp_path, monkeypatch, capsy
 
 def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
     root = tmp_path / "runs"
-    path = layout.run_dir(root, Run("quick", 10.0, "single", 0))
+    path = layout.run_dir(root, Run(Cell("quick", 10.0), "single", 0))
     with store.claim(path):
         assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
                      "--seed", "0"]) == 2
@@ -244,7 +245,7 @@ def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
     (["bench", "../repro/cli"], "no benchmark module ../repro/cli"),
 ])
 def test_bad_places_and_names_are_one_line(argv, message, tmp_path, capsys, monkeypatch):
-    monkeypatch.chdir(Path(__file__).parents[1])  # README.md is a file, not a scheduler file
+    monkeypatch.chdir(TOP)  # README.md is a file, not a scheduler file
     before = sorted(p.name for p in Path.cwd().iterdir())
     assert exit_code([*argv[:1], *argv[1:], "--profile", QUICK][: None if argv[0] != "bench"
                                                                    else len(argv)]) == 2

@@ -1,11 +1,11 @@
 import numpy as np
 from command_line import exit_code
-from conftest import QUICK as QUICK_PATH
+from testdata import QUICK as QUICK_PATH
 
 from repro import layout, store
 from repro.config import load_profile
 from repro.events import simulate
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 from repro.stats import persistence
 
 QUICK = str(QUICK_PATH)
@@ -29,15 +29,14 @@ def test_a_run_of_no_generation_has_no_share_and_no_warning(recwarn):
 
 def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys):
     config = load_profile(QUICK)
-    run = layout.run_dir(tmp_path, Run(config.name, config.clients.cadence_s, "single", 0))
+    run = layout.run_dir(tmp_path, Run.of(config, "single", 0))
     tables, provenance, timing = simulate(config, Run.of(config, "single", 0))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     gens = tables["generations"]
     expected = persistence.persistence(gens["above_barrier"].to_numpy(),
                                        gens["ended_above"].to_numpy(), window=20)
     assert persistence.run_persistence(run, window=20) == expected
-    text = persistence.table(tmp_path, profile=config.name,
-                             cadence_s=config.clients.cadence_s, window=20)
+    text = persistence.table(tmp_path, Cell.of(config), window=20)
     assert text.splitlines()[2].startswith("| single | 1 | ")
     assert exit_code(["persistence", str(tmp_path / "none"), "--profile", QUICK]) == 2
     assert "no runs of profile 'quick'" in capsys.readouterr().err
@@ -70,23 +69,22 @@ def test_streak_ends_are_the_last_holders_removals_and_say_what_beat_them():
 
 def test_runs_without_endings_give_no_endings_table(tmp_path):
     config = load_profile(QUICK)
-    run = layout.run_dir(tmp_path, Run(config.name, config.clients.cadence_s, "single", 1))
+    run = layout.run_dir(tmp_path, Run.of(config, "single", 1))
     tables, provenance, timing = simulate(config, Run.of(config, "single", 1))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     assert persistence.run_streak_ends(run) is None
-    assert persistence.endings_table(tmp_path, profile=config.name,
-                                     cadence_s=config.clients.cadence_s) is None
+    assert persistence.endings_table(tmp_path, Cell.of(config)) is None
 
 
 def test_learning_says_how_the_models_fit_and_refuses_an_empty_root(tmp_path, capsys):
     from repro.stats import learning
 
     config = load_profile(QUICK)
-    run = layout.run_dir(tmp_path, Run(config.name, config.clients.cadence_s, "allied", 2))
+    run = layout.run_dir(tmp_path, Run.of(config, "allied", 2))
     tables, provenance, timing = simulate(config, Run.of(config, "allied", 2))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     models = tables["models"].to_pylist()
-    text = learning.table(tmp_path, profile=config.name, cadence_s=config.clients.cadence_s)
+    text = learning.table(tmp_path, Cell.of(config))
     row = text.splitlines()[2]
     success = np.mean([m["success"] for m in models])
     assert row.startswith(f"| allied | 1 | {len(models)} | {success:.0%} | ")

@@ -3,14 +3,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK, TOP
 
 from repro import layout, store
 from repro.cli import build_parser
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 from repro.provenance import recorded
 
 
@@ -48,7 +47,7 @@ def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, c
     argv = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
             "--root", str(tmp_path), "--set", "name=quick_short,run.duration_s=30"]
     assert exit_code(argv) == 0
-    path = layout.run_dir(tmp_path, Run("quick_short", 10.0, "single", 0))
+    path = layout.run_dir(tmp_path, Run(Cell("quick_short", 10.0), "single", 0))
     _, config, run = recorded(path)
     assert (config.name, config.run.duration_s, run.index) == ("quick_short", 30.0, 0)
     assert store.read_summary(path)["profile"] == "quick_short"
@@ -72,7 +71,7 @@ def test_a_stopped_run_says_it_was_not_written(tmp_path):
     assert err.strip().splitlines()[-1] == (
         "repro: terminated (SIGTERM); the run was not written (a run is saved whole, at its "
         "end)")
-    assert not store.is_complete(layout.run_dir(tmp_path, Run("quick", 10.0, "allied", 0)))
+    assert not store.is_complete(layout.run_dir(tmp_path, Run(Cell("quick", 10.0), "allied", 0)))
 
 
 def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_what_results_holds():
@@ -81,5 +80,5 @@ def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_what_results_hol
     parser = build_parser()
     assert parser.parse_args(["sweep", "cadence", "--values", "15,30"]).default_runs == 10
     assert parser.parse_args(["table1"]).default_runs == 30
-    makefile = (Path(__file__).parents[1] / "Makefile").read_text()
+    makefile = (TOP / "Makefile").read_text()
     assert "RUNS    ?= 30\n" in makefile

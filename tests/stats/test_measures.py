@@ -11,9 +11,9 @@ import synthetic
 
 from repro import jobs, store, summaries, summary
 from repro.config import load_profile
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 from repro.stats import write_sweep
-from repro.stats.measures import MEASURES, cell, trend
+from repro.stats.measures import MEASURES, estimate, trend
 
 CONFIG = load_profile("paper").replace(name="synthetic")
 BY_NAME = {m.name: m for m in MEASURES}
@@ -27,32 +27,32 @@ def row(condition="single", **fields):
 
 def test_a_mean_has_students_interval_and_a_win_rate_wilsons():
     rows = [row(preferences=p) for p in (20, 24, 31, 25)]
-    c = cell(BY_NAME["answers"], rows)
+    c = estimate(BY_NAME["answers"], rows)
     from scipy import stats
 
     low, high = stats.t.interval(0.95, 3, loc=25.0, scale=stats.sem([20, 24, 31, 25]))
     assert (c.n, c.runs, c.mean) == (4, 4, 25.0)
     assert math.isclose(c.low, low) and math.isclose(c.high, high)
     wins = [row(readings={"any_step": k < 3}) for k in range(10)]
-    c = cell(BY_NAME["win_any_step"], wins)
+    c = estimate(BY_NAME["win_any_step"], wins)
     assert c.mean == 0.3 and math.isclose(c.low, 0.1078, abs_tol=1e-4)  # Wilson, 3 of 10
 
 
 def test_an_interval_stays_within_what_its_measure_can_take():
-    c = cell(BY_NAME["training_share"], [row(training_share=0.02), row(training_share=0.6)])
+    c = estimate(BY_NAME["training_share"], [row(training_share=0.02), row(training_share=0.6)])
     assert c.low == 0.0 and c.high == 1.0 and math.isclose(c.mean, 0.31)
-    c = cell(BY_NAME["answers"], [row(preferences=2), row(preferences=60)])
+    c = estimate(BY_NAME["answers"], [row(preferences=2), row(preferences=60)])
     assert c.low == 0.0 < c.high
 
 
 def test_runs_without_a_measure_are_counted_apart():
     rows = [row(training_share=0.2), row(training_share=0.3), row()]
-    c = cell(BY_NAME["training_share"], rows)
+    c = estimate(BY_NAME["training_share"], rows)
     assert (c.n, c.runs) == (2, 3) and math.isclose(c.mean, 0.25)
-    assert cell(BY_NAME["collective_share"], rows).n == 0  # a single user has no collective
+    assert estimate(BY_NAME["collective_share"], rows).n == 0  # a single user has no collective
     allied = row("allied", collective=75)
-    assert cell(BY_NAME["collective_share"], [allied]).mean == 0.25
-    assert cell(BY_NAME["answers_per_user"], [row("allied", preferences=50)]).mean == 25.0
+    assert estimate(BY_NAME["collective_share"], [allied]).mean == 0.25
+    assert estimate(BY_NAME["answers_per_user"], [row("allied", preferences=50)]).mean == 25.0
 
 
 def test_the_trend_is_the_slope_per_doubling_and_finds_a_real_one():
@@ -130,7 +130,7 @@ def test_load_summaries_prefers_the_fuller_of_a_run_saved_twice(tmp_path):
                        results)
     synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0,
                     training_share=0.5, ended_share=0.2, longest_streak=9)
-    rows = summaries.load_summaries(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+    rows = summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                 results=results)
     assert [r["longest_streak"] for r in rows] == [9]
 

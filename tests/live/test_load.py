@@ -11,7 +11,7 @@ import threading
 import time
 
 import pytest
-from conftest import QUICK
+from testdata import QUICK
 
 FILES = 64  # the session's file limit
 CONNECTIONS = 200

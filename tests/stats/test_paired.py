@@ -6,6 +6,7 @@ from command_line import exit_code
 
 from repro import summaries
 from repro.config import load_profile
+from repro.experiment import Cell
 from repro.stats import paired
 
 CONFIG = load_profile("paper").replace(name="synthetic")
@@ -35,7 +36,7 @@ def test_pairs_seeds_of_both_roots_and_tests_them(tmp_path, capsys):
         save(b, OTHER, "single", i, gb, any_step=i < 1)
     save(a, CONFIG, "allied", 0, 250, any_step=True)  # no partner in b: left out
     save(b, OTHER, "single", 9, 299, any_step=True)  # no partner in a: left out
-    text = paired.table(a / "results", b / "results", profile="synthetic", cadence_s=60.0)
+    text = paired.table(a / "results", b / "results", Cell("synthetic", 60.0))
     lines = text.splitlines()
     spread = [f"{np.mean(g):.1f} ± {np.std(g, ddof=1):.1f}" for g in (left, right)]
     assert len(lines) == 3 and lines[2].startswith(f"| single | 4 | {spread[0]} | {spread[1]} ")
@@ -66,5 +67,5 @@ def test_the_same_root_twice_is_refused_and_equal_pairs_have_no_t(tmp_path, caps
     a = str(tmp_path / "a" / "results")
     assert exit_code(["paired", a, a + "/", "--profile", _profile(tmp_path)]) == 2
     assert "are the same root: pair two" in capsys.readouterr().err
-    text = paired.table(a, tmp_path / "b" / "results", profile="synthetic", cadence_s=60.0)
+    text = paired.table(a, tmp_path / "b" / "results", Cell("synthetic", 60.0))
     assert "| - (every pair equal) | 2/2 |" in text and "nan" not in text

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pybullet
 import pytest
+from testdata import DATA
 
 from repro.behavior import LIGHT, TOUCH, Behavior
 from repro.config import PhysicsConfig, load_profile
@@ -28,7 +29,6 @@ from repro.physics import (
 )
 from repro.stats.topview import plot_topview
 
-DATA = Path(__file__).parent / "data"
 PAPER = load_profile("paper").physics
 SHORT = dataclasses.replace(PAPER, steps=200, middle_step=100)
 

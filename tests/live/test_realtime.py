@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import pyarrow as pa
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK
 
 from repro import layout, store
 from repro.cli import main

@@ -3,12 +3,11 @@ that trace back. Each case gets a correct result, or one line and exit status 2.
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK, TOP
 
 from repro import layout
 from repro.config import load_profile
@@ -381,7 +380,7 @@ def test_a_profile_file_may_not_make_runs_under_a_built_in_name(argv, tmp_path, 
 
 def test_a_profile_file_under_a_built_in_name_still_reads_what_its_runs_left(tmp_path, capsys):
     """docs/paper-libm.toml: the paper's name, libm arithmetic, its 90 runs in results/libm."""
-    top = Path(__file__).parents[1]
+    top = TOP
     assert exit_code(["table1", "--profile", str(top / "docs" / "paper-libm.toml"), "--runs",
                       "30", "--results", str(top / "results" / "libm"), "--root",
                       str(tmp_path / "runs"), "--out", str(tmp_path / "t")]) == 0

@@ -2,7 +2,7 @@ import tomllib
 
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK
 
 from repro.config import load_profile
 from repro.events import calibrate

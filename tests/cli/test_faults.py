@@ -5,7 +5,7 @@ import shutil
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK, TOP
 
 from repro import layout
 from repro.config import load_profile
@@ -246,9 +246,8 @@ def test_saved_only_refuses_runs_of_another_configuration_under_the_profiles_nam
 
 
 def test_table1_refuses_a_directory_where_a_file_goes_and_writes_none(tmp_path, capsys):
-    from pathlib import Path
 
-    results = Path(__file__).parents[1] / "results"
+    results = TOP / "results"
     (tmp_path / "table1.png").mkdir()
     argv = ["table1", "--saved-only", "--results", str(results), "--runs", "30",
             "--root", str(tmp_path / "runs"), "--out", str(tmp_path)]

@@ -2,20 +2,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from preference_tables import ordered_table, random_table
 
 from repro.algo import models
 from repro.algo.models import ENGINES, ModelParams, predict, sweep_cap, train_model
 from repro.config import load_profile
 
 PAPER = dataclasses.replace(load_profile().models, arithmetic="libm")  # test_portable: "portable"
-
-
-def ordered_table(n, seed):
-    """Random features and the complete table of the order given by feature 0."""
-    features = np.random.default_rng(seed).uniform(size=(n, 6))
-    v = features[:, 0]
-    p = np.sign(v[:, None] - v[None, :]).astype(np.int8)
-    return features, p
 
 
 def train(tables, config=PAPER, seed=0, **kwargs):
@@ -97,12 +90,6 @@ def assert_same_result(a, b):
     fields = ("success", "error", "sweeps", "updates", "checks", "n_controllers", "n_entries",
               "cap", "truncated")
     assert [getattr(a, f) for f in fields] == [getattr(b, f) for f in fields]
-
-
-def random_table(n, rng):
-    """Random features and a random complete antisymmetric table (often intransitive)."""
-    upper = np.triu(rng.choice([-1, 1], size=(n, n)), 1)
-    return rng.uniform(size=(n, 6)), (upper - upper.T).astype(np.int8)
 
 
 @pytest.mark.parametrize("diagonal", ["skip", "half"])

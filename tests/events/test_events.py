@@ -10,14 +10,14 @@ import pyarrow.parquet as pq
 import pytest
 import synthetic
 from command_line import exit_code
-from conftest import QUICK
+from testdata import QUICK
 
 from repro import layout, store, summaries, summary
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
 from repro.events.costs import CostModel, to_us
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 
 FILES = store.TABLES
 
@@ -32,7 +32,7 @@ def allied(config, tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
                  "--seed", "3"]) == 0
-    return layout.run_dir(root, Run("quick", config.clients.cadence_s, "allied", 3))
+    return layout.run_dir(root, Run(Cell("quick", config.clients.cadence_s), "allied", 3))
 
 
 def _bytes(path):

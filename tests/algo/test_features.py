@@ -5,8 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 from command_line import exit_code
-from conftest import QUICK
-from test_algo_models import ordered_table
+from preference_tables import ordered_table
+from testdata import QUICK
 
 from repro import layout
 from repro.algo import features

@@ -12,8 +12,8 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from conftest import QUICK
-from test_algo_models import ordered_table, random_table
+from preference_tables import ordered_table, random_table
+from testdata import QUICK
 
 from repro import store
 from repro.algo import arith

@@ -10,7 +10,7 @@ import synthetic
 
 from repro import layout, store, summaries
 from repro.config import load_profile
-from repro.experiment import Run
+from repro.experiment import Cell, Run
 from repro.stats import (
     aggregate,
     ttest,
@@ -83,14 +83,14 @@ def _write_hand(root, order):
 
 
 def _csv(root):
-    text = (layout.cadence_dir(root, profile="synthetic", cadence_s=60.0) / "table1.csv")
+    text = (layout.cadence_dir(root, Cell("synthetic", 60.0)) / "table1.csv")
     return {(r["quantity"], r["condition"]): r for r in csv.DictReader(io.StringIO(
         text.read_text()))}
 
 
 def test_table1_by_hand(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
-    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+    text = write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
     rows = _csv(tmp_path)
     single = rows["wins", "single"], rows["generations_mean", "single"]
     assert [r["ours"] for r in single] == ["1", "315"]
@@ -114,7 +114,7 @@ def test_table1_by_hand(tmp_path):
         "1", "1", "0"]
     assert "| single | ours | 1/4 | 0.25 [0.0456, 0.699] | 315 ± 12.9 | 0/1260 (0%) |" in text
     assert "1 right, 1 left, 0 none (of 2)" in text
-    out = layout.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0)
+    out = layout.cadence_dir(tmp_path, Cell("synthetic", 60.0))
     assert (out / "table1.md").read_text() == text
     assert (out / "table1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -126,7 +126,7 @@ def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
     _write_hand(tmp_path / "b", order)
     outputs = []
     for root in ("a", "b"):
-        write_table1(tmp_path / root, profile="synthetic", cadence_s=60.0, success_rule=RULE,
+        write_table1(tmp_path / root, Cell("synthetic", 60.0), success_rule=RULE,
                      out_dir=tmp_path / root)
         outputs.append({n: (tmp_path / root / n).read_bytes()
                         for n in ("table1.md", "table1.csv", "table1.png")})
@@ -135,26 +135,26 @@ def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
 
 def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
-    path = layout.run_dir(tmp_path, Run("synthetic", 60.0, "allied", 2))
+    path = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "allied", 2))
     (path / "models.parquet").write_bytes(b"garbage")
     with pytest.raises(store.StoreError, match="allied/seed=0002/models.parquet"):
-        write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+        write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
 
 
 def test_table1_refuses_a_summary_no_run_makes(tmp_path):
     synthetic.write(tmp_path, CONFIG, condition="single", index=0, side="up")
     with pytest.raises(store.StoreError, match="run 0 of 'synthetic': .*side 'up'"):
-        write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+        write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
 
 
 def test_table1_without_runs_is_an_error(tmp_path):
     with pytest.raises(store.StoreError, match="no complete runs"):
-        write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+        write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
 
 
 def test_a_partial_table_has_dashes_not_errors(tmp_path):
     synthetic.write(tmp_path, CONFIG, condition="single", index=0)
-    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+    text = write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
     assert "| allied | ours | 0/0 | - | - | 0/0 - |" in text
 
 
@@ -172,7 +172,7 @@ def test_sweep_over_cadences(tmp_path):
     assert len(rows) == 9 * len(MEASURES) and all(r["runs"] == "3" for r in rows)
     generations = {(r["cadence_s"], r["condition"]): r for r in rows
                    if r["measure"] == "generations"}
-    expected = aggregate(summaries.load_summaries(tmp_path, profile="synthetic", cadence_s=30.0))
+    expected = aggregate(summaries.load_summaries(tmp_path, Cell("synthetic", 30.0)))
     assert generations["30", "single"]["mean"] == format(expected["single"].generations_mean,
                                                          ".6g")
     assert text.count("## ") == 4  # three conditions and the trends
@@ -196,23 +196,23 @@ def test_a_sweep_of_one_run_a_cadence_says_it_has_too_few_for_a_trend(tmp_path):
 def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
     _write_hand(tmp_path / "runs", range(len(HAND)))
     results = tmp_path / "results"
-    for path in layout.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0):
+    for path in layout.run_dirs(tmp_path / "runs", Cell("synthetic", 60.0)):
         summaries.save_summary(path, results)
-    text = write_table1(tmp_path / "empty", profile="synthetic", cadence_s=60.0,
+    text = write_table1(tmp_path / "empty", Cell("synthetic", 60.0),
                         success_rule=RULE, results=results)
-    out = layout.cadence_dir(results, profile="synthetic", cadence_s=60.0)
+    out = layout.cadence_dir(results, Cell("synthetic", 60.0))
     assert (out / "table1.md").read_text() == text
     assert "| single | ours | 1/4 |" in text
     # an extra run beyond --runs does not count; the first two of each condition do
     synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=7, success=True)
-    text = write_table1(tmp_path / "runs", profile="synthetic", cadence_s=60.0,
+    text = write_table1(tmp_path / "runs", Cell("synthetic", 60.0),
                         success_rule=RULE, results=results, runs=2)
     assert "| single | ours | 1/2 |" in text and "| opposing | ours | 2/2 |" in text
 
 
 def test_a_saved_result_is_kept_and_checked(tmp_path):
     _write_hand(tmp_path / "runs", range(2))
-    first = layout.run_dirs(tmp_path / "runs", profile="synthetic", cadence_s=60.0)[0]
+    first = layout.run_dirs(tmp_path / "runs", Cell("synthetic", 60.0))[0]
     saved = summaries.save_summary(first, tmp_path / "results")
     assert saved.name == "seed=0000.parquet" and saved.parent.name == "single"
     before = saved.read_bytes()
@@ -220,7 +220,7 @@ def test_a_saved_result_is_kept_and_checked(tmp_path):
     other = tmp_path / "other"
     synthetic.write(other, CONFIG, condition="single", index=0, generations=999)
     with pytest.raises(store.StoreError, match="another run"):
-        summaries.save_summary(layout.run_dirs(other, profile="synthetic", cadence_s=60.0)[0],
+        summaries.save_summary(layout.run_dirs(other, Cell("synthetic", 60.0))[0],
                            tmp_path / "results")
     assert saved.read_bytes() == before
     moved = saved.with_name("seed=0005.parquet")
@@ -235,13 +235,13 @@ def test_readings_and_the_alliedness_filter_in_table1(tmp_path):
                         readings={"any_step": index < 3}, shared=(2, int(index == 4)))
     synthetic.write(tmp_path, CONFIG, condition="opposing", index=0, success=False,
                     shared=(1, 3))
-    text = write_table1(tmp_path, profile="synthetic", cadence_s=60.0, success_rule=RULE)
+    text = write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
     assert "| allied | 86/300 | 3/7 | 0/7 | 0/7 | 1 | - | - |" in text
     assert "| opposing | 25/300 | 0/1 | 0/1 | 0/1 | 1 | - | - |" in text
     rows = _csv(tmp_path)
     assert rows["wins_any_step", "allied"]["ours"] == "3"
     assert float(rows["rate_ci_low", "allied"]["ours"]) == 0.0
-    png = layout.cadence_dir(tmp_path, profile="synthetic", cadence_s=60.0) / "table1.png"
+    png = layout.cadence_dir(tmp_path, Cell("synthetic", 60.0)) / "table1.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 

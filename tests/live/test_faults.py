@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import QUICK
+from testdata import QUICK
 
 from repro import store
 from repro.algo import models
