@@ -18,9 +18,6 @@ CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 pytestmark = pytest.mark.skipif(
     not (CHROMIUM and DRIVER),
     reason="needs Debian's chromium and chromium-driver on PATH: run `make browser` (root)")
-webdriver = pytest.importorskip("selenium.webdriver")
-from selenium.webdriver.common.by import By  # noqa: E402
-from selenium.webdriver.support.ui import WebDriverWait  # noqa: E402
 
 ROBOT_BLUE = (0x1F, 0x5F, 0xBF)  # page.js's colour of robot A
 
@@ -48,6 +45,8 @@ def served(tmp_path):
 
 @pytest.fixture
 def browser():
+    """Headless Chromium; selenium is imported here, not when the suite is collected."""
+    webdriver = pytest.importorskip("selenium.webdriver")
     options = webdriver.ChromeOptions()
     options.binary_location = CHROMIUM
     for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
@@ -72,6 +71,9 @@ def blue_pixels(driver):
 
 @pytest.mark.slow
 def test_pick_a_robot_and_see_the_next_pair_arrive(served, browser):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
     serve, url, run_dir = served
     wait = WebDriverWait(browser, 60, poll_frequency=0.05)
     text = lambda css: browser.find_element(By.CSS_SELECTOR, css).text  # noqa: E731

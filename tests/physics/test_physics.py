@@ -201,6 +201,16 @@ def _circular(difference: float) -> float:
     return abs((difference + 0.5) % 1.0 - 0.5)
 
 
+def _drive(built, w, readings, physics):
+    """Set the hinges' targets the controller ``w`` gives for ``readings``, as the evaluator."""
+    targets = controller.targets(w, readings, math.radians(physics.motor_range_deg),
+                                 math.pi / 2.0)
+    pybullet.setJointMotorControlArray(
+        built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
+        targetVelocities=[0.0] * 4, positionGains=[physics.position_gain] * 4,
+        velocityGains=[1.0] * 4, forces=[physics.motor_force] * 4, physicsClientId=built.cid)
+
+
 @pytest.mark.parametrize("compass", [c for c in sensors.COMPASS_PARTS if c != "heading"])
 def test_original_compass_follows_the_engines_part_positions(compass):
     """The compiled loop with an original compass, replayed through pybullet's Python API: each
@@ -220,12 +230,7 @@ def test_original_compass_follows_the_engines_part_positions(compass):
                                        physicsClientId=built.cid)
         (xa, ya, _), (xb, yb, _) = links[a - 1][0], links[b - 1][0]
         expected[t] = (math.atan2(yb - ya, xb - xa) / (2 * math.pi)) % 1.0
-        targets = controller.targets(w, behavior.sensors[t], math.radians(physics.motor_range_deg),
-                                     math.pi / 2.0)
-        pybullet.setJointMotorControlArray(
-            built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
-            targetVelocities=[0.0] * 4, positionGains=[physics.position_gain] * 4,
-            velocityGains=[1.0] * 4, forces=[physics.motor_force] * 4, physicsClientId=built.cid)
+        _drive(built, w, behavior.sensors[t], physics)
     got = behavior.sensors[:, 10]
     assert ((got >= 0) & (got < 1)).all()
     assert max(_circular(g - e) for g, e in zip(got, expected, strict=True)) < 1e-9
@@ -268,12 +273,7 @@ def test_each_step_is_pybullets_python_api_step(controller_name):
         sensors.read(np.array([*position, *orientation, *angles]), touching, params, readings)
         assert position[:2] == tuple(b.xy[t]), f"step {t}"
         assert np.array_equal(readings, b.sensors[t]), f"step {t}"
-        targets = controller.targets(w, b.sensors[t], math.radians(PAPER.motor_range_deg),
-                                     math.pi / 2.0)
-        pybullet.setJointMotorControlArray(
-            built.robot, geometry.JOINTS, pybullet.POSITION_CONTROL, targetPositions=targets,
-            targetVelocities=[0.0] * 4, positionGains=[PAPER.position_gain] * 4,
-            velocityGains=[1.0] * 4, forces=[PAPER.motor_force] * 4, physicsClientId=built.cid)
+        _drive(built, w, b.sensors[t], PAPER)
     assert touched & 0b11110  # the legs touched something: the contacts were compared
 
 
