@@ -121,12 +121,10 @@ def test_table1_checks_its_results_place_first(tmp_path, capsys):
     assert not (tmp_path / "runs").exists()
 
 
-@pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    root = tmp_path_factory.mktemp("runs")
-    assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
-                 "--seed", "0", "--duration", "25"]) == 0
-    return next(root.rglob("seed=0000"))
+@pytest.fixture
+def quick_run(quick_runs):
+    """Quick single run 0 (tests/cli/conftest.py): copy it to change it."""
+    return next(quick_runs.rglob("seed=0000"))
 
 
 def test_plot_refuses_an_unwritable_place_and_keeps_its_figures(quick_run, tmp_path, capsys):

@@ -20,15 +20,6 @@ def _one_line(capsys, message):
     assert err.startswith("repro: error") and message in err, err
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """A root with two quick runs (single seeds 0 and 1), each 25 virtual seconds."""
-    root = tmp_path_factory.mktemp("runs")
-    for seed in ("0", "1"):
-        assert exit_code([*RUN[:-1], seed, "--root", str(root), "--duration", "25"]) == 0
-    return root
-
-
 def _copy(runs, tmp_path):
     root = tmp_path / "copy"
     shutil.copytree(runs, root)
@@ -51,12 +42,12 @@ def test_a_name_the_system_refuses_is_one_line(argv, capsys):
     _one_line(capsys, "File name too long")
 
 
-def test_a_full_stdout_is_one_line(runs, capsys):
+def test_a_full_stdout_is_one_line(quick_runs, capsys):
     import subprocess
     import sys
 
     with open("/dev/full", "w") as full:
-        done = subprocess.run([sys.executable, "-m", "repro", "persistence", str(runs),
+        done = subprocess.run([sys.executable, "-m", "repro", "persistence", str(quick_runs),
                                "--profile", str(QUICK), "--duration", "25"], stdout=full,
                               stderr=subprocess.PIPE,
                               text=True)
@@ -115,20 +106,20 @@ def test_a_directory_with_someone_elses_files_is_not_replaced(tmp_path, capsys):
     assert (path / "notes.txt").read_text() == "mine"
 
 
-def test_studies_refuse_corrupt_runs_and_mixed_configurations(runs, tmp_path, capsys):
-    root = _copy(runs, tmp_path)
+def test_studies_refuse_corrupt_runs_and_mixed_configurations(quick_runs, tmp_path, capsys):
+    root = _copy(quick_runs, tmp_path)
     summary = _run_dir(root) / "summary.parquet"
     summary.unlink()
     summary.mkdir()
     assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "summary.parquet")
     shutil.rmtree(root)
-    root = _copy(runs, tmp_path)
+    root = _copy(quick_runs, tmp_path)
     (_run_dir(root) / "generations.parquet").write_bytes(b"")
     assert exit_code(["learning", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "generations.parquet")
     shutil.rmtree(root)
-    root = _copy(runs, tmp_path)
+    root = _copy(quick_runs, tmp_path)
     shutil.rmtree(_run_dir(root, 1))
     other = tmp_path / "other"  # a run refuses to be made there; copied in, the studies refuse
     assert exit_code([*RUN[:-1], "1", "--root", str(other), "--duration", "20"]) == 0
@@ -221,16 +212,16 @@ def test_a_batch_leaves_a_file_where_a_run_goes(tmp_path, capsys):
     assert path.read_text() == "mine"
 
 
-def test_a_run_copied_to_another_runs_place_is_not_that_run(runs, tmp_path, capsys):
+def test_a_run_copied_to_another_runs_place_is_not_that_run(quick_runs, tmp_path, capsys):
     from repro import provenance, store
 
-    root = _copy(runs, tmp_path)
+    root = _copy(quick_runs, tmp_path)
     shutil.rmtree(_run_dir(root, 1))
     shutil.copytree(_run_dir(root, 0), _run_dir(root, 1))
     assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
     _one_line(capsys, "holds single run 0, not the run of its place")
     config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
-    made = store.read_provenance(_run_dir(runs, 0))
+    made = store.read_provenance(_run_dir(quick_runs, 0))
     assert provenance.made_by(made, config, Run.of(config, "single", 0))
     assert not provenance.made_by(made, config, Run.of(config, "single", 1))
     assert not provenance.made_by(made, config, Run.of(config, "allied", 0))
@@ -239,9 +230,9 @@ def test_a_run_copied_to_another_runs_place_is_not_that_run(runs, tmp_path, caps
 
 
 def test_saved_only_refuses_runs_of_another_configuration_under_the_profiles_name(
-        runs, capsys):
+        quick_runs, capsys):
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
-                      "single", "--saved-only", "--root", str(runs)]) == 2
+                      "single", "--saved-only", "--root", str(quick_runs)]) == 2
     _one_line(capsys, "2 complete runs were made as another run or with another configuration")
 
 
@@ -306,8 +297,8 @@ def test_a_probe_variant_outside_the_physics_is_refused(capsys):
     ["table1", "--profile", str(QUICK), "--runs", "1", "--conditions", "single", "--saved-only",
      "--root", "{root}", "--out", "{run}/tables"],
 ])
-def test_nothing_is_written_into_a_run_directory(argv, runs, tmp_path, capsys):
-    root = _copy(runs, tmp_path)
+def test_nothing_is_written_into_a_run_directory(argv, quick_runs, tmp_path, capsys):
+    root = _copy(quick_runs, tmp_path)
     run = _run_dir(root)
     before = {p.name: p.read_bytes() for p in run.iterdir()}
     argv = [a.format(run=run, root=root) for a in argv]
@@ -316,8 +307,9 @@ def test_nothing_is_written_into_a_run_directory(argv, runs, tmp_path, capsys):
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before
 
 
-def test_the_probe_refuses_runs_of_another_profile(runs, capsys):
-    assert exit_code(["probe", "--n", "10", "--folds", "2", "--run", str(_run_dir(runs))]) == 2
+def test_the_probe_refuses_runs_of_another_profile(quick_runs, capsys):
+    run = str(_run_dir(quick_runs))
+    assert exit_code(["probe", "--n", "10", "--folds", "2", "--run", run]) == 2
     _one_line(capsys, "is a run of profile quick, not paper: give its --profile")
 
 
@@ -448,23 +440,24 @@ def test_the_probe_of_runs_without_generations_does_not_ask_for_mutants(no_gener
                       "reached its first generation")
 
 
-def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(runs, tmp_path, capsys):
+def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(quick_runs, tmp_path,
+                                                                       capsys):
     np.save(tmp_path / "w.npy", np.zeros((1, 44)))
-    run = _run_dir(runs)
+    run = _run_dir(quick_runs)
     assert exit_code(["behavior", "--profile", str(QUICK), "--weights", str(tmp_path / "w.npy"),
                       "--out", str(run / "top.png")]) == 2
     _one_line(capsys, f"{run / 'top.png'}: its directory {run} is inside the run directory")
     assert not (run / "top.png").exists()
 
 
-def test_plot_stopped_in_its_physics_leaves_neither_figure(runs, monkeypatch, capsys):
+def test_plot_stopped_in_its_physics_leaves_neither_figure(quick_runs, monkeypatch, capsys):
     from repro import physics
 
     def stop(*args, **kwargs):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(physics, "evaluate_many", stop)
-    run = _run_dir(runs)
+    run = _run_dir(quick_runs)
     assert exit_code(["plot", str(run)]) == 130
     assert capsys.readouterr().err.strip() == "repro: interrupted; nothing was written"
     assert not list(run.parent.glob("*.png"))

@@ -172,27 +172,17 @@ def test_force_over_a_symlinked_or_read_only_run_leaves_nothing_behind(how, tmp_
     assert path.is_dir() and not path.is_symlink()
 
 
-@pytest.fixture(scope="module")
-def two_runs(tmp_path_factory):
-    """A root with quick single runs 0 and 1, 25 virtual seconds each."""
-    root = tmp_path_factory.mktemp("two")
-    for seed in ("0", "1"):
-        assert exit_code(["run", "--condition", "single", "--seed", seed, "--profile",
-                          str(QUICK), "--root", str(root), "--duration", "25"]) == 0
-    return root
-
-
 def _studies(root):
     """The studies of ``root``'s runs (made at 25 virtual seconds)."""
     return [["persistence", str(root), "--duration", "25"],
             ["learning", str(root), "--duration", "25"]]
 
 
-def test_studies_refuse_a_copy_of_a_run_under_another_name(two_runs, tmp_path, capsys):
+def test_studies_refuse_a_copy_of_a_run_under_another_name(quick_runs, tmp_path, capsys):
     import shutil
 
     root = tmp_path / "copy"
-    shutil.copytree(two_runs, root)
+    shutil.copytree(quick_runs, root)
     run = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
     shutil.copytree(run, run.with_name("seed=00000"))
     for argv in _studies(root):
@@ -201,8 +191,8 @@ def test_studies_refuse_a_copy_of_a_run_under_another_name(two_runs, tmp_path, c
         assert "seed=00000 is not a run's place" in capsys.readouterr().err
 
 
-def test_a_set_that_cannot_change_what_a_study_reads_is_refused(two_runs, capsys):
-    for argv in _studies(two_runs):
+def test_a_set_that_cannot_change_what_a_study_reads_is_refused(quick_runs, capsys):
+    for argv in _studies(quick_runs):
         capsys.readouterr()
         assert exit_code([*argv, "--profile", str(QUICK), "--set", "physics.steps=500"]) == 2
         assert capsys.readouterr().err.strip() == (
