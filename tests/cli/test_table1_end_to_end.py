@@ -276,8 +276,8 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
     assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
     assert exit_code(["table1", "--profile", "code_pose", "--runs", "30", *common, "--out",
                       str(tmp_path / "pose")]) == 0
-    assert exit_code(["table1", "--profile", "code_graded_oracle", "--runs", "10", *common,
-                      "--out", str(tmp_path / "graded")]) == 0  # as docs/fidelity.md says
+    assert exit_code(["table1", "--profile", "code_graded_oracle", "--runs", "30", *common,
+                      "--out", str(tmp_path / "graded")]) == 0
     for profile in ("paper", "oracle"):
         assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "10",
                           "--conditions", "single,allied", "--profile", profile, *common,
