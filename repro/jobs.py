@@ -118,7 +118,7 @@ def existing(tasks: Sequence[Run], root: str | Path, *, suffix: str = "") -> lis
 
     Each condition's directory is listed once, so that a plan of millions is quick.
     """
-    listed: dict[tuple[str, float, str], set[str]] = {}
+    listed: dict[tuple[Cell, str], set[str]] = {}
     found = []
     for task in tasks:
         key = (task.cell, task.condition)
