@@ -1,14 +1,14 @@
 """User-model training and scoring: the compiled loops against their reference and plain numpy.
 
-Both compiled loops, ``libm`` (``repro.algo.models._train_numba``, bitwise the reference) and
-``portable`` (``repro.algo.portable.train_numba``, its own exp and a pipelined update), run side
+Both compiled loops, ``libm`` (``repro.algo.models._train_libm``, bitwise the reference) and
+``portable`` (``repro.algo.portable.train``, its own exp and a pipelined update), run side
 by side with the reference kernel below, the loop before both, on the same inputs (same tables,
 same initial weights), interleaved, so machine noise hits all alike: one training that succeeds
 and one that runs to its sweep cap. The report gives the medians per sample update (sign checks
 included) and the ratios, checks that ``libm`` gives bitwise the reference's weights, sweeps and
 outcome, and that ``portable`` gives its sweeps and outcome with weights within 1e-12. Then the
-two engines of ``repro.algo.models.train_model`` (numba and the plain numpy per-sample loop) the
-same way.
+compiled portable loop (the one runs use) against its plain numpy per-sample reference, the one
+the tests hold it to bit for bit (``tests/reference_training.py``), the same way.
 """
 
 from __future__ import annotations
@@ -26,10 +26,11 @@ import time
 import numba
 import numpy as np
 
-from repro.algo import models, portable
+from repro.algo import models
 from repro.algo.models import init_params, predict, train_model
 from repro.algo.score import model_scores
 from repro.config import load_profile
+from tests.reference_training import trained_plainly
 
 REPEATS = 7
 KERNEL_REPEATS = 11
@@ -54,7 +55,7 @@ def hard_table(n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
 
 def kernel_inputs(tables, config, seed: int) -> tuple:
     """The compiled loop's inputs as ``train_model`` builds them (samples, initial weights)."""
-    checked = [models._check_table(k, f, p) for k, (f, p) in enumerate(tables)]
+    checked = [models._check_table(k, f, p, f.shape[1]) for k, (f, p) in enumerate(tables)]
     x, target, sign = models._samples(checked, config.diagonal)
     params = init_params(hidden=config.hidden, inputs=12, init_range=config.init_range,
                          rng=np.random.default_rng(seed))
@@ -76,8 +77,8 @@ def kernel_comparison(config) -> None:
     cases = [("succeeds: one table of 10 (nonlinear order)", hard_table(10, 4), 10**9),
              ("runs to its cap: two contradicting tables of 10, cap 300 sweeps",
               contradicting_tables(10), 300)]
-    kernels = {"reference": reference_kernel, "libm": models._train_numba,
-               "portable": portable.train_numba}
+    kernels = {"reference": reference_kernel, "libm": models.LOOPS["libm"],
+               "portable": models.LOOPS["portable"]}
     print("| training | sweeps | updates | reference us / update | libm | portable "
           "| reference / libm | reference / portable | portable - libm weights |")
     print("|---|---|---|---|---|---|---|---|---|")
@@ -137,8 +138,10 @@ def main() -> None:
     config = dataclasses.replace(paper, sweep_factor=SWEEPS / (m / 2 - sizes))
 
     def run(engine: str):
-        return train_model(tables=tables, config=config, rng=np.random.default_rng(1),
-                           engine=engine)
+        if engine == "numpy":  # the plain reference in the compiled loop's place
+            with trained_plainly():
+                return run("numba")
+        return train_model(tables=tables, config=config, rng=np.random.default_rng(1))
 
     run("numba")  # compile or load the cache outside the timings
     times: dict[str, list[float]] = {"numba": [], "numpy": []}

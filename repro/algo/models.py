@@ -25,12 +25,13 @@ checked) as above, the others are held out, and the model error is the held-out 
 prediction is on the other side of 0.5 than its target; exactly 0.5 is not wrong, as in the
 code). Rules 2-3 of the coordinated score then compare these shares.
 
-The sequential loop is compiled with numba (``engine="numba"``): the first call in a fresh
-environment compiles it (about 2-3 s), later processes load the on-disk cache. ``engine="numpy"``
-is the plain per-sample reference with the same arithmetic in the same order: bitwise equal.
-That is ``ModelConfig.arithmetic = "libm"`` (libm's exp, sums in input order), which every run
-stored before the switch used; ``"portable"`` is :mod:`repro.algo.portable`, the same on every
-machine and faster, equal to it only to rounding.
+Each arithmetic (``ModelConfig.arithmetic``) has one sequential loop, compiled with numba and
+chosen once from :data:`LOOPS`: the first call in a fresh environment compiles it (about
+2-3 s), later processes load the on-disk cache. ``"libm"`` (libm's exp, sums in input order)
+is the one every run stored before the switch used; ``"portable"`` is :mod:`repro.algo.portable`,
+the same on every machine and faster, equal to it only to rounding. The tests hold each loop
+bit for bit to a plain per-sample numpy reference with the same arithmetic in the same order
+(``tests/reference_training.py``).
 """
 
 from __future__ import annotations
@@ -72,9 +73,9 @@ class ModelParams:
                              f"{w1.shape} and {w2.shape}")
         if not (np.isfinite(w1).all() and np.isfinite(w2).all()):
             raise ValueError("ModelParams hold NaN or infinite values")
-        if self.arithmetic not in ARITHMETICS:
+        if self.arithmetic not in LOOPS:
             raise ValueError(f"unknown arithmetic {self.arithmetic!r} "
-                             f"(known: {', '.join(ARITHMETICS)})")
+                             f"(known: {', '.join(LOOPS)})")
         for name, value in (("w1", w1), ("w2", w2)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -204,8 +205,7 @@ def _samples(tables: list[tuple[np.ndarray, np.ndarray]], diagonal: str,
 
 
 def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: ModelConfig,
-                rng: np.random.Generator, max_updates: int | None = None,
-                engine: str = "numba") -> TrainResult:
+                rng: np.random.Generator, max_updates: int | None = None) -> TrainResult:
     """Train a fresh user model on one table (individual) or two (collective), paper 3.3.3.
 
     Args:
@@ -216,19 +216,14 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
         rng: the models stream (initial weights only).
         max_updates: optional budget of sample updates; training stops before a sweep that
             would exceed it (``truncated``), e.g. when the run would end first.
-        engine: ``"numba"`` (compiled) or ``"numpy"`` (the plain per-sample reference), in
-            the arithmetic ``config.arithmetic`` names.
 
     Returns:
         The trained model and how training went.
 
     Raises:
-        ValueError: for malformed tables, no table of 2 or more controllers, or an unknown
-            engine.
+        ValueError: for malformed tables, or no table of 2 or more controllers.
 
     """
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r} (known: {', '.join(ENGINES)})")
     width = feature_width(config)
     checked = [_check_table(k, f, p, width) for k, (f, p) in enumerate(tables)]
     used = [t for t in checked if t[0].shape[0] >= 2]
@@ -247,9 +242,9 @@ def train_model(*, tables: Sequence[tuple[np.ndarray, np.ndarray]], config: Mode
     if target.size == 0:  # every cell held out: nothing to learn, no error (the code's iter 0)
         sweeps, success = 1, True
     else:
-        kernel = ARITHMETICS[config.arithmetic][engine]
-        sweeps, success = kernel(x, target, sign, w1, w2, config.learning_rate,
-                                 config.momentum, cap, budget)
+        loop = LOOPS[config.arithmetic]
+        sweeps, success = loop(x, target, sign, w1, w2, config.learning_rate, config.momentum,
+                               cap, budget)
     n_entries = int(target.size)
     n_checked = int(np.count_nonzero(sign))
     trained = ModelParams(w1=w1, w2=w2, arithmetic=config.arithmetic)
@@ -303,14 +298,14 @@ def _output(a, w2, h):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)  # the live pages answer while it trains
-def _train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
+def _train_libm(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
     """Run the compiled loop, updating w1, w2 in place; return (sweeps, success).
 
     Every floating-point operation is the one-sample-at-a-time update's, in its order, so the
-    weights are bitwise those of :func:`_train_numpy`; only the work around them is arranged for
-    speed. The hidden weights are held transposed (inputs x hidden) so the loops over the
-    hidden units vectorise without reordering any sum. A sample's weight update also computes
-    the next sample's hidden inputs (it needs the updated weights anyway), and the last
+    weights are bitwise those of the plain per-sample reference; only the work around them is
+    arranged for speed. The hidden weights are held transposed (inputs x hidden) so the loops
+    over the hidden units vectorise without reordering any sum. A sample's weight update also
+    computes the next sample's hidden inputs (it needs the updated weights anyway), and the last
     sample's update those of sample 0, which the sign check and the next sweep reuse. The sign
     check starts at the entry that disagreed last time: it stops at a disagreement in any
     order, so whether all agree (the only thing it returns) does not change.
@@ -392,47 +387,5 @@ def _train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma:
     return sweeps, success
 
 
-def _train_numpy(x, target, sign, w1, w2, lr, momentum, cap, budget):
-    """Run the plain per-sample reference: one sample at a time, vectorised over hidden units.
-
-    Sums run over the inputs in order from 0.0 and over the hidden units in order from the
-    output bias, and ``math.exp`` is the exponential (numpy's own differs in the last bit),
-    so the result is bitwise that of :func:`_train_numba`.
-    """
-    n_samples = x.shape[0]
-    hidden = w1.shape[0]
-    pw1 = np.zeros_like(w1)
-    pw2 = np.zeros_like(w2)
-
-    def forward(s):
-        a = np.zeros(hidden)
-        for d in range(x.shape[1]):
-            a += w1[:, d] * x[s, d]
-        h = 1.0 / (1.0 + np.array([math.exp(-v) for v in a]))
-        o = w2[hidden]
-        for k in range(hidden):
-            o += w2[k] * h[k]
-        return 1.0 / (1.0 + math.exp(-o)), h
-
-    sweeps = 0
-    while sweeps < cap and (sweeps + 1) * n_samples <= budget:
-        for s in range(n_samples):
-            o, h = forward(s)
-            do = o * (1.0 - o) * (target[s] - o)
-            dh = h * (1.0 - h) * do * w2[:hidden]
-            g1 = (lr * dh)[:, None] * x[s][None, :]
-            g2 = (lr * do) * np.append(h, 1.0)
-            w1 += momentum * pw1
-            w1 += g1
-            w2 += momentum * pw2
-            w2 += g2
-            pw1, pw2 = g1, g2
-        sweeps += 1
-        if all((forward(s)[0] - 0.5) * sign[s] > 0.0 for s in np.flatnonzero(sign)):
-            return sweeps, True
-    return sweeps, False
-
-
-ENGINES = {"numba": _train_numba, "numpy": _train_numpy}
-ARITHMETICS = {"libm": ENGINES,
-               "portable": {"numba": portable.train_numba, "numpy": portable.train_numpy}}
+LOOPS = {"libm": _train_libm, "portable": portable.train}
+"""Each arithmetic's one training loop, compiled (its plain reference is in the tests)."""

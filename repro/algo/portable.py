@@ -16,8 +16,9 @@ to the arithmetic, each exact in its own terms and the same on every machine:
 Everything else (initial weights, sample order, the sweep cap and budget, sign checks on the
 weights after each sweep) is :func:`repro.algo.models.train_model`'s. Results agree with the
 ``"libm"`` arithmetic to rounding, not bitwise, so runs made with one do not replay with the
-other; the config switch keeps them apart. ``train_numba`` is the compiled loop,
-``train_numpy`` the plain per-sample reference: bitwise equal. The hidden layer is padded to a
+other; the config switch keeps them apart. :func:`train` is the compiled loop (the tests hold
+it bit for bit to a plain per-sample reference), :func:`predict` the vectorised forward pass
+its sign check sees. The hidden layer is padded to a
 multiple of 8 units whose outputs are held at exactly 0, so they change nothing.
 """
 
@@ -67,8 +68,8 @@ def _hidden_inputs(x, s, wt, a):  # pragma: no cover
             a[k] += wt[d, k] * xd
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")  # see models._train_numba
-def train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
+@numba.njit(cache=True, nogil=True, error_model="numpy")  # see models._train_libm
+def train(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: no cover
     """Run the compiled loop, updating w1, w2 in place; return (sweeps, success)."""
     n_samples, n_in = x.shape
     hidden = w1.shape[0]
@@ -172,16 +173,16 @@ def train_numba(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: 
     return sweeps, success
 
 
-def _forward(wt, w2p, bias, mask, x):
+def forward(wt, w2p, bias, mask, x):
     """Outputs and hidden outputs for inputs ``x`` (..., n_in), as the compiled loop's."""
     a = 0.0 + x[..., :1] * wt[0]
     for d in range(1, wt.shape[0]):
         a = a + x[..., d:d + 1] * wt[d]
     h = mask / (1.0 + exp_array(-a))
-    return _output_of(w2p, bias, h), h
+    return output_of(w2p, bias, h), h
 
 
-def _output_of(w2p, bias, h):
+def output_of(w2p, bias, h):
     """The output for hidden outputs ``h`` (..., padded size), as the compiled loop's."""
     terms = (w2p * h).reshape(*h.shape[:-1], -1, LANES)
     lanes = np.zeros(terms.shape[:-2] + (LANES,))
@@ -192,7 +193,8 @@ def _output_of(w2p, bias, h):
     return 1.0 / (1.0 + exp_array(-z))
 
 
-def _pad(w1, w2):
+def pad_weights(w1, w2):
+    """The compiled loop's layout of (w1, w2): transposed and padded, with the padding's mask."""
     hidden, n_in = w1.shape
     size = padded(hidden)
     wt = np.zeros((n_in, size))
@@ -204,60 +206,9 @@ def _pad(w1, w2):
     return wt, w2p, mask
 
 
-def train_numpy(x, target, sign, w1, w2, lr, momentum, cap, budget):
-    """Run the plain per-sample reference, updating w1, w2 in place; return (sweeps, success)."""
-    n_samples = x.shape[0]
-    hidden = w1.shape[0]
-    wt, w2p, mask = _pad(w1, w2)
-    v = wt.copy()
-    bias, bias_step = w2[hidden], 0.0
-    g = np.zeros_like(w2p)
-    w2_step = np.zeros_like(w2p)
-    following = np.roll(np.arange(n_samples), -1)
-    dots = np.array([_ordered_sum(x[s] * x[following[s]]) for s in range(n_samples)])
-    a = 0.0 + x[0, 0] * wt[0]
-    for d in range(1, wt.shape[0]):
-        a = a + x[0, d] * wt[d]
-    sweeps, prev = 0, 0
-    while sweeps < cap and (sweeps + 1) * n_samples <= budget:
-        for s in range(n_samples):
-            nxt = following[s]
-            h = mask / (1.0 + exp_array(-a))
-            o = _output_of(w2p, bias, h)
-            step = x[prev][:, None] * g[None, :]
-            v = (v + step) + momentum * step
-            b = 0.0 + v[0] * x[nxt, 0]
-            for d in range(1, v.shape[0]):
-                b = b + v[d] * x[nxt, d]
-            do = (o * (1.0 - o)) * (target[s] - o)
-            lr_do = lr * do
-            g = ((lr * w2p) * (h * (1.0 - h))) * do
-            a = b + g * dots[s]
-            w2_new_step = lr_do * h
-            w2p = (w2p + momentum * w2_step) + w2_new_step
-            w2_step = w2_new_step
-            bias, bias_step = (bias + momentum * bias_step) + lr_do, lr_do
-            prev = s
-        sweeps += 1
-        wt = v + x[prev][:, None] * g[None, :]
-        outputs = _forward(wt, w2p, bias, mask, x[sign != 0])[0]
-        if np.all((outputs - 0.5) * sign[sign != 0] > 0.0):
-            w1[:], w2[:hidden], w2[hidden] = wt[:, :hidden].T, w2p[:hidden], bias
-            return sweeps, True
-    w1[:], w2[:hidden], w2[hidden] = wt[:, :hidden].T, w2p[:hidden], bias
-    return sweeps, False
-
-
-def _ordered_sum(values: np.ndarray) -> float:
-    total = 0.0
-    for value in values:
-        total += value
-    return total
-
-
 def predict(w1: np.ndarray, w2: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Outputs for inputs ``x`` (..., 12): bitwise those the compiled loop's sign check sees."""
-    wt, w2p, mask = _pad(w1, w2)
+    wt, w2p, mask = pad_weights(w1, w2)
     x = np.asarray(x, dtype=np.float64)
     with_bias = np.concatenate([x, np.ones(x.shape[:-1] + (1,))], axis=-1)
-    return _forward(wt, w2p, w2[-1], mask, with_bias)[0]
+    return forward(wt, w2p, w2[-1], mask, with_bias)[0]

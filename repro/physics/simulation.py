@@ -26,11 +26,16 @@ same order every time.
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 
 from repro.behavior import Behavior
 from repro.config import PhysicsConfig
-from repro.physics import bullet, controller, kinematics, sensors
+from repro.physics import controller, kinematics, sensors
+
+ENGINES = {"pybullet": "repro.physics.bullet", "ode": "repro.physics.ode"}
+"""Each ``physics.engine``'s module, imported when first used (only ``ode`` needs libode)."""
 
 
 def evaluate(weights: np.ndarray, physics: PhysicsConfig) -> Behavior:
@@ -91,12 +96,7 @@ def evaluate_many(weights_matrix: np.ndarray, physics: PhysicsConfig) -> list[Be
 def _simulate(w: np.ndarray, physics: PhysicsConfig) -> tuple[np.ndarray, np.ndarray]:
     """The closed loop: T x 11 pose rows and T x 11 sensor readings."""
     record = np.empty((physics.steps, kinematics.POSE_SIZE + sensors.N_SENSORS))
-    if physics.engine == "ode":
-        from repro.physics import ode  # only this engine needs libode
-
-        ode.simulate(w, physics, record)
-    else:
-        bullet.simulate(w, physics, record)
+    importlib.import_module(ENGINES[physics.engine]).simulate(w, physics, record)
     if not np.isfinite(record).all():
         raise ValueError("the simulation diverged (NaN or infinite pose); "
                          "check dt and solver_iterations")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from command_line import exit_code
 from preference_tables import ordered_table
+from reference_training import trained_plainly
 from testdata import QUICK
 
 from repro import layout
@@ -71,8 +72,9 @@ def test_the_compiled_loop_is_its_plain_reference_bitwise_at_every_width(width, 
     f6, p = ordered_table(7, seed=width)
     f = np.random.default_rng(width).uniform(size=(7, width))
     f[:, 0] = f6[:, 0]  # the order the table holds
-    made = [train_model(tables=[(f, p)], config=config, rng=np.random.default_rng(3),
-                        engine=engine) for engine in ("numba", "numpy")]
+    made = [train_model(tables=[(f, p)], config=config, rng=np.random.default_rng(3))]
+    with trained_plainly():
+        made.append(train_model(tables=[(f, p)], config=config, rng=np.random.default_rng(3)))
     assert made[0].params.w1.shape == (12, 2 * width + 1)
     assert made[0].params.w1.tobytes() == made[1].params.w1.tobytes()
     assert made[0].params.w2.tobytes() == made[1].params.w2.tobytes()

@@ -3,9 +3,10 @@ import dataclasses
 import numpy as np
 import pytest
 from preference_tables import ordered_table, random_table
+from reference_training import PLAIN, trained_plainly
 
 from repro.algo import models
-from repro.algo.models import ENGINES, ModelParams, predict, sweep_cap, train_model
+from repro.algo.models import LOOPS, ModelParams, predict, sweep_cap, train_model
 from repro.config import load_profile
 
 PAPER = dataclasses.replace(load_profile().models, arithmetic="libm")  # test_portable: "portable"
@@ -13,6 +14,12 @@ PAPER = dataclasses.replace(load_profile().models, arithmetic="libm")  # test_po
 
 def train(tables, config=PAPER, seed=0, **kwargs):
     return train_model(tables=tables, config=config, rng=np.random.default_rng(seed), **kwargs)
+
+
+def train_plainly(tables, **kwargs):
+    """:func:`train` with the plain numpy reference in place of the compiled loop."""
+    with trained_plainly():
+        return train(tables, **kwargs)
 
 
 def test_a_consistent_table_is_learned():
@@ -84,6 +91,13 @@ def test_seeded_and_deterministic():
     assert not np.array_equal(a.params.w1, c.params.w1)
 
 
+def test_the_plain_references_stand_in_for_the_compiled_loops_and_only_within():
+    compiled = dict(LOOPS)
+    with trained_plainly():
+        assert LOOPS == PLAIN and all(LOOPS[a] is not compiled[a] for a in LOOPS)
+    assert LOOPS == compiled and sorted(LOOPS) == sorted(PLAIN) == ["libm", "portable"]
+
+
 def assert_same_result(a, b):
     """Bitwise the same TrainResult: weights, counts, outcome and error."""
     assert np.array_equal(a.params.w1, b.params.w1) and np.array_equal(a.params.w2, b.params.w2)
@@ -99,8 +113,8 @@ def test_compiled_loop_matches_plain_numpy(seed, diagonal):
     tables = [ordered_table(5, seed=seed), ordered_table(4, seed=seed + 10)]
     if seed == 2:  # a failing training, run to its cap
         tables = [tables[0], (tables[0][0], -tables[0][1])]
-    fast = train(tables, config=config, seed=seed, engine="numba")
-    plain = train(tables, config=config, seed=seed, engine="numpy")
+    fast = train(tables, config=config, seed=seed)
+    plain = train_plainly(tables, config=config, seed=seed)
     assert_same_result(fast, plain)
 
 
@@ -119,8 +133,8 @@ def test_compiled_loop_is_bitwise_the_plain_loop_on_random_tables(arithmetic):
                                      diagonal=("skip", "half")[trial % 2],
                                      hidden=(12, 5, 17)[trial % 3], arithmetic=arithmetic)
         budget = None if trial % 5 else int(rng.integers(1, 200))
-        fast = train(tables, config=config, seed=trial, engine="numba", max_updates=budget)
-        plain = train(tables, config=config, seed=trial, engine="numpy", max_updates=budget)
+        fast = train(tables, config=config, seed=trial, max_updates=budget)
+        plain = train_plainly(tables, config=config, seed=trial, max_updates=budget)
         assert_same_result(fast, plain)
         assert fast.sweeps == 0 or not np.array_equal(fast.params.w1, train(
             tables, config=config, seed=trial, max_updates=0).params.w1)
@@ -144,9 +158,9 @@ def test_sign_check_order_does_not_matter():
     params = models.init_params(hidden=12, inputs=12, init_range=1.0, rng=np.random.default_rng(0))
     for cap in (1, 2, 5, 17):
         runs = []
-        for engine in ("numba", "numpy"):
+        for loop in (LOOPS["libm"], PLAIN["libm"]):
             w1, w2 = params.w1.copy(), params.w2.copy()
-            runs.append((ENGINES[engine](x, target, sign, w1, w2, 0.1, 0.1, cap, 10**9), w1, w2))
+            runs.append((loop(x, target, sign, w1, w2, 0.1, 0.1, cap, 10**9), w1, w2))
         assert runs[0][0] == runs[1][0]
         assert np.array_equal(runs[0][1], runs[1][1]) and np.array_equal(runs[0][2], runs[1][2])
 
@@ -171,20 +185,20 @@ def numeric_step(w1, w2, x, t, lr):
     return g1, g2
 
 
-@pytest.mark.parametrize("engine", sorted(ENGINES))
-def test_one_update_is_a_gradient_step_and_momentum_reuses_it(engine):
+@pytest.mark.parametrize("loop", [LOOPS["libm"], PLAIN["libm"]], ids=["compiled", "plain"])
+def test_one_update_is_a_gradient_step_and_momentum_reuses_it(loop):
     rng = np.random.default_rng(8)
     params = models.init_params(hidden=12, inputs=12, init_range=1.0, rng=rng)
     x = np.append(rng.uniform(size=12), 1.0)
     w1, w2 = params.w1.copy(), params.w2.copy()
     g1, g2 = numeric_step(w1.copy(), w2.copy(), x, 1.0, lr=0.1)
     a1, a2 = w1.copy(), w2.copy()
-    ENGINES[engine](x[None], np.array([1.0]), np.array([0.0]), a1, a2, 0.1, 0.5, 1, 10)
+    loop(x[None], np.array([1.0]), np.array([0.0]), a1, a2, 0.1, 0.5, 1, 10)
     np.testing.assert_allclose(a1 - w1, g1, atol=1e-9)
     np.testing.assert_allclose(a2 - w2, g2, atol=1e-9)
     # two updates on the same sample: the second adds momentum x the first step
     b1, b2 = w1.copy(), w2.copy()
-    ENGINES[engine](np.vstack([x, x]), np.ones(2), np.zeros(2), b1, b2, 0.1, 0.5, 1, 10)
+    loop(np.vstack([x, x]), np.ones(2), np.zeros(2), b1, b2, 0.1, 0.5, 1, 10)
     h1, h2 = numeric_step(a1.copy(), a2.copy(), x, 1.0, lr=0.1)
     np.testing.assert_allclose(b1 - a1, 0.5 * g1 + h1, atol=1e-9)
     np.testing.assert_allclose(b2 - a2, 0.5 * g2 + h2, atol=1e-9)
@@ -203,7 +217,5 @@ def test_malformed_tables():
                           ([(nan, p)], "NaN")]:
         with pytest.raises(ValueError, match=match):
             train(tables)
-    with pytest.raises(ValueError, match="engine"):
-        train([(features, p)], engine="cuda")
     with pytest.raises(ValueError, match="w1"):
         ModelParams(w1=np.zeros((12, 12)), w2=np.zeros(13))
