@@ -115,7 +115,7 @@ class Axis:
         try:
             return config.replace(**changes)
         except ConfigError as err:
-            raise AxisError(f"{self.name} = {self.text(value)}: {err}") from None
+            raise AxisError(f"{self.name} = {value:g}: {err}") from None
 
     def sweep_dir(self, root: str | Path, profile: str) -> Path:
         """Where a sweep of ``profile`` along this axis goes under a root."""

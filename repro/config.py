@@ -20,6 +20,7 @@ import hashlib
 import json
 import math
 import re
+import reprlib
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -255,7 +256,7 @@ def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
         ):
             raise ConfigError(f"{key} must be a list of finite numbers, got {value!r}")
         if meta["length"] is not None and len(value) != meta["length"]:
-            raise ConfigError(f"{key} must have {meta['length']} numbers, got {len(value)}")
+            raise ConfigError(f"{key} must have {meta['length']} numbers, got {list(value)!r}")
         if meta["lo"] is not None and min(value) < meta["lo"]:
             raise ConfigError(f"{key} must hold numbers >= {meta['lo']}, got {list(value)!r}")
         return tuple(float(v) for v in value)
@@ -293,7 +294,8 @@ def _check_value(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:
 def _build(cls: type, data: Any, prefix: str) -> Any:
     """Build dataclass ``cls`` from a mapping, naming any bad key by its dotted path."""
     if not isinstance(data, dict):
-        raise ConfigError(f"{prefix.rstrip('.') or 'profile'} must be a table")
+        raise ConfigError(f"{prefix.rstrip('.') or 'profile'} must be a table, got "
+                          f"{reprlib.repr(data)}")
     names = {f.name for f in dataclasses.fields(cls)}
     for key in data:
         if key not in names:
@@ -325,28 +327,33 @@ def _check_consistency(config: Config) -> None:
     """Checks that span several fields."""
     p = config.physics
     if p.middle_step >= p.steps:
-        raise ConfigError(f"physics.middle_step must be < physics.steps ({p.steps})")
+        raise ConfigError(f"physics.middle_step must be < physics.steps ({p.steps}), got "
+                          f"{p.middle_step}")
     cost = config.cost
     if round(cost.evaluation_s * 1e6) < 1 and round(cost.generation_s * 1e6) < 1:
-        raise ConfigError("cost.evaluation_s or cost.generation_s must be at least 1e-6 (the "
-                          "clock's microsecond): a generation must take virtual time, or a "
-                          "run never ends")
+        raise ConfigError(f"cost.evaluation_s or cost.generation_s must be at least 1e-6 (the "
+                          f"clock's microsecond), got {cost.evaluation_s:g} and "
+                          f"{cost.generation_s:g}: a generation must take virtual time, or a "
+                          f"run never ends")
     models = config.models
     if models.features.endswith("_series") and models.feature_steps > p.middle_step:
         raise ConfigError(f"models.feature_steps must be at most physics.middle_step "
-                          f"({p.middle_step}): the series' steps lie in (0, T/2]")
+                          f"({p.middle_step}), got {models.feature_steps}: the series' steps "
+                          f"lie in (0, T/2]")
     clients = config.clients
     if clients.opposing_users >= clients.users:
         raise ConfigError(f"clients.opposing_users must be below clients.users "
-                          f"({clients.users}): an opposing condition keeps a rightmost user")
+                          f"({clients.users}), got {clients.opposing_users}: an opposing "
+                          f"condition keeps a rightmost user")
     if 2 * clients.users > config.evolution.population:
         raise ConfigError(f"clients.users must be at most half of evolution.population "
-                          f"({config.evolution.population}): each user's first pair is two "
-                          f"controllers no other user has")
+                          f"({config.evolution.population}), got {clients.users}: each user's "
+                          f"first pair is two controllers no other user has")
     judge = config.clients.judge_steps
     if judge and not p.middle_step < judge <= p.steps:
-        raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}]: "
-                          f"the client judges x at physics.middle_step of its steps")
+        raise ConfigError(f"clients.judge_steps must be 0 or in ({p.middle_step}, {p.steps}], "
+                          f"got {judge}: the client judges x at physics.middle_step of its "
+                          f"steps")
 
 
 def _merge(base: dict, override: dict) -> dict:
@@ -392,8 +399,8 @@ def _read_profile(source: str | Path, seen: tuple[str, ...] = ()) -> dict:
     if parent in seen:
         raise ConfigError(f"profile {str(source)!r} extends itself through {parent!r}")
     if len(seen) >= MAX_EXTENDS:
-        raise ConfigError(f"profile {str(source)!r} is more than {MAX_EXTENDS} profiles deep "
-                          f"in extends")
+        raise ConfigError(f"profile {seen[0]!r} is more than {MAX_EXTENDS} profiles deep in "
+                          f"extends (at {str(source)!r})")
     base = _read_profile(parent, (*seen, str(source)))
     if path is not None and not seen and "name" not in data:
         raise ConfigError(f"profile file {str(path)!r} extends {parent!r} under its name: give "

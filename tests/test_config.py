@@ -3,6 +3,7 @@ import re
 from importlib import resources
 
 import pytest
+from command_line import naming
 
 from repro.config import Config, ConfigError, from_dict, load_profile
 
@@ -46,51 +47,51 @@ def test_extends_overrides_one_field(tmp_path):
     assert config.sha256() != load_profile("paper").sha256()
 
 
-@pytest.mark.parametrize("text, message", [
-    (BASE + '[clients]\ncadense_s = 3\n', "unknown config key 'clients.cadense_s'"),
-    (BASE + '[clients]\ncadence_s = -1\n', "clients.cadence_s must be >="),
-    (BASE + '[clients]\ncadence_s = "x"\n', "clients.cadence_s must be a number"),
-    (BASE + '[evolution]\npopulation = 2.5\n', "evolution.population must be a whole"),
-    (BASE + '[physics]\nlight_scale = "big"\n', "physics.light_scale must be one of"),
-    (BASE + '[physics]\nstart_xy = [1.0]\n', "physics.start_xy must have 2"),
-    (BASE + '[physics]\nmiddle_step = 5000\n', "physics.middle_step must be <"),
-    (BASE + '[clients]\nstop_on_barrier = 1\n', "must be true or false"),
-    ('name = "x"\n', "missing config key 'physics'"),
-    (BASE + '[clients]\ncadence_s = nan\n', "clients.cadence_s must be a finite"),
-    (BASE + '[clients]\ncadence_s = inf\n', "clients.cadence_s must be a finite"),
-    (BASE + '[clients]\ncadence_s = 1e300\n', "clients.cadence_s must be <= 1e+09"),
-    (BASE + '[run]\nduration_s = 1e12\n', "run.duration_s must be <= 1e+09"),
-    (BASE + '[evolution]\nmutation_scale = inf\n',
-     "evolution.mutation_scale must be a finite"),
-    (BASE + '[models]\nerror_failed = -inf\n', "models.error_failed must be a finite"),
-    (BASE + '[physics]\nstart_xy = [0.0, nan]\n', "list of finite numbers"),
+@pytest.mark.parametrize("text, named", [  # the key and the value given ({path}: the file's)
+    (BASE + '[clients]\ncadense_s = 3\n', ["'clients.cadense_s'"]),
+    (BASE + '[clients]\ncadence_s = -1\n', ["clients.cadence_s", "-1"]),
+    (BASE + '[clients]\ncadence_s = "x"\n', ["clients.cadence_s", "'x'"]),
+    (BASE + '[evolution]\npopulation = 2.5\n', ["evolution.population", "2.5"]),
+    (BASE + '[physics]\nlight_scale = "big"\n', ["physics.light_scale", "'big'"]),
+    (BASE + '[physics]\nstart_xy = [1.0]\n', ["physics.start_xy", "[1.0]"]),
+    (BASE + '[physics]\nmiddle_step = 5000\n', ["physics.middle_step", "5000"]),
+    (BASE + '[clients]\nstop_on_barrier = 1\n', ["clients.stop_on_barrier", "1"]),
+    ('name = "x"\n', ["'physics'"]),
+    (BASE + '[clients]\ncadence_s = nan\n', ["clients.cadence_s", "nan"]),
+    (BASE + '[clients]\ncadence_s = inf\n', ["clients.cadence_s", "inf"]),
+    (BASE + '[clients]\ncadence_s = 1e300\n', ["clients.cadence_s", "1e+300"]),
+    (BASE + '[run]\nduration_s = 1e12\n', ["run.duration_s", "1000000000000"]),
+    (BASE + '[evolution]\nmutation_scale = inf\n', ["evolution.mutation_scale", "inf"]),
+    (BASE + '[models]\nerror_failed = -inf\n', ["models.error_failed", "-inf"]),
+    (BASE + '[physics]\nstart_xy = [0.0, nan]\n', ["physics.start_xy", "[0.0, nan]"]),
     (BASE + '[evolution]\npopulation = 100000000000\n',
-     "evolution.population must be <= 1000"),
-    (BASE + '[physics]\nsteps = 1000000000\n', "physics.steps must be <= 100000"),
-    (BASE + '[models]\nhidden = 1000000000\n', "models.hidden must be <= 1024"),
+     ["evolution.population", "100000000000"]),
+    (BASE + '[physics]\nsteps = 1000000000\n', ["physics.steps", "1000000000"]),
+    (BASE + '[models]\nhidden = 1000000000\n', ["models.hidden", "1000000000"]),
     (BASE + '[physics]\nbody_size = [1.0, 0.0, 0.1]\n',
-     "physics.body_size must hold numbers >= 0.001"),
+     ["physics.body_size", "[1.0, 0.0, 0.1]"]),
     (BASE + '[physics]\nbody_size = [-1.0, 1.0, 0.1]\n',
-     "physics.body_size must hold numbers >= 0.001"),
+     ["physics.body_size", "[-1.0, 1.0, 0.1]"]),
     (BASE + '[cost]\nevaluation_s = 0.0\nupdate_s = 0.0\nforward_s = 0.0\n',
-     "cost.evaluation_s or cost.generation_s must be at least 1e-6"),
-    ('extends = "paper"\nname = "../../x"\n', "name must be 1-64 letters"),
-    ('extends = "paper"\nname = ".."\n', "name must be 1-64 letters"),
-    ('extends = "paper"\nname = "a/b"\n', "name must be 1-64 letters"),
-    ('extends = "paper"\nname = ""\n', "name must be 1-64 letters"),
-    ('extends = "paper"\nname = ".hidden"\n', "name must be 1-64 letters"),
-    ('extends = "nope"\n', "unknown profile 'nope'"),
-    ('this is not toml', "not valid TOML"),
+     ["cost.evaluation_s", "cost.generation_s", "got 0 and 0"]),
+    ('extends = "paper"\nname = "../../x"\n', ["name", "'../../x'"]),
+    ('extends = "paper"\nname = ".."\n', ["name", "'..'"]),
+    ('extends = "paper"\nname = "a/b"\n', ["name", "'a/b'"]),
+    ('extends = "paper"\nname = ""\n', ["name", "''"]),
+    ('extends = "paper"\nname = ".hidden"\n', ["name", "'.hidden'"]),
+    ('extends = "nope"\n', ["'nope'"]),
+    ('this is not toml', ["'{path}'"]),
 ])
-def test_bad_profiles_name_the_key(tmp_path, text, message):
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        load_profile(_write(tmp_path, text))
+def test_bad_profiles_name_the_key(tmp_path, text, named):
+    path = _write(tmp_path, text)
+    with pytest.raises(ConfigError, match=naming(*[n.format(path=path) for n in named])):
+        load_profile(path)
 
 
 def test_a_profile_that_is_not_utf8_is_one_error(tmp_path):
     path = tmp_path / "latin.toml"
     path.write_bytes('extends = "paper"\nname = "caf\u00e9"\n'.encode("latin-1"))
-    with pytest.raises(ConfigError, match="is not UTF-8 text"):
+    with pytest.raises(ConfigError, match=naming(f"'{path}'")):
         load_profile(path)
 
 
@@ -101,38 +102,37 @@ def test_a_long_chain_of_extends_is_one_error(tmp_path):
         path.write_text(f'extends = "{previous}"\nname = "p{k}"\n')
         previous = str(path)
     assert load_profile(tmp_path / "p30.toml").name == "p30"  # 31 deep: fine
-    with pytest.raises(ConfigError, match="more than 32 profiles deep"):
+    with pytest.raises(ConfigError, match=naming(tmp_path / "p39.toml", 32)):
         load_profile(tmp_path / "p39.toml")
 
 
 def test_replace_checks_keys_and_values():
     config = load_profile()
     assert config.replace(**{"run.duration_s": 60.0}).run.duration_s == 60.0
-    with pytest.raises(ConfigError, match="unknown config key 'run.nope'"):
+    with pytest.raises(ConfigError, match=naming("'run.nope'")):
         config.replace(**{"run.nope": 1})
-    with pytest.raises(ConfigError, match="run.duration_s must be >="):
+    with pytest.raises(ConfigError, match=naming("run.duration_s", "0.0")):
         config.replace(**{"run.duration_s": 0.0})
 
 
 @pytest.mark.parametrize("name", ["x", "", "../paper"])
 def test_unknown_profile_name_lists_the_known(name):
-    known = rf"unknown profile {re.escape(repr(name))} \(known: .*paper"
-    with pytest.raises(ConfigError, match=known):
+    with pytest.raises(ConfigError, match=naming(repr(name), "paper")):  # and the known
         load_profile(name)
 
 
 def test_replace_refuses_unsafe_names_and_infinite_values():
     config = load_profile()
-    with pytest.raises(ConfigError, match="name must be"):
+    with pytest.raises(ConfigError, match=naming("name", "'../x'")):
         config.replace(name="../x")
-    with pytest.raises(ConfigError, match="run.duration_s must be a finite"):
+    with pytest.raises(ConfigError, match=naming("run.duration_s", "inf")):
         config.replace(**{"run.duration_s": float("inf")})
     assert config.replace(name="study-1.b_2").name == "study-1.b_2"
 
 
 def test_a_profile_path_that_is_not_a_file_says_so(tmp_path):
     (tmp_path / "dir.toml").mkdir()
-    with pytest.raises(ConfigError, match="dir.toml' is not a file"):
+    with pytest.raises(ConfigError, match=naming(f"'{tmp_path / 'dir.toml'}'")):
         load_profile(tmp_path / "dir.toml")
-    with pytest.raises(ConfigError, match="none.toml' does not exist"):
+    with pytest.raises(ConfigError, match=naming(f"'{tmp_path / 'none.toml'}'")):
         load_profile(tmp_path / "none.toml")

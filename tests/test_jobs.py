@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 import synthetic
+from command_line import naming
 from testdata import TESTS
 
 from repro import jobs, layout, store
@@ -55,10 +56,10 @@ def test_plan_lists_conditions_then_indices(tmp_path):
                             cadence_values=[30, 7.5, 30])
     assert [(t.cadence_s, t.index) for t in sweep] == [(30.0, 0), (30.0, 1), (7.5, 0), (7.5, 1)]
     assert jobs.task_config(CONFIG, sweep[2]).clients.cadence_s == 7.5
-    with pytest.raises(jobs.JobError, match="conditions must be among"):
+    with pytest.raises(jobs.JobError, match=naming("both")):
         jobs.plan(root=tmp_path, config=CONFIG, conditions=["both"], runs=2)
     (tmp_path / "file").write_text("")
-    with pytest.raises(jobs.JobError, match="not a directory"):
+    with pytest.raises(jobs.JobError, match=naming(tmp_path / "file")):
         jobs.plan(root=tmp_path / "file", config=CONFIG, conditions=["single"], runs=2)
 
 
@@ -72,7 +73,7 @@ def test_two_workers_give_the_bytes_of_one(tmp_path, reference, capsys):
 
 def test_a_failing_task_is_reported_and_a_rerun_does_only_the_missing(tmp_path, reference,
                                                                       capsys):
-    with pytest.raises(jobs.JobError, match=r"3 of 18 runs failed.*synthetic failure"):
+    with pytest.raises(jobs.JobError, match=naming("3 of 18", "synthetic failure")):
         _run(tmp_path, compute=synthetic.compute_failing_on_3)
     assert len(layout.run_dirs(tmp_path, Cell("synthetic", 60.0))) == 15
     capsys.readouterr()
@@ -148,7 +149,7 @@ def test_a_worker_killed_once_costs_its_run_one_redo(tmp_path, reference, monkey
 
 
 def test_a_run_whose_worker_dies_twice_fails_alone(tmp_path, reference):
-    with pytest.raises(jobs.JobError, match="3 of 18 runs failed.*WorkerDied"):
+    with pytest.raises(jobs.JobError, match=naming("3 of 18", "WorkerDied")):
         _run(tmp_path, compute=synthetic.compute_dying_on_3)
     done = {p.parent.name + p.name for p in
             layout.run_dirs(tmp_path, Cell("synthetic", 60.0))}
@@ -202,7 +203,8 @@ def test_runs_of_another_config_are_kept_unless_forced(tmp_path, reference):
     jobs.run_tasks(tasks, root=tmp_path, config=other, workers=1, progress=False,
                    compute=synthetic.compute)
     with pytest.raises(jobs.JobError,
-                       match="2 complete runs were made as another run or with another config"):
+                       match=naming("2 complete runs", layout.run_dir(tmp_path, tasks[0]),
+                                    "--force")):
         _run(tmp_path)
     assert _run(tmp_path, force=True).ran == 18
     assert _outputs(tmp_path) == reference
@@ -212,7 +214,7 @@ def test_dask_cluster_by_address_and_scheduler_file(tmp_path, reference):
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        with pytest.raises(jobs.JobError, match="3 of 18 runs failed"):
+        with pytest.raises(jobs.JobError, match=naming("3 of 18")):
             _run(tmp_path, compute=synthetic.compute_failing_on_3,
                  dask_address=cluster.scheduler_address)
         # Client.write_scheduler_file fails on this distributed version (tuple keys in metrics)
@@ -235,9 +237,9 @@ def test_a_second_writer_finding_the_run_complete_leaves_it(tmp_path):
 
 
 def test_bad_executor_settings(tmp_path):
-    with pytest.raises(jobs.JobError, match="workers must be >= 1"):
+    with pytest.raises(jobs.JobError, match=naming("workers", "0")):
         _run(tmp_path, workers=0)
-    with pytest.raises(jobs.JobError, match="no Dask scheduler file"):
+    with pytest.raises(jobs.JobError, match=naming(tmp_path / "no-such-scheduler.json")):
         _run(tmp_path, dask_address=str(tmp_path / "no-such-scheduler.json"))
 
 
@@ -249,7 +251,7 @@ def test_a_run_claimed_by_another_writer_is_passed_over(tmp_path):
     task = _plan(tmp_path)[0]
     kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=_must_not_compute)
     with store.claim(layout.run_dir(tmp_path, task)):
-        with pytest.raises(store.RunBusyError, match="another writer"):
+        with pytest.raises(store.RunBusyError, match=naming(layout.run_dir(tmp_path, task))):
             jobs.execute(task, wait=False, **kwargs)
     assert not layout.run_dir(tmp_path, task).exists()
 
@@ -294,16 +296,17 @@ def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
 
 
 def test_plan_bounds_the_number_of_runs(tmp_path):
-    with pytest.raises(jobs.JobError, match="runs in 0 .. 1000000"):
+    with pytest.raises(jobs.JobError, match=naming("100000000000")):
         jobs.plan(root=tmp_path, config=CONFIG, conditions=["single"], runs=100_000_000_000)
-    with pytest.raises(jobs.JobError, match="a sweep makes at most 3000000 runs"):
+    with pytest.raises(jobs.JobError, match=naming("3000000", "2 cadences", "2 conditions",
+                                                   "1000000 runs")):
         jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single", "allied"],
                         runs=1_000_000, cadence_values=[15, 30])  # 4000000 tasks: not listed
 
 
 def test_a_failed_run_is_counted_as_failed_never_as_done(tmp_path, capsys):
     tasks = [t for t in _plan(tmp_path) if t.index in (2, 3)][:2]  # index 3 fails
-    with pytest.raises(jobs.JobError, match="1 of 2 runs failed"):
+    with pytest.raises(jobs.JobError, match=naming("1 of 2")):
         jobs.run_tasks(tasks, root=tmp_path, config=CONFIG, workers=1,
                        compute=synthetic.compute_failing_on_3, progress=True)
     lines = [line.split(", ") for line in capsys.readouterr().err.splitlines()

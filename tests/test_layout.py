@@ -1,6 +1,7 @@
 """repro.layout formats and parses every place: a run's place names that run, and only it."""
 
 import pytest
+from command_line import naming
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -33,15 +34,15 @@ def test_a_runs_place_names_that_run_and_its_result_lies_under_its_results_root(
     "seed=0017",
 ])
 def test_a_place_that_names_no_run_is_refused_naming_it(place):
-    with pytest.raises(StoreError, match=f"{place} is not a run's place"):
+    with pytest.raises(StoreError, match=naming(place)):
         layout.run_named(place)
 
 
 def test_a_result_is_named_by_its_run_and_its_suffix():
-    with pytest.raises(StoreError, match="seed=0017.csv is not a result's place"):
-        layout.result_named("results/paper/cadence=60/allied/seed=0017.csv")
-    with pytest.raises(StoreError, match="seed=017.parquet is not a result's place"):
-        layout.result_named("results/paper/cadence=60/allied/seed=017.parquet")
+    for place in ("results/paper/cadence=60/allied/seed=0017.csv",
+                  "results/paper/cadence=60/allied/seed=017.parquet"):
+        with pytest.raises(StoreError, match=naming(place)):
+            layout.result_named(place)
 
 
 def test_listings_are_by_condition_then_index_and_skip_what_is_not_a_run(tmp_path):
@@ -59,7 +60,7 @@ def test_listings_are_by_condition_then_index_and_skip_what_is_not_a_run(tmp_pat
     assert layout.result_files(tmp_path, Cell("p", 60.0)) == [
         layout.result_file(tmp_path, r) for r in ordered]
     (base / "allied" / "seed=0001.parquet").mkdir()
-    with pytest.raises(StoreError, match="seed=0001.parquet is not a file"):
+    with pytest.raises(StoreError, match=naming(base / "allied" / "seed=0001.parquet")):
         layout.result_files(tmp_path, Cell("p", 60.0))
 
 
@@ -68,5 +69,5 @@ def test_cadences_are_read_from_canonical_directory_names_only(tmp_path):
         layout.cadence_dir(tmp_path, Cell("p", s)).mkdir(parents=True)
     assert layout.cadences(tmp_path, profile="p") == [7.5, 60.0, 240.0]
     (tmp_path / "p" / "cadence=60.0").mkdir()
-    with pytest.raises(StoreError, match="not a canonical cadence directory name"):
+    with pytest.raises(StoreError, match=naming(tmp_path / "p" / "cadence=60.0")):
         layout.cadences(tmp_path, profile="p")

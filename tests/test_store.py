@@ -7,6 +7,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import synthetic
+from command_line import naming
 from testdata import QUICK
 
 from repro import files, layout, store, summaries
@@ -37,7 +38,7 @@ def test_run_dir_layout_is_canonical(tmp_path):
     assert store.format_cadence(240) == "240"
     assert layout.run_dir(tmp_path, Run(Cell("p", 7.5), "allied", 12345)).parts[-3:] == \
         ("cadence=7.5", "allied", "seed=12345")
-    with pytest.raises(RunError, match="unknown condition"):
+    with pytest.raises(RunError, match=naming("'both'")):
         layout.run_dir(tmp_path, Run(Cell("p", 1), "both", 0))
 
 
@@ -73,7 +74,7 @@ def test_a_complete_run_is_kept_without_force_and_replaced_with_it(tmp_path):
     path = _path(tmp_path)
     prov = synthetic.provenance(CONFIG)
     store.write_run(path, _tables(0), provenance=prov, timing={})
-    with pytest.raises(store.RunExistsError, match="already a complete run"):
+    with pytest.raises(store.RunExistsError, match=naming(path)):
         store.write_run(path, _tables(1), provenance=prov, timing={})
     store.write_run(path, _tables(1), provenance=prov, timing={}, force=True)
     assert store.read_run(path)["generations"].num_rows == _tables(1)["generations"].num_rows
@@ -90,24 +91,24 @@ def test_a_failed_forced_write_leaves_the_old_run(tmp_path, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(pq, "write_table", broken)
-    with pytest.raises(store.StoreError, match="disk full"):
+    with pytest.raises(store.StoreError, match=naming(path, "disk full")):
         store.write_run(path, _tables(1), provenance=prov, timing={}, force=True)
     assert _bytes(path) == before
     assert [p.name for p in path.parent.iterdir()] == ["seed=0000"]
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda t: t.pop("models"), "exactly the tables"),
-    (lambda t: t.update(summary=pa.concat_tables([t["summary"]] * 2)), "one row"),
-    (lambda t: t.update(summary=t["summary"].drop_columns(["side"])), "missing columns"),
+@pytest.mark.parametrize("change, named", [  # the table, and what of it is wrong
+    (lambda t: t.pop("models"), ["generations, preferences, summary"]),  # those given
+    (lambda t: t.update(summary=pa.concat_tables([t["summary"]] * 2)), ["summary", "2"]),
+    (lambda t: t.update(summary=t["summary"].drop_columns(["side"])), ["summary", "side"]),
     (lambda t: t.update(summary=t["summary"].set_column(
         t["summary"].schema.get_field_index("generations"), "generations", pa.array(["many"]))),
-     "does not fit its schema"),
+     ["summary", "'many'"]),
 ])
-def test_malformed_tables_are_refused(tmp_path, change, message):
+def test_malformed_tables_are_refused(tmp_path, change, named):
     tables = _tables()
     change(tables)
-    with pytest.raises(store.StoreError, match=message):
+    with pytest.raises(store.StoreError, match=naming(*named)):
         store.write_run(_path(tmp_path), tables, provenance=synthetic.provenance(CONFIG),
                         timing={})
     assert not _path(tmp_path).exists()
@@ -126,7 +127,7 @@ def test_the_store_and_the_events_do_not_import_each_other():
 
 
 def test_provenance_needs_its_keys(tmp_path):
-    with pytest.raises(store.StoreError, match="provenance lacks"):
+    with pytest.raises(store.StoreError, match=naming(_path(tmp_path), "'seed'")):
         store.write_run(_path(tmp_path), _tables(), provenance={"config": "{}"}, timing={})
 
 
@@ -178,16 +179,16 @@ def test_one_table_reads_alone_and_checked(tmp_path):
     assert store.read_table(path, "generations").num_rows > 0
     with pytest.raises(store.StoreError, match=str(path / "models")):
         store.read_table(path, "models")
-    with pytest.raises(store.StoreError, match="no table 'gens'"):
+    with pytest.raises(store.StoreError, match=naming("'gens'")):
         store.read_table(path, "gens")
 
 
 def test_missing_directory(tmp_path):
-    with pytest.raises(store.StoreError, match="not a run directory"):
+    with pytest.raises(store.StoreError, match=naming(tmp_path / "nope")):
         store.read_run(tmp_path / "nope")
-    with pytest.raises(store.StoreError, match="missing"):
+    with pytest.raises(store.StoreError, match=naming(tmp_path / "summary.parquet")):
         store.read_summary(tmp_path)
-    with pytest.raises(store.StoreError, match="timing"):
+    with pytest.raises(store.StoreError, match=naming(tmp_path / "timing.json")):
         store.read_timing(tmp_path)
 
 
@@ -212,8 +213,8 @@ def test_load_summaries_orders_checks_location_and_config(tmp_path):
     assert layout.cadences(tmp_path, profile="synthetic") == [60.0]
 
     other = CONFIG.replace(**{"run.success_window": 7})
-    synthetic.write(tmp_path, other, condition="allied", index=1)
-    with pytest.raises(store.StoreError, match="2 configurations"):
+    mixed = synthetic.write(tmp_path, other, condition="allied", index=1)
+    with pytest.raises(store.StoreError, match=naming("2 configurations", mixed)):
         summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
@@ -227,8 +228,8 @@ def test_a_run_saved_in_results_is_not_read_from_the_users_own_runs(tmp_path):
     rows = summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                     results=results)
     assert [r["index"] for r in rows] == [0, 1]
-    synthetic.write(tmp_path / "runs", other, condition="single", index=2)  # not saved there
-    with pytest.raises(store.StoreError, match="2 configurations"):
+    mixed = synthetic.write(tmp_path / "runs", other, condition="single", index=2)  # not saved
+    with pytest.raises(store.StoreError, match=naming("2 configurations", mixed)):
         summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                  results=results)
 
@@ -238,7 +239,7 @@ def test_a_run_copied_to_another_place_is_foreign(tmp_path):
 
     path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
     shutil.copytree(path, path.parent / "seed=0005")
-    with pytest.raises(store.StoreError, match="seed=0005.*belongs to"):
+    with pytest.raises(store.StoreError, match=naming(path.parent / "seed=0005")):
         summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
@@ -260,7 +261,7 @@ def test_a_writer_losing_the_race_leaves_the_winners_run(tmp_path, monkeypatch):
         return len(calls) > 1 and real(p)
 
     monkeypatch.setattr(store, "is_complete", first_not_yet)
-    with pytest.raises(store.RunExistsError, match="another writer"):
+    with pytest.raises(store.RunExistsError, match=naming(path)):
         store.write_run(path, _tables(1), provenance=prov, timing={})
     assert _bytes(path) == before
     assert [p.name for p in path.parent.iterdir()] == ["seed=0000"]
@@ -287,16 +288,15 @@ def _rewrite_provenance(file, old, new, where="arrow"):
 
 
 @pytest.mark.parametrize("where", ["plain", "arrow"])
-@pytest.mark.parametrize("new, message", [
-    (b'"cadence_s":61.0', "fails its integrity check"),  # a valid JSON, another config
-    (b'"cadence_s":6\xff.0', "corrupt provenance"),       # not UTF-8 any more
+@pytest.mark.parametrize("new", [
+    b'"cadence_s":61.0',  # a valid JSON, another config
+    b'"cadence_s":6\xff.0',  # not UTF-8 any more
 ])
 @pytest.mark.parametrize("name", ["summary", "models"])
-def test_a_flipped_provenance_is_a_store_error_naming_the_file(tmp_path, new, message, name,
-                                                               where):
+def test_a_flipped_provenance_is_a_store_error_naming_the_file(tmp_path, new, name, where):
     path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
     _rewrite_provenance(path / f"{name}.parquet", b'"cadence_s":60.0', new, where)
-    with pytest.raises(store.StoreError, match=f"{path / name}.parquet.*{message}"):
+    with pytest.raises(store.StoreError, match=naming(path / f"{name}.parquet")):
         store.read_run(path)
     assert not store.is_complete(path)
 
@@ -306,7 +306,7 @@ def test_a_flipped_result_file_is_a_store_error(tmp_path, where):
     path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
     saved = summaries.save_summary(path, tmp_path / "results")
     _rewrite_provenance(saved, b'"cadence_s":60.0', b'"cadence_s":6\xff.0', where)
-    with pytest.raises(store.StoreError, match=f"{saved}.*corrupt provenance"):
+    with pytest.raises(store.StoreError, match=naming(saved)):
         summaries.read_result(saved)
 
 
@@ -316,7 +316,7 @@ def test_a_renamed_column_fails_the_integrity_check(tmp_path):
     data = file.read_bytes()
     assert b"best_fu" in data
     file.write_bytes(data.replace(b"best_fu", b"best_gu"))
-    with pytest.raises(store.StoreError, match="generations.parquet fails its integrity check"):
+    with pytest.raises(store.StoreError, match=naming(file)):
         store.read_run(path)
 
 
@@ -345,7 +345,7 @@ def test_old_leftovers_of_any_run_go_with_the_next_write_beside_them(tmp_path):
 def test_a_claimed_run_is_busy_for_another_writer(tmp_path):
     path = _path(tmp_path)
     with store.claim(path):
-        with pytest.raises(store.RunBusyError, match="another writer"):
+        with pytest.raises(store.RunBusyError, match=naming(path)):
             with store.claim(path, wait=False):
                 pass
         assert (path.parent / ".lock-seed=0000").exists()
@@ -356,15 +356,15 @@ def test_a_claimed_run_is_busy_for_another_writer(tmp_path):
 
 def test_a_run_dir_under_a_plain_file_is_one_store_error(tmp_path):
     (tmp_path / "file").write_text("")
-    with pytest.raises(store.StoreError, match="writing the run failed"):
+    with pytest.raises(store.StoreError, match=naming(tmp_path / "file")):
         store.write_run(_path(tmp_path / "file"), _tables(),
                         provenance=synthetic.provenance(CONFIG), timing={})
 
 
 def test_unsafe_profile_names_are_refused_by_the_layout(tmp_path):
-    with pytest.raises(RunError, match="profile name"):
+    with pytest.raises(RunError, match=naming("'../../x'")):
         layout.run_dir(tmp_path, Run(Cell("../../x", 60.0), "single", 0))
-    with pytest.raises(RunError, match="cadence"):
+    with pytest.raises(RunError, match=naming("cadence", "inf")):
         layout.run_dir(tmp_path, Run(Cell("p", float("inf")), "single", 0))
 
 
@@ -376,7 +376,7 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
     (stray / "summary.parquet").write_bytes(b"half a run")
     rows = summaries.load_summaries(tmp_path, Cell("synthetic", 60.0), runs=2)
     assert [r["index"] for r in rows] == [0, 1]
-    with pytest.raises(store.StoreError, match="seed=0007"):
+    with pytest.raises(store.StoreError, match=naming(stray)):
         summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
@@ -390,7 +390,7 @@ def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
     rows = summaries.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
                                     results=results, runs=2)
     assert [r["index"] for r in rows] == [0, 1]
-    with pytest.raises(store.StoreError, match="seed=0007"):
+    with pytest.raises(store.StoreError, match=naming(stray)):
         summaries.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
                                  results=results)
 
@@ -452,7 +452,7 @@ def test_a_column_of_another_type_is_corrupt(tmp_path):
     changed = table.set_column(k, pa.field("best_fu", pa.float32()),
                                table.column(k).cast(pa.float32()))
     pq.write_table(changed.replace_schema_metadata(table.schema.metadata), file)
-    with pytest.raises(store.StoreError, match="wrong type \\(best_fu\\)"):
+    with pytest.raises(store.StoreError, match=naming(file, "best_fu")):
         store.read_run(path)
 
 
@@ -462,7 +462,7 @@ def test_a_file_of_another_run_in_a_run_directory_is_foreign(tmp_path):
     other = {**synthetic.provenance(CONFIG), "seed": "4,5,6"}
     store.write_run(b, _tables(index=2), provenance=other, timing={})
     (a / "generations.parquet").write_bytes((b / "generations.parquet").read_bytes())
-    with pytest.raises(store.StoreError, match="generations.parquet belongs to another run"):
+    with pytest.raises(store.StoreError, match=naming(a / "generations.parquet")):
         store.read_run(a)
     assert not store.is_complete(a)
 

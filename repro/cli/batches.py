@@ -234,7 +234,8 @@ def _values_with_runs(args: argparse.Namespace, axis: Axis,
 
     kept = [v for v in args.values if has_runs(points[v])]
     if not kept:  # the error alone, not a note per point before it
-        raise UsageError(f"--saved-only: no {axis.noun} of --values has a run yet")
+        given = ",".join(axis.text(v) for v in args.values)
+        raise UsageError(f"--saved-only: no {axis.noun} of --values {given} has a run yet")
     for value in (v for v in args.values if v not in kept):
         print(f"note: no run at {axis.at(value)} yet: left out", file=sys.stderr)
     return kept

@@ -40,7 +40,8 @@ def cmd_behavior(args: argparse.Namespace) -> int:
             raise UsageError(f"{file} must hold rows of {N_WEIGHTS} finite numbers, got "
                              f"shape {w.shape} of {w.dtype}"
                              + ("" if w.dtype.kind not in "iuf" or np.isfinite(w).all()
-                                else " with NaN or infinite values"))
+                                else f" with NaN or infinite values, e.g. "
+                                     f"{float(w[~np.isfinite(w)][0])}"))
         if w.shape[0] == 0:
             raise UsageError(f"{file} holds no controllers (shape {w.shape})")
         weights.append(w.astype(float))

@@ -4,7 +4,7 @@ import subprocess
 import sys
 import time
 
-from command_line import exit_code
+from command_line import exit_code, refused
 from testdata import QUICK, TOP
 
 from repro import layout, store
@@ -51,10 +51,10 @@ def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, c
     _, config, run = recorded(path)
     assert (config.name, config.run.duration_s, run.index) == ("quick_short", 30.0, 0)
     assert store.read_summary(path)["profile"] == "quick_short"
+    capsys.readouterr()  # the run's progress
     assert exit_code(["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
                       "--root", str(tmp_path), "--set", "physics.nope=1"]) == 2
-    assert capsys.readouterr().err.strip().splitlines()[-1] == (
-        "repro: error: unknown config key 'physics.nope'")
+    refused(capsys, "'physics.nope'")
 
 
 def test_a_stopped_run_says_it_was_not_written(tmp_path):

@@ -4,7 +4,7 @@ import shutil
 
 import numpy as np
 import pytest
-from command_line import exit_code
+from command_line import exit_code, refused
 from testdata import QUICK, TOP
 
 from repro import layout
@@ -12,12 +12,6 @@ from repro.config import load_profile
 from repro.experiment import Run
 
 RUN = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0"]
-
-
-def _one_line(capsys, message):
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1, err
-    assert err.startswith("repro: error") and message in err, err
 
 
 def _copy(runs, tmp_path):
@@ -39,7 +33,7 @@ def _run_dir(root, seed=0):
 ])
 def test_a_name_the_system_refuses_is_one_line(argv, capsys):
     assert exit_code(argv) == 2
-    _one_line(capsys, "File name too long")
+    refused(capsys, "/tmp/" + "a" * 300)
 
 
 def test_a_full_stdout_is_one_line(quick_runs, capsys):
@@ -55,26 +49,27 @@ def test_a_full_stdout_is_one_line(quick_runs, capsys):
     assert done.stderr.strip() == "repro: error: No space left on device", done.stderr
 
 
-@pytest.mark.parametrize("text, message", [
-    ("foo = " + "[" * 5000 + "]" * 5000, "nests arrays or tables too deeply"),
-    ("foo = " + "{a=" * 3000 + "1" + "}" * 3000, "nests arrays or tables too deeply"),
-    ("[evolution]\nmutation_scale = 1e308", "evolution.mutation_scale must be <= 1000"),
-    ("[models]\nlearning_rate = 1e308", "models.learning_rate must be <= 1000"),
-    ("[cost]\nevaluation_s = 1e-9\ngeneration_s = 0.0", "at least 1e-6"),
-    ("physics = 5", "physics must be a table"),
+@pytest.mark.parametrize("text, named", [
+    ("foo = " + "[" * 5000 + "]" * 5000, ["{profile}"]),
+    ("foo = " + "{a=" * 3000 + "1" + "}" * 3000, ["{profile}"]),
+    ("[evolution]\nmutation_scale = 1e308", ["evolution.mutation_scale", "1e+308"]),
+    ("[models]\nlearning_rate = 1e308", ["models.learning_rate", "1e+308"]),
+    ("[cost]\nevaluation_s = 1e-9\ngeneration_s = 0.0",
+     ["cost.evaluation_s", "cost.generation_s", "1e-09"]),
+    ("physics = 5", ["physics", "5"]),
 ])
-def test_a_profile_that_cannot_run_is_refused_before_it_runs(tmp_path, capsys, text, message):
+def test_a_profile_that_cannot_run_is_refused_before_it_runs(tmp_path, capsys, text, named):
     profile = tmp_path / "bad.toml"
     profile.write_text(f'extends = "{QUICK}"\nname = "bad"\n{text}\n')
     assert exit_code([*RUN, "--profile", str(profile), "--root", str(tmp_path)]) == 2
-    _one_line(capsys, message)
+    refused(capsys, *[part.format(profile=profile) for part in named])
     assert not (tmp_path / "bad").exists()
 
 
 def test_a_deep_set_value_is_one_line(tmp_path, capsys):
     deep = "[" * 3000 + "]" * 3000
     assert exit_code([*RUN, "--root", str(tmp_path), "--set", f"physics.steps={deep}"]) == 2
-    _one_line(capsys, "nests too deeply")
+    refused(capsys, "physics.steps")
 
 
 def test_extends_of_a_relative_file_is_beside_the_profile(tmp_path, monkeypatch):
@@ -93,7 +88,7 @@ def test_a_profile_file_saved_with_a_byte_order_mark_reads(tmp_path):
 
 def test_set_that_changes_a_profile_under_its_own_name_is_refused(tmp_path, capsys):
     assert exit_code([*RUN, "--root", str(tmp_path), "--set", "evolution.population=12"]) == 2
-    _one_line(capsys, "runs of a changed profile need a name of their own")
+    refused(capsys, "--set", "quick", "name=")
     assert not any(tmp_path.iterdir())
 
 
@@ -102,7 +97,7 @@ def test_a_directory_with_someone_elses_files_is_not_replaced(tmp_path, capsys):
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code([*RUN, "--root", str(tmp_path)]) == 2
-    _one_line(capsys, "holds files a run does not write (notes.txt)")
+    refused(capsys, str(path), "notes.txt")
     assert (path / "notes.txt").read_text() == "mine"
 
 
@@ -112,12 +107,12 @@ def test_studies_refuse_corrupt_runs_and_mixed_configurations(quick_runs, tmp_pa
     summary.unlink()
     summary.mkdir()
     assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
-    _one_line(capsys, "summary.parquet")
+    refused(capsys, str(summary))
     shutil.rmtree(root)
     root = _copy(quick_runs, tmp_path)
     (_run_dir(root) / "generations.parquet").write_bytes(b"")
     assert exit_code(["learning", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
-    _one_line(capsys, "generations.parquet")
+    refused(capsys, str(_run_dir(root) / "generations.parquet"))
     shutil.rmtree(root)
     root = _copy(quick_runs, tmp_path)
     shutil.rmtree(_run_dir(root, 1))
@@ -126,28 +121,27 @@ def test_studies_refuse_corrupt_runs_and_mixed_configurations(quick_runs, tmp_pa
     shutil.copytree(_run_dir(other, 1), _run_dir(root, 1))
     capsys.readouterr()
     assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
-    _one_line(capsys, "come from 2 configurations")
+    refused(capsys, "2 configurations", str(_run_dir(root, 1)))
 
 
-@pytest.mark.parametrize("make, message", [
-    (lambda f: f.write_bytes(b""), "is not a .npy file"),
-    (lambda f: f.write_text("0.1 0.2\n"), "is not a .npy file"),
-    (lambda f: np.savez(f.open("wb"), w=np.zeros((1, 44))), "is not a .npy file"),
-    (lambda f: f.write_bytes(np.lib.format.magic(1, 0) + b"{'descr': '<f8', 'fortran_order': "
-                             b"False, 'shape': (99999999999, 44), }".ljust(117) + b"\n"),
-     "cannot read"),
+@pytest.mark.parametrize("make", [
+    lambda f: f.write_bytes(b""),
+    lambda f: f.write_text("0.1 0.2\n"),
+    lambda f: np.savez(f.open("wb"), w=np.zeros((1, 44))),
+    lambda f: f.write_bytes(np.lib.format.magic(1, 0) + b"{'descr': '<f8', 'fortran_order': "
+                            b"False, 'shape': (99999999999, 44), }".ljust(117) + b"\n"),
 ])
-def test_behavior_refuses_an_unreadable_weights_file(tmp_path, capsys, make, message):
+def test_behavior_refuses_an_unreadable_weights_file(tmp_path, capsys, make):
     weights = tmp_path / "w.npy"
     make(weights)
     assert exit_code(["behavior", "--profile", str(QUICK), "--weights", str(weights), "--out",
                       str(tmp_path / "top.png")]) == 2
-    _one_line(capsys, message)
+    refused(capsys, weights)
 
 
 def test_the_probe_bounds_what_it_would_allocate(capsys):
     assert exit_code(["probe", "--n", "100000000000"]) == 2
-    assert "must be <= 100000" in capsys.readouterr().err
+    refused(capsys, "--n", "100000000000")
 
 
 def test_a_closed_stdout_is_one_line():
@@ -169,9 +163,7 @@ def test_version(capsys):
 
 def test_an_unknown_option_points_to_its_commands_help(capsys):
     assert exit_code(["table1", "--duration", "40"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == ("repro table1: error: unrecognized arguments: --duration 40 "
-                   "(see repro table1 --help)")
+    assert refused(capsys, "--duration 40", "repro table1 --help").startswith("repro table1: ")
 
 
 # -- a run's place, round four: each is refused before any work ---------------------------------
@@ -182,8 +174,7 @@ def test_serve_refuses_a_directory_with_someone_elses_files_before_it_serves(tmp
     (path / "notes.txt").write_text("mine")
     assert exit_code(["serve", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
                       "--root", str(tmp_path), "--port", "0"]) == 2
-    _one_line(capsys, "holds files a run does not write (notes.txt): move them away, or use "
-                      "--force")
+    refused(capsys, str(path), "notes.txt", "--force")
     assert [p.name for p in path.iterdir()] == ["notes.txt"]
 
 
@@ -194,8 +185,7 @@ def test_a_batch_refuses_a_run_directory_with_someone_elses_files_before_its_fir
     (path / "notes.txt").write_text("mine")
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
                       "single", "--workers", "1", "--root", str(tmp_path)]) == 2
-    _one_line(capsys, f"1 run directories hold files a run does not write, e.g. {path} "
-                      f"(notes.txt)")
+    refused(capsys, str(path), "notes.txt")
     none = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
     assert not none.exists()  # none made
     assert [p.name for p in path.iterdir()] == ["notes.txt"]
@@ -207,7 +197,7 @@ def test_a_batch_leaves_a_file_where_a_run_goes(tmp_path, capsys):
     path.write_text("mine")
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--conditions",
                       "single", "--workers", "1", "--root", str(tmp_path)]) == 2
-    _one_line(capsys, f"e.g. {path} (a file, not a run directory): move them away")
+    refused(capsys, str(path))
     assert [p.name for p in path.parent.iterdir()] == [path.name]
     assert path.read_text() == "mine"
 
@@ -219,7 +209,7 @@ def test_a_run_copied_to_another_runs_place_is_not_that_run(quick_runs, tmp_path
     shutil.rmtree(_run_dir(root, 1))
     shutil.copytree(_run_dir(root, 0), _run_dir(root, 1))
     assert exit_code(["persistence", str(root), "--profile", str(QUICK), "--duration", "25"]) == 2
-    _one_line(capsys, "holds single run 0, not the run of its place")
+    refused(capsys, _run_dir(root, 1), "single run 0")
     config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
     made = store.read_provenance(_run_dir(quick_runs, 0))
     assert provenance.made_by(made, config, Run.of(config, "single", 0))
@@ -233,7 +223,7 @@ def test_saved_only_refuses_runs_of_another_configuration_under_the_profiles_nam
         quick_runs, capsys):
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
                       "single", "--saved-only", "--root", str(quick_runs)]) == 2
-    _one_line(capsys, "2 complete runs were made as another run or with another configuration")
+    refused(capsys, "2 complete runs", str(_run_dir(quick_runs, 0)))
 
 
 def test_table1_refuses_a_directory_where_a_file_goes_and_writes_none(tmp_path, capsys):
@@ -243,7 +233,7 @@ def test_table1_refuses_a_directory_where_a_file_goes_and_writes_none(tmp_path, 
     argv = ["table1", "--saved-only", "--results", str(results), "--runs", "30",
             "--root", str(tmp_path / "runs"), "--out", str(tmp_path)]
     assert exit_code(argv) == 2
-    _one_line(capsys, "table1.png is not a file, so Table 1 cannot be written there")
+    refused(capsys, str(tmp_path / "table1.png"))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["table1.png"]  # md, csv not written
 
 
@@ -251,14 +241,13 @@ def test_table1_refuses_a_directory_where_a_file_goes_and_writes_none(tmp_path, 
 def test_the_probes_mutant_options_without_runs_are_refused(option, capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
                       *option]) == 2
-    _one_line(capsys, "--mutants and --mutation are of the evolved controllers: give --run")
+    refused(capsys, option[0], "--run")
 
 
 def test_workers_and_dask_together_are_refused(tmp_path, capsys):
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--root", str(tmp_path),
                       "--workers", "1", "--dask", "tcp://127.0.0.1:1"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "not allowed with argument" in err, err
+    refused(capsys, "--workers", "--dask")
     assert not any(tmp_path.iterdir())
 
 
@@ -266,7 +255,7 @@ def test_workers_and_dask_together_are_refused(tmp_path, capsys):
 def test_saved_only_with_what_makes_runs_is_refused(extra, tmp_path, capsys):
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--saved-only",
                       "--root", str(tmp_path), *extra]) == 2
-    _one_line(capsys, "--saved-only makes no run: --workers and --dask have none to make")
+    refused(capsys, "--saved-only", extra[0])
 
 
 @pytest.mark.parametrize("saved_only", [True, False])
@@ -278,8 +267,7 @@ def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_
             "--conditions", "single", "--results", str(tmp_path / "results"),
             "--root", str(tmp_path / "runs"), *(["--saved-only"] if saved_only else [])]
     assert exit_code(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1].startswith("repro: error") and f"{place} is not a file" in err[-1], err
+    refused(capsys, str(place), progress=True)
     assert [p.name for p in place.iterdir()] == ["inside"]
     assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").rglob("*.parquet"))
 
@@ -287,7 +275,7 @@ def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_
 def test_a_probe_variant_outside_the_physics_is_refused(capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
                       "--variant", "physics.steps=100,evolution.population=20"]) == 2
-    _one_line(capsys, "the probe varies the physics only, not evolution.population")
+    refused(capsys, "--variant", "evolution.population")
 
 
 @pytest.mark.parametrize("argv", [
@@ -303,14 +291,15 @@ def test_nothing_is_written_into_a_run_directory(argv, quick_runs, tmp_path, cap
     before = {p.name: p.read_bytes() for p in run.iterdir()}
     argv = [a.format(run=run, root=root) for a in argv]
     assert exit_code(argv) == 2
-    _one_line(capsys, f"is inside the run directory {run}")
+    said = refused(capsys, argv[argv.index("--out") + 1])
+    assert said.count(str(run)) >= 2, said  # the run it would be in, besides the --out
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before
 
 
 def test_the_probe_refuses_runs_of_another_profile(quick_runs, capsys):
     run = str(_run_dir(quick_runs))
     assert exit_code(["probe", "--n", "10", "--folds", "2", "--run", run]) == 2
-    _one_line(capsys, "is a run of profile quick, not paper: give its --profile")
+    refused(capsys, f"--run {run}", "paper", "--profile")
 
 
 def test_behavior_makes_its_default_place(tmp_path, monkeypatch):
@@ -324,25 +313,26 @@ def test_a_profile_file_extending_another_must_name_itself(tmp_path, capsys):
     profile = tmp_path / "mine.toml"
     profile.write_text(f'extends = "{QUICK}"\n[evolution]\npopulation = 12\n')
     assert exit_code([*RUN, "--profile", str(profile), "--root", str(tmp_path / "r")]) == 2
-    _one_line(capsys, "give it a name of its own")
+    refused(capsys, str(profile), "name")
     assert not (tmp_path / "r").exists()
 
 
 def test_set_may_not_name_a_changed_profile_after_another_profile(tmp_path, capsys):
     assert exit_code([*RUN, "--set", "name=paper", "--root", str(tmp_path / "r")]) == 2
-    _one_line(capsys, "--set name=paper is the name of another profile")
+    refused(capsys, "--set name=paper")
     assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.parametrize("option, text, message", [
-    ("--set", "", "no KEY=VALUE in ''"),
-    ("--variant", "", "no KEY=VALUE in ''"),
-    ("--set", "name=n4,physics.steps=200,physics.steps=300", "physics.steps is given twice"),
+@pytest.mark.parametrize("option, text, named", [
+    ("--set", "", ["KEY=VALUE", "''"]),
+    ("--variant", "", ["KEY=VALUE", "''"]),
+    ("--set", "name=n4,physics.steps=200,physics.steps=300",
+     ["physics.steps", "'name=n4,physics.steps=200,physics.steps=300'"]),
 ])
-def test_an_empty_or_doubled_override_is_refused(option, text, message, capsys):
+def test_an_empty_or_doubled_override_is_refused(option, text, named, capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2",
                       option, text]) == 2
-    _one_line(capsys, message)
+    refused(capsys, *named)
 
 
 @pytest.mark.parametrize("argv", [
@@ -353,8 +343,7 @@ def test_an_empty_or_doubled_override_is_refused(option, text, message, capsys):
 def test_more_processes_than_open_files_allow_are_refused_before_any_run(argv, tmp_path,
                                                                           capsys):
     assert exit_code([*argv, "--root", str(tmp_path / "r")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "must be <= 1024, got 1025" in err, err
+    refused(capsys, argv[-2], "1025")
     assert not (tmp_path / "r").exists()
 
 
@@ -363,22 +352,19 @@ def test_calibrate_bounds_its_runs_before_it_plans_them(monkeypatch, capsys):
 
     monkeypatch.setattr(calibrate, "calibrate", lambda *a, **k: pytest.fail("it calibrated"))
     assert exit_code(["calibrate", "--profile", str(QUICK), "--runs", "1001"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "must be <= 1000, got 1001" in err, err
+    refused(capsys, "--runs", "1001")
 
 
 def test_saved_only_with_no_cadence_of_runs_is_the_error_alone(tmp_path, capsys):
     assert exit_code(["sweep", "cadence", "--values", "10,20,40", "--profile", str(QUICK),
                       "--runs", "1", "--saved-only", "--root", str(tmp_path / "r")]) == 2
-    _one_line(capsys, "--saved-only: no cadence of --values has a run yet")  # no note per value
+    refused(capsys, "--saved-only", "--values 10,20,40")  # no note per value
 
 
 def test_an_empty_dask_address_is_refused_not_read_as_the_current_directory(tmp_path, capsys):
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--root",
                       str(tmp_path / "r"), "--dask", ""]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == ("repro table1: error: argument --dask: must be tcp://host:port or a "
-                   "scheduler file, got an empty one (see repro table1 --help)"), err
+    refused(capsys, "argument --dask:", "empty")
 
 
 def test_every_set_is_applied_at_once_and_each_key_once(capsys):
@@ -387,7 +373,7 @@ def test_every_set_is_applied_at_once_and_each_key_once(capsys):
                       "physics.middle_step=50"]) == 0  # not checked at steps=100 alone
     capsys.readouterr()
     assert exit_code([*probe, "--set", "physics.steps=100", "--set", "physics.steps=120"]) == 2
-    _one_line(capsys, "physics.steps is given twice in --set")
+    refused(capsys, "physics.steps", "--set")
 
 
 @pytest.mark.parametrize("key, option", [("clients.cadence_s", ["--cadence", "30"]),
@@ -395,16 +381,17 @@ def test_every_set_is_applied_at_once_and_each_key_once(capsys):
 def test_a_key_set_by_set_and_by_its_own_option_is_refused(key, option, tmp_path, capsys):
     assert exit_code([*RUN, "--root", str(tmp_path / "r"), "--set", f"name=q2,{key}=20",
                       *option]) == 2
-    _one_line(capsys, f"{option[0]} and --set {key} both set {key}: give one")
+    refused(capsys, option[0], f"--set {key}")
     assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.parametrize("extends", ["5", "['paper']", "{ name = 'paper' }"])
-def test_extends_that_is_not_a_name_says_so(extends, tmp_path, capsys):
+@pytest.mark.parametrize("extends, read", [("5", "5"), ("['paper']", "['paper']"),
+                                           ("{ name = 'paper' }", "{'name': 'paper'}")])
+def test_extends_that_is_not_a_name_says_so(extends, read, tmp_path, capsys):
     profile = tmp_path / "bad.toml"
     profile.write_text(f'extends = {extends}\nname = "bad"\n')
     assert exit_code([*RUN, "--profile", str(profile), "--root", str(tmp_path / "r")]) == 2
-    _one_line(capsys, "extends must be a profile name or a .toml file, got ")
+    refused(capsys, str(profile), "extends", read)
 
 
 def test_a_sweep_going_elsewhere_that_fails_is_the_error_alone(tmp_path, capsys):
@@ -415,7 +402,7 @@ def test_a_sweep_going_elsewhere_that_fails_is_the_error_alone(tmp_path, capsys)
     assert exit_code(["sweep", "cadence", "--values", "10", "--profile", str(QUICK), "--runs", "1",
                       "--conditions", "single", "--saved-only",
                       "--results", str(tmp_path / "results"), "--root", str(tmp_path / "r")]) == 2
-    _one_line(capsys, "seed=0000.parquet is not a readable Parquet file")  # no note before it
+    refused(capsys, str(results / "cadence=10" / "single" / "seed=0000.parquet"))  # no note
 
 
 @pytest.fixture(scope="module")
@@ -429,15 +416,14 @@ def no_generation(tmp_path_factory):
 def test_plot_of_a_run_without_generations_is_one_line_and_writes_nothing(no_generation,
                                                                           capsys):
     assert exit_code(["plot", str(no_generation)]) == 2
-    _one_line(capsys, "holds no generation (its --duration ended before the first)")
+    refused(capsys, str(no_generation), "--duration")
     assert not list(no_generation.parent.glob("*.png"))
 
 
 def test_the_probe_of_runs_without_generations_does_not_ask_for_mutants(no_generation, capsys):
     assert exit_code(["probe", "--profile", str(QUICK), "--n", "10", "--folds", "2", "--jobs",
                       "1", "--run", str(no_generation)]) == 2
-    _one_line(capsys, "0 evolved controllers with mutants, fewer than 2 x --folds; no run "
-                      "reached its first generation")
+    assert "--mutants" not in refused(capsys, "--run", "0", "--folds 2")
 
 
 def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(quick_runs, tmp_path,
@@ -446,7 +432,8 @@ def test_an_output_file_inside_a_run_directory_is_named_in_the_refusal(quick_run
     run = _run_dir(quick_runs)
     assert exit_code(["behavior", "--profile", str(QUICK), "--weights", str(tmp_path / "w.npy"),
                       "--out", str(run / "top.png")]) == 2
-    _one_line(capsys, f"{run / 'top.png'}: its directory {run} is inside the run directory")
+    said = refused(capsys, str(run / "top.png"))
+    assert said.count(str(run)) >= 2, said  # the run it would be in, besides the --out
     assert not (run / "top.png").exists()
 
 

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from command_line import exit_code
+from command_line import exit_code, refusal, refused
 from testdata import QUICK, TOP
 
 from repro import layout
@@ -53,9 +53,7 @@ def test_a_comma_inside_quotes_is_part_of_the_value():
 def test_calibration_runs_that_make_no_generation_are_one_line(capsys):
     assert exit_code(["calibrate", "--profile", str(QUICK), "--set", "run.duration_s=0.1",
                       "--runs", "1", "--rounds", "1", "--workers", "1"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err[-1] == ("repro: error: the single calibration runs made no generation in 0.1 s: "
-                       "there is nothing to fit"), err
+    refused(capsys, "single", "0.1 s", progress=True)
 
 
 def test_a_study_named_to_the_benchmarks_package_is_one_line(capsys):
@@ -105,9 +103,7 @@ def test_a_run_beside_runs_of_another_configuration_of_its_name_is_refused(chang
         change = ["--profile", str(QUICK), *change]
     capsys.readouterr()
     assert exit_code([*argv, "--seed", "1", *change]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1
-    assert "was made by another configuration of profile quick" in err
+    refused(capsys, layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0)))
     assert not layout.run_dir(root, Run.of(load_profile(QUICK), "single", 1)).exists()
 
 
@@ -115,16 +111,15 @@ def test_a_run_beside_runs_of_another_configuration_of_its_name_is_refused(chang
 def test_a_directory_where_a_table_goes_is_refused_before_any_run(command, tmp_path, capsys):
     results = tmp_path / "results"
     if command == "table1":
-        argv, what = ["table1", "--runs", "1", "--conditions", "single"], "Table 1"
+        argv = ["table1", "--runs", "1", "--conditions", "single"]
         blocked = results / "quick" / "cadence=10" / "table1.md"
     else:
         argv = ["sweep", "cadence", "--values", "10", "--runs", "1", "--conditions", "single"]
-        what, blocked = "the sweep", results / "quick" / "sweep.csv"
+        blocked = results / "quick" / "sweep.csv"
     blocked.mkdir(parents=True)
     assert exit_code([*argv, "--profile", str(QUICK), "--workers", "1", "--results",
                       str(results), "--root", str(tmp_path / "runs")]) == 2
-    assert capsys.readouterr().err.strip() == (
-        f"repro: error: {blocked} is not a file, so {what} cannot be written there: move it away")
+    refused(capsys, blocked)
     assert not (tmp_path / "runs").exists() and not list(results.rglob("*.parquet"))
 
 
@@ -188,16 +183,14 @@ def test_studies_refuse_a_copy_of_a_run_under_another_name(quick_runs, tmp_path,
     for argv in _studies(root):
         capsys.readouterr()
         assert exit_code([*argv, "--profile", str(QUICK)]) == 2
-        assert "seed=00000 is not a run's place" in capsys.readouterr().err
+        refused(capsys, run.with_name("seed=00000"))
 
 
 def test_a_set_that_cannot_change_what_a_study_reads_is_refused(quick_runs, capsys):
     for argv in _studies(quick_runs):
         capsys.readouterr()
         assert exit_code([*argv, "--profile", str(QUICK), "--set", "physics.steps=500"]) == 2
-        assert capsys.readouterr().err.strip() == (
-            f"repro: error: --set physics.steps cannot change what {argv[0]} reads: it reads "
-            f"the runs of a profile's name and cadence as they were made")
+        refused(capsys, "--set physics.steps", argv[0])
 
 
 def test_processes_are_capped_at_the_controllers_evaluated_at_once(monkeypatch):
@@ -227,8 +220,7 @@ def test_persistence_of_a_run_of_no_generation_says_dash_not_nan(tmp_path, capsy
 @pytest.mark.parametrize("study", ["persistence", "learning"])
 def test_a_study_of_a_root_that_is_not_there_says_so(study, tmp_path, capsys):
     assert exit_code([study, str(tmp_path / "nothere"), "--profile", str(QUICK)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.endswith("(it is not a directory)") and len(err.splitlines()) == 1
+    refused(capsys, tmp_path / "nothere")
 
 
 def test_a_second_serve_without_seed_takes_the_next_free_index(tmp_path):
@@ -244,8 +236,8 @@ def test_a_second_serve_without_seed_takes_the_next_free_index(tmp_path):
 
 
 @pytest.mark.parametrize(("limit", "said"), [
-    (("RLIMIT_NOFILE", 20), "this process may open 20 files (ulimit -n): raise the limit"),
-    (("RLIMIT_AS", 400_000 * 1024), "this process may use 391 MiB of address space (ulimit -v)"),
+    (("RLIMIT_NOFILE", 20), ["20", "ulimit -n"]),
+    (("RLIMIT_AS", 400_000 * 1024), ["391 MiB", "ulimit -v"]),
 ])
 def test_a_process_limit_too_low_is_named_in_the_one_line(limit, said, tmp_path):
     import resource
@@ -260,8 +252,8 @@ def test_a_process_limit_too_low_is_named_in_the_one_line(limit, said, tmp_path)
     done = subprocess.run([sys.executable, "-m", "repro", "run", "--profile", str(QUICK),
                            "--condition", "single", "--seed", "0", "--duration", "5", "--root",
                            str(tmp_path)], capture_output=True, text=True, preexec_fn=lowered)
-    lines = done.stderr.strip().splitlines()
-    assert done.returncode == 2 and said in lines[-1] and lines[-1].startswith("repro: error:")
+    assert done.returncode == 2
+    refusal(done.stderr, *said, progress=True)
     assert not list(tmp_path.glob("*/*/*/seed=*"))
 
 
@@ -309,10 +301,8 @@ def test_workers_that_cannot_start_are_one_line_and_exit_2_at_once(argv, tmp_pat
     root = tmp_path / "runs"
     done = subprocess.run([sys.executable, "-c", wrapper, *argv, "--profile", str(QUICK),
                            "--root", str(root)], capture_output=True, text=True, timeout=120)
-    last = done.stderr.strip().splitlines()[-1]
-    assert done.returncode == 2 and last == (f"repro: error: cannot start worker processes: this "
-                                             f"user may not execute their interpreter "
-                                             f"({interpreter})")
+    assert done.returncode == 2
+    refusal(done.stderr, interpreter, progress=True)
     assert not list(root.glob("*/*/*/seed=*"))
 
 
@@ -328,8 +318,7 @@ def test_a_study_reads_only_the_runs_its_config_made(tmp_path, capsys):
     capsys.readouterr()
     for study in ("persistence", "learning"):
         assert exit_code([study, str(root), "--profile", str(QUICK), "--duration", "5"]) == 2
-        assert "was made with another configuration of profile 'quick'" in \
-            capsys.readouterr().err
+        refused(capsys, layout.run_dir(root, Run.of(load_profile(other), "single", 0)), "'quick'")
         assert exit_code([study, str(root), "--profile", str(other)]) == 2  # made at 5 s
         capsys.readouterr()
         assert exit_code([study, str(root), "--profile", str(other), "--duration", "5"]) == 0
@@ -361,10 +350,7 @@ def test_a_profile_file_may_not_make_runs_under_a_built_in_name(argv, tmp_path, 
     borrowed.write_text('extends = "code"\nname = "code"\n[run]\nsuccess_window = 10\n')
     root = tmp_path / "runs"
     assert exit_code([*argv, "--profile", str(borrowed), "--root", str(root)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == (f"repro: error: profile file {borrowed} calls itself 'code', a built-in "
-                   f"profile's name, with another configuration: its runs would pass for that "
-                   f"profile's; give it a name of its own (name = \"...\")")
+    refused(capsys, borrowed, "'code'")
     assert not root.exists() or not list(root.rglob("seed=*"))
 
 

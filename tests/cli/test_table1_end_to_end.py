@@ -3,7 +3,7 @@
 from pathlib import Path
 
 import pytest
-from command_line import exit_code
+from command_line import exit_code, refused
 from testdata import QUICK as QUICK_PATH
 from testdata import TESTS, TOP
 
@@ -46,12 +46,12 @@ def test_table1_is_the_same_from_1_or_2_workers_and_resumes(tmp_path, capsys):
 
 
 def test_bad_batch_input_is_one_line_and_exit_2(capsys):
-    for argv in (["table1", "--runs", "0"], ["table1", "--conditions", "single,duo"],
-                 ["sweep", "cadence", "--values", "15,abc"],
-                 ["sweep", "cadence", "--values", "15,-3"]):
+    for argv, named in ((["table1", "--runs", "0"], ["--runs", "0"]),
+                        (["table1", "--conditions", "single,duo"], ["--conditions", "single,duo"]),
+                        (["sweep", "cadence", "--values", "15,abc"], ["--values", "15,abc"]),
+                        (["sweep", "cadence", "--values", "15,-3"], ["--values", "-3"])):
         assert exit_code(argv) == 2
-        err = capsys.readouterr().err.strip()
-        assert len(err.splitlines()) == 1 and "error" in err
+        refused(capsys, *named)
 
 
 @pytest.mark.slow
@@ -77,8 +77,7 @@ def test_a_corrupt_run_is_redone_and_a_foreign_one_refused(tmp_path, capsys):
     assert main(argv) == 0  # beyond --runs 1: not counted, not in the way
     assert "| single | ours | " in capsys.readouterr().out
     assert main([*argv[:-3], "6", "--workers", "2"]) == 2
-    errors = [line for line in capsys.readouterr().err.splitlines() if "error" in line]
-    assert len(errors) == 1 and "seed=0005" in errors[0]
+    refused(capsys, next(root.rglob("single")) / "seed=0005", progress=True)
 
 
 def _pool_workers(pid):
@@ -155,9 +154,7 @@ def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, ca
     changed.write_text(f'extends = "{QUICK}"\nname = "quick"\n[models]\nlearning_rate = 0.2\n')
     argv[2] = str(changed)
     assert exit_code([*argv, "--root", str(tmp_path / "third")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "3 saved results were made with another configuration of profile quick" in err
-    assert "\n" not in err
+    refused(capsys, "3 saved results", "quick", results)
     assert {p: p.read_bytes() for p in sorted(results.rglob("seed=*.parquet"))} == saved
 
 
@@ -313,7 +310,5 @@ def test_a_batch_into_a_committed_study_makes_no_run_unless_its_size_is_named(tm
     saved = sorted(results.rglob("*"))
     capsys.readouterr()
     assert main([*common, "--root", str(tmp_path / "fresh")]) == 2  # 30 a condition by default
-    assert capsys.readouterr().err.strip() == (
-        f"repro: error: 89 of the 90 runs are not saved in {results}: to make them, name "
-        f"--runs or --conditions (or show what is saved with --saved-only)")
+    refused(capsys, "89 of the 90", results, "--runs", "--conditions", "--saved-only")
     assert sorted(results.rglob("*")) == saved and not (tmp_path / "fresh" / "quick").exists()

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from command_line import exit_code
+from command_line import exit_code, naming, refused
 from testdata import QUICK, TOP
 
 from benchmarks import determinism
@@ -35,21 +35,21 @@ def test_a_crowd_is_its_rightmost_users_then_its_leftmost_ones():
     assert users("single", clients) == ("rightmost",)
 
 
-@pytest.mark.parametrize(("overrides", "message"), [
-    ({"clients.users": 9}, "clients.users must be <= 8"),
-    ({"clients.users": 1}, "clients.users must be >= 2"),
-    ({"clients.users": 3, "clients.opposing_users": 3}, "opposing_users must be below"),
-    ({"clients.teacher": "oracle"}, "clients.teacher must be one of"),
-    ({"clients.timing": "normal"}, "clients.timing must be one of"),
-    ({"clients.teacher_epsilon": 1.5}, "teacher_epsilon must be <= 1"),
+@pytest.mark.parametrize(("overrides", "named"), [
+    ({"clients.users": 9}, ["clients.users", "9"]),
+    ({"clients.users": 1}, ["clients.users", "1"]),
+    ({"clients.users": 3, "clients.opposing_users": 3}, ["clients.opposing_users", "3"]),
+    ({"clients.teacher": "oracle"}, ["clients.teacher", "'oracle'"]),
+    ({"clients.timing": "normal"}, ["clients.timing", "'normal'"]),
+    ({"clients.teacher_epsilon": 1.5}, ["clients.teacher_epsilon", "1.5"]),
 ])
-def test_a_bad_crowd_or_teacher_names_its_key(overrides, message):
-    with pytest.raises(ConfigError, match=message):
+def test_a_bad_crowd_or_teacher_names_its_key(overrides, named):
+    with pytest.raises(ConfigError, match=naming(*named)):
         load_profile("paper").replace(**overrides)
 
 
 def test_a_crowd_needs_two_controllers_of_its_own_per_user(quick_config):
-    with pytest.raises(ConfigError, match="at most half of evolution.population"):
+    with pytest.raises(ConfigError, match=naming("clients.users", "6", "evolution.population")):
         quick_config.replace(**{"clients.users": 6})  # the quick population is 10
     assert first_pairs(ranked_front_ids=[5], ranked_population_ids=[5, 4, 3, 2, 1, 0],
                        n_users=3) == [(5, 4), (3, 2), (1, 0)]
@@ -89,7 +89,7 @@ def test_in_a_crowd_the_collective_must_beat_every_user():
     assert rule == "coll" and sigma.tolist() == [0.5, 0.5]
     only = {"u2": scores["u2"], "coll": scores["coll"]}
     assert score.coordinate(scores=only, errors=beaten, initial=0.5, size=2)[1] == "u2"
-    with pytest.raises(ValueError, match="unknown model 'u01'"):
+    with pytest.raises(ValueError, match=naming("'u01'")):
         score.coordinate(scores={"u01": scores["u0"]}, errors={"u01": 0.0}, initial=0.5, size=2)
 
 
@@ -246,22 +246,20 @@ def test_a_sweep_of_the_crowds_size_makes_no_single_user_runs(tmp_path):
     assert sorted(p.name for p in made.iterdir()) == ["allied", "opposing"]
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["users", "--values", "2,9"], "--values: users = 9: clients.users must be <= 8"),
-    (["users", "--values", "2.5"], "clients.users must be a whole number"),
-    (["threshold", "--values", "0.1"], "the threshold axis needs clients.teacher = skip or "
-                                       "equal"),
-    (["opposing_users", "--values", "2"], "opposing_users must be below clients.users"),
+@pytest.mark.parametrize(("argv", "named"), [
+    (["users", "--values", "2,9"], ["--values", "clients.users", "9"]),
+    (["users", "--values", "2.5"], ["--values", "clients.users", "2.5"]),
+    (["threshold", "--values", "0.1"], ["threshold", "clients.teacher"]),
+    (["opposing_users", "--values", "2"], ["--values", "clients.opposing_users", "2"]),
     (["users", "--values", "2,4", "--conditions", "single,allied"],
-     "--conditions: the users axis changes only the allied and opposing conditions, not single"),
+     ["--conditions", "users", "single"]),
     (["opposing_users", "--values", "1", "--conditions", "allied,opposing"],
-     "the opposing_users axis changes only the opposing condition, not allied"),
+     ["--conditions", "opposing_users", "allied"]),
 ])
-def test_a_point_that_cannot_be_is_one_line_and_exit_2_before_any_run(argv, message, tmp_path,
+def test_a_point_that_cannot_be_is_one_line_and_exit_2_before_any_run(argv, named, tmp_path,
                                                                        capsys):
     assert exit_code(_sweep(*argv, "--root", str(tmp_path))) == 2
-    err = capsys.readouterr().err.strip()
-    assert message in err and len(err.splitlines()) == 1
+    refused(capsys, *named)
     assert not any(tmp_path.iterdir())
 
 

@@ -9,7 +9,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import synthetic
-from command_line import exit_code
+from command_line import exit_code, refused
 from testdata import QUICK
 
 from repro import layout, store, summaries, summary
@@ -160,17 +160,16 @@ def test_single_user_runs_use_one_model_only(config):
     assert set(tables["preferences"].column("user").to_pylist()) == {0}
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["run", "--condition", "duo", "--seed", "1"], "invalid choice"),
-    (["run", "--condition", "single", "--seed", "1", "--cadence", "0"], "must be > 0"),
-    (["run", "--condition", "single", "--seed", "-2"], "must be >= 0"),
-    (["run", "--condition", "single", "--seed", "1", "--profile", "nope"], "unknown profile"),
-    (["replay", "no/such/run"], "no/such/run"),
+@pytest.mark.parametrize("argv, named", [
+    (["run", "--condition", "duo", "--seed", "1"], ["--condition", "'duo'"]),
+    (["run", "--condition", "single", "--seed", "1", "--cadence", "0"], ["--cadence", "0"]),
+    (["run", "--condition", "single", "--seed", "-2"], ["--seed", "-2"]),
+    (["run", "--condition", "single", "--seed", "1", "--profile", "nope"], ["'nope'"]),
+    (["replay", "no/such/run"], ["no/such/run"]),
 ])
-def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+def test_bad_input_is_one_line_and_exit_2(argv, named, capsys):
     assert exit_code(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert message in err and len(err.splitlines()) == 1
+    refused(capsys, *named)
 
 
 def test_an_existing_run_is_kept_without_force(allied, capsys):
@@ -178,7 +177,7 @@ def test_an_existing_run_is_kept_without_force(allied, capsys):
     root = allied.parents[3]
     assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
                  "--seed", "3"]) == 2
-    assert "--force" in capsys.readouterr().err
+    refused(capsys, allied, "--force")
     assert _bytes(allied) == before
 
 
@@ -187,8 +186,7 @@ def test_a_corrupt_run_is_one_line_and_exit_2(allied, tmp_path, capsys):
     shutil.copytree(allied, copy)
     (copy / "models.parquet").write_bytes(b"not parquet")
     assert main(["replay", str(copy)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "models.parquet" in err and len(err.splitlines()) == 1
+    refused(capsys, copy / "models.parquet")
 
 
 def test_a_run_in_a_log_says_how_far_it_is_at_each_tenth(tmp_path, capsys):

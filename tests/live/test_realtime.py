@@ -11,7 +11,7 @@ from types import SimpleNamespace
 
 import pyarrow as pa
 import pytest
-from command_line import exit_code
+from command_line import exit_code, naming, refused
 from testdata import QUICK
 
 from repro import layout, store
@@ -209,8 +209,7 @@ def test_a_live_run_without_its_answers_is_one_line_and_exit_2(live, tmp_path, c
     shutil.copytree(live.path, copy)
     (copy / "answers.parquet").unlink()
     assert main(["replay", str(copy)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "answers.parquet" in err
+    refused(capsys, copy, "answers.parquet")
 
 
 # -- without people: the same server in real time is the simulated one -------------------------
@@ -309,7 +308,7 @@ def test_stop_from_another_thread_ends_the_run_at_once():
 
 @pytest.mark.parametrize("speed", [0.0, -1.0, float("inf"), float("nan")])
 def test_a_bad_speed_is_refused(speed):
-    with pytest.raises(ValueError, match="speed"):
+    with pytest.raises(ValueError, match=naming("speed", repr(speed))):
         LiveEnvironment(speed=speed)
 
 
@@ -355,19 +354,18 @@ def test_serve_has_help(capsys):
     assert "127.0.0.1" in out and "--speed" in out and "--user" in out
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["--condition", "allied", "--user", "human"], "2 user(s), 1 given"),
-    (["--condition", "opposing", "--user", "human", "rightmost"], "human or leftmost"),
-    (["--condition", "single", "--user", "robot"], "not robot"),
-    (["--condition", "single", "--speed", "fast"], "not a number"),
-    (["--condition", "single", "--speed", "0"], "must be > 0"),
-    (["--condition", "single", "--port", "70000"], "must be <= 65535"),
-    (["--condition", "crowd"], "invalid choice"),
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--condition", "allied", "--user", "human"], ["--user", "human"]),
+    (["--condition", "opposing", "--user", "human", "rightmost"], ["--user", "rightmost"]),
+    (["--condition", "single", "--user", "robot"], ["--user", "robot"]),
+    (["--condition", "single", "--speed", "fast"], ["--speed", "'fast'"]),
+    (["--condition", "single", "--speed", "0"], ["--speed", "0"]),
+    (["--condition", "single", "--port", "70000"], ["--port", "70000"]),
+    (["--condition", "crowd"], ["--condition", "'crowd'"]),
 ])
-def test_bad_serve_input_is_one_line_and_exit_2(argv, message, tmp_path, capsys):
+def test_bad_serve_input_is_one_line_and_exit_2(argv, named, tmp_path, capsys):
     assert exit_code(["serve", "--root", str(tmp_path), *argv]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and message in err
+    refused(capsys, *named)
     assert not any(tmp_path.iterdir())
 
 
@@ -378,8 +376,7 @@ def test_a_port_in_use_is_one_line_before_any_run(tmp_path, capsys):
         port = taken.getsockname()[1]
         assert exit_code(["serve", "--profile", str(QUICK), "--root", str(tmp_path),
                           "--condition", "single", "--port", str(port)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"127.0.0.1:{port}" in err
+    refused(capsys, f"127.0.0.1:{port}")
     assert not any(tmp_path.iterdir())
 
 
@@ -388,5 +385,5 @@ def test_serve_keeps_a_complete_run_without_force(live, capsys):
     before = (live.path / "answers.parquet").read_bytes()
     assert exit_code(["serve", "--profile", str(QUICK), "--root", str(root), "--condition",
                       "opposing", "--seed", "2", "--duration", "60", "--port", "0"]) == 2
-    assert "exists already" in capsys.readouterr().err
+    refused(capsys, live.path, "--force")
     assert (live.path / "answers.parquet").read_bytes() == before

@@ -8,6 +8,7 @@ import shutil
 import numpy as np
 import pytest
 import synthetic
+from command_line import naming
 
 from repro import jobs, store, summaries, summary
 from repro.config import load_profile
@@ -120,7 +121,7 @@ def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
                                  longest_streak=0)
     shutil.rmtree(fuller)
     store.write_run(fuller, other, provenance=synthetic.provenance(CONFIG), timing={})
-    with pytest.raises(store.StoreError, match="holds another run"):
+    with pytest.raises(store.StoreError, match=naming(fuller)):
         summaries.save_summary(fuller, results)
 
 

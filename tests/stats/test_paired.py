@@ -2,7 +2,7 @@
 
 import numpy as np
 import synthetic
-from command_line import exit_code
+from command_line import exit_code, refused
 
 from repro import summaries
 from repro.config import load_profile
@@ -46,7 +46,7 @@ def test_pairs_seeds_of_both_roots_and_tests_them(tmp_path, capsys):
     profile = _profile(tmp_path)
     assert exit_code(["paired", str(a / "results"), str(tmp_path / "none"),
                       "--profile", profile]) == 2
-    assert "hold no run of profile 'synthetic'" in capsys.readouterr().err
+    refused(capsys, a / "results", tmp_path / "none", "'synthetic'")
     assert exit_code(["paired", str(a / "results"), str(b / "results"), "--profile", profile]) == 0
     assert capsys.readouterr().out.strip() == text
 
@@ -57,7 +57,7 @@ def test_a_root_that_mixes_configurations_is_refused(tmp_path, capsys):
     results = str(tmp_path / "results")
     assert exit_code(["paired", results, str(tmp_path / "none"),
                       "--profile", _profile(tmp_path)]) == 2
-    assert "come from 2 configurations" in capsys.readouterr().err
+    refused(capsys, "2 configurations", results)
 
 
 def test_the_same_root_twice_is_refused_and_equal_pairs_have_no_t(tmp_path, capsys):
@@ -66,6 +66,6 @@ def test_the_same_root_twice_is_refused_and_equal_pairs_have_no_t(tmp_path, caps
         save(tmp_path / root, CONFIG, "single", 1, 290, any_step=False)
     a = str(tmp_path / "a" / "results")
     assert exit_code(["paired", a, a + "/", "--profile", _profile(tmp_path)]) == 2
-    assert "are the same root: pair two" in capsys.readouterr().err
+    assert refused(capsys, a).count(a) == 2  # both roots given, the same one
     text = paired.table(a, tmp_path / "b" / "results", Cell("synthetic", 60.0))
     assert "| - (every pair equal) | 2/2 |" in text and "nan" not in text

@@ -1,5 +1,5 @@
 import numpy as np
-from command_line import exit_code
+from command_line import exit_code, refused
 from testdata import QUICK as QUICK_PATH
 
 from repro import layout, store
@@ -39,7 +39,7 @@ def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys)
     text = persistence.table(tmp_path, Cell.of(config), window=20)
     assert text.splitlines()[2].startswith("| single | 1 | ")
     assert exit_code(["persistence", str(tmp_path / "none"), "--profile", QUICK]) == 2
-    assert "no runs of profile 'quick'" in capsys.readouterr().err
+    refused(capsys, tmp_path / "none", "'quick'")
     assert exit_code(["persistence", str(tmp_path), "--profile", QUICK]) == 0
     assert "| single | 1 | " in capsys.readouterr().out
 
@@ -91,4 +91,4 @@ def test_learning_says_how_the_models_fit_and_refuses_an_empty_root(tmp_path, ca
     agree = tables["summary"].to_pylist()[0]["agree_u0_median"]
     assert row.endswith(f"| {agree:.2f} |")
     assert exit_code(["learning", str(tmp_path / "none"), "--profile", QUICK]) == 2
-    assert "no runs of profile 'quick'" in capsys.readouterr().err
+    refused(capsys, tmp_path / "none", "'quick'")

@@ -7,6 +7,7 @@ import sys
 
 import pytest
 import synthetic
+from command_line import naming
 
 from repro import layout, store, summaries
 from repro.config import load_profile
@@ -137,18 +138,18 @@ def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
     path = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "allied", 2))
     (path / "models.parquet").write_bytes(b"garbage")
-    with pytest.raises(store.StoreError, match="allied/seed=0002/models.parquet"):
+    with pytest.raises(store.StoreError, match=naming(path / "models.parquet")):
         write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
 
 
 def test_table1_refuses_a_summary_no_run_makes(tmp_path):
     synthetic.write(tmp_path, CONFIG, condition="single", index=0, side="up")
-    with pytest.raises(store.StoreError, match="run 0 of 'synthetic': .*side 'up'"):
+    with pytest.raises(store.StoreError, match=naming("run 0", "'synthetic'", "side 'up'")):
         write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
 
 
 def test_table1_without_runs_is_an_error(tmp_path):
-    with pytest.raises(store.StoreError, match="no complete runs"):
+    with pytest.raises(store.StoreError, match=naming(tmp_path)):
         write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
 
 
@@ -219,13 +220,13 @@ def test_a_saved_result_is_kept_and_checked(tmp_path):
     assert summaries.save_summary(first, tmp_path / "results") == saved
     other = tmp_path / "other"
     synthetic.write(other, CONFIG, condition="single", index=0, generations=999)
-    with pytest.raises(store.StoreError, match="another run"):
+    with pytest.raises(store.StoreError, match=naming(saved)):
         summaries.save_summary(layout.run_dirs(other, Cell("synthetic", 60.0))[0],
                            tmp_path / "results")
     assert saved.read_bytes() == before
     moved = saved.with_name("seed=0005.parquet")
     saved.rename(moved)
-    with pytest.raises(store.StoreError, match="foreign"):
+    with pytest.raises(store.StoreError, match=naming(moved)):
         summaries.read_result(moved)
 
 
