@@ -1,9 +1,10 @@
 """Real CPU seconds and peak memory of full runs: single and allied, then allied in libm.
 
 Each run is one ``repro run --jobs 1`` of the paper profile (the last one with
-``models.arithmetic = "libm"``, as every run before session 5, the same seed) in a process of
-its own, as a user or a batch worker runs it; its peak resident memory is that process's
-``ru_maxrss`` (``os.wait4``).
+``models.arithmetic = "libm"``, as every run before session 5, under a name of its own as the
+command line asks of a changed profile, so with its own seeds) in a process of its own, as a
+user or a batch worker runs it; its peak resident memory is that process's ``ru_maxrss``
+(``os.wait4``).
 The overhead is everything outside physics and training: the SimPy clock, AFPO, preference
 tables, scoring and logging. Targets: overhead 10% or less of a run's CPU time, peak memory
 300 MB or less.
@@ -20,7 +21,7 @@ from repro import layout, store
 from repro.config import load_profile
 from repro.experiment import Run
 
-LIBM = 'extends = "paper"\nname = "paper"\n[models]\narithmetic = "libm"\n'  # the paper's seeds
+LIBM = 'extends = "paper"\nname = "paper_libm_bench"\n[models]\narithmetic = "libm"\n'
 
 
 def _run(profile: str, condition: str, root: str) -> tuple[dict, dict, float]:

@@ -4,8 +4,34 @@ The user models see 6 features per controller at the middle step (the 5 light se
 compass); the surrogate "rightmost" orders a pair by the body's x at that step. This module
 measures, for random controllers (weights uniform in [-1, 1]) and optionally evolved ones (the
 best of each generation of stored runs, plus small mutants of them), how the robot behaves
-and how well the features predict x at T/2:
+and how well the features predict x at T/2, one column each (:data:`COLUMNS_HELP`, also the
+epilog of ``repro probe --help``). Everything is seeded: the same arguments give the same table.
+"""
 
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from repro.behavior import N_WEIGHTS
+from repro.config import PhysicsConfig
+
+if TYPE_CHECKING:  # the physics is imported where it runs: `repro --help` reads COLUMNS_HELP
+    from repro.evaluations import Evaluations
+
+_TIP_COS = 0.5  # cos 60 degrees: the body's up axis is tipped beyond this
+_RIDGE = 1e-3  # ridge penalty of the quadratic fits (standardised features)
+_MAX_TRAIN_PAIRS = 20000
+
+COLUMNS = ("variant", "controllers", "n", "tipped", "upside down",
+           "median abs heading change (deg)", "median net distance", "median path length",
+           "median final y", "reached y>=Yb",
+           "R2 lin", "R2 quad", "pairwise lin", "pairwise quad", "median 1e-6 shift")
+COLUMNS_HELP = """\
 - tipped: the body's up axis tilted more than 60 degrees at some step; upside down: the up
   axis points below the horizon at the last step;
 - heading change: the absolute change of the body's heading (``kinematics.heading``) from the
@@ -19,36 +45,13 @@ and how well the features predict x at T/2:
   pairs are drawn within each fold's held-out controllers; 0.5 is chance);
 - 1e-6 shift: the median distance between the final positions of a controller and of the same
   controller with one random weight moved by 1e-6 (chaos: how repeatable a behaviour is).
-
-Everything is seeded: the same arguments give the same table.
 """
-
-from __future__ import annotations
-
-import math
-from collections.abc import Sequence
-from pathlib import Path
-
-import numpy as np
-
-from repro.config import PhysicsConfig
-from repro.evaluations import Evaluations
-from repro.physics import controller, kinematics
-
-_TIP_COS = 0.5  # cos 60 degrees: the body's up axis is tipped beyond this
-_RIDGE = 1e-3  # ridge penalty of the quadratic fits (standardised features)
-_MAX_TRAIN_PAIRS = 20000
-
-COLUMNS = ("variant", "controllers", "n", "tipped", "upside down",
-           "median abs heading change (deg)", "median net distance", "median path length",
-           "median final y", "reached y>=Yb",
-           "R2 lin", "R2 quad", "pairwise lin", "pairwise quad", "median 1e-6 shift")
 
 
 def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
             folds: int = 5, shift: float = 1e-6,
             evaluations: Evaluations | None = None) -> dict[str, float]:
-    """The statistics of the module docstring for one set of controllers under ``physics``.
+    """The statistics of :data:`COLUMNS_HELP` for one set of controllers under ``physics``.
 
     Args:
         weights: (n, 44) one controller per row, n >= 2 * folds.
@@ -73,6 +76,9 @@ def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
     tipped, upside, turn = np.empty(n, bool), np.empty(n, bool), np.empty(n)
     net, path, final_y, reached = np.empty(n), np.empty(n), np.empty(n), np.empty(n, bool)
     finals = np.empty((n, 2))
+    from repro.evaluations import Evaluations
+    from repro.physics import kinematics
+
     evaluations = Evaluations() if evaluations is None else evaluations
     for i, (behavior, poses) in enumerate(evaluations.with_poses(weights, physics)):
         features[i], x_mid[i] = behavior.features, behavior.x_middle
@@ -85,7 +91,7 @@ def measure(weights: np.ndarray, physics: PhysicsConfig, *, seed: int = 0,
         path[i] = np.hypot(*np.diff(np.vstack([physics.start_xy, xy]), axis=0).T).sum()
         final_y[i], reached[i] = xy[-1, 1], behavior.reached(physics.barrier_y)
     moved = weights.copy()
-    index = rng.integers(0, controller.N_WEIGHTS, n)
+    index = rng.integers(0, N_WEIGHTS, n)
     moved[np.arange(n), index] += shift * rng.choice([-1.0, 1.0], n)
     shifted = evaluations(moved, physics)
     displacement = np.array([math.hypot(*(b.xy[-1] - f)) for b, f in zip(shifted, finals,
@@ -214,7 +220,7 @@ def _sigmoid(z: np.ndarray) -> np.ndarray:
 def random_weights(n: int, *, seed: int, init_range: float = 1.0) -> np.ndarray:
     """``n`` controllers with weights uniform in [-init_range, init_range] (paper 3.3.1)."""
     rng = np.random.default_rng(seed)
-    return rng.uniform(-init_range, init_range, (n, controller.N_WEIGHTS))
+    return rng.uniform(-init_range, init_range, (n, N_WEIGHTS))
 
 
 def evolved_weights(run_dirs: Sequence[str | Path], *, mutants: int, scale: float,
@@ -239,7 +245,7 @@ def evolved_weights(run_dirs: Sequence[str | Path], *, mutants: int, scale: floa
     for run_dir in run_dirs:
         column = store.read_run(run_dir)["generations"].column("best_weights").to_pylist()
         bests += [np.asarray(w, dtype=np.float64) for w in column if w is not None]
-    matrix = np.array(bests).reshape(-1, controller.N_WEIGHTS)
+    matrix = np.array(bests).reshape(-1, N_WEIGHTS)
     _, first = np.unique(matrix, axis=0, return_index=True)
     distinct = matrix[np.sort(first)]
     rng = np.random.default_rng(seed)

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import ast
-import importlib.util
 import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from repro import layout
+from repro import layout, probe
 from repro.cli.options import (
     UsageError,
     add_command,
@@ -36,8 +34,6 @@ MUTANTS, MUTATION = 4, 0.05  # the probe's mutants of each distinct best, and th
 
 def cmd_probe(args: argparse.Namespace) -> int:
     """Behaviour statistics of random (and evolved) controllers, one row per physics variant."""
-    from repro import probe
-
     if args.n < 2 * args.folds:
         raise UsageError(f"--n must be at least 2 x --folds ({2 * args.folds}), got {args.n}")
     if not args.run and (args.mutants, args.mutation) != (None, None):
@@ -56,8 +52,8 @@ def cmd_probe(args: argparse.Namespace) -> int:
             scale=MUTATION if args.mutation is None else args.mutation)
         if len(evolved) < 2 * args.folds:
             fix = "raise --mutants" if len(evolved) else "no run reached its first generation"
-            raise UsageError(f"the runs hold {len(evolved)} evolved controllers with mutants, "
-                             f"fewer than 2 x --folds; {fix}")
+            raise UsageError(f"--run: the runs hold {len(evolved)} evolved controllers with "
+                             f"mutants, fewer than 2 x --folds {args.folds}; {fix}")
         sets.append((f"evolved ({len(evolved)})", evolved))
     rows = [(label, name, weights, config.physics)
             for label, config in variants for name, weights in sets]
@@ -108,17 +104,6 @@ def _feature_sets(text: str) -> tuple[str, ...]:
         raise argparse.ArgumentTypeError(f"unknown feature set {unknown[0]!r} (known: "
                                          f"{', '.join(FEATURE_SETS)})")
     return sets
-
-
-def _probe_columns() -> str:
-    """The probe's columns, as its module docstring explains them.
-
-    Read from its source, not imported: the probe's imports would slow every command down.
-    """
-    source = Path(importlib.util.find_spec("repro.probe").origin).read_text()
-    text = ast.get_docstring(ast.parse(source))
-    text = text.split("how well the features predict x at T/2:", 1)[1]
-    return text.split("Everything is seeded", 1)[0].rstrip()
 
 
 def _report(*tables: Callable[[Config], str | None], args: argparse.Namespace) -> int:
@@ -251,7 +236,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = add_command(sub, "probe", cmd_probe,
                     "behaviour statistics of controllers, one row per physics variant: can the "
                     "model features predict x at T/2?")
-    p.epilog = "columns:\n" + _probe_columns()
+    p.epilog = "columns:\n" + probe.COLUMNS_HELP
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     common_options(p, cadence=False, root=None)
     p.add_argument("--variant", action="append", metavar="KEY=VALUE[,...]",
