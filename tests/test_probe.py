@@ -145,3 +145,12 @@ def test_an_override_may_be_a_list_and_a_comma_inside_it_does_not_split():
         "physics.light_position": [2, 5.0, 0.25], "physics.steps": 40}
     assert overrides("physics.compass=parts_4_1_y,physics.steps=40") == {
         "physics.compass": "parts_4_1_y", "physics.steps": 40}
+
+
+def test_probe_help_explains_every_column_it_measures(capsys):
+    assert exit_code(["probe", "--help"]) == 0
+    shown = capsys.readouterr().out
+    assert probe.COLUMNS_HELP.strip() in shown
+    for term in ("tipped", "upside down", "heading change", "net distance", "path length",
+                 "final y", "R^2 lin / quad", "pairwise lin / quad", "1e-6 shift"):
+        assert term in probe.COLUMNS_HELP, term
