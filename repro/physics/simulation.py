@@ -26,16 +26,22 @@ same order every time.
 
 from __future__ import annotations
 
-import importlib
-
 import numpy as np
 
 from repro.behavior import Behavior
 from repro.config import PhysicsConfig
-from repro.physics import controller, kinematics, sensors
+from repro.physics import bullet, controller, kinematics, sensors
 
-ENGINES = {"pybullet": "repro.physics.bullet", "ode": "repro.physics.ode"}
-"""Each ``physics.engine``'s module, imported when first used (only ``ode`` needs libode)."""
+
+def _ode(w: np.ndarray, physics: PhysicsConfig, record: np.ndarray) -> None:
+    """The ODE engine's loop, imported when first asked for: only it needs libode."""
+    from repro.physics import ode
+
+    ode.simulate(w, physics, record)
+
+
+ENGINES = {"pybullet": bullet.simulate, "ode": _ode}
+"""The closed loop of each ``physics.engine``: (weights, physics, record) -> None."""
 
 
 def evaluate(weights: np.ndarray, physics: PhysicsConfig) -> Behavior:
@@ -96,7 +102,7 @@ def evaluate_many(weights_matrix: np.ndarray, physics: PhysicsConfig) -> list[Be
 def _simulate(w: np.ndarray, physics: PhysicsConfig) -> tuple[np.ndarray, np.ndarray]:
     """The closed loop: T x 11 pose rows and T x 11 sensor readings."""
     record = np.empty((physics.steps, kinematics.POSE_SIZE + sensors.N_SENSORS))
-    importlib.import_module(ENGINES[physics.engine]).simulate(w, physics, record)
+    ENGINES[physics.engine](w, physics, record)
     if not np.isfinite(record).all():
         raise ValueError("the simulation diverged (NaN or infinite pose); "
                          "check dt and solver_iterations")
