@@ -266,27 +266,29 @@ def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
     assert tables in (top / "docs" / "cadence.md").read_text()
 
 
+COMMITTED_TABLES = {"paper": 30, "code_pose": 30, "code_graded_oracle": 30,  # runs a condition
+                    "code_light_at_goal": 5, "code_light_at_goal_graded_oracle": 5,
+                    "code_light_at_goal_pose": 5}
+
+
 @pytest.mark.slow
 def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, capsys):
     results = TOP / "results"
     common = ["--saved-only", "--results", str(results), "--root", str(tmp_path / "runs")]
-    assert exit_code(["table1", "--runs", "30", *common, "--out", str(tmp_path / "t")]) == 0
-    assert exit_code(["table1", "--profile", "code_pose", "--runs", "30", *common, "--out",
-                      str(tmp_path / "pose")]) == 0
-    assert exit_code(["table1", "--profile", "code_graded_oracle", "--runs", "30", *common,
-                      "--out", str(tmp_path / "graded")]) == 0
+    made = {}
+    for profile, runs in COMMITTED_TABLES.items():
+        made[profile] = (tmp_path / profile, results / profile / "cadence=60")
+        assert exit_code(["table1", "--profile", profile, "--runs", str(runs), *common,
+                          "--out", str(made[profile][0])]) == 0
     for profile in ("paper", "oracle"):
+        made[f"{profile} sweep"] = (tmp_path / f"{profile}-sweep", results / profile)
         assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "10",
                           "--conditions", "single,allied", "--profile", profile, *common,
-                          "--out", str(tmp_path / profile)]) == 0
+                          "--out", str(made[f"{profile} sweep"][0])]) == 0
     capsys.readouterr()
-    for made, committed in [(tmp_path / "t", results / "paper" / "cadence=60"),
-                            (tmp_path / "pose", results / "code_pose" / "cadence=60"),
-                            (tmp_path / "graded", results / "code_graded_oracle" / "cadence=60"),
-                            (tmp_path / "paper", results / "paper"),
-                            (tmp_path / "oracle", results / "oracle")]:
-        for name in sorted(p.name for p in made.iterdir() if p.suffix in (".md", ".csv")):
-            assert (made / name).read_text() == (committed / name).read_text(), name
+    for again, committed in made.values():
+        for name in sorted(p.name for p in again.iterdir() if p.suffix in (".md", ".csv")):
+            assert (again / name).read_text() == (committed / name).read_text(), name
 
 
 @pytest.mark.parametrize("profile", ["paper", "code"])
