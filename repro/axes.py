@@ -5,10 +5,16 @@ axis is a config switch, so each of its points is a profile of its own, named af
 profile, the axis and the value (``code-users-4``): its runs have their own seeds and places,
 and the base profile's runs are left as they are. A point's config is the base config with
 that one key changed; its sha256 is recorded with each of its runs, as every run's is.
+
+The point that is the base experiment itself is the base profile, runs and all: the key at
+the base's own value (``users = 2`` of a two-user profile), or an axis of a teacher or a timing
+at the paper's value where the base's teacher or timing is the paper's (a mistaken teacher of
+epsilon 0 is an exact one, a lognormal timing of cv 0 a fixed one).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,7 +37,8 @@ class Axis:
         log: whether its trend is fitted (and drawn) against log2 of the value.
         paper: the paper's value, marked on the figure (None: the paper has none).
         sets: what else each point sets, so that the key means something: the teacher or the
-            timing it belongs to (``epsilon`` is a ``mistake`` teacher's).
+            timing it belongs to (``epsilon`` is a ``mistake`` teacher's). At the paper's value
+            that teacher or timing is the paper's own.
         needs: the values one of the base config's keys must have (the ``threshold`` is a
             ``skip`` or an ``equal`` teacher's: the user says which).
         conditions: the conditions the key changes, and so a sweep's by default (the crowd's
@@ -91,7 +98,8 @@ class Axis:
     def point(self, config: Config, value: float) -> Config:
         """The config of the point at ``value``: its key set, and a name of its own.
 
-        The cadence is a run's own key, so its points keep the base profile's name.
+        The cadence is a run's own key, so its points keep the base profile's name; so does
+        the point that is the base experiment itself (the module's docstring): it is the base.
 
         Raises:
             AxisError: the value is not one the key takes, or the name would be too long.
@@ -100,11 +108,12 @@ class Axis:
             else float(value)
         if self.needs is not None:
             key, allowed = self.needs
-            section, name = key.split(".")
-            if getattr(getattr(config, section), name) not in allowed:
+            if _value(config, key) not in allowed:
                 raise AxisError(f"the {self.name} axis needs {key} = {' or '.join(allowed)} "
                                 f"(e.g. --set {key}={allowed[0]},name=...)")
         changes = {**dict(self.sets), self.key: key_value}
+        if self._is_base(config, value, changes):
+            return config
         if not self.of_runs:
             name = f"{config.name}-{self.name}-{self.text(value)}"
             try:
@@ -117,10 +126,34 @@ class Axis:
         except ConfigError as err:
             raise AxisError(f"{self.name} = {value:g}: {err}") from None
 
+    def _is_base(self, config: Config, value: float, changes: dict) -> bool:
+        """Whether the point at ``value``, made by ``changes``, is the base experiment."""
+        if self.of_runs:
+            return False
+        try:
+            if config.replace(**changes) == config:
+                return True
+        except ConfigError:
+            return False  # the value is refused below, with its point's name
+        return bool(self.sets) and value == self.paper and all(
+            _value(config, key) == _paper_value(config, key) for key, _ in self.sets)
+
     def sweep_dir(self, root: str | Path, profile: str) -> Path:
         """Where a sweep of ``profile`` along this axis goes under a root."""
         place = Path(root) / profile
         return place if self.of_runs else place / f"sweep-{self.name}"
+
+
+def _value(config: Config, key: str):
+    """A config's value of a dotted key (``clients.teacher``)."""
+    section, name = key.split(".")
+    return getattr(getattr(config, section), name)
+
+
+def _paper_value(config: Config, key: str):
+    """A study switch's default, the value every run had before it existed (the paper's)."""
+    section, name = key.split(".")
+    return next(f.default for f in dataclasses.fields(getattr(config, section)) if f.name == name)
 
 
 INTEGER_KEYS = {"clients.users", "clients.opposing_users"}

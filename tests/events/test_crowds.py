@@ -12,6 +12,7 @@ from repro import seeding, summaries
 from repro.algo import diagnostics, score
 from repro.algo.preferences import UserTable, first_pairs
 from repro.algo.teachers import Teacher
+from repro.axes import AXES
 from repro.config import ConfigError, from_dict, load_profile
 from repro.events import simulate
 from repro.events.clients import Timing
@@ -219,7 +220,8 @@ def test_a_sweep_of_users_makes_a_profile_a_point_and_rebuilds_from_results(tmp_
                   "--results", str(results))
     assert exit_code(argv) == 0
     assert "| measure | 2 | 3 |" in capsys.readouterr().out
-    assert sorted(p.name for p in results.iterdir()) == ["quick", "quick-users-2", "quick-users-3"]
+    assert sorted(p.name for p in results.iterdir()) == ["quick", "quick-users-3"]
+    assert sorted(p.name for p in (results / "quick" / "cadence=10").iterdir()) == ["allied"]
     place = results / "quick" / "sweep-users"
     made = {f.name: f.read_bytes() for f in place.iterdir()}
     assert set(made) == {"sweep.md", "sweep.csv", "trend.csv", "sweep.png"}
@@ -237,6 +239,30 @@ def test_a_sweep_of_users_makes_a_profile_a_point_and_rebuilds_from_results(tmp_
                             str(tmp_path / "fresh"), "--results", str(results), "--saved-only",
                             workers=())) == 0
     assert {f.name: f.read_bytes() for f in place.iterdir()} == made
+
+
+def test_the_point_that_is_the_base_experiment_is_the_base_profile():
+    """Its runs are the base's: the key at the base's value, or a teacher or timing that is
+    the paper's at the paper's value; any other point is a profile of its own."""
+    code = load_profile("code")
+
+    def names(axis, values, config=code):
+        return [AXES[axis].point(config, v).name for v in values]
+
+    assert names("users", (2, 4)) == ["code", "code-users-4"]
+    assert names("epsilon", (0, 0.1)) == ["code", "code-epsilon-0.1"]
+    assert names("cv", (0, 0.5)) == ["code", "code-cv-0.5"]
+    assert names("leave", (0, 600)) == ["code", "code-leave-600"]
+    assert names("beta", (10,)) == ["code-beta-10"]  # no beta is the paper's exact teacher
+    crowd = code.replace(**{"clients.users": 4, "name": "crowd"})
+    assert names("opposing_users", (0, 1), crowd) == ["crowd-opposing_users-0", "crowd"]
+    assert names("users", (2,), crowd) == ["crowd-users-2"]
+    mistaken = code.replace(**{"clients.teacher": "mistake", "clients.teacher_epsilon": 0.1,
+                               "name": "mistaken"})
+    assert names("epsilon", (0, 0.1), mistaken) == ["mistaken-epsilon-0", "mistaken"]
+    stochastic = code.replace(**{"clients.teacher": "stochastic", "name": "stochastic"})
+    assert names("epsilon", (0,), stochastic) == ["stochastic-epsilon-0"]
+    assert AXES["epsilon"].point(code, 0.1).clients.teacher == "mistake"
 
 
 def test_a_sweep_of_the_crowds_size_makes_no_single_user_runs(tmp_path):
