@@ -234,7 +234,8 @@ def _markdown(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict, c
     if "opposing" in conditions:
         sides = stats["opposing"].sides
         lines.append(
-            f"| opposing wins by side | {PAPER_SIDES['right']} right, {PAPER_SIDES['left']} "
+            f"| opposing wins, by the side of each one's first robot past the line | "
+            f"{PAPER_SIDES['right']} right, {PAPER_SIDES['left']} "
             f"left (of {PAPER['opposing'].wins}) | - | {sides['right']} right, {sides['left']} "
             f"left, {sides['none']} none (of {stats['opposing'].wins}) |")
     lines += [
