@@ -13,7 +13,7 @@ N_WEIGHTS = N_SENSORS * N_MOTORS  # 11 sensors x 4 motors, no bias (paper 3.2)
 LIGHT = np.array([0, 2, 4, 6, 8])
 TOUCH = np.array([1, 3, 5, 7, 9])
 COMPASS = 10
-FEATURES = np.array([0, 2, 4, 6, 8, 10])  # 5 light sensors and the compass (paper 3.3.3)
+FEATURES = np.array([*LIGHT, COMPASS])  # 5 light sensors and the compass (paper 3.3.3)
 N_FEATURES = len(FEATURES)
 
 

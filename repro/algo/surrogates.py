@@ -44,10 +44,6 @@ class Surrogate:
     def __post_init__(self) -> None:
         direction(self.strategy)
 
-    def prefers_first(self, a: Behavior, b: Behavior) -> bool:
-        """Whether this user prefers ``a`` to ``b``, by x at the middle step; ties: ``a``."""
-        return self.prefers_x(a.x_middle, b.x_middle)
-
     def margin(self, a: Behavior, b: Behavior) -> float:
         """How far, in metres, this user's rule favours ``a`` over ``b`` (< 0: it favours b)."""
         return self.margin_x(a.x_middle, b.x_middle)

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from repro.algo.surrogates import Surrogate
+from repro.algo.teachers import Teacher
 from repro.behavior import Behavior
 
 
@@ -12,12 +13,17 @@ def behavior(x_middle, max_y=0.0, steps=5):
     return Behavior(sensors=np.zeros((steps, 11)), xy=xy, middle_step=steps // 2)
 
 
+def prefers_first(strategy, a, b):
+    """What the client does with a pair: the surrogate's margin, answered by an exact teacher."""
+    return Teacher().answer(Surrogate(strategy).margin(a, b), None)
+
+
 def test_rightmost_and_leftmost():
     left, right = behavior(-1.0), behavior(2.0)
-    assert Surrogate("rightmost").prefers_first(right, left)
-    assert not Surrogate("rightmost").prefers_first(left, right)
-    assert Surrogate("leftmost").prefers_first(left, right)
-    assert not Surrogate("leftmost").prefers_first(right, left)
+    assert prefers_first("rightmost", right, left)
+    assert not prefers_first("rightmost", left, right)
+    assert prefers_first("leftmost", left, right)
+    assert not prefers_first("leftmost", right, left)
 
 
 def test_only_the_middle_step_counts():
@@ -26,13 +32,13 @@ def test_only_the_middle_step_counts():
     xy[-1, 0] = 100.0  # far right at the end, not at the middle
     b = Behavior(sensors=a.sensors, xy=xy, middle_step=a.middle_step)
     c = behavior(1.5)
-    assert Surrogate("rightmost").prefers_first(c, b)
+    assert prefers_first("rightmost", c, b)
 
 
 @pytest.mark.parametrize("strategy", ["rightmost", "leftmost"])
 def test_ties_go_to_the_first(strategy):
     a, b = behavior(0.5), behavior(0.5)
-    assert Surrogate(strategy).prefers_first(a, b) and Surrogate(strategy).prefers_first(b, a)
+    assert prefers_first(strategy, a, b) and prefers_first(strategy, b, a)
 
 
 def test_stop_rule():
