@@ -18,3 +18,10 @@ class StoreError(ReproError, RuntimeError):
     Here, not in :mod:`repro.store`, because :mod:`repro.layout` (below the store) raises it
     for a place that names no run.
     """
+
+
+class Drained(Exception):
+    """A batch asked (SIGUSR1) to start no more runs stopped once those in flight were done.
+
+    Not a :class:`ReproError`: nothing was wrong, and the command line says so in its own line.
+    """

@@ -15,7 +15,9 @@ A task is a :class:`repro.experiment.Run`. A worker claims its run before comput
 over at first and waited for at the end, so two batches share the work instead of both doing
 all of it. A local worker that dies (kill -9, out of memory) costs its run one more try in a
 new worker, not the batch. If the batch is interrupted (Ctrl-C, SIGTERM, any error), the local
-pool's workers are stopped with it, not left running.
+pool's workers are stopped with it, not left running. SIGUSR1 drains it instead: no run starts
+after it, the runs in flight finish and are kept, and the batch then raises
+:class:`~repro.errors.Drained`.
 """
 
 from __future__ import annotations
@@ -25,6 +27,8 @@ import contextlib
 import json
 import math
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -34,7 +38,7 @@ import pyarrow as pa
 
 from repro import layout, pool, provenance, store, summaries, summary
 from repro.config import Config
-from repro.errors import ReproError
+from repro.errors import Drained, ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run, RunError
 from repro.progress import bar, interval, say
 
@@ -321,7 +325,7 @@ def _executor(*, workers: int, dask_address: str | None,
     if dask_address is None:
         if workers < 1:
             raise JobError(f"workers must be >= 1, got {workers}")
-        with pool.Pool(workers, on_death=on_death, initializer=store.keep_pandas_out) as local:
+        with pool.Pool(workers, on_death=on_death, initializer=_worker_start) as local:
             yield local, workers
         return
     try:
@@ -343,6 +347,12 @@ def _executor(*, workers: int, dask_address: str | None,
         slots = len(client.scheduler_info()["workers"])
         with client.get_executor() as executor:
             yield executor, max(slots, 1)
+
+
+def _worker_start() -> None:
+    """A local worker's first step: no pandas, and a drain (SIGUSR1) left to the batch."""
+    store.keep_pandas_out()
+    signal.signal(signal.SIGUSR1, signal.SIG_IGN)
 
 
 def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers: int,
@@ -384,26 +394,70 @@ def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers
         return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
     failures: list[str] = []
     try:
-        ran = _run_todo(todo, done=done, measured=measured, root=root, config=config,
-                        workers=workers, dask_address=dask_address, force=force,
-                        progress=progress, compute=compute, on_done=on_done, failures=failures)
+        with _drain_on_usr1() as drain:
+            ran = _run_todo(todo, done=done, measured=measured, root=root, config=config,
+                            workers=workers, dask_address=dask_address, force=force,
+                            progress=progress, compute=compute, on_done=on_done,
+                            failures=failures, drain=drain)
     except BaseException:  # stopped: the workers killed on their runs left their claims
         for task in todo:
             store.clear_claim(layout.run_dir(root, task))
         raise
+    for failure in failures:
+        say(f"failed: {failure}")
+    if drain.asked:
+        raise Drained(f"drained (SIGUSR1): the runs in flight were finished, {ran} of the "
+                      f"{len(todo)} to do were made")
     if failures:
-        for failure in failures:
-            say(f"failed: {failure}")
         raise JobError(f"{len(failures)} of {len(todo)} runs failed (rerun to retry them); "
                        f"first: {failures[0]}")
     return JobReport(total=len(tasks), skipped=len(tasks) - ran, ran=ran, redone=corrupt)
 
 
+class _Drain:
+    """SIGUSR1's handler: the batch's waiting runs are cancelled; those in flight go on."""
+
+    def __init__(self) -> None:
+        self.asked = False
+        self.futures: Iterable[cf.Future] = ()
+
+    def __call__(self, *_: object) -> None:
+        self.asked = True  # cancelled from a thread: the main one may hold a future's lock
+        threading.Thread(target=self.watch, args=(self.futures,), daemon=True).start()
+
+    def watch(self, futures: Iterable[cf.Future]) -> None:
+        """These are the batch's runs now: cancel the waiting ones if a drain was asked."""
+        self.futures = futures
+        for future in futures if self.asked else ():
+            future.cancel()
+
+
+@contextlib.contextmanager
+def _drain_on_usr1() -> Iterator[_Drain]:
+    """Let SIGUSR1 drain the batch (the module's docstring) while it runs, if it can.
+
+    Only the main thread takes signals: elsewhere the drain is never asked.
+    """
+    drain = _Drain()
+    if threading.current_thread() is not threading.main_thread():
+        yield drain
+        return
+    before = signal.signal(signal.SIGUSR1, drain)
+    try:
+        yield drain
+    finally:
+        signal.signal(signal.SIGUSR1, before)
+
+
 def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
               root: str | Path, config: Config, workers: int, dask_address: str | None,
               force: bool, progress: bool, compute: Callable[[Config, Run, int], RunOutput],
-              on_done: Callable[[Run], None] | None, failures: list[str]) -> int:
-    """Run ``todo`` (:func:`run_tasks`); return how many ran, adding failures to ``failures``."""
+              on_done: Callable[[Run], None] | None, failures: list[str],
+              drain: _Drain) -> int:
+    """Run ``todo`` (:func:`run_tasks`); return how many ran, adding failures to ``failures``.
+
+    A drain (``drain.asked``) cancels the runs not yet started and the wait for others'.
+    """
     ran = 0
 
     def redo(args: tuple) -> None:
@@ -425,10 +479,13 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
                 futures = {executor.submit(execute, task, root=where, config=config,
                                            force=force, compute=compute, wait=wait,
                                            jobs=jobs): task
-                           for task in busy}
+                           for task in (busy if not drain.asked else ())}
+                drain.watch(futures)
                 busy = []
                 try:
                     for future in cf.as_completed(futures):
+                        if future.cancelled():  # drained before it started
+                            continue
                         try:
                             ran += future.result()
                             if on_done is not None:

@@ -128,6 +128,25 @@ def test_a_stopped_batch_leaves_no_lock_files(tmp_path):
     assert sum(store.is_complete(layout.run_dir(tmp_path, t)) for t in _plan(tmp_path)) >= 1
 
 
+def test_a_drained_batch_finishes_its_runs_in_flight_and_starts_no_other(tmp_path,
+                                                                          reference):
+    def drain(task):  # SIGUSR1 as the first run completes, the other worker busy
+        if not drained:
+            drained.append(task)
+            os.kill(os.getpid(), signal.SIGUSR1)
+
+    drained = []
+    with pytest.raises(jobs.Drained, match=r"drained \(SIGUSR1\).* of the 18 to do were made"):
+        _run(tmp_path, compute=synthetic.compute_slow, on_done=drain)
+    assert signal.getsignal(signal.SIGUSR1) is signal.SIG_DFL  # given back
+    places = [layout.run_dir(tmp_path, t) for t in _plan(tmp_path)]
+    made = [p for p in places if p.exists()]
+    assert 2 <= len(made) <= 4  # the first, the one in flight and at most one handed out meanwhile
+    assert all(store.is_complete(p) for p in made) and not list(tmp_path.rglob(".lock-*"))
+    assert _run(tmp_path).ran == 18 - len(made)
+    assert _outputs(tmp_path) == reference
+
+
 def test_clear_claim_leaves_a_lock_that_is_held(tmp_path):
     path = tmp_path / "seed=0000"
     with store.claim(path):

@@ -8,6 +8,7 @@ Bad input (an unknown profile or condition, a bad value, a missing or corrupt ru
 place that cannot be written) gets one line on stderr and exit status 2, never a traceback, and
 is found before the first run starts; nothing already written is replaced without ``--force``.
 SIGTERM is handled like Ctrl-C: the pool's workers are stopped, complete runs are kept.
+SIGUSR1 drains a batch: no run starts after it, and it stops once the runs in flight are done.
 """
 
 from __future__ import annotations
@@ -23,9 +24,10 @@ import types
 
 from repro.cli import batches, figures, runs, studies
 from repro.cli.options import EXIT_USAGE, Parser, UsageError
-from repro.errors import ReproError
+from repro.errors import Drained, ReproError
 
 EXIT_TERMINATED = 128 + signal.SIGTERM
+EXIT_DRAINED = 128 + signal.SIGUSR1
 
 
 class Terminated(KeyboardInterrupt):
@@ -114,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"repro: interrupted; {args.kept}", file=sys.stderr)
         return 130
+    except Drained as err:
+        print(f"repro: {err}; {args.kept}", file=sys.stderr)
+        return EXIT_DRAINED
     except ReproError as err:  # bad input, a store or job that cannot be used: one line
         print(f"repro: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_USAGE

@@ -263,7 +263,8 @@ def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: 
     p.set_defaults(default_runs=runs)
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=processes, default=None,
-                       help="local worker processes (one per core)")
+                       help="local worker processes (one per core); kill -USR1 this "
+                            "process to finish the runs in flight and start no other")
     where.add_argument("--dask", type=dask_address, metavar="ADDRESS",
                        help="a Dask scheduler tcp://host:port or scheduler file (start "
                             "its workers with --nthreads 1: one run per process and core)")

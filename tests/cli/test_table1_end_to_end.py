@@ -139,6 +139,42 @@ def test_sigterm_stops_the_pool_workers_and_says_so(tmp_path):
 
 
 @pytest.mark.slow
+def test_sigusr1_drains_a_batch_its_runs_in_flight_finished_and_saved(tmp_path, capsys):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from repro import layout, store
+    from repro.experiment import Cell
+
+    root, results = tmp_path / "runs", tmp_path / "results"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "repro", "table1", "--profile", str(QUICK), "--root", str(root),
+         "--results", str(results), "--runs", "3", "--workers", "2"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 300
+        while not any(store.is_complete(p) for p in root.glob("*/*/*/seed=*")):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGUSR1)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 128 + signal.SIGUSR1 and out == ""  # no table: it is not whole
+    made = sorted(p for p in root.glob("*/*/*/seed=*"))
+    assert 2 <= len(made) < 9 and all(store.is_complete(p) for p in made)
+    assert err.strip().splitlines()[-1] == (
+        f"repro: drained (SIGUSR1): the runs in flight were finished, {len(made)} of the 9 to "
+        f"do were made; complete runs are kept, rerun to resume")
+    assert len(layout.result_files(results, Cell("quick", 10.0))) == len(made)
+    assert main(["table1", "--profile", QUICK, "--root", str(root), "--results", str(results),
+                 "--runs", "3", "--workers", "2"]) == 0
+    assert f"{len(made)} of 9 runs are saved" in capsys.readouterr().err
+
+
+@pytest.mark.slow
 def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["table1", "--profile", QUICK, "--runs", "1", "--workers", "2",
