@@ -54,12 +54,24 @@ def hard_table(n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 def kernel_inputs(tables, config, seed: int) -> tuple:
-    """The compiled loop's inputs as ``train_model`` builds them (samples, initial weights)."""
-    checked = [models._check_table(k, f, p, f.shape[1]) for k, (f, p) in enumerate(tables)]
-    x, target, sign = models._samples(checked, config.diagonal)
-    params = init_params(hidden=config.hidden, inputs=12, init_range=config.init_range,
-                         rng=np.random.default_rng(seed))
-    return x, target, sign, params
+    """The compiled loop's inputs (samples, initial weights) as ``train_model`` makes them.
+
+    A loop put in the compiled one's place for one call catches them, so they are its own.
+    """
+    caught = []
+
+    def catch(x, target, sign, w1, w2, *_):
+        caught.append((x, target, sign, models.ModelParams(w1=w1.copy(), w2=w2.copy(),
+                                                           arithmetic=config.arithmetic)))
+        return 1, True
+
+    compiled = models.LOOPS[config.arithmetic]
+    models.LOOPS[config.arithmetic] = catch
+    try:
+        train_model(tables=tables, config=config, rng=np.random.default_rng(seed))
+    finally:
+        models.LOOPS[config.arithmetic] = compiled
+    return caught[0]
 
 
 def run_kernel(kernel, inputs, config, cap: int) -> tuple[float, tuple, np.ndarray, np.ndarray]:
