@@ -22,6 +22,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from unittest import mock
 
 import numba
 import numpy as np
@@ -65,12 +66,8 @@ def kernel_inputs(tables, config, seed: int) -> tuple:
                                                            arithmetic=config.arithmetic)))
         return 1, True
 
-    compiled = models.LOOPS[config.arithmetic]
-    models.LOOPS[config.arithmetic] = catch
-    try:
+    with mock.patch.dict(models.LOOPS, {config.arithmetic: catch}):
         train_model(tables=tables, config=config, rng=np.random.default_rng(seed))
-    finally:
-        models.LOOPS[config.arithmetic] = compiled
     return caught[0]
 
 

@@ -10,7 +10,7 @@ model error) is the product's own.
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
+from unittest import mock
 
 import numpy as np
 
@@ -117,12 +117,6 @@ def _ordered_sum(values: np.ndarray) -> float:
 PLAIN = {"libm": libm, "portable": portable}
 
 
-@contextmanager
 def trained_plainly():
     """Within it, ``train_model`` runs the plain references instead of the compiled loops."""
-    compiled = dict(models.LOOPS)
-    models.LOOPS.update(PLAIN)
-    try:
-        yield
-    finally:
-        models.LOOPS.update(compiled)
+    return mock.patch.dict(models.LOOPS, PLAIN)
