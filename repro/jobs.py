@@ -476,10 +476,12 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
             # first what nobody else is computing, then wait for the runs others hold
             busy = todo
             for wait in (False, True):
+                if drain.asked:  # drained: nothing more starts, the wait for others' neither
+                    break
                 futures = {executor.submit(execute, task, root=where, config=config,
                                            force=force, compute=compute, wait=wait,
                                            jobs=jobs): task
-                           for task in (busy if not drain.asked else ())}
+                           for task in busy}
                 drain.watch(futures)
                 busy = []
                 try:
