@@ -305,6 +305,11 @@ def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
 COMMITTED_TABLES = {"paper": 30, "code_pose": 30, "code_graded_oracle": 30,  # runs a condition
                     "code_light_at_goal": 20, "code_light_at_goal_graded_oracle": 10,
                     "code_light_at_goal_pose": 10}
+CADENCES = ["cadence", "--values", "15,30,60,120,240", "--conditions", "single,allied"]
+COMMITTED_SWEEPS = {  # where each sweep is committed under results/: its arguments
+    "paper": [*CADENCES, "--runs", "10", "--profile", "paper"],
+    "oracle": [*CADENCES, "--runs", "10", "--profile", "oracle"],
+}
 
 
 @pytest.mark.slow
@@ -316,11 +321,9 @@ def test_the_committed_table1_and_sweeps_are_what_results_rebuild(tmp_path, caps
         made[profile] = (tmp_path / profile, results / profile / "cadence=60")
         assert exit_code(["table1", "--profile", profile, "--runs", str(runs), *common,
                           "--out", str(made[profile][0])]) == 0
-    for profile in ("paper", "oracle"):
-        made[f"{profile} sweep"] = (tmp_path / f"{profile}-sweep", results / profile)
-        assert exit_code(["sweep", "cadence", "--values", "15,30,60,120,240", "--runs", "10",
-                          "--conditions", "single,allied", "--profile", profile, *common,
-                          "--out", str(made[f"{profile} sweep"][0])]) == 0
+    for place, sweep in COMMITTED_SWEEPS.items():
+        made[place] = (tmp_path / "sweeps" / place, results / place)
+        assert exit_code(["sweep", *sweep, *common, "--out", str(made[place][0])]) == 0
     capsys.readouterr()
     for again, committed in made.values():
         for name in sorted(p.name for p in again.iterdir() if p.suffix in (".md", ".csv")):
