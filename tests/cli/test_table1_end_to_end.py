@@ -309,6 +309,8 @@ CADENCES = ["cadence", "--values", "15,30,60,120,240", "--conditions", "single,a
 COMMITTED_SWEEPS = {  # where each sweep is committed under results/: its arguments
     "paper": [*CADENCES, "--runs", "10", "--profile", "paper"],
     "oracle": [*CADENCES, "--runs", "10", "--profile", "oracle"],
+    "code_pose/sweep-users": ["users", "--values", "2,4,8", "--conditions", "allied",
+                              "--runs", "5", "--profile", "code_pose"],
 }
 
 
