@@ -15,6 +15,7 @@ epsilon 0 is an exact one, a lognormal timing of cv 0 a fixed one).
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -83,9 +84,10 @@ class Axis:
         return f"{name}, profile {profile}"
 
     def xlabel(self, *, marked: bool) -> str:
-        """The figure's x label; ``marked``: with the paper's value, dotted."""
+        """The figure's x label, in lines that fit a panel; ``marked``: with the paper's
+        value, dotted."""
         paper = f"; dotted: the paper's {self.text(self.paper)}{self.unit}" if marked else ""
-        return self.label.replace("\n", " ") + paper
+        return textwrap.fill(self.label + paper, XLABEL_WIDTH)
 
     def at(self, value: float) -> str:
         """A value in a sentence: ``60 s``, ``users = 4``."""
@@ -156,6 +158,7 @@ def _paper_value(config: Config, key: str):
     return next(f.default for f in dataclasses.fields(getattr(config, section)) if f.name == name)
 
 
+XLABEL_WIDTH = 48  # characters: the widest x label a panel of a sweep's figure shows whole
 INTEGER_KEYS = {"clients.users", "clients.opposing_users"}
 AXES = {axis.name: axis for axis in (
     Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0, of_runs=True),
@@ -169,7 +172,7 @@ AXES = {axis.name: axis for axis in (
          log=True, sets=(("clients.teacher", "stochastic"),)),
     Axis("threshold", "clients.teacher_threshold_m", "the teacher's threshold (m)", log=False,
          needs=("clients.teacher", ("skip", "equal"))),
-    Axis("cv", "clients.timing_cv", "coefficient of variation of the time between answers\n"
+    Axis("cv", "clients.timing_cv", "coefficient of variation of the time between answers "
          "(lognormal)", log=False, paper=0.0, sets=(("clients.timing", "lognormal"),)),
     Axis("leave", "clients.leave_s", "when each user leaves (s; 0: never)", log=False),
 )}

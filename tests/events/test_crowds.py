@@ -12,7 +12,7 @@ from repro import seeding, summaries
 from repro.algo import diagnostics, score
 from repro.algo.preferences import UserTable, first_pairs
 from repro.algo.teachers import Teacher
-from repro.axes import AXES
+from repro.axes import AXES, XLABEL_WIDTH
 from repro.config import ConfigError, from_dict, load_profile
 from repro.events import simulate
 from repro.events.clients import Timing
@@ -270,6 +270,14 @@ def test_a_sweep_of_the_crowds_size_makes_no_single_user_runs(tmp_path):
     assert exit_code(_sweep("users", "--values", "3", "--root", str(tmp_path), *short)) == 0
     made = tmp_path / "quick_short-users-3" / "cadence=10"
     assert sorted(p.name for p in made.iterdir()) == ["allied", "opposing"]
+
+
+@pytest.mark.parametrize("name", sorted(AXES))
+def test_each_axis_labels_its_figure_in_lines_a_panel_shows_whole(name):
+    axis = AXES[name]
+    label = axis.xlabel(marked=axis.paper is not None)
+    assert max(len(line) for line in label.splitlines()) <= XLABEL_WIDTH
+    assert " ".join(label.split()).startswith(" ".join(axis.label.split()))
 
 
 @pytest.mark.parametrize(("argv", "named"), [
