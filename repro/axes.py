@@ -84,8 +84,7 @@ class Axis:
         return f"{name}, profile {profile}"
 
     def xlabel(self, *, marked: bool) -> str:
-        """The figure's x label, in lines that fit a panel; ``marked``: with the paper's
-        value, dotted."""
+        """The figure's x label, in lines a panel shows whole; ``marked``: the paper's value."""
         paper = f"; dotted: the paper's {self.text(self.paper)}{self.unit}" if marked else ""
         return textwrap.fill(self.label + paper, XLABEL_WIDTH)
 

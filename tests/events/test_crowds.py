@@ -298,15 +298,20 @@ def test_a_point_that_cannot_be_is_one_line_and_exit_2_before_any_run(argv, name
 
 
 def test_every_committed_results_config_keeps_its_identity():
-    """The new switches at their defaults: each committed run's config is the same JSON."""
+    """The new switches at their defaults: each committed run's config is the same JSON, and
+    a run of the paper's crowd has the paper's users (the crowd studies' runs have others)."""
     files = sorted((TOP / "results").glob("*/cadence=*/*/seed=*.parquet"))
     assert len(files) > 500
     configs = {}
     for file in files:
         _, made = summaries.read_result(file)
         configs[made["config"]] = made["config_sha256"]
+    papers_crowd = 0
     for text, sha in configs.items():
         config = from_dict(json.loads(text))
         assert (config.to_json(), config.sha256()) == (text, sha)
-        for condition in USERS:
-            assert users(condition, config.clients) == USERS[condition]
+        if (config.clients.users, config.clients.opposing_users) == (2, 1):
+            papers_crowd += 1
+            for condition in USERS:
+                assert users(condition, config.clients) == USERS[condition]
+    assert 10 < papers_crowd < len(configs)
