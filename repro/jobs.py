@@ -17,7 +17,8 @@ all of it. A local worker that dies (kill -9, out of memory) costs its run one m
 new worker, not the batch. If the batch is interrupted (Ctrl-C, SIGTERM, any error), the local
 pool's workers are stopped with it, not left running. SIGUSR1 drains it instead: no run starts
 after it, the runs in flight finish and are kept, and the batch then raises
-:class:`~repro.errors.Drained`.
+:class:`~repro.errors.Drained`; one asked before the batch began (:mod:`repro.drains`) starts
+none.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from repro import layout, pool, provenance, store, summaries, summary
+from repro import drains, layout, pool, provenance, store, summaries, summary
 from repro.config import Config
 from repro.errors import Drained, ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run, RunError
@@ -436,17 +437,22 @@ class _Drain:
 def _drain_on_usr1() -> Iterator[_Drain]:
     """Let SIGUSR1 drain the batch (the module's docstring) while it runs, if it can.
 
-    Only the main thread takes signals: elsewhere the drain is never asked.
+    Only the main thread takes signals: elsewhere the drain is never asked. One asked of the
+    command before (while it planned, :mod:`repro.drains`) starts no run, and one asked here is
+    passed on to the command's handler, for what it does next.
     """
     drain = _Drain()
     if threading.current_thread() is not threading.main_thread():
         yield drain
         return
     before = signal.signal(signal.SIGUSR1, drain)
+    drain.asked = drains.asked()
     try:
         yield drain
     finally:
         signal.signal(signal.SIGUSR1, before)
+        if drain.asked and callable(before):
+            before(signal.SIGUSR1, None)
 
 
 def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],

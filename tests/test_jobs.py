@@ -11,7 +11,7 @@ import synthetic
 from command_line import naming
 from testdata import TESTS
 
-from repro import jobs, layout, store
+from repro import drains, jobs, layout, store
 from repro.config import load_profile
 from repro.experiment import CONDITIONS, Cell, Run
 from repro.stats import write_table1
@@ -145,6 +145,17 @@ def test_a_drained_batch_finishes_its_runs_in_flight_and_starts_no_other(tmp_pat
     assert all(store.is_complete(p) for p in made) and not list(tmp_path.rglob(".lock-*"))
     assert _run(tmp_path).ran == 18 - len(made)
     assert _outputs(tmp_path) == reference
+
+
+def test_a_drain_asked_before_the_batch_starts_no_run(tmp_path):
+    with drains.taking_usr1():  # as the command line holds it while a batch plans
+        os.kill(os.getpid(), signal.SIGUSR1)
+        with pytest.raises(jobs.Drained, match=r"drained \(SIGUSR1\).* 0 of the 18 to do"):
+            _run(tmp_path)
+        assert signal.getsignal(signal.SIGUSR1) is drains.ask  # given back to the command
+    assert signal.getsignal(signal.SIGUSR1) is signal.SIG_DFL
+    assert not list(tmp_path.rglob("seed=*"))
+    assert _run(tmp_path).ran == 18  # a new command starts undrained
 
 
 def test_clear_claim_leaves_a_lock_that_is_held(tmp_path):

@@ -8,7 +8,8 @@ Bad input (an unknown profile or condition, a bad value, a missing or corrupt ru
 place that cannot be written) gets one line on stderr and exit status 2, never a traceback, and
 is found before the first run starts; nothing already written is replaced without ``--force``.
 SIGTERM is handled like Ctrl-C: the pool's workers are stopped, complete runs are kept.
-SIGUSR1 drains a batch: no run starts after it, and it stops once the runs in flight are done.
+SIGUSR1 drains a batch: no run starts after it, and it stops once the runs in flight are done
+(asked while it plans, before any starts: :mod:`repro.drains`); a lone run is finished first.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import sys
 import threading
 import types
 
+from repro import drains
 from repro.cli import batches, figures, runs, studies
 from repro.cli.options import EXIT_USAGE, Parser, UsageError
 from repro.errors import Drained, ReproError
@@ -109,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
         args, extra = build_parser().parse_known_args(argv)
         if extra:  # said by the command's own parser, so that it points to its own --help
             args.command_parser.error(f"unrecognized arguments: {' '.join(extra)}")
-        return args.func(args)
+        with drains.taking_usr1():
+            return args.func(args)
     except Terminated:  # first: a stop during the imports above leaves their names unbound
         print(f"repro: terminated (SIGTERM); {args.kept}", file=sys.stderr)
         return EXIT_TERMINATED

@@ -10,7 +10,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from repro import layout
+from repro import drains, layout
 from repro.cli.options import (
     UsageError,
     add_command,
@@ -26,6 +26,7 @@ from repro.cli.options import (
 )
 from repro.cli.places import no_empty_leftovers, writable
 from repro.config import Config
+from repro.errors import Drained
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
 
 
@@ -57,6 +58,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                                                   evaluations=evaluations)
         store.write_run(path, tables, provenance=provenance, timing=timing, force=args.force)
     _print_summary(tables["summary"].to_pylist()[0], timing["cpu_s"])
+    if drains.asked():  # it came while the run ran: a chain of runs should stop here
+        args.kept = f"it is saved in {path}"
+        raise Drained("drained (SIGUSR1): the run in flight was finished")
     return 0
 
 

@@ -74,6 +74,22 @@ def test_a_stopped_run_says_it_was_not_written(tmp_path):
     assert not store.is_complete(layout.run_dir(tmp_path, Run(Cell("quick", 10.0), "allied", 0)))
 
 
+def test_sigusr1_lets_a_lone_run_finish_and_saves_it_then_says_it_was_drained(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "repro", "run", "--profile", str(QUICK), "--condition",
+         "single", "--seed", "0", "--root", str(tmp_path), "--duration", "60"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stderr.readline()  # "running ...": the run has started
+    assert line.startswith("running single seed 0"), line
+    proc.send_signal(signal.SIGUSR1)
+    out, err = proc.communicate(timeout=120)
+    path = layout.run_dir(tmp_path, Run(Cell("quick", 10.0), "single", 0))
+    assert proc.returncode == 128 + signal.SIGUSR1, err
+    assert store.is_complete(path) and out  # whole, and its summary printed
+    assert err.strip().splitlines()[-1] == (
+        f"repro: drained (SIGUSR1): the run in flight was finished; it is saved in {path}")
+
+
 def test_a_sweep_is_of_the_studys_10_runs_a_point_and_table1_of_what_results_holds():
     """repro table1 and make table1 both take the 30 runs per condition results/ holds; the
     paper's 300 only when asked (it planned 810 runs, ~116 CPU-hours, by default)."""
