@@ -1,0 +1,92 @@
+"""docs/crowds.md's short tables say what the committed sweeps say, cell for cell.
+
+Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is found by its
+first header cell, and each row it shows is remade here from the csv and compared.
+"""
+
+import csv
+
+import pytest
+from testdata import TOP
+
+
+def _share(x: float) -> str:
+    return f"{100 * x:.0f}%"
+
+
+def _two(x: float) -> str:
+    return f"{x:.2f}"
+
+
+def _bound(x: float) -> str:
+    return "0" if x == 0 else "1" if x == 1 else f"{x:.2f}"
+
+
+def _count(cell: dict) -> str:
+    return f"{round(cell['mean'] * cell['runs'])}/{cell['runs']}"
+
+
+def _wins(cell: dict) -> str:
+    return f"{_count(cell)} [{_bound(cell['low'])}, {_bound(cell['high'])}]"
+
+
+ROWS = {  # a row's label: how its cells are made from the sweep's measures at one value
+    "wins (`final_each_generation`) [95% Wilson]": lambda m: _wins(
+        m["win_final_each_generation"]),
+    "runs with a robot past the line at some step": lambda m: _count(m["win_any_step"]),
+    "generations per run": lambda m: f"{m['generations']['mean']:.0f}",
+    "answers per run (per user)": lambda m: (f"{m['answers']['mean']:.3g} "
+                                             f"({m['answers_per_user']['mean']:.3g})"),
+    "share of the run's time spent training": lambda m: _share(m["training_share"]["mean"]),
+    "u0 orders pairs as its surrogate": lambda m: _two(m["agreement"]["mean"]),
+    "Spearman(sigma, x at T/2)": lambda m: _two(m["spearman"]["mean"]),
+    "share of generations scored by the collective model": lambda m: _share(
+        m["collective_share"]["mean"]),
+}
+
+TABLES = {  # a table's first header cell: the sweep it shows, and the condition
+    "allied users": ("code_pose/sweep-users", "allied"),
+    "users preferring the left, of 4": ("code_pose-crowd4/sweep-opposing_users", "opposing"),
+}
+
+
+def _tables(text: str) -> dict[str, list[list[str]]]:
+    """Every markdown table of ``text`` by its first header cell: its rows of cells."""
+    found, rows = {}, []
+    for line in [*text.splitlines(), ""]:
+        if line.startswith("|"):
+            rows.append([cell.strip() for cell in line.strip("|").split("|")])
+        elif rows:
+            found[rows[0][0]] = [rows[0], *rows[2:]]  # without the |---| line
+            rows = []
+    return found
+
+
+def _measures(sweep: str, condition: str) -> dict[str, dict[str, dict]]:
+    """The sweep's csv: value -> measure -> {mean, low, high, runs}."""
+    with open(TOP / "results" / sweep / "sweep.csv") as file:
+        rows = list(csv.DictReader(file))
+    axis = next(iter(rows[0]))
+    shown: dict[str, dict[str, dict]] = {}
+    for row in (r for r in rows if r["condition"] == condition):
+        shown.setdefault(row[axis], {})[row["measure"]] = {
+            "mean": float(row["mean"]), "low": float(row["low"] or "nan"),
+            "high": float(row["high"] or "nan"), "runs": int(row["runs"])}
+    return shown
+
+
+@pytest.mark.parametrize("header", TABLES)
+def test_docs_crowds_tables_are_the_committed_sweeps(header):
+    sweep, condition = TABLES[header]
+    table = _tables((TOP / "docs" / "crowds.md").read_text())[header]
+    measures = _measures(sweep, condition)
+    values = [v for v in table[0][1:] if v in measures]  # others come from elsewhere
+    assert values == sorted(measures, key=float)  # every point of the sweep is shown
+    checked = 0
+    for label, *cells in table[1:]:
+        assert label in ROWS, f"a row this test does not know: {label}"
+        for value, cell in zip(table[0][1:], cells, strict=True):
+            if value in measures:
+                assert cell == ROWS[label](measures[value]), (label, value)
+                checked += 1
+    assert checked == len(values) * (len(table) - 1)
