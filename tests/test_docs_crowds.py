@@ -1,7 +1,8 @@
 """docs/crowds.md's short tables say what the committed sweeps say, cell for cell.
 
 Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is found by its
-first header cell, and each row it shows is remade here from the csv and compared.
+first header cell, and each row it shows is remade here from the csv and compared. A table of
+two conditions names each row's: ``single: generations per run``.
 """
 
 import csv
@@ -44,7 +45,7 @@ ROWS = {  # a row's label: how its cells are made from the sweep's measures at o
         m["collective_share"]["mean"]),
 }
 
-TABLES = {  # a table's first header cell: the sweep it shows, and the condition
+TABLES = {  # a table's first header cell: the sweep it shows, and the condition (or each row's)
     "allied users": ("code_pose/sweep-users", "allied"),
     "users preferring the left, of 4": ("code_pose-crowd4/sweep-opposing_users", "opposing"),
 }
@@ -62,14 +63,14 @@ def _tables(text: str) -> dict[str, list[list[str]]]:
     return found
 
 
-def _measures(sweep: str, condition: str) -> dict[str, dict[str, dict]]:
-    """The sweep's csv: value -> measure -> {mean, low, high, runs}."""
+def _measures(sweep: str) -> dict[str, dict[str, dict[str, dict]]]:
+    """The sweep's csv: condition -> value -> measure -> {mean, low, high, runs}."""
     with open(TOP / "results" / sweep / "sweep.csv") as file:
         rows = list(csv.DictReader(file))
     axis = next(iter(rows[0]))
-    shown: dict[str, dict[str, dict]] = {}
-    for row in (r for r in rows if r["condition"] == condition):
-        shown.setdefault(row[axis], {})[row["measure"]] = {
+    shown: dict[str, dict[str, dict[str, dict]]] = {}
+    for row in rows:
+        shown.setdefault(row["condition"], {}).setdefault(row[axis], {})[row["measure"]] = {
             "mean": float(row["mean"]), "low": float(row["low"] or "nan"),
             "high": float(row["high"] or "nan"), "runs": int(row["runs"])}
     return shown
@@ -79,14 +80,13 @@ def _measures(sweep: str, condition: str) -> dict[str, dict[str, dict]]:
 def test_docs_crowds_tables_are_the_committed_sweeps(header):
     sweep, condition = TABLES[header]
     table = _tables((TOP / "docs" / "crowds.md").read_text())[header]
-    measures = _measures(sweep, condition)
-    values = [v for v in table[0][1:] if v in measures]  # others come from elsewhere
-    assert values == sorted(measures, key=float)  # every point of the sweep is shown
-    checked = 0
+    measures = _measures(sweep)
+    assert len(table) > 1  # a header and rows
     for label, *cells in table[1:]:
+        shown, label = (condition, label) if condition else label.split(": ", 1)
         assert label in ROWS, f"a row this test does not know: {label}"
+        values = [v for v in table[0][1:] if v in measures[shown]]  # others: from elsewhere
+        assert values == sorted(measures[shown], key=float)  # every point of the sweep
         for value, cell in zip(table[0][1:], cells, strict=True):
-            if value in measures:
-                assert cell == ROWS[label](measures[value]), (label, value)
-                checked += 1
-    assert checked == len(values) * (len(table) - 1)
+            if value in measures[shown]:
+                assert cell == ROWS[label](measures[shown][value]), (shown, label, value)
