@@ -48,6 +48,7 @@ ROWS = {  # a row's label: how its cells are made from the sweep's measures at o
 TABLES = {  # a table's first header cell: the sweep it shows, and the condition (or each row's)
     "allied users": ("code_pose/sweep-users", "allied"),
     "users preferring the left, of 4": ("code_pose-crowd4/sweep-opposing_users", "opposing"),
+    "lognormal answers of mean 60 s, cv": ("code_pose/sweep-cv", None),
 }
 
 
@@ -70,6 +71,8 @@ def _measures(sweep: str) -> dict[str, dict[str, dict[str, dict]]]:
     axis = next(iter(rows[0]))
     shown: dict[str, dict[str, dict[str, dict]]] = {}
     for row in rows:
+        if not row["mean"]:  # a measure this condition does not have (one user's collective)
+            continue
         shown.setdefault(row["condition"], {}).setdefault(row[axis], {})[row["measure"]] = {
             "mean": float(row["mean"]), "low": float(row["low"] or "nan"),
             "high": float(row["high"] or "nan"), "runs": int(row["runs"])}
