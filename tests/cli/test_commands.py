@@ -57,13 +57,19 @@ def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, c
     refused(capsys, "'physics.nope'")
 
 
-def test_a_stopped_run_says_it_was_not_written(tmp_path):
+def _started_run(root, condition: str, duration: str) -> subprocess.Popen:
+    """A ``repro run`` of seed 0 in a child process, once it says it has started."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "repro", "run", "--profile", str(QUICK), "--condition",
-         "allied", "--seed", "0", "--root", str(tmp_path), "--duration", "3000"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+         condition, "--seed", "0", "--root", str(root), "--duration", duration],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stderr.readline()  # "running ...": the run has started
-    assert line.startswith("running allied seed 0"), line
+    assert line.startswith(f"running {condition} seed 0"), line
+    return proc
+
+
+def test_a_stopped_run_says_it_was_not_written(tmp_path):
+    proc = _started_run(tmp_path, "allied", "3000")
     time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
@@ -75,12 +81,7 @@ def test_a_stopped_run_says_it_was_not_written(tmp_path):
 
 
 def test_sigusr1_lets_a_lone_run_finish_and_saves_it_then_says_it_was_drained(tmp_path):
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "repro", "run", "--profile", str(QUICK), "--condition",
-         "single", "--seed", "0", "--root", str(tmp_path), "--duration", "60"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stderr.readline()  # "running ...": the run has started
-    assert line.startswith("running single seed 0"), line
+    proc = _started_run(tmp_path, "single", "60")
     proc.send_signal(signal.SIGUSR1)
     out, err = proc.communicate(timeout=120)
     path = layout.run_dir(tmp_path, Run(Cell("quick", 10.0), "single", 0))
