@@ -2,10 +2,12 @@
 
 Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is found by its
 first header cell, and each row it shows is remade here from the csv and compared. A table of
-two conditions names each row's: ``single: generations per run``.
+two conditions names each row's: ``single: generations per run``. Its commands are
+``make crowds``'s, and each command that rebuilds a table is one of them.
 """
 
 import csv
+import re
 
 import pytest
 from testdata import TOP
@@ -93,3 +95,34 @@ def test_docs_crowds_tables_are_the_committed_sweeps(header):
         for value, cell in zip(table[0][1:], cells, strict=True):
             if value in measures[shown]:
                 assert cell == ROWS[label](measures[shown][value]), (shown, label, value)
+
+
+def _make_defaults(makefile: str) -> dict[str, str]:
+    """The Makefile's ``NAME ?= value`` defaults."""
+    return dict(re.findall(r"^(\w+) *\?= *(.*?) *$", makefile, flags=re.M))
+
+
+def _studies_block(text: str) -> list[str]:
+    """The commands of crowds.md's "The studies" code block."""
+    section = text.split("## The studies\n", 1)[1]
+    return section.split("```\n", 2)[1].splitlines()
+
+
+def test_make_crowds_runs_the_studies_crowds_md_lists():
+    makefile = (TOP / "Makefile").read_text()
+    defaults = _make_defaults(makefile)
+    recipe = makefile.split("\ncrowds:", 1)[1].split("\n\n", 1)[0].splitlines()[1:]
+    made = [re.sub(r"\$\((\w+)\)", lambda m: defaults[m[1]],
+                   line.strip().replace("$(BIN)/", "").replace(" --workers $(WORKERS)", ""))
+            for line in recipe]
+    assert made == _studies_block((TOP / "docs" / "crowds.md").read_text())
+
+
+def test_each_saved_only_command_of_crowds_md_is_a_study_it_lists():
+    text = (TOP / "docs" / "crowds.md").read_text()
+    studies = _studies_block(text)
+    rebuilt = [line for line in text.splitlines()
+               if line.startswith("repro sweep") and line.endswith(" --saved-only")]
+    assert len(rebuilt) >= 3  # crowd size, mixes, timing
+    for line in rebuilt:
+        assert line.removesuffix(" --saved-only") in studies, line
