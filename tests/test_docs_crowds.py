@@ -50,6 +50,7 @@ ROWS = {  # a row's label: how its cells are made from the sweep's measures at o
 TABLES = {  # a table's first header cell: the sweep it shows, and the condition (or each row's)
     "allied users": ("code_pose/sweep-users", "allied"),
     "users preferring the left, of 4": ("code_pose-crowd4/sweep-opposing_users", "opposing"),
+    "mistake teacher, epsilon": ("code_pose/sweep-epsilon", None),
     "lognormal answers of mean 60 s, cv": ("code_pose/sweep-cv", None),
 }
 
