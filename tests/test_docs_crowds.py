@@ -52,6 +52,8 @@ TABLES = {  # a table's first header cell: the sweep it shows, and the condition
     "users preferring the left, of 4": ("code_pose-crowd4/sweep-opposing_users", "opposing"),
     "mistake teacher, epsilon": ("code_pose/sweep-epsilon", None),
     "lognormal answers of mean 60 s, cv": ("code_pose/sweep-cv", None),
+    "cadence (s), `code_pose`: models that learn": ("code_pose", None),
+    "cadence (s), `paper`: the paper's models": ("paper", None),
 }
 
 
