@@ -395,18 +395,20 @@ def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers
         return JobReport(total=len(tasks), skipped=len(done), ran=0, redone=0)
     failures: list[str] = []
     try:
-        with _drain_on_usr1() as drain:
+        drain = _Drain()
+        with drains.taking_usr1(), drains.telling(drain):
             ran = _run_todo(todo, done=done, measured=measured, root=root, config=config,
                             workers=workers, dask_address=dask_address, force=force,
                             progress=progress, compute=compute, on_done=on_done,
                             failures=failures, drain=drain)
+            drained = drains.asked()
     except BaseException:  # stopped: the workers killed on their runs left their claims
         for task in todo:
             store.clear_claim(layout.run_dir(root, task))
         raise
     for failure in failures:
         say(f"failed: {failure}")
-    if drain.asked:
+    if drained:
         raise Drained(f"drained (SIGUSR1): the runs in flight were finished, {ran} of the "
                       f"{len(todo)} to do were made")
     if failures:
@@ -416,43 +418,20 @@ def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers
 
 
 class _Drain:
-    """SIGUSR1's handler: the batch's waiting runs are cancelled; those in flight go on."""
+    """The batch's runs, whose waiting ones a drain (:mod:`repro.drains`) cancels."""
 
     def __init__(self) -> None:
-        self.asked = False
         self.futures: Iterable[cf.Future] = ()
 
-    def __call__(self, *_: object) -> None:
-        self.asked = True  # cancelled from a thread: the main one may hold a future's lock
+    def __call__(self) -> None:
+        """Told of a drain: cancel from a thread, as the main one may hold a future's lock."""
         threading.Thread(target=self.watch, args=(self.futures,), daemon=True).start()
 
     def watch(self, futures: Iterable[cf.Future]) -> None:
         """These are the batch's runs now: cancel the waiting ones if a drain was asked."""
         self.futures = futures
-        for future in futures if self.asked else ():
+        for future in futures if drains.asked() else ():
             future.cancel()
-
-
-@contextlib.contextmanager
-def _drain_on_usr1() -> Iterator[_Drain]:
-    """Let SIGUSR1 drain the batch (the module's docstring) while it runs, if it can.
-
-    Only the main thread takes signals: elsewhere the drain is never asked. One asked of the
-    command before (while it planned, :mod:`repro.drains`) starts no run, and one asked here is
-    passed on to the command's handler, for what it does next.
-    """
-    drain = _Drain()
-    if threading.current_thread() is not threading.main_thread():
-        yield drain
-        return
-    before = signal.signal(signal.SIGUSR1, drain)
-    drain.asked = drains.asked()
-    try:
-        yield drain
-    finally:
-        signal.signal(signal.SIGUSR1, before)
-        if drain.asked and callable(before):
-            before(signal.SIGUSR1, None)
 
 
 def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
@@ -462,7 +441,8 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
               drain: _Drain) -> int:
     """Run ``todo`` (:func:`run_tasks`); return how many ran, adding failures to ``failures``.
 
-    A drain (``drain.asked``) cancels the runs not yet started and the wait for others'.
+    A drain (:func:`repro.drains.asked`) cancels the runs not yet started and the wait for
+    others'.
     """
     ran = 0
 
@@ -482,7 +462,7 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
             # first what nobody else is computing, then wait for the runs others hold
             busy = todo
             for wait in (False, True):
-                if drain.asked:  # drained: nothing more starts, the wait for others' neither
+                if drains.asked():  # drained: nothing more starts, the wait for others' neither
                     break
                 futures = {executor.submit(execute, task, root=where, config=config,
                                            force=force, compute=compute, wait=wait,
