@@ -15,7 +15,7 @@ SWEEP_CONDITIONS ?= single,allied
 CADENCES ?= 15,30,60,120,240
 # the crowd studies (docs/crowds.md): their profile and runs per point
 CROWD_PROFILE ?= code_pose
-CROWD_RUNS ?= 5
+CROWD_RUNS ?= 10
 
 .DEFAULT_GOAL := help
 .PHONY: help venv ode browser test lint bench determinism table1 sweep crowds clean
@@ -59,7 +59,7 @@ table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CAD
 sweep: $(STAMP) ## the cadence study from results/, resumable (SWEEP_RUNS=10 SWEEP_CONDITIONS=single,allied CADENCES=15,30,60,120,240 PROFILE=paper)
 	$(BIN)/repro sweep cadence --values $(CADENCES) --runs $(SWEEP_RUNS) --conditions $(SWEEP_CONDITIONS) --workers $(WORKERS) --profile $(PROFILE) --results $(RESULTS)
 
-crowds: $(STAMP) ## the crowd, teacher, timing and cadence studies with learning models from results/, resumable (CROWD_PROFILE=code_pose CROWD_RUNS=5; docs/crowds.md)
+crowds: $(STAMP) ## the crowd, teacher, timing and cadence studies with learning models from results/, resumable (CROWD_PROFILE=code_pose CROWD_RUNS=10; docs/crowds.md)
 	$(BIN)/repro sweep users --values 2,4,8 --conditions allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
 	$(BIN)/repro sweep opposing_users --values 0,1,2 --conditions opposing --set clients.users=4,name=$(CROWD_PROFILE)-crowd4 --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
 	$(BIN)/repro sweep epsilon --values 0,0.1,0.2,0.3 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)

@@ -3,7 +3,8 @@
 Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is found by its
 first header cell, and each row it shows is remade here from the csv and compared. A table of
 two conditions names each row's: ``single: generations per run``. Its commands are
-``make crowds``'s, and each command that rebuilds a table is one of them.
+``make crowds``'s, and each command that rebuilds a table is one of them (at the number of
+runs a point its table has so far).
 """
 
 import csv
@@ -127,5 +128,10 @@ def test_each_saved_only_command_of_crowds_md_is_a_study_it_lists():
     rebuilt = [line for line in text.splitlines()
                if line.startswith("repro sweep") and line.endswith(" --saved-only")]
     assert len(rebuilt) >= 3  # crowd size, mixes, timing
-    for line in rebuilt:
-        assert line.removesuffix(" --saved-only") in studies, line
+    for line in rebuilt:  # at the runs a point its table has so far: 5, then 10
+        assert _any_runs(line.removesuffix(" --saved-only")) in map(_any_runs, studies), line
+
+
+def _any_runs(command: str) -> str:
+    """The command without its number of runs a point."""
+    return re.sub(r"--runs \d+", "--runs N", command)

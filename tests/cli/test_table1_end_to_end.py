@@ -310,7 +310,7 @@ COMMITTED_SWEEPS = {  # where each sweep is committed under results/: its argume
     "paper": [*CADENCES, "--runs", "10", "--profile", "paper"],
     "oracle": [*CADENCES, "--runs", "10", "--profile", "oracle"],
     "code_pose/sweep-users": ["users", "--values", "2,4,8", "--conditions", "allied",
-                              "--runs", "5", "--profile", "code_pose"],
+                              "--runs", "10", "--profile", "code_pose"],
     "code_pose-crowd4/sweep-opposing_users": [
         "opposing_users", "--values", "0,1,2", "--conditions", "opposing", "--set",
         "clients.users=4,name=code_pose-crowd4", "--runs", "5", "--profile", "code_pose"],
