@@ -1,7 +1,8 @@
 """docs/crowds.md's short tables say what the committed sweeps say, cell for cell.
 
 Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is found by its
-first header cell, and each row it shows is remade here from the csv and compared. A table of
+first header cell, and each row it shows is remade here from the csv and compared (the crowd
+of one, from the base profile's runs). A table of
 two conditions names each row's: ``single: generations per run``. Its commands are
 ``make crowds``'s, and each command that rebuilds a table is one of them (at the number of
 runs a point its table has so far).
@@ -9,8 +10,10 @@ runs a point its table has so far).
 
 import csv
 import re
+from pathlib import Path
 
 import pytest
+from command_line import exit_code
 from testdata import TOP
 
 
@@ -70,9 +73,10 @@ def _tables(text: str) -> dict[str, list[list[str]]]:
     return found
 
 
-def _measures(sweep: str) -> dict[str, dict[str, dict[str, dict]]]:
-    """The sweep's csv: condition -> value -> measure -> {mean, low, high, runs}."""
-    with open(TOP / "results" / sweep / "sweep.csv") as file:
+def _measures(place: Path) -> dict[str, dict[str, dict[str, dict]]]:
+    """The csv of the sweep in ``place``: condition -> value -> measure -> {mean, low, high,
+    runs}."""
+    with open(place / "sweep.csv") as file:
         rows = list(csv.DictReader(file))
     axis = next(iter(rows[0]))
     shown: dict[str, dict[str, dict[str, dict]]] = {}
@@ -89,7 +93,7 @@ def _measures(sweep: str) -> dict[str, dict[str, dict[str, dict]]]:
 def test_docs_crowds_tables_are_the_committed_sweeps(header):
     sweep, condition = TABLES[header]
     table = _tables((TOP / "docs" / "crowds.md").read_text())[header]
-    measures = _measures(sweep)
+    measures = _measures(TOP / "results" / sweep)
     assert len(table) > 1  # a header and rows
     for label, *cells in table[1:]:
         shown, label = (condition, label) if condition else label.split(": ", 1)
@@ -99,6 +103,22 @@ def test_docs_crowds_tables_are_the_committed_sweeps(header):
         for value, cell in zip(table[0][1:], cells, strict=True):
             if value in measures[shown]:
                 assert cell == ROWS[label](measures[shown][value]), (shown, label, value)
+
+
+def test_the_crowd_of_one_is_the_base_profiles_single_condition(tmp_path):
+    table = _tables((TOP / "docs" / "crowds.md").read_text())["allied users"]
+    column = table[0].index("1 (single)")
+    two = _measures(TOP / "results" / "code_pose" / "sweep-users")["allied"]["2"]
+    runs = two["generations"]["runs"]
+    one = tmp_path / "one"  # the base profile's runs as one point of an axis: cv 0 is the base
+    assert exit_code(["sweep", "cv", "--values", "0", "--conditions", "single", "--runs",
+                      str(runs), "--profile", "code_pose", "--results", str(TOP / "results"),
+                      "--root", str(tmp_path / "runs"), "--saved-only", "--out", str(one)]) == 0
+    measures = _measures(one)["single"]["0"]
+    shown = [(row[0], row[column]) for row in table[1:] if row[column] != "-"]
+    assert len(shown) >= 3  # wins, the line, generations
+    for label, cell in shown:
+        assert cell == ROWS[label](measures), label
 
 
 def _make_defaults(makefile: str) -> dict[str, str]:
