@@ -318,7 +318,7 @@ COMMITTED_SWEEPS = {  # where each sweep is committed under results/: its argume
     "code_pose/sweep-epsilon": ["epsilon", "--values", "0,0.1,0.2,0.3", "--conditions",
                                 "single,allied", "--runs", "10", "--profile", "code_pose"],
     "code_pose/sweep-cv": ["cv", "--values", "0,0.5,1", "--conditions", "single,allied",
-                           "--runs", "5", "--profile", "code_pose"],
+                           "--runs", "10", "--profile", "code_pose"],
 }
 
 
