@@ -401,7 +401,7 @@ def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers
                             workers=workers, dask_address=dask_address, force=force,
                             progress=progress, compute=compute, on_done=on_done,
                             failures=failures, drain=drain)
-            drained = drains.asked()
+            drained = drains.asked()  # read here: leaving a block that took it clears it
     except BaseException:  # stopped: the workers killed on their runs left their claims
         for task in todo:
             store.clear_claim(layout.run_dir(root, task))

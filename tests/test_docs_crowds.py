@@ -2,10 +2,9 @@
 
 Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is found by its
 first header cell, and each row it shows is remade here from the csv and compared (the crowd
-of one, from the base profile's runs). A table of
-two conditions names each row's: ``single: generations per run``. Its commands are
-``make crowds``'s, and each command that rebuilds a table is one of them (at the number of
-runs a point its table has so far).
+of one, from the base profile's runs). A table of two conditions names each row's: ``single:
+generations per run``. Its commands are ``make crowds``'s, and each command that rebuilds a
+table is one of them (at the number of runs a point its table has so far).
 """
 
 import csv
