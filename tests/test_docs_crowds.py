@@ -4,7 +4,7 @@ Each of its tables is a sweep's ``sweep.csv`` in a reader's units; a table is fo
 first header cell, and each row it shows is remade here from the csv and compared (the crowd
 of one, from the base profile's runs). A table of two conditions names each row's: ``single:
 generations per run``. Its commands are ``make crowds``'s, and each command that rebuilds a
-table is one of them (at the number of runs a point its table has so far).
+table is one of them.
 """
 
 import csv
@@ -146,11 +146,6 @@ def test_each_saved_only_command_of_crowds_md_is_a_study_it_lists():
     studies = _studies_block(text)
     rebuilt = [line for line in text.splitlines()
                if line.startswith("repro sweep") and line.endswith(" --saved-only")]
-    assert len(rebuilt) >= 3  # crowd size, mixes, timing
-    for line in rebuilt:  # at the runs a point its table has so far: 5, then 10
-        assert _any_runs(line.removesuffix(" --saved-only")) in map(_any_runs, studies), line
-
-
-def _any_runs(command: str) -> str:
-    """The command without its number of runs a point."""
-    return re.sub(r"--runs \d+", "--runs N", command)
+    assert len(rebuilt) == 5  # crowd size, mixes, noise, timing, cadence
+    for line in rebuilt:
+        assert line.removesuffix(" --saved-only") in studies, line

@@ -314,7 +314,7 @@ COMMITTED_SWEEPS = {  # where each sweep is committed under results/: its argume
     "code_pose-crowd4/sweep-opposing_users": [
         "opposing_users", "--values", "0,1,2", "--conditions", "opposing", "--set",
         "clients.users=4,name=code_pose-crowd4", "--runs", "10", "--profile", "code_pose"],
-    "code_pose": [*CADENCES, "--runs", "5", "--profile", "code_pose"],
+    "code_pose": [*CADENCES, "--runs", "10", "--profile", "code_pose"],
     "code_pose/sweep-epsilon": ["epsilon", "--values", "0,0.1,0.2,0.3", "--conditions",
                                 "single,allied", "--runs", "10", "--profile", "code_pose"],
     "code_pose/sweep-cv": ["cv", "--values", "0,0.5,1", "--conditions", "single,allied",
