@@ -304,7 +304,7 @@ def test_docs_cadence_shows_the_committed_sweep_as_it_is(profile):
 
 COMMITTED_TABLES = {"paper": 30, "code_pose": 30, "code_graded_oracle": 30,  # runs a condition
                     "code_light_at_goal": 30, "code_light_at_goal_graded_oracle": 10,
-                    "code_light_at_goal_pose": 10}
+                    "code_light_at_goal_pose": 30}
 CADENCES = ["cadence", "--values", "15,30,60,120,240", "--conditions", "single,allied"]
 COMMITTED_SWEEPS = {  # where each sweep is committed under results/: its arguments
     "paper": [*CADENCES, "--runs", "10", "--profile", "paper"],
