@@ -155,6 +155,16 @@ class ModelConfig:
     error_two_tables: float = _spec()
     arithmetic: str = _switch("libm", choices=("libm", "portable"))
     validation: str = _switch("none", choices=("none", "half"))
+    # When the collective model is trained: "always", after every answered insertion of a
+    # two-user run, on every table of 2 or more controllers in user order (every run before the
+    # switch); "all_ready", only once every user has a model, the answering user's table first
+    # (the original at 289e371, taus.cpp TAUS::storePref).
+    collective: str = _switch("always", choices=("always", "all_ready"))
+    # Where a network's initial weights come from: "stream", the run's models stream; or
+    # "clock_second", a stream of the run's seed and the virtual second the training starts in,
+    # so two networks made in the same second start alike (the original's CBackProp calls
+    # srand(time(NULL)) before drawing its weights, BackProp.cpp at 289e371).
+    init_seed: str = _switch("stream", choices=("stream", "clock_second"))
     features: str = _switch("paper", choices=FEATURE_SETS)
     feature_steps: int = _switch(4, lo=1, hi=MAX_FEATURE_STEPS)
 

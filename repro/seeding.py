@@ -33,3 +33,14 @@ def user_streams(seed: np.random.SeedSequence, user: int) -> dict[str, np.random
             seed.entropy, spawn_key=(*seed.spawn_key, len(STREAMS) + i, user))))
         for i, name in enumerate(USER_STREAMS)
     }
+
+
+def clock_stream(seed: np.random.SeedSequence, second: int) -> np.random.Generator:
+    """The Generator of a network made in virtual second ``second`` (``models.init_seed``).
+
+    The original seeded C's generator from the wall clock before drawing each network's weights,
+    so two networks made in the same second started alike; here the clock is virtual and the
+    stream is keyed after :data:`USER_STREAMS`, apart from every other stream of the run.
+    """
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(
+        seed.entropy, spawn_key=(*seed.spawn_key, len(STREAMS) + len(USER_STREAMS), second))))

@@ -40,6 +40,11 @@ def _one(args: tuple[Config, str, int, int]) -> dict[str, float]:
     with Evaluations(jobs) as evaluations:
         tables, _, _ = simulate(config, Run.of(config, condition, index),
                                 evaluations=evaluations)
+    return counts(config, tables)
+
+
+def counts(config: Config, tables: dict) -> dict[str, float]:
+    """What the fit needs of one run's logs: generations, evaluations, updates, forwards."""
     gens = tables["generations"]
     models = tables["models"]
     times = np.asarray(gens.column("time_s"))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Mapping
 
+import numpy as np
 import pyarrow as pa
 import simpy
 
@@ -69,7 +70,8 @@ def simulate(config: Config, run: Run, *,
                     inboxes=inboxes, answers=answers, costs=costs,
                     rngs=seeding.streams(seed), recorder=recorder, end_us=end_us,
                     evaluations=evaluations, on_read=on_read,
-                    on_generation=_observed(on_generation, observe, lambda: server))
+                    on_generation=_observed(on_generation, observe, lambda: server),
+                    clock_rng=_clock_rng(config, seed))
     timing, teacher = Timing.of(config.clients), Teacher.of(config.clients)
     for user, strategy in enumerate(strategies):
         if user in clients:
@@ -93,6 +95,14 @@ def simulate(config: Config, run: Run, *,
     return tables, provenance, {"cpu_s": time.process_time() - cpu_start + elsewhere_s,
                                 "physics_s": evaluations.cpu_s - physics_before,
                                 "training_s": server.training_s, "jobs": evaluations.jobs}
+
+
+def _clock_rng(config: Config, seed: np.random.SeedSequence
+               ) -> Callable[[int], np.random.Generator] | None:
+    """A network's generator by the virtual microsecond it is made at, or None (the stream)."""
+    if config.models.init_seed == "stream":
+        return None
+    return lambda now_us: seeding.clock_stream(seed, now_us // 1_000_000)
 
 
 def _observed(on_generation: Callable[[int, int], None] | None,

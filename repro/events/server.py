@@ -41,7 +41,8 @@ class Server:
                  costs: CostModel, rngs: dict[str, np.random.Generator], recorder: Recorder,
                  end_us: int, evaluations: Evaluations,
                  on_read: Callable[[Answer], None] | None = None,
-                 on_generation: Callable[[int, int], None] | None = None) -> None:
+                 on_generation: Callable[[int, int], None] | None = None,
+                 clock_rng: Callable[[int], np.random.Generator] | None = None) -> None:
         if len(strategies) != n_users:
             raise ValueError(f"{n_users} users need {n_users} strategies, got {strategies}")
         self.env = env
@@ -56,6 +57,7 @@ class Server:
         self.evaluations = evaluations  # where the physics runs: here or in worker processes
         self.on_read = on_read  # told of each answer as it is read (a live run records when)
         self.on_generation = on_generation  # told (generation, virtual us) of each logged one
+        self.clock_rng = clock_rng  # models.init_seed "clock_second": a network's generator by us
         self.goal_light = physics.goal_light(config.physics)
         size = config.evolution.population
         self.population = afpo.random_population(
@@ -266,15 +268,16 @@ class Server:
         """
         jobs = {f"u{user}": [self.tables[user].complete()]}
         if len(self.tables) >= 2:
-            jobs["coll"] = [t.complete() for t in self.tables]
+            jobs["coll"] = self._collective_tables(user)
         cost = 0
         for name, tables in jobs.items():
             tables = [t for t in tables if len(t[0]) >= 2]
-            if not tables:
+            if not tables or (name == "coll" and not self._collective_due(user)):
                 continue
             start = time.process_time()
-            result = models.train_model(tables=tables, config=self.config.models,
-                                        rng=self.rngs["models"],
+            rng = (self.rngs["models"] if self.clock_rng is None
+                   else self.clock_rng(self.env.now + cost))
+            result = models.train_model(tables=tables, config=self.config.models, rng=rng,
                                         max_updates=self._updates_left(cost))
             self.training_s += time.process_time() - start
             self.trained[name] = result
@@ -286,6 +289,24 @@ class Server:
         self.training_us += cost
         yield self.env.timeout(cost)
         yield from self._rescore()
+
+    def _collective_tables(self, user: int) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The collective model's tables: in user order, or the answering user's first."""
+        order = list(range(len(self.tables)))
+        if self.config.models.collective == "all_ready":
+            order.remove(user)
+            order.insert(0, user)
+        return [self.tables[k].complete() for k in order]
+
+    def _collective_due(self, user: int) -> bool:
+        """Whether the collective model is trained now (``models.collective``).
+
+        ``"always"``: after every answered insertion; ``"all_ready"``: once every user has a
+        model (user ``user``'s is trained just before).
+        """
+        if self.config.models.collective == "always":
+            return True
+        return all(f"u{k}" in self.trained for k in range(len(self.tables)) if k != user)
 
     def _updates_left(self, spent_us: int) -> int | None:
         """How many updates fit before the run ends: training past the end changes nothing."""
