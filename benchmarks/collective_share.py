@@ -123,26 +123,34 @@ def retrain(config: Config, run: dict, *, hidden: int, rule: str, factor: float)
     return out
 
 
+def _retrained(args: tuple[Config, dict, int, str, float]) -> list[bool]:
+    config, run, hidden, rule, factor = args
+    return retrain(config, run, hidden=hidden, rule=rule, factor=factor)
+
+
 def grid(config: Config, runs: list[dict], *, hidden: list[int],
-         caps: list[tuple[str, float]]) -> str:
+         caps: list[tuple[str, float]], workers: int) -> str:
     """The Markdown table of collective shares over the grid, the paper's beside."""
     base = (config.models.hidden, config.models.sweep_rule, config.models.sweep_factor)
     rows = ["| hidden | cap | allied | opposing | allied - opposing |", "|---|---|---|---|---|"]
-    for h in hidden:
-        for rule, factor in caps:
-            pooled = {}
-            for c in PAPER_SHARE:
-                used = total = 0
-                for run in (r for r in runs if r["condition"] == c):
-                    success = (run["success"] if (h, rule, factor) == base
-                               else retrain(config, run, hidden=h, rule=rule, factor=factor))
-                    u, n = share(run, success)
-                    used, total = used + u, total + n
-                pooled[c] = used / total
-            rows.append(f"| {h} | {rule} {factor:g} | {pooled['allied']:.3f} | "
-                        f"{pooled['opposing']:.3f} | "
-                        f"{pooled['allied'] - pooled['opposing']:+.3f} |")
-            print(rows[-1], file=sys.stderr, flush=True)
+    two_users = [r for r in runs if r["condition"] in PAPER_SHARE]
+    with pool.Pool(workers, initializer=store.keep_pandas_out) as local:
+        for h in hidden:
+            for rule, factor in caps:
+                if (h, rule, factor) == base:
+                    successes = [r["success"] for r in two_users]
+                else:
+                    successes = list(local.map(_retrained, [(config, r, h, rule, factor)
+                                                            for r in two_users]))
+                pooled = {}
+                for c in PAPER_SHARE:
+                    used = [share(r, s) for r, s in zip(two_users, successes, strict=True)
+                            if r["condition"] == c]
+                    pooled[c] = sum(u for u, _ in used) / sum(n for _, n in used)
+                rows.append(f"| {h} | {rule} {factor:g} | {pooled['allied']:.3f} | "
+                            f"{pooled['opposing']:.3f} | "
+                            f"{pooled['allied'] - pooled['opposing']:+.3f} |")
+                print(rows[-1], file=sys.stderr, flush=True)
     rows.append(f"| paper | | {PAPER_SHARE['allied']:.2f} | {PAPER_SHARE['opposing']:.2f} | "
                 f"{PAPER_SHARE['allied'] - PAPER_SHARE['opposing']:+.2f} |")
     return "\n".join(rows)
@@ -180,6 +188,10 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--caps", default="code:1000,code:300,code:100,paper:10000")
     a = p.parse_args(argv)
     config = load_profile(a.profile)
+    if config.models.validation != "none":
+        raise SystemExit(f"collective_share: {a.profile} holds cells out "
+                         f"(models.validation = {config.models.validation!r}); the share "
+                         f"follows from the collective's fits only under 10 / 2 / 1 ('none')")
     runs = capture(config, runs=a.runs, root=a.root, workers=a.workers)
     check(config, runs)
     if a.what == "capture":
@@ -190,13 +202,17 @@ def main(argv: list[str] | None = None) -> None:
                   f"collective {sum(u for u, _ in used)}/{sum(n for _, n in used)}")
         means = {c: {k: float(np.mean([r["counts"][k] for r in runs if r["condition"] == c]))
                      for k in runs[0]["counts"]} for c in calibrate.TARGETS}
-        e, u, f = calibrate.solve(means, config=config)
+        try:
+            e, u, f = calibrate.solve(means, config=config)
+        except ValueError as err:  # runs too short or too few to fit
+            print(f"[cost] for 312 / 259: {err}")
+            return
         print(f"[cost] for 312 / 259: evaluation_s = {e:.6g}, update_s = {u:.6g}, "
               f"forward_s = {f:.6g}")
-        return
     caps = [(rule, float(factor)) for rule, factor in
             (c.split(":") for c in a.caps.split(","))]
-    print(grid(config, runs, hidden=[int(h) for h in a.hidden.split(",")], caps=caps))
+    print(grid(config, runs, hidden=[int(h) for h in a.hidden.split(",")], caps=caps,
+               workers=a.workers))
 
 
 if __name__ == "__main__":
