@@ -267,12 +267,12 @@ class Server:
         The server is blocked meanwhile (the training's cost in virtual time).
         """
         jobs = {f"u{user}": [self.tables[user].complete()]}
-        if len(self.tables) >= 2:
+        if len(self.tables) >= 2 and self._collective_due(user):
             jobs["coll"] = self._collective_tables(user)
         cost = 0
         for name, tables in jobs.items():
             tables = [t for t in tables if len(t[0]) >= 2]
-            if not tables or (name == "coll" and not self._collective_due(user)):
+            if not tables:
                 continue
             start = time.process_time()
             rng = (self.rngs["models"] if self.clock_rng is None
@@ -301,8 +301,8 @@ class Server:
     def _collective_due(self, user: int) -> bool:
         """Whether the collective model is trained now (``models.collective``).
 
-        ``"always"``: after every answered insertion; ``"all_ready"``: once every user has a
-        model (user ``user``'s is trained just before).
+        ``"always"``: after every answered insertion; ``"all_ready"``: once every other user
+        has a model (user ``user``'s is trained just before it).
         """
         if self.config.models.collective == "always":
             return True
