@@ -194,6 +194,41 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
         ValueError: an axis other than the cadence without ``config`` or ``values``.
 
     """
+    line, rows, estimates, trends = _gathered(root, profile=profile, values=values, axis=axis,
+                                              config=config, results=results, runs=runs,
+                                              conditions=conditions)
+    text = _markdown(profile, line, rows, estimates, trends)
+    title = line.figure_title(profile)
+    files = {  # all made before any is written
+        "sweep.md": text,
+        "sweep.csv": _sweep_csv(line, estimates),
+        "trend.csv": _trend_csv(line, trends),
+        "sweep.png": _plot(rows, estimates, axis=line, title=title),
+    }
+    out = Path(out_dir) if out_dir is not None else line.sweep_dir(root, profile)
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic_all({out / name: data for name, data in files.items()})
+    return text
+
+
+def sweep_csv(root: str | Path, *, profile: str, values: Sequence[float] | None = None,
+              axis: str = "cadence", config: Config | None = None,
+              results: str | Path | None = None, runs: int | None = None,
+              conditions: Sequence[str] = CONDITIONS) -> tuple[str, str]:
+    """The texts of ``sweep.csv`` and ``trend.csv``, unwritten: the same :func:`write_sweep` writes.
+
+    Args and raises as :func:`write_sweep`.
+    """
+    line, _, estimates, trends = _gathered(root, profile=profile, values=values, axis=axis,
+                                           config=config, results=results, runs=runs,
+                                           conditions=conditions)
+    return _sweep_csv(line, estimates), _trend_csv(line, trends)
+
+
+def _gathered(root: str | Path, *, profile: str, values: Sequence[float] | None, axis: str,
+              config: Config | None, results: str | Path | None, runs: int | None,
+              conditions: Sequence[str]) -> tuple[Axis, Rows, dict, dict]:
+    """The axis, the summary rows of each point, and each measure's estimates and trends."""
     line = AXES[axis]
     if line.of_runs and values is None:
         found = {*cadences(root, profile=profile)}
@@ -213,27 +248,31 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
     shown = [c for c in CONDITIONS if c in conditions]
     rows = _read(root, points=points, results=results, runs=runs, shown=shown)
     estimates = {(x, c, m.name): estimate(m, found) for x, per in rows.items()
-             for c, found in per.items() for m in MEASURES}
+                 for c, found in per.items() for m in MEASURES}
     trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()},
                                  log=line.log)
               for m in MEASURES for c in shown}
-    text = _markdown(profile, line, rows, estimates, trends)
-    title = line.figure_title(profile)
-    files = {  # all made before any is written
-        "sweep.md": text,
-        "sweep.csv": _csv((line.column, *COLUMNS), (
-            [line.text(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"),
-             fmt(v.low, ".6g"), fmt(v.high, ".6g")] for (x, c, m), v in estimates.items())),
-        "trend.csv": _csv(TREND_COLUMNS if line.log else
-                          (*TREND_COLUMNS[:3], "slope_per_unit", *TREND_COLUMNS[4:]), (
-            [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
-             fmt(t.p, ".6g")] for (m, c), t in trends.items())),
-        "sweep.png": _plot(rows, estimates, axis=line, title=title),
-    }
-    out = Path(out_dir) if out_dir is not None else line.sweep_dir(root, profile)
-    out.mkdir(parents=True, exist_ok=True)
-    write_atomic_all({out / name: data for name, data in files.items()})
-    return text
+    return line, rows, estimates, trends
+
+
+def _sweep_csv(line: Axis, estimates: dict) -> str:
+    """``sweep.csv``: the axis' column, then :data:`COLUMNS`, by point, condition, measure."""
+    return _csv((line.column, *COLUMNS), (
+        [line.text(x), c, m, fmt(v.n), fmt(v.runs), fmt(v.mean, ".6g"),
+         fmt(v.low, ".6g"), fmt(v.high, ".6g")] for (x, c, m), v in estimates.items()))
+
+
+def _trend_csv(line: Axis, trends: dict) -> str:
+    """``trend.csv``: :data:`TREND_COLUMNS` (per unit for a linear axis), a row per trend."""
+    return _csv(trend_columns(line), (
+        [m, c, fmt(t.n), fmt(t.slope, ".6g"), fmt(t.low, ".6g"), fmt(t.high, ".6g"),
+         fmt(t.p, ".6g")] for (m, c), t in trends.items()))
+
+
+def trend_columns(line: Axis) -> tuple[str, ...]:
+    """The columns of ``trend.csv`` along ``line``: the slope per doubling, or per unit."""
+    return TREND_COLUMNS if line.log else (*TREND_COLUMNS[:3], "slope_per_unit",
+                                           *TREND_COLUMNS[4:])
 
 
 def _csv(header: Sequence[str], rows) -> str:

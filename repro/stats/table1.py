@@ -51,6 +51,7 @@ PAPER = {
     "opposing": PaperRow(25, 300, 0.083, 248.0, 20.0, 397220, 744647),
 }
 PAPER_SIDES = {"right": ">=10", "left": ">=9"}  # "at least 10 ... at least 9" of 25 wins
+CSV_COLUMNS = ("quantity", "condition", "paper", "paper_computed", "ours")  # table1.csv's
 
 
 @dataclass(frozen=True)
@@ -295,23 +296,51 @@ def write_table1(root: str | Path, cell: Cell, *, success_rule: str,
         StoreError: there are no runs, or a run is corrupt, foreign or of another config.
 
     """
-    summaries = load_summaries(root, cell, results=results, runs=runs)
-    source = cadence_dir(root if results is None else results, cell)
-    if not summaries:
-        raise StoreError(f"no complete runs under {source}")
-    conditions = [c for c in CONDITIONS if c in conditions]
-    stats = aggregate(summaries)
+    stats, conditions, source = _gathered(root, cell, results=results, runs=runs,
+                                          conditions=conditions)
     paper_tests, ours = _paper_tests(), _our_tests(stats)
     text = _markdown(stats, paper_tests, ours, cell, success_rule=success_rule,
                      conditions=conditions)
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["quantity", "condition", "paper", "paper_computed", "ours"])
-    writer.writerows(_csv_rows(stats, paper_tests, ours, conditions))
     png = _plot(stats, title=f"{cell.profile}, cadence {format_cadence(cell.cadence_s)} s",
                 conditions=conditions)
     out = Path(out_dir) if out_dir is not None else source
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic_all({out / "table1.md": text, out / "table1.csv": buffer.getvalue(),
+    write_atomic_all({out / "table1.md": text,
+                      out / "table1.csv": _csv_text(stats, paper_tests, ours, conditions),
                       out / "table1.png": png})  # all or none replaced
     return text
+
+
+def table1_csv(root: str | Path, cell: Cell, *, results: str | Path | None = None,
+               runs: int | None = None, conditions: Sequence[str] = CONDITIONS) -> str:
+    """The text of ``table1.csv`` (:data:`CSV_COLUMNS`) from the runs of one cadence, unwritten.
+
+    Args and raises as :func:`write_table1`; the same runs give the same text it writes.
+    """
+    stats, conditions, _ = _gathered(root, cell, results=results, runs=runs,
+                                     conditions=conditions)
+    return _csv_text(stats, _paper_tests(), _our_tests(stats), conditions)
+
+
+def _gathered(root: str | Path, cell: Cell, *, results: str | Path | None, runs: int | None,
+              conditions: Sequence[str]) -> tuple[dict[str, ConditionStats], list[str], Path]:
+    """The runs' statistics per condition, the conditions shown (in paper order), their place.
+
+    Raises:
+        StoreError: there are no runs, or a run is corrupt, foreign or of another config.
+    """
+    summaries = load_summaries(root, cell, results=results, runs=runs)
+    source = cadence_dir(root if results is None else results, cell)
+    if not summaries:
+        raise StoreError(f"no complete runs under {source}")
+    return aggregate(summaries), [c for c in CONDITIONS if c in conditions], source
+
+
+def _csv_text(stats: dict[str, ConditionStats], paper_tests: dict, ours: dict,
+              conditions: Sequence[str]) -> str:
+    """``table1.csv``: its header (:data:`CSV_COLUMNS`), then a row per quantity."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    writer.writerows(_csv_rows(stats, paper_tests, ours, conditions))
+    return buffer.getvalue()
