@@ -281,7 +281,22 @@ def _probe(config: Config) -> float:
 
 def _estimate(done: Sequence[Run], todo: Sequence[Run], *, root: str | Path,
               config: Config, slots: int) -> str:
-    """Estimate the CPU time of ``todo`` from the timing of ``done`` or a probe, as one line.
+    """Estimate the CPU time of ``todo`` from the timing of ``done`` or a probe, as one line."""
+    total, source = _cpu_seconds(done, todo, root=root, config=config)
+    return estimate_line(len(todo), total, source, slots=slots)
+
+
+def estimate_line(runs: int, total: float, source: str, *, slots: int) -> str:
+    """The estimate of ``runs`` runs of ``total`` CPU seconds in all, as one line."""
+    per_run = total / max(runs, 1)
+    return (f"{runs} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
+            f"~{interval(total)} of CPU time, "
+            f"~{interval(total / slots)} on {slots} worker slots")
+
+
+def _cpu_seconds(done: Sequence[Run], todo: Sequence[Run], *, root: str | Path,
+                 config: Config) -> tuple[float, str]:
+    """The CPU seconds ``todo`` should take, and where the figure comes from.
 
     A run to do is estimated by the mean CPU time of the done runs of its condition, else of
     all done runs, else by a physics probe (two-user runs train too, so that is low for them).
@@ -297,14 +312,31 @@ def _estimate(done: Sequence[Run], todo: Sequence[Run], *, root: str | Path,
         means = {c: sum(v) / len(v) for c, v in seconds.items()}
         fallback = sum(every) / len(every)
         total = sum(means.get(t.condition, fallback) for t in todo)
-        source = f"by condition, from {len(every)} done, timed on the machine that made them"
-    else:
-        total = _probe(config) * len(todo)
-        source = "rough, from a physics probe on this machine now"
-    per_run = total / max(len(todo), 1)
-    return (f"{len(todo)} runs to do at ~{per_run:.1f} CPU-s each ({source}): "
-            f"~{interval(total)} of CPU time, "
-            f"~{interval(total / slots)} on {slots} worker slots")
+        return total, f"by condition, from {len(every)} done, timed on the machine that made them"
+    return _probe(config) * len(todo), "rough, from a physics probe on this machine now"
+
+
+def estimate(tasks: Sequence[Run], *, root: str | Path, config: Config, force: bool = False,
+             measured: Sequence[Run] = ()) -> tuple[int, float, str]:
+    """What :func:`run_tasks` would make of ``tasks``, without making any.
+
+    Returns:
+        The runs it would make (those not complete under ``root``, or all with ``force``),
+        their CPU seconds as :func:`run_tasks` estimates them as it starts (from the complete
+        runs of ``tasks`` and ``measured`` under ``root``, else from a physics probe), and
+        where that figure comes from.
+
+    Raises:
+        JobError: as :func:`run_tasks`, a complete run of another configuration is in the way.
+    """
+    done, todo, _ = _triage(tasks, root=root, config=config, force=force)
+    if not todo:
+        return 0, 0.0, "none to do"
+    known = {*done, *todo}
+    timed = [*done, *(t for t in measured
+                      if t not in known and made_there(t, root=root, config=config))]
+    total, source = _cpu_seconds(timed, todo, root=root, config=config)
+    return len(todo), total, source
 
 
 def _check_scheduler_file(path: Path) -> None:

@@ -8,7 +8,9 @@ beside the results only when the table shows every run saved there.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 from repro import layout
@@ -52,12 +54,16 @@ def cmd_table1(args: argparse.Namespace) -> int:
     left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
                                               conditions=args.conditions, runs=args.runs))
     out_dir, note = _table_dir(args, config)
+    place = out_dir or layout.cadence_dir(args.results or args.root, Cell.of(config))
+    if args.dry_run:
+        return _say_plan(args, place, TABLE_FILES)
     with writing(out_dir or "Table 1's files"):
         text = write_table1(args.root, Cell.of(config),
                             success_rule=config.run.success_rule, results=args.results,
                             runs=args.runs, conditions=args.conditions, out_dir=out_dir)
     _say(note)
     print(text)
+    _say_wrote(place, TABLE_FILES)
     _say_left(left)
     return 0
 
@@ -71,8 +77,16 @@ def _batch_places(args: argparse.Namespace, *, conditions: tuple[str, ...] = CON
     args.named_size = args.runs is not None or args.conditions is not None
     args.runs = args.default_runs if args.runs is None else args.runs
     args.conditions = list(conditions) if args.conditions is None else args.conditions
+    args.planned = []  # with --dry-run, each batch's plan (see _run_batch)
     if args.saved_only and (args.workers is not None or args.dask is not None):
         raise UsageError("--saved-only makes no run: --workers and --dask have none to make")
+    if args.saved_only and args.dry_run:
+        raise UsageError("--saved-only makes no run: --dry-run has none to show")
+    if args.new_results and args.results is None:
+        raise UsageError("--new-results makes the --results directory: give --results DIR")
+    if args.results is not None and not os.path.lexists(args.results) and not args.new_results:
+        raise UsageError(f"--results {args.results} does not exist: name an existing results "
+                         f"directory (e.g. results), or add --new-results to start one there")
     for option in ("root", "results", "out"):
         if getattr(args, option) is not None:
             writable(getattr(args, option), f"--{option}")
@@ -105,6 +119,9 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                              f"show what is saved with --saved-only)")
         print(f"{len(planned) - len(batch.todo)} of {len(planned)} runs are saved in "
               f"{args.results}", file=sys.stderr)
+    if args.dry_run:
+        args.planned.append(_Planned(config, tuple(planned), tuple(batch.todo)))
+        return None
     with no_empty_leftovers(args.root / config.name):
         batch.make(workers=workers_of(args), dask_address=args.dask)
     return None
@@ -115,6 +132,60 @@ def _say_left(left: tuple[int, int] | None) -> None:
     if left is not None:
         print(f"--saved-only: {left[0]} of {left[1]} runs are still to make; made none, showed "
               f"what is saved", file=sys.stderr)
+
+
+@dataclass(frozen=True)
+class _Planned:
+    """One batch of a dry run: its config, the runs planned, those the results lack."""
+
+    config: Config
+    planned: tuple[Run, ...]
+    todo: tuple[Run, ...]
+
+
+def _say_plan(args: argparse.Namespace, place: Path, files: tuple[str, ...]) -> int:
+    """``--dry-run``: what the batch would make, where, and how long it would take; exit 0."""
+    from repro import jobs
+    from repro.pool import cores
+
+    planned = sum(len(p.planned) for p in args.planned)
+    lacking = sum(len(p.todo) for p in args.planned)
+    made, cpu_s, sources = 0, 0.0, []
+    for batch in args.planned:
+        count, seconds, source = jobs.estimate(batch.todo, root=args.root, config=batch.config,
+                                               force=args.force, measured=batch.planned)
+        made, cpu_s = made + count, cpu_s + seconds
+        sources += [source] if count and source not in sources else []
+    saved = "" if args.results is None else f"; {planned - lacking} saved in {args.results}"
+    lines = [f"dry run, nothing made: {planned} runs planned ({', '.join(args.conditions)}, "
+             f"{args.runs} a condition{_points_text(args)}){saved}"]
+    if made:
+        slots = workers_of(args) if args.dask is None else None
+        places = sorted({str(layout.cadence_dir(args.root, t.cell)) for p in args.planned
+                         for t in p.todo})
+        lines += [f"would make {made} runs under {', '.join(places)}"
+                  + (f", saving their summaries in {args.results}" if args.results else ""),
+                  jobs.estimate_line(made, cpu_s, "; ".join(sources), slots=slots or cores())
+                  + ("" if slots else " (slots here: a Dask cluster has its own)")]
+    else:
+        lines.append("would make no run: every one is saved or complete")
+    lines.append(f"would write {', '.join(files)} in {place}")
+    print("\n".join(lines))
+    return 0
+
+
+def _points_text(args: argparse.Namespace) -> str:
+    """A sweep's points for the dry run's first line ("" for Table 1)."""
+    values = getattr(args, "values", None)
+    if values is None:
+        return ""
+    axis = AXES[args.parameter]
+    return f", at {len(values)} points: {', '.join(axis.at(v) for v in values)}"
+
+
+def _say_wrote(place: Path, files: tuple[str, ...]) -> None:
+    """Where a table or sweep was written, on stderr."""
+    print(f"wrote {', '.join(files)} in {place}", file=sys.stderr)
 
 
 def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
@@ -205,12 +276,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.saved_only:
         args.values = _values_with_runs(args, axis, points)
     out_dir, note = _sweep_dir(args, config)
+    place = out_dir or axis.sweep_dir(args.root, config.name)
+    if args.dry_run:
+        return _say_plan(args, place, SWEEP_FILES)
     with writing(out_dir or "the sweep's files"):
         text = write_sweep(args.root, profile=config.name, values=args.values, axis=axis.name,
                            config=config, results=args.results, runs=args.runs,
                            conditions=args.conditions, out_dir=out_dir)
     _say(note)
     print(text)
+    _say_wrote(place, SWEEP_FILES)
     _say_left(left)
     return 0
 
@@ -274,8 +349,14 @@ def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: 
                         help="make no runs: show the runs saved and complete so far (e.g. "
                              "while the batch that makes them is still going)")
     p.add_argument("--results", type=nonempty_path, metavar="DIR",
-                   help=f"committed run summaries: runs saved there are not redone, new runs "
-                        f"are saved there, and {saved}")
+                   help=f"committed run summaries, an existing directory: runs saved there "
+                        f"are not redone, new runs are saved there, and {saved}")
+    p.add_argument("--new-results", action="store_true",
+                   help="make --results DIR if it does not exist (without it a --results that "
+                        "does not exist is refused: a typo starts no batch)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="make and write nothing: say how many runs it would make, where, their "
+                        "CPU time, and where its files would go")
     p.add_argument("--conditions", type=condition_list, default=None,
                    metavar="LIST", help="run and show only these conditions, e.g. single "
                                         f"({conditions})")

@@ -151,7 +151,7 @@ def test_sigusr1_drains_a_batch_its_runs_in_flight_finished_and_saved(tmp_path, 
     root, results = tmp_path / "runs", tmp_path / "results"
     proc = subprocess.Popen(
         [sys.executable, "-m", "repro", "table1", "--profile", str(QUICK), "--root", str(root),
-         "--results", str(results), "--runs", "3", "--workers", "2"],
+         "--results", str(results), "--new-results", "--runs", "3", "--workers", "2"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 300
@@ -178,7 +178,7 @@ def test_sigusr1_drains_a_batch_its_runs_in_flight_finished_and_saved(tmp_path, 
 def test_saved_results_stand_in_for_runs_unless_the_profile_changed(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["table1", "--profile", QUICK, "--runs", "1", "--workers", "2",
-            "--results", str(results)]
+            "--results", str(results), "--new-results"]
     assert main([*argv, "--root", str(tmp_path / "first")]) == 0
     table = capsys.readouterr().out
     saved = {p: p.read_bytes() for p in sorted(results.rglob("seed=*.parquet"))}
@@ -234,7 +234,8 @@ def test_kill_9_of_a_batch_leaves_no_worker_behind(tmp_path):
 def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--runs", "1",
-            "--conditions", "single", "--workers", "2", "--results", str(results)]
+            "--conditions", "single", "--workers", "2", "--results", str(results),
+            "--new-results"]
     assert main([*argv, "--root", str(tmp_path / "runs")]) == 0
     sweep = results / "quick"
     made = {name: (sweep / name).read_bytes() for name in ("sweep.md", "sweep.csv", "sweep.png")}
@@ -262,7 +263,8 @@ def test_a_sweep_saves_its_runs_and_rebuilds_from_results_alone(tmp_path, capsys
 def test_a_sweep_shows_the_runs_asked_for_and_leaves_a_fuller_one_saved(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5", "--profile", QUICK, "--conditions", "single",
-            "--workers", "1", "--results", str(results), "--root", str(tmp_path / "runs")]
+            "--workers", "1", "--results", str(results), "--root", str(tmp_path / "runs"),
+            "--new-results"]
     assert main([*argv, "--runs", "2"]) == 0
     saved = (results / "quick" / "sweep.md").read_bytes()
     assert "| runs | 2 |" in saved.decode()
@@ -277,7 +279,7 @@ def test_a_sweep_shows_the_runs_asked_for_and_leaves_a_fuller_one_saved(tmp_path
 def test_saved_only_shows_a_partial_sweep_and_makes_no_run(tmp_path, capsys):
     results = tmp_path / "results"
     argv = ["sweep", "cadence", "--values", "5,10", "--profile", QUICK, "--conditions", "single",
-            "--results", str(results)]
+            "--results", str(results), "--new-results"]
     assert main([*argv[:3], "5", *argv[4:], "--runs", "1", "--workers", "1",
                  "--root", str(tmp_path / "runs")]) == 0
     capsys.readouterr()
@@ -355,7 +357,8 @@ def test_docs_calibration_gives_the_generations_the_committed_table_shows(profil
 
 def test_a_batch_into_a_committed_study_makes_no_run_unless_its_size_is_named(tmp_path, capsys):
     results = tmp_path / "results"
-    common = ["table1", "--profile", QUICK, "--workers", "1", "--results", str(results)]
+    common = ["table1", "--profile", QUICK, "--workers", "1", "--results", str(results),
+              "--new-results"]
     assert main([*common, "--runs", "1", "--conditions", "single",
                  "--root", str(tmp_path / "runs")]) == 0
     saved = sorted(results.rglob("*"))

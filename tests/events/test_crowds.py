@@ -217,7 +217,7 @@ def _sweep(*argv, workers=("--workers", "1")):
 def test_a_sweep_of_users_makes_a_profile_a_point_and_rebuilds_from_results(tmp_path, capsys):
     results, root = tmp_path / "results", tmp_path / "runs"
     argv = _sweep("users", "--values", "3,2", "--conditions", "allied", "--root", str(root),
-                  "--results", str(results))
+                  "--results", str(results), "--new-results")
     assert exit_code(argv) == 0
     assert "| measure | 2 | 3 |" in capsys.readouterr().out
     assert sorted(p.name for p in results.iterdir()) == ["quick", "quick-users-3"]
