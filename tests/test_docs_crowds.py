@@ -44,8 +44,8 @@ ROWS = {  # a row's label: how its cells are made from the sweep's measures at o
     "answers per run (per user)": lambda m: (f"{m['answers']['mean']:.3g} "
                                              f"({m['answers_per_user']['mean']:.3g})"),
     "share of the run's time spent training": lambda m: _share(m["training_share"]["mean"]),
-    "u0 orders pairs as its surrogate": lambda m: _two(m["agreement"]["mean"]),
-    "Spearman(sigma, x at T/2)": lambda m: _two(m["spearman"]["mean"]),
+    "u0 orders pairs as its surrogate (mean over runs)": lambda m: _two(m["agreement"]["mean"]),
+    "Spearman(sigma, x at T/2) (mean over runs)": lambda m: _two(m["spearman"]["mean"]),
     "share of generations scored by the collective model": lambda m: _share(
         m["collective_share"]["mean"]),
 }
