@@ -259,7 +259,9 @@ def _results_place(results: str | Path | None, *, new_results: bool) -> Path | N
         return None
     results = Path(results)
     if not results.is_dir() and not new_results:
-        raise StoreError(f"results {results} is not a directory (new_results=True makes it)")
+        raise StoreError(f"the results directory {results} does not exist: give results= an "
+                         f"existing one (the clone's results, from its top), or new_results=True "
+                         f"to start one")
     return results
 
 

@@ -121,7 +121,7 @@ def test_sweep_and_table1_refuse_bad_input_in_one_line(tmp_path):
         repro.sweep("crowd", [1, 2])
     with pytest.raises(ReproError, match="single"):  # the users axis changes two-user runs
         repro.sweep("users", [2, 4], profile="code_pose", conditions=["single"])
-    with pytest.raises(StoreError, match="result"):  # the typo of results/
+    with pytest.raises(StoreError, match=f"{TOP / 'result'} does not exist"):  # results/'s typo
         repro.table1("code_pose", runs=30, results=TOP / "result")
     with pytest.raises(StoreError, match="no complete runs"):
         repro.table1(QUICK, runs=1, results=None, root=tmp_path)
