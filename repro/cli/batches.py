@@ -2,7 +2,10 @@
 
 A batch checks every place it writes before its first run, saves each complete run's summary
 under ``--results`` as it finishes (even after a failure or a stop), and writes its table
-beside the results only when the table shows every run saved there.
+beside the results only when the table shows every run saved there, saying where it wrote.
+It cannot start by accident: a ``--results`` that does not exist is refused (a typo) unless
+``--new-results`` is given, and ``--dry-run`` says what it would make, where, and the CPU time
+it would take, making and writing nothing.
 """
 
 from __future__ import annotations
