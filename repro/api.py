@@ -19,9 +19,10 @@ computes: ``run(...)`` makes the bytes ``repro run`` makes.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import io
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -151,7 +152,7 @@ def _result(config: Config, run: Run, tables: Mapping[str, pa.Table],
 def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
         set: Mapping[str, Any] | None = None, cadence: float | None = None,
         duration: float | None = None, root: str | Path | None = None, jobs: int = 1,
-        force: bool = False) -> RunResult:
+        force: bool = False, progress: bool = False) -> RunResult:
     """Make one run, as ``repro run``: the same bytes for the same (config, seed).
 
     Args:
@@ -165,6 +166,7 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
             ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/`` (None: in memory only).
         jobs: processes evaluating each generation's controllers (the same bytes with any).
         force: replace a run saved at its place.
+        progress: show a bar of the run's virtual time (tqdm's, a notebook's widget there).
 
     Raises:
         ReproError: bad input (as :func:`configure`, an unknown condition, a seed out of
@@ -180,8 +182,9 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
                        writes=root is not None)
     one = Run.of(config, condition, seed)
     if root is None:
-        with Evaluations(jobs) as evaluations:
-            tables, provenance, _ = simulate(config, one, evaluations=evaluations)
+        with Evaluations(jobs) as evaluations, _bar(one.config(config), progress) as shown:
+            tables, provenance, _ = simulate(config, one, evaluations=evaluations,
+                                             on_generation=shown)
         return _result(config, one, tables, provenance, None)
     path = layout.run_dir(root, one)
     if store.is_complete(path) and not force:
@@ -190,10 +193,31 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
     if found is not None and found[1] != config.sha256():
         raise StoreError(f"{found[0]} was made by another configuration of profile "
                          f"{config.name}: runs of a changed profile need a name of their own")
-    with store.claim(path, wait=False), Evaluations(jobs) as evaluations:
-        tables, provenance, timing = simulate(config, one, evaluations=evaluations)
+    with (store.claim(path, wait=False), Evaluations(jobs) as evaluations,
+          _bar(one.config(config), progress) as shown):
+        tables, provenance, timing = simulate(config, one, evaluations=evaluations,
+                                              on_generation=shown)
         store.write_run(path, tables, provenance=provenance, timing=timing, force=force)
     return _result(config, one, tables, provenance, path)
+
+
+@contextlib.contextmanager
+def _bar(config: Config, shown: bool) -> Iterator[Callable[[int, int], None] | None]:
+    """A run's progress by virtual time, if ``shown``: the server's per-generation callback."""
+    if not shown:
+        yield None
+        return
+    from tqdm.auto import tqdm
+
+    total = config.run.duration_s
+    with tqdm(total=total, unit="virtual s", leave=False,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
+                         "{postfix}]") as bar:
+        def told(generation: int, now_us: int) -> None:
+            bar.set_postfix_str(f"generation {generation}", refresh=False)
+            bar.update(min(now_us / 1e6, total) - bar.n)
+
+        yield told
 
 
 def read_run(path: str | Path) -> RunResult:

@@ -50,6 +50,14 @@ def test_a_run_in_memory_is_the_run_saved_and_read_back(made):
     assert len(one.preferences) == one.summary["preferences"]
 
 
+def test_a_run_s_progress_bar_changes_nothing_it_makes(made, capsys):
+    one, _, _ = made
+    shown = repro.run(profile=QUICK, condition="allied", seed=3, duration=20, progress=True)
+    assert "virtual s" in capsys.readouterr().err
+    pd.testing.assert_frame_equal(shown.generations, one.generations)
+    assert shown.summary == one.summary
+
+
 def test_replay_of_a_run_and_of_its_saved_result_is_identical(made, tmp_path):
     one, _, _ = made
     replayed = repro.replay(one.path)
