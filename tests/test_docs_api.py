@@ -38,6 +38,12 @@ def test_each_log_s_columns_are_the_docs_columns(name):
     assert _names(_section(f"{name}.parquet")) == SCHEMAS[name].names
 
 
+def test_a_live_run_s_answers_columns_are_the_docs_columns():
+    from repro.live.answers import ANSWERS_SCHEMA
+
+    assert _names(_section("answers.parquet")) == ANSWERS_SCHEMA.names
+
+
 def test_the_summary_s_columns_are_the_docs_columns():
     assert _names(_section("summary.parquet and the result files")) == summary.SCHEMA.names
 
