@@ -4,8 +4,9 @@ A batch checks every place it writes before its first run, saves each complete r
 under ``--results`` as it finishes (even after a failure or a stop), and writes its table
 beside the results only when the table shows every run saved there, saying where it wrote.
 It cannot start by accident: a ``--results`` that does not exist is refused (a typo) unless
-``--new-results`` is given, and ``--dry-run`` says what it would make, where, and the CPU time
-it would take, making and writing nothing.
+``--new-results`` is given; ``--dry-run`` says what it would make, where, and the CPU time it
+would take, making and writing nothing; and one of more than :data:`CONFIRM_CPU_S` of CPU time
+starts only when confirmed (``--yes``, or asked on a terminal).
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from repro import layout
@@ -42,6 +42,7 @@ RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch le
 TABLE_FILES = ("table1.md", "table1.csv", "table1.png")
 SWEEP_FILES = ("sweep.md", "sweep.csv", "trend.csv", "sweep.png")
 MAX_CALIBRATION = 1_000  # runs per condition: seeds 9000..9999 (calibrate.FIRST_INDEX on)
+CONFIRM_CPU_S = 3600.0  # a batch of more CPU time starts only when confirmed (--yes, or asked)
 
 
 def cmd_table1(args: argparse.Namespace) -> int:
@@ -54,8 +55,9 @@ def cmd_table1(args: argparse.Namespace) -> int:
     for place in {args.out, *(layout.cadence_dir(r, Cell.of(config))
                               for r in (args.results, args.root) if r is not None)} - {None}:
         replaceable(place, TABLE_FILES, "Table 1")
-    left = _run_batch(args, config, jobs.plan(root=args.root, config=config,
-                                              conditions=args.conditions, runs=args.runs))
+    left = _plan_batch(args, config, jobs.plan(root=args.root, config=config,
+                                               conditions=args.conditions, runs=args.runs))
+    _make_planned(args)
     out_dir, note = _table_dir(args, config)
     place = out_dir or layout.cadence_dir(args.results or args.root, Cell.of(config))
     if args.dry_run:
@@ -75,12 +77,12 @@ def _batch_places(args: argparse.Namespace, *, conditions: tuple[str, ...] = CON
     """Refuse, before any run, options at odds or a place that cannot be written.
 
     It also fills in ``--runs`` and ``--conditions`` (``conditions``) where not given, noting
-    in ``args.named_size`` whether either was (see :func:`_run_batch`).
+    in ``args.named_size`` whether either was (see :func:`_plan_batch`).
     """
     args.named_size = args.runs is not None or args.conditions is not None
     args.runs = args.default_runs if args.runs is None else args.runs
     args.conditions = list(conditions) if args.conditions is None else args.conditions
-    args.planned = []  # with --dry-run, each batch's plan (see _run_batch)
+    args.planned = []  # each batch planned, made once all are (see _plan_batch)
     if args.saved_only and (args.workers is not None or args.dask is not None):
         raise UsageError("--saved-only makes no run: --workers and --dask have none to make")
     if args.saved_only and args.dry_run:
@@ -95,13 +97,14 @@ def _batch_places(args: argparse.Namespace, *, conditions: tuple[str, ...] = CON
             writable(getattr(args, option), f"--{option}")
 
 
-def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
-               older_too: bool = False) -> tuple[int, int] | None:
-    """Make what ``planned`` lacks (:class:`repro.batch.Batch`), saving under ``--results``.
+def _plan_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
+                older_too: bool = False) -> tuple[int, int] | None:
+    """Plan what ``planned`` lacks (:class:`repro.batch.Batch`), to save under ``--results``.
 
-    Every place it will save in is checked first. With ``--saved-only`` it makes nothing and
-    returns (runs still to make, runs planned), for :func:`_say_left` once the table is
-    written.
+    Every place it will save in is checked first; the batch is kept in ``args.planned`` for
+    :func:`_make_planned`, so that every batch of a command is checked (and its size known)
+    before any run starts. With ``--saved-only`` it plans nothing and returns (runs still to
+    make, runs planned), for :func:`_say_left` once the table is written.
     """
     from repro.batch import Batch
 
@@ -122,12 +125,59 @@ def _run_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
                              f"show what is saved with --saved-only)")
         print(f"{len(planned) - len(batch.todo)} of {len(planned)} runs are saved in "
               f"{args.results}", file=sys.stderr)
-    if args.dry_run:
-        args.planned.append(_Planned(config, tuple(planned), tuple(batch.todo)))
-        return None
-    with no_empty_leftovers(args.root / config.name):
-        batch.make(workers=workers_of(args), dask_address=args.dask)
+    args.planned.append(batch)
     return None
+
+
+def _make_planned(args: argparse.Namespace) -> None:
+    """Make every batch :func:`_plan_batch` planned, in order, once a large one is confirmed.
+
+    Nothing with ``--dry-run`` or ``--saved-only``.
+    """
+    if args.dry_run or args.saved_only:
+        return
+    _confirmed(args)
+    for batch in args.planned:
+        with no_empty_leftovers(args.root / batch.config.name):
+            batch.make(workers=workers_of(args), dask_address=args.dask)
+
+
+def _estimated(args: argparse.Namespace) -> tuple[int, float, list[str]]:
+    """The planned batches' runs to make, their CPU seconds, and where the figures come from."""
+    from repro import jobs
+
+    made, cpu_s, sources = 0, 0.0, []
+    for batch in args.planned:
+        count, seconds, source = jobs.estimate(batch.todo, root=args.root, config=batch.config,
+                                               force=args.force, measured=batch.planned)
+        made, cpu_s = made + count, cpu_s + seconds
+        sources += [source] if count and source not in sources else []
+    return made, cpu_s, sources
+
+
+def _on_a_terminal() -> bool:
+    """Whether someone is there to ask: stdin and stderr are a terminal."""
+    return sys.stdin.isatty() and sys.stderr.isatty()
+
+
+def _confirmed(args: argparse.Namespace) -> None:
+    """Refuse a batch of more than :data:`CONFIRM_CPU_S` of CPU time unless it is confirmed.
+
+    ``--yes`` confirms it; on a terminal the user is asked; in a script it is refused.
+    """
+    from repro.progress import interval
+
+    made, cpu_s, _ = _estimated(args)
+    if args.yes or cpu_s <= CONFIRM_CPU_S:
+        return
+    size = f"{made} runs to make, ~{interval(cpu_s)} of CPU time"
+    if not _on_a_terminal():
+        raise UsageError(f"{size}: over the {interval(CONFIRM_CPU_S)} a batch starts without "
+                         f"asking; add --yes to start it (--dry-run says what it would make)")
+    print(f"{size} (--dry-run says more): start it? [y/N] ", end="", file=sys.stderr,
+          flush=True)
+    if sys.stdin.readline().strip().lower() not in ("y", "yes"):
+        raise UsageError(f"not started: {size}, not confirmed")
 
 
 def _say_left(left: tuple[int, int] | None) -> None:
@@ -137,15 +187,6 @@ def _say_left(left: tuple[int, int] | None) -> None:
               f"what is saved", file=sys.stderr)
 
 
-@dataclass(frozen=True)
-class _Planned:
-    """One batch of a dry run: its config, the runs planned, those the results lack."""
-
-    config: Config
-    planned: tuple[Run, ...]
-    todo: tuple[Run, ...]
-
-
 def _say_plan(args: argparse.Namespace, place: Path, files: tuple[str, ...]) -> int:
     """``--dry-run``: what the batch would make, where, and how long it would take; exit 0."""
     from repro import jobs
@@ -153,12 +194,7 @@ def _say_plan(args: argparse.Namespace, place: Path, files: tuple[str, ...]) -> 
 
     planned = sum(len(p.planned) for p in args.planned)
     lacking = sum(len(p.todo) for p in args.planned)
-    made, cpu_s, sources = 0, 0.0, []
-    for batch in args.planned:
-        count, seconds, source = jobs.estimate(batch.todo, root=args.root, config=batch.config,
-                                               force=args.force, measured=batch.planned)
-        made, cpu_s = made + count, cpu_s + seconds
-        sources += [source] if count and source not in sources else []
+    made, cpu_s, sources = _estimated(args)
     saved = "" if args.results is None else f"; {planned - lacking} saved in {args.results}"
     lines = [f"dry run, nothing made: {planned} runs planned ({', '.join(args.conditions)}, "
              f"{args.runs} a condition{_points_text(args)}){saved}"]
@@ -265,17 +301,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                               if r is not None)} - {None}:
         replaceable(place, SWEEP_FILES, "the sweep")
     if axis.of_runs:  # one profile: one batch over every cadence
-        left = _run_batch(args, config, jobs.plan_sweep(
+        left = _plan_batch(args, config, jobs.plan_sweep(
             root=args.root, config=config, conditions=args.conditions, runs=args.runs,
             cadence_values=args.values), older_too=True)
     else:  # a profile per point: a batch each, in the order given
         left = None
         for value, point in points.items():
             print(f"{axis.name} = {axis.text(value)}: profile {point.name}", file=sys.stderr)
-            still = _run_batch(args, point, jobs.plan(root=args.root, config=point,
-                                                      conditions=args.conditions,
-                                                      runs=args.runs), older_too=True)
+            still = _plan_batch(args, point, jobs.plan(root=args.root, config=point,
+                                                       conditions=args.conditions,
+                                                       runs=args.runs), older_too=True)
             left = still if left is None else (left[0] + still[0], left[1] + still[1])
+    _make_planned(args)
     if args.saved_only:
         args.values = _values_with_runs(args, axis, points)
     out_dir, note = _sweep_dir(args, config)
@@ -357,6 +394,9 @@ def _batch_options(p: argparse.ArgumentParser, *, runs: int, files: str, saved: 
     p.add_argument("--new-results", action="store_true",
                    help="make --results DIR if it does not exist (without it a --results that "
                         "does not exist is refused: a typo starts no batch)")
+    p.add_argument("--yes", action="store_true",
+                   help=f"start a batch of more than {CONFIRM_CPU_S / 3600:g} CPU-hour without "
+                        f"asking (on a terminal it asks; in a script it is refused without it)")
     p.add_argument("--dry-run", action="store_true",
                    help="make and write nothing: say how many runs it would make, where, their "
                         "CPU time, and where its files would go")

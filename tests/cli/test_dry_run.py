@@ -79,3 +79,44 @@ def test_a_dry_run_of_a_committed_sweep_makes_nothing_and_a_sweep_says_where_it_
             in capsys.readouterr().err)
     assert (out / "sweep.csv").read_bytes() == (results / "code_pose" / "sweep-epsilon"
                                                 / "sweep.csv").read_bytes()
+
+
+@pytest.fixture
+def small_is_large(monkeypatch):
+    """Every batch with a run to make counts as one of more than an hour of CPU time."""
+    from repro.cli import batches
+
+    monkeypatch.setattr(batches, "CONFIRM_CPU_S", 0.0)
+
+
+def test_a_large_batch_in_a_script_needs_yes(small_is_large, tmp_path, capsys):
+    argv = ["table1", *SHORT, "--runs", "1", "--conditions", "single", "--workers", "1",
+            "--root", str(tmp_path / "runs")]
+    assert exit_code(argv) == 2
+    refused(capsys, "1 runs to make", "CPU time", "--yes", "--dry-run", progress=True)
+    assert not (tmp_path / "runs").exists()
+    assert exit_code([*argv, "--yes"]) == 0
+    assert len(list((tmp_path / "runs").rglob("summary.parquet"))) == 1
+    capsys.readouterr()
+    assert exit_code(argv) == 0  # nothing left to make: nothing to confirm
+
+
+@pytest.mark.parametrize("answer, status", [("n\n", 2), ("", 2), ("y\n", 0)])
+def test_a_large_batch_on_a_terminal_asks_first(answer, status, small_is_large, tmp_path,
+                                                 monkeypatch, capsys):
+    import io
+    import sys
+
+    from repro.cli import batches
+
+    monkeypatch.setattr(batches, "_on_a_terminal", lambda: True)
+    monkeypatch.setattr(sys, "stdin", io.StringIO(answer))
+    argv = ["sweep", "cadence", "--values", "10", *SHORT, "--runs", "1", "--conditions",
+            "single", "--workers", "1", "--root", str(tmp_path / "runs")]
+    assert exit_code(argv) == status
+    err = capsys.readouterr().err
+    assert "1 runs to make" in err and "start it? [y/N]" in err
+    made = list((tmp_path / "runs").rglob("summary.parquet"))
+    assert len(made) == (status == 0)
+    if status:
+        assert "not started" in err.splitlines()[-1]
