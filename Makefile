@@ -16,6 +16,8 @@ CADENCES ?= 15,30,60,120,240
 # the crowd studies (docs/crowds.md): their profile and runs per point
 CROWD_PROFILE ?= code_pose
 CROWD_RUNS ?= 10
+# BATCH="--yes" starts a batch of more than a CPU-hour from a script; BATCH="--dry-run" shows it
+BATCH ?=
 
 .DEFAULT_GOAL := help
 .PHONY: help venv ode browser test lint bench determinism table1 sweep crowds clean
@@ -52,19 +54,19 @@ bench: $(STAMP) ## run the benchmarks (physics, training, one full run)
 determinism: $(STAMP) ## runs made with --jobs 1, 2, 3 beside a busy core, and replayed: the same bytes (quick profile, 24 runs; CHECK="--profile paper --conditions allied --seeds 17": the README's run)
 	$(BIN)/python -m benchmarks.determinism $(CHECK)
 
-table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CADENCE=60 PROFILE=paper RESULTS=results)
-	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS)
+table1: $(STAMP) ## the paper's Table 1 from results/ (RUNS=30 WORKERS=nproc CADENCE=60 PROFILE=paper RESULTS=results BATCH=--dry-run|--yes)
+	$(BIN)/repro table1 --runs $(RUNS) --workers $(WORKERS) --cadence $(CADENCE) --profile $(PROFILE) --results $(RESULTS) $(BATCH)
 	@[ $(RUNS) -ge 300 ] || echo "make table1 RUNS=300 runs only the missing seeds: the full table is about 39 CPU-hours (19 h on 2 cores) for the paper profile, resumable (docs/speed.md)"
 
 sweep: $(STAMP) ## the cadence study from results/, resumable (SWEEP_RUNS=10 SWEEP_CONDITIONS=single,allied CADENCES=15,30,60,120,240 PROFILE=paper)
-	$(BIN)/repro sweep cadence --values $(CADENCES) --runs $(SWEEP_RUNS) --conditions $(SWEEP_CONDITIONS) --workers $(WORKERS) --profile $(PROFILE) --results $(RESULTS)
+	$(BIN)/repro sweep cadence --values $(CADENCES) --runs $(SWEEP_RUNS) --conditions $(SWEEP_CONDITIONS) --workers $(WORKERS) --profile $(PROFILE) --results $(RESULTS) $(BATCH)
 
 crowds: $(STAMP) ## the crowd, teacher, timing and cadence studies with learning models from results/, resumable (CROWD_PROFILE=code_pose CROWD_RUNS=10; docs/crowds.md)
-	$(BIN)/repro sweep users --values 2,4,8 --conditions allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
-	$(BIN)/repro sweep opposing_users --values 0,1,2 --conditions opposing --set clients.users=4,name=$(CROWD_PROFILE)-crowd4 --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
-	$(BIN)/repro sweep epsilon --values 0,0.1,0.2,0.3 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
-	$(BIN)/repro sweep cv --values 0,0.5,1 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
-	$(BIN)/repro sweep cadence --values $(CADENCES) --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
+	$(BIN)/repro sweep users --values 2,4,8 --conditions allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS) $(BATCH)
+	$(BIN)/repro sweep opposing_users --values 0,1,2 --conditions opposing --set clients.users=4,name=$(CROWD_PROFILE)-crowd4 --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS) $(BATCH)
+	$(BIN)/repro sweep epsilon --values 0,0.1,0.2,0.3 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS) $(BATCH)
+	$(BIN)/repro sweep cv --values 0,0.5,1 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS) $(BATCH)
+	$(BIN)/repro sweep cadence --values $(CADENCES) --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS) $(BATCH)
 
 clean: ## remove .venv and caches (never runs/)
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis *.egg-info
