@@ -136,7 +136,8 @@ def test_make_crowds_runs_the_studies_crowds_md_lists():
     defaults = _make_defaults(makefile)
     recipe = makefile.split("\ncrowds:", 1)[1].split("\n\n", 1)[0].splitlines()[1:]
     made = [re.sub(r"\$\((\w+)\)", lambda m: defaults[m[1]],
-                   line.strip().replace("$(BIN)/", "").replace(" --workers $(WORKERS)", ""))
+                   line.strip().replace("$(BIN)/", "").replace(" --workers $(WORKERS)", "")
+                   .replace(" $(BATCH)", ""))
             for line in recipe]
     assert made == _studies_block((TOP / "docs" / "crowds.md").read_text())
 
