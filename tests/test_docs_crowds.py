@@ -44,8 +44,8 @@ ROWS = {  # a row's label: how its cells are made from the sweep's measures at o
     "answers per run (per user)": lambda m: (f"{m['answers']['mean']:.3g} "
                                              f"({m['answers_per_user']['mean']:.3g})"),
     "share of the run's time spent training": lambda m: _share(m["training_share"]["mean"]),
-    "u0 orders pairs as its surrogate": lambda m: _two(m["agreement"]["mean"]),
-    "Spearman(sigma, x at T/2)": lambda m: _two(m["spearman"]["mean"]),
+    "u0 orders pairs as its surrogate (mean over runs)": lambda m: _two(m["agreement"]["mean"]),
+    "Spearman(sigma, x at T/2) (mean over runs)": lambda m: _two(m["spearman"]["mean"]),
     "share of generations scored by the collective model": lambda m: _share(
         m["collective_share"]["mean"]),
 }
@@ -136,7 +136,8 @@ def test_make_crowds_runs_the_studies_crowds_md_lists():
     defaults = _make_defaults(makefile)
     recipe = makefile.split("\ncrowds:", 1)[1].split("\n\n", 1)[0].splitlines()[1:]
     made = [re.sub(r"\$\((\w+)\)", lambda m: defaults[m[1]],
-                   line.strip().replace("$(BIN)/", "").replace(" --workers $(WORKERS)", ""))
+                   line.strip().replace("$(BIN)/", "").replace(" --workers $(WORKERS)", "")
+                   .replace(" $(BATCH)", ""))
             for line in recipe]
     assert made == _studies_block((TOP / "docs" / "crowds.md").read_text())
 
