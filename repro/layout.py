@@ -4,7 +4,10 @@
 - Its summary in a results root: ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet``
   (:func:`result_file`).
 - Listings, in the order tables use (condition, then index): :func:`run_dirs` and
-  :func:`result_files` of one cell (a profile at a cadence), and :func:`cadences` of a profile.
+  :func:`result_files` of one cell (a profile at a cadence), and :func:`cadences` of a profile;
+  :func:`every_result_file`, every result under a tree (results roots inside it too).
+- A results root's manifest, each result's commit and the results-changing commits it
+  predates (:mod:`repro.manifest`): ``<results>/manifest.csv`` (:func:`manifest_file`).
 
 A place names a run (:func:`run_named`, :func:`result_named`, :func:`index_of`); whether what
 lies there is that run is for the store (its files) and the provenance (what made it) to say.
@@ -22,6 +25,7 @@ from repro.experiment import CONDITIONS, Cell, Run, RunError, format_cadence
 _SEED = re.compile(r"seed=(\d{4,})")
 _CADENCE = "cadence="
 RESULT_SUFFIX = ".parquet"
+MANIFEST = "manifest.csv"
 
 
 def cadence_dir(root: str | Path, cell: Cell) -> Path:
@@ -44,6 +48,11 @@ def result_file(results: str | Path, run: Run) -> Path:
     """The file holding a run's summary under a results root."""
     path = run_dir(results, run)
     return path.with_name(path.name + RESULT_SUFFIX)
+
+
+def manifest_file(results: str | Path) -> Path:
+    """The manifest of a results root (:mod:`repro.manifest`)."""
+    return Path(results) / MANIFEST
 
 
 def index_of(place: str | Path) -> int:
@@ -85,6 +94,19 @@ def result_named(file: str | Path) -> Run:
 def results_root(file: str | Path) -> Path:
     """The results root a result file lies under."""
     return Path(file).parents[3]
+
+
+def every_result_file(top: str | Path) -> list[Path]:
+    """Every file under ``top``, at any depth, whose place is a result's, in path order.
+
+    A results root inside ``top`` (``results/libm`` in ``results``) is listed with it.
+    """
+    found = []
+    for file in Path(top).rglob(f"seed=*{RESULT_SUFFIX}"):
+        with contextlib.suppress(StoreError):
+            result_named(file)
+            found.append(file)
+    return sorted(found)
 
 
 def run_dirs(root: str | Path, cell: Cell) -> list[Path]:

@@ -3,7 +3,10 @@
 A complete run's ``summary.parquet`` is copied to its result file (:func:`repro.layout.result_file`)
 by :func:`save_summary`, each checked on every read against the place it is in
 (:func:`read_result`). Tables are built from those files and any run directories
-(:func:`load_summaries`), so a later batch only adds the runs that are missing.
+(:func:`load_summaries`), so a later batch only adds the runs that are missing; a result made
+before a results-changing commit is read only if its root's manifest marks it
+(:func:`repro.manifest.check`). :func:`compared` says what differs between a saved summary and
+its run made again (``repro replay`` of a result, ``repro audit``).
 """
 
 from __future__ import annotations
@@ -11,7 +14,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from repro import layout, store, summary
+import pyarrow as pa
+
+from repro import difference, layout, manifest, store, summary
 from repro.experiment import CONDITIONS, Cell, Run, RunError
 from repro.files import write_atomic
 from repro.store import StoreError
@@ -67,6 +72,29 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     return row, provenance
 
 
+def _as_saved(row: Mapping[str, object], made: pa.Table) -> tuple[pa.Table, pa.Table]:
+    """A saved summary row and its run's summary made again, as two tables to compare.
+
+    A row saved before the summary's :data:`~repro.summary.LATER` columns existed is compared
+    without them.
+    """
+    if summary.older(row):
+        made = summary.without_later(made)
+    return pa.Table.from_pylist([dict(row)]), pa.Table.from_pylist(made.to_pylist())
+
+
+def compared(row: Mapping[str, object], made: pa.Table) -> str | None:
+    """One line on how a run's summary made again differs from its saved ``row``, or None."""
+    return difference.describe("summary", *_as_saved(row, made))
+
+
+def columns_differing(row: Mapping[str, object], made: pa.Table) -> list[str]:
+    """The summary columns in which a run's summary made again differs from its saved row."""
+    saved, again = _as_saved(row, made)
+    return [name for name in saved.column_names
+            if difference.describe(name, saved.select([name]), again.select([name]))]
+
+
 def load_summaries(root: str | Path, cell: Cell, *,
                    results: str | Path | None = None, runs: int | None = None) -> list[dict]:
     """Return the summaries of one cell, each run or result file checked whole.
@@ -85,7 +113,8 @@ def load_summaries(root: str | Path, cell: Cell, *,
 
     Raises:
         StoreError: a run or result is corrupt or foreign, a summary does not match its place,
-            or the runs were made with different configurations (config sha256).
+            the runs were made with different configurations (config sha256), or a result
+            predates a results-changing commit and its manifest does not mark it.
 
     """
     found: dict[tuple[str, int], dict] = {}
@@ -97,6 +126,8 @@ def load_summaries(root: str | Path, cell: Cell, *,
     sources = [] if results is None else [
         (file, *read_result(file)) for file in layout.result_files(results, cell)
         if asked_for(file)]
+    for file, _, made in sources:
+        manifest.check(file, made)
     saved = {(row["condition"], row["index"]): (row, made.get("config_sha256"))
              for _, row, made in sources}
     for path in layout.run_dirs(root, cell):

@@ -1,7 +1,8 @@
 """``repro``: the one command-line entry point (``python -m repro`` too).
 
 One module per kind of command: :mod:`~repro.cli.runs` (one run), :mod:`~repro.cli.figures`,
-:mod:`~repro.cli.batches` (many runs) and :mod:`~repro.cli.studies`; their arguments are read
+:mod:`~repro.cli.batches` (many runs), :mod:`~repro.cli.studies` and :mod:`~repro.cli.audits`
+(whether saved results are what today's code makes); their arguments are read
 by :mod:`~repro.cli.options` and their output places checked by :mod:`~repro.cli.places`.
 
 Bad input (an unknown profile or condition, a bad value, a missing or corrupt run, an output
@@ -24,7 +25,7 @@ import threading
 import types
 
 from repro import drains
-from repro.cli import batches, figures, runs, studies
+from repro.cli import audits, batches, figures, runs, studies
 from repro.cli.options import EXIT_USAGE, Parser, UsageError
 from repro.errors import Drained, ReproError
 
@@ -65,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                         version=f"repro {importlib.metadata.version('repro')}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=Parser)
-    for commands in (runs, figures, batches, studies):
+    for commands in (runs, figures, batches, studies, audits):
         commands.add_commands(sub)
     return parser
 

@@ -176,9 +176,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 def _replay_result(args: argparse.Namespace) -> int:
     """Make a saved result's run again and compare the summaries (a result holds no more)."""
-    import pyarrow as pa
-
-    from repro import difference, summaries, summary
+    from repro import summaries
     from repro.events import simulate
     from repro.provenance import checked
 
@@ -192,11 +190,7 @@ def _replay_result(args: argparse.Namespace) -> int:
     with (_progress(config) as shown,
           evaluations_of(args, most=config.evolution.population) as evaluations):
         tables, _, _ = simulate(config, run, on_generation=shown, evaluations=evaluations)
-    made = tables["summary"]
-    if summary.older(row):
-        made = summary.without_later(made)
-    line = difference.describe("summary", pa.Table.from_pylist([row]),
-                               pa.Table.from_pylist(made.to_pylist()))
+    line = summaries.compared(row, tables["summary"])
     if line:
         print(f"differs: summary\n  {line}")
         return 1

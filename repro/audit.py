@@ -1,0 +1,219 @@
+"""An audit of saved results: a seeded sample made again with today's code, each compared.
+
+:func:`candidates` lists the results under a tree (one profile's, or only those made before a
+declared results-changing commit, :mod:`repro.changes`); :func:`sample` draws N of them,
+seeded; :func:`remake` makes each one's run again under a runs root through the batch runner
+(:func:`repro.jobs.run_tasks`: a run complete there is read, not made again, so a stopped audit
+resumes and a second one costs no run) and compares its summary with the saved one as
+``repro replay`` does (:func:`repro.summaries.compared`); :func:`write_report` writes what each
+gave, ``audit.md`` and ``audit.csv``; :func:`record` writes it into the results' manifests
+(:mod:`repro.manifest`).
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import io
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from repro import changes, layout, manifest, provenance, store, summaries
+from repro.config import Config
+from repro.errors import StoreError
+from repro.experiment import CONDITIONS, Run
+from repro.files import write_atomic
+from repro.jobs import RunOutput, run_tasks, simulate_task
+
+REPORT_FILES = ("audit.md", "audit.csv")
+IDENTICAL, DIFFERS = "identical", "differs"
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What making one saved result's run again gave.
+
+    Attributes:
+        result: the result file.
+        run: the run it is the summary of.
+        git_commit: the commit that made it (its provenance).
+        predates: the declared changes that commit does not hold (short hashes; None: unknown).
+        difference: how the summary made again differs (:func:`repro.summaries.compared`),
+            None if identical.
+        columns: the summary columns that differ.
+        remade_at: the commit that made the run again (its provenance under the runs root).
+    """
+
+    result: Path
+    run: Run
+    git_commit: str
+    predates: tuple[str, ...] | None
+    difference: str | None
+    columns: tuple[str, ...] = ()
+    remade_at: str = ""
+
+    @property
+    def outcome(self) -> str:
+        """``identical`` or ``differs``."""
+        return IDENTICAL if self.difference is None else DIFFERS
+
+
+def predates(file: Path, made: dict[str, str]) -> tuple[str, ...] | None:
+    """The declared changes a result's commit does not hold (short hashes), None if unknown.
+
+    Its manifest says, if it lists the result at that commit; else the history or release.
+    """
+    root, place = manifest.place_in(file)
+    listed = manifest.read(root).get(place)
+    commit = made.get("git_commit", "")
+    if listed is not None and listed.git_commit == commit:
+        return listed.predates
+    lacking = changes.lacked(commit, made.get("versions", ""))
+    return None if lacking is None else tuple(c.short for c in lacking)
+
+
+def candidates(top: Path, *, profile: str | None = None,
+               predating: bool = False) -> list[Path]:
+    """The results under ``top`` an audit draws from, in path order.
+
+    Args:
+        top: a results root, or a tree of them.
+        profile: only this profile's.
+        predating: only those made before a declared change (or not known to be after).
+    """
+    files = layout.every_result_file(top)
+    if profile is not None:
+        files = [f for f in files if layout.result_named(f).profile == profile]
+    if predating:
+        files = [f for f in files if predates(f, summaries.read_result(f)[1]) != ()]
+    return files
+
+
+def sample(files: Sequence[Path], *, size: int, seed: int) -> list[Path]:
+    """``size`` of ``files`` drawn without replacement by ``seed`` (all if fewer), sorted."""
+    rng = np.random.default_rng(seed)
+    drawn = rng.choice(len(files), size=min(size, len(files)), replace=False)
+    return sorted(files[int(i)] for i in drawn)
+
+
+def _simulate(config: Config, task: Run, _shared: int, *, jobs: int) -> RunOutput:
+    """A task's run with its evaluations over ``jobs`` processes (``--jobs``), not the share."""
+    return simulate_task(config, task, jobs)
+
+
+def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None = None,
+           on_verdict: Callable[[Verdict], None] | None = None) -> list[Verdict]:
+    """Make each result's run again under ``root`` and compare its summary with the saved one.
+
+    Every result is read and checked before the first run. The runs of one configuration
+    are made as one batch (:func:`repro.jobs.run_tasks`), over ``workers`` processes; a run
+    complete under ``root`` is not made again.
+
+    Args:
+        files: the results.
+        root: the runs root the runs are made under (and kept).
+        workers: local worker processes, a run each.
+        jobs: processes each run's evaluations are spread over (None: the workers a batch
+            leaves idle); the bytes are the same with any.
+        on_verdict: called with each verdict as it is known.
+
+    Returns:
+        The verdicts, in the order of ``files``.
+
+    Raises:
+        StoreError: a result is unreadable, foreign or a live run's (its people's answers
+            are not in a result); JobError: a run failed, or one of another
+            configuration is in the way under ``root`` (the complete ones are kept).
+    """
+    saved, batches = {}, {}
+    for file in files:
+        row, made = summaries.read_result(file)
+        config, run = provenance.checked(made, row, file)
+        if "users" in made:
+            raise StoreError(f"{file} is a live run's summary: its people's answers are kept "
+                             f"only in its run directory")
+        saved[file] = (row, made, run)
+        batches.setdefault(config.sha256(), (config, []))[1].append(file)
+    compute = (simulate_task if jobs is None
+               else functools.partial(_simulate, jobs=jobs))
+    verdicts = {}
+    for config, group in batches.values():
+        tasks = [saved[file][2] for file in group]
+        run_tasks(tasks, root=root, config=config, workers=workers,
+                              compute=compute)
+        for file in group:
+            row, made, run = saved[file]
+            place = layout.run_dir(root, run)
+            again = store.read_run(place)["summary"]
+            line = summaries.compared(row, again)
+            verdicts[file] = Verdict(file, run, made.get("git_commit", ""),
+                                     predates(file, made), line,
+                                     tuple(summaries.columns_differing(row, again))
+                                     if line else (),
+                                     store.read_provenance(place).get("git_commit", ""))
+            if on_verdict is not None:
+                on_verdict(verdicts[file])
+    return [verdicts[file] for file in files]
+
+
+def _counts(verdicts: Sequence[Verdict]) -> dict[str, list[int]]:
+    """By profile: [remade, identical, predating a declared change]."""
+    counts: dict[str, list[int]] = {}
+    for v in verdicts:
+        each = counts.setdefault(v.run.profile, [0, 0, 0])
+        each[0] += 1
+        each[1] += v.difference is None
+        each[2] += bool(v.predates)
+    return dict(sorted(counts.items()))
+
+
+def report(verdicts: Sequence[Verdict], *, heading: str) -> tuple[str, str]:
+    """The audit's Markdown and CSV: a row per profile, then a row per result."""
+    md = [f"# {heading}", "",
+          "| profile | remade | identical | differ | of them made before a results-changing "
+          "commit |", "|---|---|---|---|---|"]
+    for profile, (remade, same, old) in _counts(verdicts).items():
+        md.append(f"| {profile} | {remade} | {same} | {remade - same} | {old} |")
+    md += ["", "| result | made at | predates | remade at | outcome | what differs |",
+           "|---|---|---|---|---|---|"]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["result", "profile", "cadence_s", "condition", "index", "git_commit",
+                     "predates", "remade_at", "outcome", "columns", "difference"])
+    for v in sorted(verdicts, key=lambda v: (v.run.profile, v.run.cadence_s,
+                                             CONDITIONS.index(v.run.condition), v.run.index)):
+        old = "?" if v.predates is None else " ".join(v.predates)
+        md.append(f"| `{v.result}` | {v.git_commit[:10]} | {old or '-'} | "
+                  f"{v.remade_at[:10]} | {v.outcome} | {v.difference or '-'} |")
+        writer.writerow([v.result, v.run.profile, v.run.cadence_s, v.run.condition,
+                         v.run.index, v.git_commit, old, v.remade_at, v.outcome,
+                         " ".join(v.columns), v.difference or ""])
+    return "\n".join(md) + "\n", out.getvalue()
+
+
+def write_report(verdicts: Sequence[Verdict], out: Path, *, heading: str) -> list[Path]:
+    """Write ``audit.md`` and ``audit.csv`` into ``out`` (made if need be)."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / name for name in REPORT_FILES]
+    for path, text in zip(paths, report(verdicts, heading=heading), strict=True):
+        write_atomic(path, text)
+    return paths
+
+
+def record(verdicts: Sequence[Verdict]) -> list[Path]:
+    """Write each verdict into its results root's manifest; returns the manifests written.
+
+    A result whose declared changes are unknown (no manifest row, no history) is left out.
+    """
+    by_root: dict[Path, dict[str, manifest.Entry]] = {}
+    for v in verdicts:
+        if v.predates is None:
+            continue
+        root, place = manifest.place_in(v.result)
+        outcome = v.outcome if v.difference is None else f"{DIFFERS}: {' '.join(v.columns)}"
+        by_root.setdefault(root, {})[place] = manifest.Entry(
+            place, v.git_commit, v.predates, outcome, v.remade_at)
+    return [manifest.record(root, found) for root, found in by_root.items()]
