@@ -122,3 +122,34 @@ def as_older(file):
                   if not k.startswith((b"repro.", b"ARROW:"))}
     meta[b"repro.integrity"] = store._integrity("summary", older.column_names, provenance)
     pq.write_table(older.replace_schema_metadata(meta), file, **store._WRITE_OPTIONS)
+
+
+def _rewrite(file, table, provenance):
+    """Write a summary file again as the store writes one: ``table`` with ``provenance``."""
+    import pyarrow.parquet as pq
+
+    meta = {k.encode(): v.encode() for k, v in sorted(provenance.items())}
+    meta[b"repro.table"] = b"summary"
+    meta[b"repro.integrity"] = store._integrity("summary", table.column_names, provenance)
+    pq.write_table(table.replace_schema_metadata(meta), file, **store._WRITE_OPTIONS)
+
+
+def with_provenance(file, provenance):
+    """Rewrite a summary file with another provenance (e.g. another git commit), intact."""
+    import pyarrow.parquet as pq
+
+    _rewrite(file, pq.read_table(file), provenance)
+
+
+def with_values(file, **values):
+    """Rewrite a summary file with some of its row's values changed, its provenance kept:
+    a result another code made (the store's checks cover its provenance, not its data)."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(file)
+    provenance = store.summary_file(file)[1]
+    for name, value in values.items():
+        k = table.schema.get_field_index(name)
+        table = table.set_column(k, table.schema.field(k), pa.array([value],
+                                                                     table.schema.field(k).type))
+    _rewrite(file, table, provenance)
