@@ -1,6 +1,6 @@
 """An audit of saved results: a seeded sample made again with today's code, each compared.
 
-:func:`candidates` lists the results under a tree (one profile's, or only those made before a
+:func:`candidates` lists the results under a tree (some profiles', or only those made before a
 declared results-changing commit, :mod:`repro.changes`); :func:`sample` draws N of them,
 seeded; :func:`remake` makes each one's run again under a runs root through the batch runner
 (:func:`repro.jobs.run_tasks`: a run complete there is read, not made again, so a stopped audit
@@ -75,18 +75,18 @@ def predates(file: Path, made: dict[str, str]) -> tuple[str, ...] | None:
     return None if lacking is None else tuple(c.short for c in lacking)
 
 
-def candidates(top: Path, *, profile: str | None = None,
+def candidates(top: Path, *, profiles: Sequence[str] | None = None,
                predating: bool = False) -> list[Path]:
     """The results under ``top`` an audit draws from, in path order.
 
     Args:
         top: a results root, or a tree of them.
-        profile: only this profile's.
+        profiles: only these profiles' (all by default).
         predating: only those made before a declared change (or not known to be after).
     """
     files = layout.every_result_file(top)
-    if profile is not None:
-        files = [f for f in files if layout.result_named(f).profile == profile]
+    if profiles is not None:
+        files = [f for f in files if layout.result_named(f).profile in profiles]
     if predating:
         files = [f for f in files if predates(f, summaries.read_result(f)[1]) != ()]
     return files

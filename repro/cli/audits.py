@@ -31,6 +31,15 @@ def _inside(path: Path, place: Path) -> bool:
     return path == place or place in path.parents
 
 
+def profile_names(text: str) -> list[str]:
+    """``--profiles``: profile names, comma-separated, e.g. ``paper,code``."""
+    names = [name.strip() for name in text.split(",")]
+    if not all(names):
+        raise argparse.ArgumentTypeError(f"profiles are a comma-separated list of names without "
+                                         f"empty items, got {text!r}")
+    return names
+
+
 def _results_of(args: argparse.Namespace) -> None:
     """Refuse a ``--results`` that is not a directory."""
     if not args.results.is_dir():
@@ -52,9 +61,10 @@ def cmd_audit(args: argparse.Namespace) -> int:
     replaceable(args.out, audit.REPORT_FILES, "the audit's report")
     if args.record:
         writable(args.results, "--results")
-    files = audit.candidates(args.results, profile=args.profile, predating=args.predating)
+    files = audit.candidates(args.results, profiles=args.profiles, predating=args.predating)
+    profiles = f"profile {','.join(args.profiles)}" if args.profiles else ""
     if not files:
-        which = " ".join(filter(None, [f"of profile {args.profile}" if args.profile else "",
+        which = " ".join(filter(None, [f"of {profiles}" if profiles else "",
                                        "made before a results-changing commit"
                                        if args.predating else ""]))
         raise UsageError(f"--results {args.results} holds no result{' ' * bool(which)}{which}")
@@ -73,7 +83,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
                             on_verdict=said)
     commits = sorted({v.remade_at[:10] for v in verdicts})
     heading = (f"Audit: {len(verdicts)} of the {len(files)} results under {args.results}"
-               f"{f' (profile {args.profile})' if args.profile else ''}, sample seed "
+               f"{f' ({profiles})' if profiles else ''}, sample seed "
                f"{args.seed}, made again at commit {', '.join(commits)}")
     with writing(args.out):
         written = audit.write_report(verdicts, args.out, heading=heading)
@@ -116,7 +126,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sample", type=count, required=True, metavar="N",
                    help="how many results to make again (all, if fewer are there)")
     p.add_argument("--seed", type=nonnegative, default=0, help="the sample's seed (0)")
-    p.add_argument("--profile", metavar="NAME", help="draw only this profile's results")
+    p.add_argument("--profiles", type=profile_names, metavar="LIST",
+                   help="draw only these profiles' results, e.g. paper,code (all)")
     p.add_argument("--predating", action="store_true",
                    help="draw only results made before a results-changing commit "
                         "(repro/changes.py)")

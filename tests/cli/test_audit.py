@@ -77,7 +77,8 @@ def test_bad_audit_input_is_one_line_and_exit_2_with_nothing_made(audited, tmp_p
     cases = [
         (["audit", "--sample", "0"], ["--sample", "0"]),
         (["audit", "--results", str(tmp_path / "none"), "--sample", "1"], ["--results"]),
-        ([*common, "--sample", "1", "--profile", "paper"], ["paper"]),
+        ([*common, "--sample", "1", "--profiles", "paper,code"], ["paper,code"]),
+        ([*common, "--sample", "1", "--profiles", "quick,"], ["--profiles", "quick,"]),
         ([*common, "--sample", "1", "--out", str(results / "report")], ["--out", "--results"]),
         (["audit", "--results", str(results), "--root", str(results / "r"), "--sample", "1"],
          ["--root", "--results"]),
