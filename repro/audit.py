@@ -75,18 +75,27 @@ def predates(file: Path, made: dict[str, str]) -> tuple[str, ...] | None:
     return None if lacking is None else tuple(c.short for c in lacking)
 
 
+def profile_dir(top: Path, file: Path) -> str:
+    """A result's profile directory under ``top``: ``paper``, or ``libm/paper``.
+
+    A results root inside ``top`` names its own (``results/libm`` holds the paper profile in
+    libm arithmetic).
+    """
+    return file.parents[2].relative_to(top).as_posix()
+
+
 def candidates(top: Path, *, profiles: Sequence[str] | None = None,
                predating: bool = False) -> list[Path]:
     """The results under ``top`` an audit draws from, in path order.
 
     Args:
         top: a results root, or a tree of them.
-        profiles: only these profiles' (all by default).
+        profiles: only these profile directories' (:func:`profile_dir`; all by default).
         predating: only those made before a declared change (or not known to be after).
     """
     files = layout.every_result_file(top)
     if profiles is not None:
-        files = [f for f in files if layout.result_named(f).profile in profiles]
+        files = [f for f in files if profile_dir(top, f) in profiles]
     if predating:
         files = [f for f in files if predates(f, summaries.read_result(f)[1]) != ()]
     return files
@@ -159,23 +168,23 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
     return [verdicts[file] for file in files]
 
 
-def _counts(verdicts: Sequence[Verdict]) -> dict[str, list[int]]:
-    """By profile: [remade, identical, predating a declared change]."""
+def _counts(verdicts: Sequence[Verdict], top: Path) -> dict[str, list[int]]:
+    """By profile directory: [remade, identical, predating a declared change]."""
     counts: dict[str, list[int]] = {}
     for v in verdicts:
-        each = counts.setdefault(v.run.profile, [0, 0, 0])
+        each = counts.setdefault(profile_dir(top, v.result), [0, 0, 0])
         each[0] += 1
         each[1] += v.difference is None
         each[2] += bool(v.predates)
     return dict(sorted(counts.items()))
 
 
-def report(verdicts: Sequence[Verdict], *, heading: str) -> tuple[str, str]:
-    """The audit's Markdown and CSV: a row per profile, then a row per result."""
+def report(verdicts: Sequence[Verdict], *, top: Path, heading: str) -> tuple[str, str]:
+    """The audit's Markdown and CSV: a row per profile directory under ``top``, then each result."""
     md = [f"# {heading}", "",
           "| profile | remade | identical | differ | of them made before a results-changing "
           "commit |", "|---|---|---|---|---|"]
-    for profile, (remade, same, old) in _counts(verdicts).items():
+    for profile, (remade, same, old) in _counts(verdicts, top).items():
         md.append(f"| {profile} | {remade} | {same} | {remade - same} | {old} |")
     md += ["", "| result | made at | predates | remade at | outcome | what differs |",
            "|---|---|---|---|---|---|"]
@@ -183,22 +192,23 @@ def report(verdicts: Sequence[Verdict], *, heading: str) -> tuple[str, str]:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(["result", "profile", "cadence_s", "condition", "index", "git_commit",
                      "predates", "remade_at", "outcome", "columns", "difference"])
-    for v in sorted(verdicts, key=lambda v: (v.run.profile, v.run.cadence_s,
+    for v in sorted(verdicts, key=lambda v: (profile_dir(top, v.result), v.run.cadence_s,
                                              CONDITIONS.index(v.run.condition), v.run.index)):
         old = "?" if v.predates is None else " ".join(v.predates)
         md.append(f"| `{v.result}` | {v.git_commit[:10]} | {old or '-'} | "
                   f"{v.remade_at[:10]} | {v.outcome} | {v.difference or '-'} |")
-        writer.writerow([v.result, v.run.profile, v.run.cadence_s, v.run.condition,
+        writer.writerow([v.result, profile_dir(top, v.result), v.run.cadence_s, v.run.condition,
                          v.run.index, v.git_commit, old, v.remade_at, v.outcome,
                          " ".join(v.columns), v.difference or ""])
     return "\n".join(md) + "\n", out.getvalue()
 
 
-def write_report(verdicts: Sequence[Verdict], out: Path, *, heading: str) -> list[Path]:
+def write_report(verdicts: Sequence[Verdict], out: Path, *, top: Path,
+                 heading: str) -> list[Path]:
     """Write ``audit.md`` and ``audit.csv`` into ``out`` (made if need be)."""
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / name for name in REPORT_FILES]
-    for path, text in zip(paths, report(verdicts, heading=heading), strict=True):
+    for path, text in zip(paths, report(verdicts, top=top, heading=heading), strict=True):
         write_atomic(path, text)
     return paths
 

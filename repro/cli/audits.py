@@ -86,7 +86,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
                f"{f' ({profiles})' if profiles else ''}, sample seed "
                f"{args.seed}, made again at commit {', '.join(commits)}")
     with writing(args.out):
-        written = audit.write_report(verdicts, args.out, heading=heading)
+        written = audit.write_report(verdicts, args.out, top=args.results, heading=heading)
         if args.record:
             written += audit.record(verdicts)
     same = sum(v.difference is None for v in verdicts)
@@ -127,7 +127,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="how many results to make again (all, if fewer are there)")
     p.add_argument("--seed", type=nonnegative, default=0, help="the sample's seed (0)")
     p.add_argument("--profiles", type=profile_names, metavar="LIST",
-                   help="draw only these profiles' results, e.g. paper,code (all)")
+                   help="draw only these profile directories' results, e.g. paper,code "
+                        "(libm/paper: results/libm's; all)")
     p.add_argument("--predating", action="store_true",
                    help="draw only results made before a results-changing commit "
                         "(repro/changes.py)")
