@@ -16,9 +16,15 @@ CADENCES ?= 15,30,60,120,240
 # the crowd studies (docs/crowds.md): their profile and runs per point
 CROWD_PROFILE ?= code_pose
 CROWD_RUNS ?= 10
+# the audit (docs/results.md, "Audit"): how many saved results to make again, the sample's
+# seed, where their runs are kept, and more options (e.g. AUDIT="--predating --profiles paper")
+N ?= 3
+SEED ?= 0
+AUDIT_ROOT ?= runs
+AUDIT ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help venv ode browser test lint bench determinism table1 sweep crowds clean
+.PHONY: help venv ode browser test lint bench determinism table1 sweep crowds audit manifest clean
 
 help: ## list the targets
 	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
@@ -65,6 +71,12 @@ crowds: $(STAMP) ## the crowd, teacher, timing and cadence studies with learning
 	$(BIN)/repro sweep epsilon --values 0,0.1,0.2,0.3 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
 	$(BIN)/repro sweep cv --values 0,0.5,1 --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
 	$(BIN)/repro sweep cadence --values $(CADENCES) --conditions single,allied --runs $(CROWD_RUNS) --workers $(WORKERS) --profile $(CROWD_PROFILE) --results $(RESULTS)
+
+audit: $(STAMP) ## make a seeded sample of N saved results again and compare each, resumable (N=3 SEED=0 AUDIT_ROOT=runs AUDIT="--predating --profiles paper"); exit 1 if one differs
+	$(BIN)/repro audit --results $(RESULTS) --sample $(N) --seed $(SEED) --workers $(WORKERS) --root $(AUDIT_ROOT) $(AUDIT)
+
+manifest: $(STAMP) ## list every result under RESULTS with the results-changing commits it predates (results/manifest.csv; needs the git history)
+	$(BIN)/repro manifest --results $(RESULTS)
 
 clean: ## remove .venv and caches (never runs/)
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis *.egg-info

@@ -94,3 +94,22 @@ def test_bad_audit_input_is_one_line_and_exit_2_with_nothing_made(audited, tmp_p
                       "--sample", "2"]) == 2
     refused(capsys, "seed=0001.parquet", progress=True)
     assert not root.exists() and not list(results.rglob("report"))
+
+
+def test_repro_manifest_lists_each_result_and_refuses_one_no_history_can_date(audited, tmp_path,
+                                                                            capsys):
+    _, results, _, _ = audited
+    copy = tmp_path / "results"
+    shutil.copytree(results, copy)
+    assert exit_code(["manifest", "--results", str(copy)]) == 0
+    assert capsys.readouterr().out.startswith(f"{copy / 'manifest.csv'}: 2 results, 0 made ")
+    listed = manifest.read(copy)
+    assert sorted(listed) == [f"quick/cadence=10/single/seed=000{i}.parquet" for i in (0, 1)]
+    before = (copy / "manifest.csv").read_bytes()
+    file = next(copy.rglob("seed=0001.parquet"))
+    synthetic.with_provenance(file, {**summaries.read_result(file)[1], "git_commit": "test"})
+    assert exit_code(["manifest", "--results", str(copy)]) == 2
+    refused(capsys, "seed=0001.parquet", "'test'")
+    assert (copy / "manifest.csv").read_bytes() == before  # nothing written
+    assert exit_code(["manifest", "--results", str(tmp_path / "none")]) == 2
+    refused(capsys, "--results")
