@@ -43,7 +43,7 @@ class Verdict:
         predates: the declared changes that commit does not hold (short hashes; None: unknown).
         difference: how the summary made again differs (:func:`repro.summaries.compared`),
             None if identical.
-        columns: the summary columns that differ.
+        columns: each summary column that differs, with its value saved and made again.
         remade_at: the commit that made the run again (its provenance under the runs root).
     """
 
@@ -52,13 +52,23 @@ class Verdict:
     git_commit: str
     predates: tuple[str, ...] | None
     difference: str | None
-    columns: tuple[str, ...] = ()
+    columns: tuple[tuple[str, object, object], ...] = ()
     remade_at: str = ""
 
     @property
     def outcome(self) -> str:
         """``identical`` or ``differs``."""
         return IDENTICAL if self.difference is None else DIFFERS
+
+    def by_how_much(self) -> str:
+        """Each column that differs with both values: ``generations 239 -> 258; ...``."""
+        return "; ".join(f"{name} {_shown(saved)} -> {_shown(made)}"
+                         for name, saved, made in self.columns)
+
+
+def _shown(value: object) -> str:
+    """A summary value, a float to 6 significant digits."""
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
 def predates(file: Path, made: dict[str, str]) -> tuple[str, ...] | None:
@@ -113,6 +123,21 @@ def _simulate(config: Config, task: Run, _shared: int, *, jobs: int) -> RunOutpu
     return simulate_task(config, task, jobs)
 
 
+def _not_older(place: Path) -> None:
+    """Refuse a complete run at ``place`` made before a declared change: it is no remake.
+
+    The batch runner would take it as done.
+    """
+    if not store.is_complete(place):
+        return
+    made = store.read_provenance(place)
+    lacking = changes.lacked(made.get("git_commit", ""), made.get("versions", ""))
+    if lacking:
+        raise StoreError(f"{place} holds a run made at commit {made['git_commit'][:10]}, before "
+                         f"the results-changing commit {lacking[-1].short}: it is not the run "
+                         f"made again by today's code; move it away, or give another --root")
+
+
 def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None = None,
            on_verdict: Callable[[Verdict], None] | None = None) -> list[Verdict]:
     """Make each result's run again under ``root`` and compare its summary with the saved one.
@@ -134,7 +159,8 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
 
     Raises:
         StoreError: a result is unreadable, foreign or a live run's (its people's answers
-            are not in a result); JobError: a run failed, or one of another
+            are not in a result), or ``root`` holds its run made before a declared change;
+            JobError: a run failed, or one of another
             configuration is in the way under ``root`` (the complete ones are kept).
     """
     saved, batches = {}, {}
@@ -144,6 +170,7 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
         if "users" in made:
             raise StoreError(f"{file} is a live run's summary: its people's answers are kept "
                              f"only in its run directory")
+        _not_older(layout.run_dir(root, run))
         saved[file] = (row, made, run)
         batches.setdefault(config.sha256(), (config, []))[1].append(file)
     compute = (simulate_task if jobs is None
@@ -158,10 +185,11 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
             place = layout.run_dir(root, run)
             again = store.read_run(place)["summary"]
             line = summaries.compared(row, again)
+            now = again.to_pylist()[0]
             verdicts[file] = Verdict(file, run, made.get("git_commit", ""),
                                      predates(file, made), line,
-                                     tuple(summaries.columns_differing(row, again))
-                                     if line else (),
+                                     tuple((name, row[name], now[name]) for name in
+                                           summaries.columns_differing(row, again)),
                                      store.read_provenance(place).get("git_commit", ""))
             if on_verdict is not None:
                 on_verdict(verdicts[file])
@@ -199,7 +227,7 @@ def report(verdicts: Sequence[Verdict], *, top: Path, heading: str) -> tuple[str
                   f"{v.remade_at[:10]} | {v.outcome} | {v.difference or '-'} |")
         writer.writerow([v.result, profile_dir(top, v.result), v.run.cadence_s, v.run.condition,
                          v.run.index, v.git_commit, old, v.remade_at, v.outcome,
-                         " ".join(v.columns), v.difference or ""])
+                         v.by_how_much(), v.difference or ""])
     return "\n".join(md) + "\n", out.getvalue()
 
 
@@ -223,7 +251,38 @@ def record(verdicts: Sequence[Verdict]) -> list[Path]:
         if v.predates is None:
             continue
         root, place = manifest.place_in(v.result)
-        outcome = v.outcome if v.difference is None else f"{DIFFERS}: {' '.join(v.columns)}"
+        outcome = v.outcome if v.difference is None else f"{DIFFERS}: {v.by_how_much()}"
         by_root.setdefault(root, {})[place] = manifest.Entry(
             place, v.git_commit, v.predates, outcome, v.remade_at)
     return [manifest.record(root, found) for root, found in by_root.items()]
+
+
+def so_far(top: Path) -> str:
+    """The audit so far, as the manifests under ``top`` record it: a Markdown table.
+
+    A row per profile directory (:func:`profile_dir`) that holds a result made before a
+    results-changing commit, or one remade: its results, how many predate a change, how many
+    were remade (``repro audit --record``) and gave the same summary, and the columns of
+    those that did not (with how many differ in each).
+    """
+    rows: dict[str, list] = {}
+    for file in sorted(Path(top).rglob(layout.MANIFEST)):
+        for entry in manifest.read(file.parent).values():
+            where = profile_dir(top, file.parent / entry.result)
+            row = rows.setdefault(where, [0, 0, 0, 0, {}])
+            row[0] += 1
+            row[1] += bool(entry.predates)
+            row[2] += bool(entry.audit)
+            row[3] += entry.audit == IDENTICAL
+            if entry.audit.startswith(f"{DIFFERS}: "):
+                for part in entry.audit.removeprefix(f"{DIFFERS}: ").split("; "):
+                    name = part.split(" ", 1)[0]
+                    row[4][name] = row[4].get(name, 0) + 1
+    lines = ["| profile | results | made before a results-changing commit | remade | identical "
+             "| differ | columns that differ (results) |", "|---|---|---|---|---|---|---|"]
+    for where, (total, old, remade, same, columns) in sorted(rows.items()):
+        if old or remade:
+            shown = ", ".join(f"{name} ({n})" for name, n in sorted(columns.items())) or "-"
+            lines.append(f"| {where} | {total} | {old} | {remade} | {same} | {remade - same} | "
+                         f"{shown} |")
+    return "\n".join(lines) + "\n"

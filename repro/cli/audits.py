@@ -97,7 +97,7 @@ def cmd_audit(args: argparse.Namespace) -> int:
 
 def cmd_manifest(args: argparse.Namespace) -> int:
     """Write each results root's manifest from the git history, keeping recorded audits."""
-    from repro import manifest
+    from repro import audit, manifest
 
     _results_of(args)
     writable(args.results, "--results")
@@ -110,6 +110,7 @@ def cmd_manifest(args: argparse.Namespace) -> int:
             file = manifest.write(root, entries)
             print(f"{file}: {len(entries)} results, {old} made before a results-changing "
                   f"commit ({manifest.declared().partition(': ')[2]})")
+    print(f"\nThe audit so far:\n\n{audit.so_far(args.results)}", end="")
     return 0
 
 

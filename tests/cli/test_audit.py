@@ -6,8 +6,9 @@ import shutil
 import pytest
 import synthetic
 from command_line import exit_code, refused
+from testdata import TOP
 
-from repro import manifest, summaries
+from repro import audit, manifest, store, summaries
 from repro.cli import main
 
 
@@ -61,13 +62,16 @@ def test_a_result_that_is_not_what_the_code_makes_is_named_with_its_columns(audi
     out, err = capsys.readouterr()
     assert f"differs   {file}: summary: 1 of 1 rows differ" in out and "generations" in out
     assert "note: 2 results to draw from" not in err  # 2 asked, 2 there
+    saved, made = row["generations"] + 1, row["generations"]
     with open(out_dir / "audit.csv", newline="") as report:
         outcomes = {r["index"]: (r["outcome"], r["columns"]) for r in csv.DictReader(report)}
-    assert outcomes == {"0": ("differs", "generations"), "1": ("identical", "")}
+    assert outcomes == {"0": ("differs", f"generations {saved} -> {made}"), "1": ("identical", "")}
     listed = manifest.read(copy)
-    assert listed[file.relative_to(copy).as_posix()].audit == "differs: generations"
-    assert {e.audit for e in listed.values()} == {"differs: generations", "identical"}
+    recorded = {f"differs: generations {saved} -> {made}", "identical"}
+    assert listed[file.relative_to(copy).as_posix()].audit in recorded
+    assert {e.audit for e in listed.values()} == recorded
     assert {len(e.audited_at) for e in listed.values()} <= {40, len("unknown")}
+    assert "| quick | 2 | 0 | 2 | 1 | 1 | generations (1) |" in audit.so_far(copy)
 
 
 def test_bad_audit_input_is_one_line_and_exit_2_with_nothing_made(audited, tmp_path, capsys):
@@ -113,3 +117,25 @@ def test_repro_manifest_lists_each_result_and_refuses_one_no_history_can_date(au
     assert (copy / "manifest.csv").read_bytes() == before  # nothing written
     assert exit_code(["manifest", "--results", str(tmp_path / "none")]) == 2
     refused(capsys, "--results")
+
+
+def test_a_run_under_root_made_before_the_fix_is_no_remake_and_is_refused(audited, tmp_path,
+                                                                        capsys):
+    import subprocess
+
+    from repro import changes
+
+    top, results, _, _ = audited
+    parent = subprocess.run(["git", "rev-parse", f"{changes.by_short('c6ae358').commit}^"],
+                            cwd=TOP, capture_output=True, text=True).stdout.strip()
+    if not parent:
+        pytest.skip("no git history of the fix")
+    root = tmp_path / "runs"
+    shutil.copytree(top / "runs" / "quick", root / "quick")
+    kept = next(p for p in root.rglob("seed=*") if p.is_dir())
+    summary = kept / "summary.parquet"
+    synthetic.with_provenance(summary, {**store.summary_file(summary)[1],
+                                        "git_commit": parent, "versions": "repro=0.1.0"})
+    assert exit_code(["audit", "--results", str(results), "--sample", "2",
+                      "--root", str(root)]) == 2
+    refused(capsys, kept, "c6ae358", "--root", progress=True)
