@@ -128,9 +128,12 @@ def _not_older(place: Path) -> None:
 
     The batch runner would take it as done.
     """
-    if not store.is_complete(place):
+    try:
+        made = store.read_provenance(place) if store.is_complete(place) else None
+    except StoreError:  # corrupt: the batch runner makes it again
+        made = None
+    if made is None:
         return
-    made = store.read_provenance(place)
     lacking = changes.lacked(made.get("git_commit", ""), made.get("versions", ""))
     if lacking:
         raise StoreError(f"{place} holds a run made at commit {made['git_commit'][:10]}, before "
@@ -138,7 +141,17 @@ def _not_older(place: Path) -> None:
                          f"made again by today's code; move it away, or give another --root")
 
 
-def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None = None,
+def runs_root(root: Path, top: Path, file: Path) -> Path:
+    """Where a result's run is made again: ``root``, or the same place under it for a root inside.
+
+    The results of ``results/libm`` in ``results`` are made again under ``ROOT/libm``: their
+    runs have the paper profile's places, with another config.
+    """
+    return root / layout.results_root(file).relative_to(top)
+
+
+def remake(files: Sequence[Path], *, top: Path, root: Path, workers: int,
+           jobs: int | None = None,
            on_verdict: Callable[[Verdict], None] | None = None) -> list[Verdict]:
     """Make each result's run again under ``root`` and compare its summary with the saved one.
 
@@ -148,7 +161,8 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
 
     Args:
         files: the results.
-        root: the runs root the runs are made under (and kept).
+        top: the tree they were drawn from (:func:`candidates`).
+        root: the runs root the runs are made under (and kept; :func:`runs_root`).
         workers: local worker processes, a run each.
         jobs: processes each run's evaluations are spread over (None: the workers a batch
             leaves idle); the bytes are the same with any.
@@ -159,9 +173,9 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
 
     Raises:
         StoreError: a result is unreadable, foreign or a live run's (its people's answers
-            are not in a result), or ``root`` holds its run made before a declared change;
-            JobError: a run failed, or one of another
-            configuration is in the way under ``root`` (the complete ones are kept).
+            are not in a result), or ``root`` holds its run made before a declared change.
+        JobError: a run failed, or one of another configuration is in the way under
+            ``root`` (the complete ones are kept).
     """
     saved, batches = {}, {}
     for file in files:
@@ -170,30 +184,40 @@ def remake(files: Sequence[Path], *, root: Path, workers: int, jobs: int | None 
         if "users" in made:
             raise StoreError(f"{file} is a live run's summary: its people's answers are kept "
                              f"only in its run directory")
-        _not_older(layout.run_dir(root, run))
-        saved[file] = (row, made, run)
-        batches.setdefault(config.sha256(), (config, []))[1].append(file)
+        where = runs_root(root, top, file)
+        _not_older(layout.run_dir(where, run))
+        saved[file] = (row, made, run, where)
+        batches.setdefault((config.sha256(), where), (config, []))[1].append(file)
     compute = (simulate_task if jobs is None
                else functools.partial(_simulate, jobs=jobs))
-    verdicts = {}
-    for config, group in batches.values():
-        tasks = [saved[file][2] for file in group]
-        run_tasks(tasks, root=root, config=config, workers=workers,
-                              compute=compute)
-        for file in group:
-            row, made, run = saved[file]
-            place = layout.run_dir(root, run)
-            again = store.read_run(place)["summary"]
-            line = summaries.compared(row, again)
-            now = again.to_pylist()[0]
-            verdicts[file] = Verdict(file, run, made.get("git_commit", ""),
-                                     predates(file, made), line,
-                                     tuple((name, row[name], now[name]) for name in
-                                           summaries.columns_differing(row, again)),
-                                     store.read_provenance(place).get("git_commit", ""))
-            if on_verdict is not None:
-                on_verdict(verdicts[file])
+    verdicts: dict[Path, Verdict] = {}
+
+    def judged(file: Path) -> None:
+        row, made, run, where = saved[file]
+        verdicts[file] = _verdict(file, row, made, layout.run_dir(where, run))
+        if on_verdict is not None:
+            on_verdict(verdicts[file])
+
+    for (_, where), (config, group) in batches.items():
+        of_run = {saved[file][2]: file for file in group}
+        run_tasks(list(of_run), root=where, config=config, workers=workers, compute=compute,
+                  on_done=lambda task, of_run=of_run: judged(of_run[task]))
+        for file in group:  # those complete under root before: not made, judged now
+            if file not in verdicts:
+                judged(file)
     return [verdicts[file] for file in files]
+
+
+def _verdict(file: Path, row: dict, made: dict[str, str], place: Path) -> Verdict:
+    """What a result's run made again at ``place`` gave, against its saved ``row``."""
+    again = store.read_run(place)["summary"]
+    line = summaries.compared(row, again)
+    now = again.to_pylist()[0]
+    return Verdict(file, layout.run_named(place), made.get("git_commit", ""),
+                   predates(file, made), line,
+                   tuple((name, row[name], now[name])
+                         for name in summaries.columns_differing(row, again)),
+                   store.read_provenance(place).get("git_commit", ""))
 
 
 def _counts(verdicts: Sequence[Verdict], top: Path) -> dict[str, list[int]]:

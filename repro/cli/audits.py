@@ -22,7 +22,7 @@ from repro.cli.options import (
     processes,
     workers_of,
 )
-from repro.cli.places import replaceable, writable, writing
+from repro.cli.places import no_empty_leftovers, replaceable, writable, writing
 
 
 def _inside(path: Path, place: Path) -> bool:
@@ -79,8 +79,9 @@ def cmd_audit(args: argparse.Namespace) -> int:
         tail = f": {verdict.difference}" if verdict.difference else ""
         print(f"{verdict.outcome:<9} {verdict.result}{tail}", flush=True)
 
-    verdicts = audit.remake(chosen, root=args.root, workers=workers_of(args), jobs=args.jobs,
-                            on_verdict=said)
+    with no_empty_leftovers(args.root):  # a stop keeps the complete runs, not empty places
+        verdicts = audit.remake(chosen, top=args.results, root=args.root,
+                                workers=workers_of(args), jobs=args.jobs, on_verdict=said)
     commits = sorted({v.remade_at[:10] for v in verdicts})
     heading = (f"Audit: {len(verdicts)} of the {len(files)} results under {args.results}"
                f"{f' ({profiles})' if profiles else ''}, sample seed "
@@ -134,8 +135,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="draw only results made before a results-changing commit "
                         "(repro/changes.py)")
     p.add_argument("--root", type=nonempty_path, default=Path("runs"),
-                   help="where the runs are made and kept (runs); a run complete there is "
-                        "read, not made again")
+                   help="where the runs are made and kept (runs; ROOT/libm for "
+                        "results/libm's); a run complete there is read, not made again")
     p.add_argument("--out", type=nonempty_path, metavar="DIR",
                    help="where audit.md and audit.csv go (ROOT/audit); not under --results")
     p.add_argument("--workers", type=processes, default=None,

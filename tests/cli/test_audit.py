@@ -139,3 +139,13 @@ def test_a_run_under_root_made_before_the_fix_is_no_remake_and_is_refused(audite
     assert exit_code(["audit", "--results", str(results), "--sample", "2",
                       "--root", str(root)]) == 2
     refused(capsys, kept, "c6ae358", "--root", progress=True)
+
+
+def test_a_results_root_inside_the_tree_has_its_runs_made_apart(tmp_path):
+    """results/libm holds the paper profile's places with another config: its runs go to
+    ROOT/libm, so they do not meet results/paper's under ROOT."""
+    top, root = tmp_path / "results", tmp_path / "runs"
+    place = "paper/cadence=60/single/seed=0000.parquet"
+    assert audit.runs_root(root, top, top / place) == root
+    assert audit.runs_root(root, top, top / "libm" / place) == root / "libm"
+    assert audit.profile_dir(top, top / "libm" / place) == "libm/paper"
