@@ -12,6 +12,9 @@ time and rule, and the counts the cost fit needs; runs already there are kept. I
 the generations per condition and the ``[cost]`` that would give 312 / 259 (``repro calibrate``'s
 solve of those runs).
 
+``--set KEY=VALUE[,...]`` changes the profile as ``repro run``'s does (the runs keep its name
+and so its seeds).
+
 ``python -m benchmarks.collective_share grid --profile P --root R --hidden 2,3,4,5,6,12
 --caps code:1000,code:300,paper:10000``: every collective training of the captured runs
 trained again with each hidden-unit count and cap (its generator as the run's training found
@@ -33,6 +36,7 @@ import numpy as np
 
 from repro import files, pool, store
 from repro.algo import models
+from repro.cli.options import overrides
 from repro.config import Config, load_profile
 from repro.evaluations import Evaluations
 from repro.events import calibrate
@@ -175,12 +179,31 @@ def check(config: Config, runs: list[dict]) -> None:
                              f"logged one ({logged})")
 
 
+def report(config: Config, runs: list[dict]) -> str:
+    """The captured runs' generations and collective share per condition, and the cost fit."""
+    lines = []
+    for c in CONDITIONS:
+        gens = [r["counts"]["generations"] for r in runs if r["condition"] == c]
+        used = [share(r, r["success"]) for r in runs if r["condition"] == c]
+        lines.append(f"{c}: {np.mean(gens):.1f} generations ({', '.join(map(str, gens))}); "
+                     f"collective {sum(u for u, _ in used)}/{sum(n for _, n in used)}")
+    means = {c: {k: float(np.mean([r["counts"][k] for r in runs if r["condition"] == c]))
+                 for k in runs[0]["counts"]} for c in calibrate.TARGETS}
+    try:
+        e, u, f = calibrate.solve(means, config=config)
+    except ValueError as err:  # runs too short or too few to fit
+        return "\n".join([*lines, f"[cost] for 312 / 259: {err}"])
+    return "\n".join([*lines, f"[cost] for 312 / 259: evaluation_s = {e:.6g}, "
+                               f"update_s = {u:.6g}, forward_s = {f:.6g}"])
+
+
 def main(argv: list[str] | None = None) -> None:
     """The command line (module docstring)."""
     p = argparse.ArgumentParser(prog="python -m benchmarks.collective_share",
                                 description=__doc__.splitlines()[0])
     p.add_argument("what", choices=("capture", "grid"))
     p.add_argument("--profile", default="code_289e371")
+    p.add_argument("--set", default="", help="KEY=VALUE[,...] overrides, as repro run's")
     p.add_argument("--root", type=Path, required=True)
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--workers", type=int, default=pool.cores())
@@ -188,6 +211,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--caps", default="code:1000,code:300,code:100,paper:10000")
     a = p.parse_args(argv)
     config = load_profile(a.profile)
+    if a.set:
+        config = config.replace(**overrides(a.set))
     if config.models.validation != "none":
         raise SystemExit(f"collective_share: {a.profile} holds cells out "
                          f"(models.validation = {config.models.validation!r}); the share "
@@ -195,20 +220,8 @@ def main(argv: list[str] | None = None) -> None:
     runs = capture(config, runs=a.runs, root=a.root, workers=a.workers)
     check(config, runs)
     if a.what == "capture":
-        for c in CONDITIONS:
-            gens = [r["counts"]["generations"] for r in runs if r["condition"] == c]
-            used = [share(r, r["success"]) for r in runs if r["condition"] == c]
-            print(f"{c}: {np.mean(gens):.1f} generations ({', '.join(map(str, gens))}); "
-                  f"collective {sum(u for u, _ in used)}/{sum(n for _, n in used)}")
-        means = {c: {k: float(np.mean([r["counts"][k] for r in runs if r["condition"] == c]))
-                     for k in runs[0]["counts"]} for c in calibrate.TARGETS}
-        try:
-            e, u, f = calibrate.solve(means, config=config)
-        except ValueError as err:  # runs too short or too few to fit
-            print(f"[cost] for 312 / 259: {err}")
-            return
-        print(f"[cost] for 312 / 259: evaluation_s = {e:.6g}, update_s = {u:.6g}, "
-              f"forward_s = {f:.6g}")
+        print(report(config, runs))
+        return
     caps = [(rule, float(factor)) for rule, factor in
             (c.split(":") for c in a.caps.split(","))]
     print(grid(config, runs, hidden=[int(h) for h in a.hidden.split(",")], caps=caps,

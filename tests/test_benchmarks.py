@@ -47,7 +47,7 @@ def test_the_collective_share_replays_a_captured_run_as_it_was_logged(tmp_path, 
     collective_share.main(["capture", "--profile", str(DATA / "quick_289e371.toml"),
                            "--runs", "1", "--root", str(tmp_path), "--workers", "1"])  # checks
     out = capsys.readouterr().out
-    assert "allied:" in out and "[cost] for 312 / 259" in out
+    assert "allied:" in out and "[cost] for 312 / 259" in out and "| hidden |" not in out
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "allied-9000.pkl", "opposing-9000.pkl", "single-9000.pkl"]
     with pytest.raises(SystemExit, match="holds cells out"):  # a share it cannot replay
