@@ -7,7 +7,9 @@ at every ``every``-th generation g, for each table size n and feature set:
 
 1. the table holds the controllers the server would have shown by g: at the generations
    ``round(k g / n)``, k = 1..n, the fittest of that generation's population not yet in the
-   table (the paper's newcomer rule);
+   table (the paper's newcomer rule); where that population is all in the table already, the
+   fittest not in it of g's, then of each generation before g, latest first. Where fewer than
+   n controllers were shown by g, there is no such table: g is left out of that size's mean;
 2. each is inserted as the server inserts it (a binary search from the highest score, the
    surrogate of user 0 answering every question, the rest filled in by transitivity);
 3. a model is trained on the table as the server trains one (the profile's rule: its sweep
@@ -25,6 +27,7 @@ import dataclasses
 import functools
 import io
 import math
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +37,7 @@ import numpy as np
 from repro.algo import diagnostics, features, models, preferences, score
 from repro.algo.surrogates import Surrogate
 from repro.config import Config
+from repro.errors import StoreError
 from repro.events import simulate
 from repro.experiment import USERS, Run
 from repro.files import write_atomic
@@ -86,25 +90,37 @@ def populations(config: Config, run: Run, sets: Sequence[str]) -> Populations:
         seen={name: np.array([found[c][1][name] for c in ids]) for name in sets})
 
 
-def table_ids(pops: Populations, generation: int, n: int) -> list[int]:
-    """The n controllers the server would have shown by ``generation`` (see the module)."""
+def table_ids(pops: Populations, generation: int, n: int) -> list[int] | None:
+    """The n controllers the server would have shown by ``generation`` (see the module).
+
+    None where fewer than n distinct controllers were in the populations up to it.
+    """
     chosen: list[int] = []
     for k in range(1, n + 1):
         at = round(k * generation / n)
         pick = next((c for c in pops.ranked[at].tolist() if c not in chosen), None)
-        if pick is None:  # a population smaller than the table: the fittest of g's not taken
-            pick = next(c for c in pops.ranked[generation].tolist() if c not in chosen)
+        if pick is None:  # a population smaller than the table: the fittest of g's not taken,
+            pick = next((c for h in range(generation, -1, -1)  # then of those before g
+                         for c in pops.ranked[h].tolist() if c not in chosen), None)
+        if pick is None:
+            return None
         chosen.append(pick)
     return chosen
 
 
 def agreement(pops: Populations, generation: int, n: int, feature_set: str, config: Config,
               *, strategy: str, rng: np.random.Generator) -> float:
-    """A model of an n-controller table's agreement with its surrogate at ``generation``."""
+    """A model of an n-controller table's agreement with its surrogate at ``generation``.
+
+    NaN where no such table could be shown by then (:func:`table_ids`).
+    """
     row, seen, x = pops.row, pops.seen[feature_set], pops.x_middle
     surrogate = Surrogate(strategy)
     table = preferences.UserTable(seen.shape[1])
-    for cid in table_ids(pops, generation, n):
+    ids = table_ids(pops, generation, n)
+    if ids is None:
+        return math.nan
+    for cid in ids:
         against = table.start_insertion(cid, seen[row[cid]])
         while against is not None:
             new_won = surrogate.prefers_x(x[row[cid]], x[row[against]])
@@ -138,6 +154,36 @@ def made(config: Config, run: Run, sets: Sequence[str], path: Path) -> Path:
 def means_of(path: Path, config: Config, **study: object) -> dict[tuple[str, int], float]:
     """:func:`run_means` of the populations saved at ``path`` (for a worker)."""
     return run_means(load(path), config, **study)
+
+
+def cache_path(place: Path, config: Config, run: Run, sets: Sequence[str]) -> Path:
+    """Where ``run``'s populations under the feature sets ``sets`` are kept in ``place``.
+
+    The name holds the config's hash and the sets (in a fixed order), so that a study of
+    other sets or another config never reads populations that lack what it needs.
+    """
+    return place / (f"seed={run.index:04d}-{config.sha256()[:12]}-"
+                    f"{'+'.join(sorted(sets))}.npz")
+
+
+def unreadable(path: Path, sets: Sequence[str]) -> str | None:
+    """Why the populations at ``path`` cannot serve a study of ``sets`` (None: they can).
+
+    Reads the file's list of arrays, not the arrays (a file cut short, not an archive, or
+    one without a set's features is found; bytes changed inside an array are found on load).
+    """
+    try:
+        data = np.load(path)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+        return f"{type(err).__name__}: {err}"
+    if not isinstance(data, np.lib.npyio.NpzFile):  # a lone .npy array
+        return "not an archive of arrays"
+    with data:
+        names = set(data.files)
+    needed = {"index", "ranked", "ids", "x_middle", *(f"seen_{name}" for name in sets)}
+    if missing := sorted(needed - names):
+        return f"it lacks {', '.join(missing)}"
+    return None
 
 
 def run_means(pops: Populations, config: Config, *, condition: str, sets: Sequence[str],
@@ -184,23 +230,35 @@ def save(pops: Populations, path: Path) -> None:
 
 
 def load(path: Path) -> Populations:
-    """Read what :func:`save` wrote."""
-    with np.load(path) as data:
-        return Populations(index=int(data["index"]), ranked=data["ranked"], ids=data["ids"],
-                           x_middle=data["x_middle"],
-                           seen={key.removeprefix("seen_"): data[key] for key in data.files
-                                 if key.startswith("seen_")})
+    """Read what :func:`save` wrote.
+
+    Raises:
+        StoreError: the file cannot be read whole (cut short, changed, not one of ours).
+    """
+    try:
+        with np.load(path) as data:
+            return Populations(index=int(data["index"]), ranked=data["ranked"],
+                               ids=data["ids"], x_middle=data["x_middle"],
+                               seen={key.removeprefix("seen_"): data[key] for key in data.files
+                                     if key.startswith("seen_")})
+    except (OSError, ValueError, EOFError, KeyError, TypeError,
+            zipfile.BadZipFile) as err:
+        raise StoreError(f"the populations at {path} cannot be read ({type(err).__name__}: "
+                         f"{err}); remove the file to make them again") from None
 
 
 def markdown(points: Sequence[Point], *, sizes: Sequence[int]) -> str:
-    """The curve as a Markdown table: a row per feature set, a column per table size."""
+    """The curve as a Markdown table: a row per feature set, a column per table size.
+
+    A point of no run (no generation studied had shown that many controllers) is ``-``.
+    """
     sets = list(dict.fromkeys(p.feature_set for p in points))
     at = {(p.feature_set, p.n): p for p in points}
     lines = ["| features | " + " | ".join(f"n = {n}" for n in sizes) + " |",
              "|---|" + "---|" * len(sizes)]
     for name in sets:
         cells = [f"{at[name, n].mean:.2f} [{at[name, n].low:.2f}, {at[name, n].high:.2f}]"
-                 for n in sizes]
+                 if at[name, n].runs else "-" for n in sizes]  # "-": no table that large
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -175,8 +175,8 @@ def cmd_learnability(args: argparse.Namespace) -> int:
     with writing(place):
         place.mkdir(parents=True, exist_ok=True)
         out.mkdir(parents=True, exist_ok=True)
-    saved = [place / f"seed={run.index:04d}-{config.sha256()[:12]}.npz" for run in runs]
-    todo = [(run, path) for run, path in zip(runs, saved, strict=True) if not path.exists()]
+    saved = [learnability.cache_path(place, config, run, args.features) for run in runs]
+    todo = [(run, path) for run, path in zip(runs, saved, strict=True) if _remake(path, args)]
     study = dict(condition=args.condition, sets=args.features, sizes=args.sizes,
                  every=args.every)
     with Pool(max(1, min(args.jobs or cores(), len(runs)))) as workers:
@@ -188,6 +188,11 @@ def cmd_learnability(args: argparse.Namespace) -> int:
         by_run = [f.result() for f in [workers.submit(learnability.means_of, path, config,
                                                       **study) for path in saved]]
     points = learnability.curve(by_run, sets=args.features, sizes=args.sizes)
+    if not any(point.runs for point in points):  # a curve of nothing: said, not drawn
+        raise UsageError(f"no generation of the runs could be studied at --every {args.every} "
+                         f"with tables of --sizes {','.join(map(str, args.sizes))} (too few "
+                         f"generations, or fewer controllers shown); the populations are kept "
+                         f"in {place}")
     text = learnability.markdown(points, sizes=args.sizes)
     title = (f"{config.name}, {args.condition}: {args.runs} runs, every {args.every}th "
              f"generation")
@@ -196,6 +201,19 @@ def cmd_learnability(args: argparse.Namespace) -> int:
                           names["png"]: learnability.figure_png(points, title=title)})
     print(text)
     return 0
+
+
+def _remake(path: Path, args: argparse.Namespace) -> bool:
+    """Whether a run's populations must be made (again): none at ``path``, or unreadable."""
+    from repro import learnability
+
+    if not path.exists():
+        return True
+    if why := learnability.unreadable(path, args.features):
+        print(f"note: {path} cannot be read ({' '.join(why.split())}): made again",
+              file=sys.stderr)
+        return True
+    return False
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

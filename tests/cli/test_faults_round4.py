@@ -9,9 +9,12 @@ import sys
 import time
 
 import pytest
+from command_line import naming
 from testdata import QUICK, TOP
 
 from benchmarks import determinism
+from repro.config import load_profile
+from repro.experiment import Run
 
 CHECK = "python -m benchmarks.determinism: error: "
 
@@ -78,3 +81,104 @@ def test_the_determinism_check_stopped_leaves_no_process_behind(signum, tmp_path
                 c.kill()
         check.kill()
         check.communicate()
+
+
+def _populations(ranked):
+    import numpy as np
+
+    from repro import learnability
+
+    ranked = np.array(ranked)
+    ids = np.unique(ranked)
+    return learnability.Populations(index=0, ranked=ranked, ids=ids,
+                                    x_middle=ids.astype(float), seen={"paper": np.ones((
+                                        len(ids), 6))})
+
+
+def test_a_table_larger_than_the_population_takes_the_earlier_generations_fittest():
+    from repro import learnability
+
+    pops = _populations([[1, 2], [3, 1], [4, 3]])  # a population of 2, three generations
+    assert learnability.table_ids(pops, 1, 2) == [1, 3]  # as it always was
+    assert learnability.table_ids(pops, 2, 4) == [1, 3, 4, 2]  # 2: from generation 0
+    assert learnability.table_ids(pops, 1, 4) is None  # only 3 controllers shown by then
+    assert learnability.table_ids(pops, 0, 3) is None
+
+
+def test_a_generation_without_a_table_of_that_size_is_left_out_of_the_curve():
+    from repro import learnability
+
+    pops = _populations([[1, 2], [3, 1], [4, 3]])
+    config = load_profile(QUICK)
+    means = learnability.run_means(pops, config, condition="single", sets=["paper"],
+                                   sizes=[8], every=1)
+    points = learnability.curve([means], sets=["paper"], sizes=[8])
+    assert points[0].runs == 0
+    assert learnability.markdown(points, sizes=[8]).splitlines()[-1] == "| paper | - |"
+
+
+def test_the_populations_kept_are_named_by_their_feature_sets(tmp_path):
+    from repro import learnability
+
+    config, place = load_profile(QUICK), tmp_path
+    run = Run.of(config, "single", 3)
+    paper = learnability.cache_path(place, config, run, ["paper"])
+    both = learnability.cache_path(place, config, run, ["paper", "pose"])
+    assert paper != both and paper.name.startswith("seed=0003-")
+    assert both == learnability.cache_path(place, config, run, ["pose", "paper"])
+
+
+@pytest.mark.parametrize("damage", ["cut", "empty", "npy", "lacks"])
+def test_kept_populations_that_cannot_be_read_are_found(damage, tmp_path):
+    import numpy as np
+
+    from repro import learnability
+
+    path = tmp_path / "p.npz"
+    learnability.save(_populations([[1, 2], [3, 1]]), path)
+    if damage == "cut":
+        path.write_bytes(path.read_bytes()[:200])
+    elif damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "npy":
+        np.save(tmp_path / "p.npy", np.zeros(3))
+        (tmp_path / "p.npy").rename(path)
+    sets = ["paper", "pose"] if damage == "lacks" else ["paper"]
+    why = learnability.unreadable(path, sets)
+    assert why and ("seen_pose" in why if damage == "lacks" else True), why
+
+
+def test_kept_populations_changed_inside_are_one_line(tmp_path):
+    from repro import learnability
+    from repro.errors import StoreError
+
+    path = tmp_path / "p.npz"
+    learnability.save(_populations([[1, 2], [3, 1]]), path)
+    data = bytearray(path.read_bytes())
+    at = data.rindex(b"\x93NUMPY") + 128 + 8  # inside the last array's values (stored)
+    data[at] ^= 0xFF
+    path.write_bytes(bytes(data))
+    assert learnability.unreadable(path, ["paper"]) is None  # its list of arrays is whole
+    with pytest.raises(StoreError, match=naming(path, "remove")):
+        learnability.load(path)
+
+
+@pytest.mark.slow
+def test_learnability_keeps_populations_per_feature_sets_and_remakes_unreadable_ones(
+        tmp_path, capsys):
+    from command_line import exit_code, refused
+
+    argv = ["learnability", "--profile", str(QUICK), "--runs", "1", "--every", "1", "--sizes",
+            "2", "--root", str(tmp_path), "--jobs", "1", "--set", "run.duration_s=20"]
+    assert exit_code([*argv, "--features", "paper"]) == 0
+    assert exit_code([*argv, "--features", "paper,pose", "--force"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [line.split(" |")[0] for line in out[-2:]] == ["| paper", "| pose"], out
+    kept = sorted(tmp_path.rglob("*.npz"))
+    assert [p.name.split("-")[-1] for p in kept] == ["paper+pose.npz", "paper.npz"]
+    kept[0].write_bytes(kept[0].read_bytes()[:100])  # cut short, as by a full disk
+    assert exit_code([*argv, "--features", "pose,paper", "--force"]) == 0
+    err = capsys.readouterr().err
+    assert f"note: {kept[0]} cannot be read" in err and "populations of run 1 of 1" in err
+    assert exit_code([*argv, "--features", "paper", "--every", "50", "--force"]) == 2
+    refused(capsys, "--every 50")
