@@ -85,6 +85,9 @@ def checked(provenance: dict[str, str], row: dict, where: str | Path) -> tuple[C
     except (KeyError, ValueError) as err:
         raise ProvenanceError(f"{where}: provenance is incomplete or malformed "
                               f"({err})") from None
+    except RecursionError:  # a config nested deeper than any profile: tampered with
+        raise ProvenanceError(f"{where}: provenance is malformed (its config is nested too "
+                              f"deeply to read)") from None
     if config.sha256() != provenance.get("config_sha256"):
         raise ProvenanceError(f"{where}: the recorded config does not match its recorded "
                               f"sha256 (corrupt)")

@@ -477,7 +477,7 @@ def read_timing(path: str | Path) -> dict[str, float]:
     file = Path(path) / TIMING
     try:
         timing = json.loads(file.read_text())
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, RecursionError) as err:  # Recursion: nested past reading
         raise StoreError(f"{file} is not readable timing JSON: {one_line(err)}") from None
     if not isinstance(timing, dict):
         raise StoreError(f"{file} is not a JSON object")

@@ -127,13 +127,18 @@ class Recorded:
         log: the replay's own log, which records each answer again as it enters.
 
     Raises:
-        ReplayError: the table does not have the answers' columns.
+        ReplayError: the table does not have the answers' columns, or an answer lacks one of
+            its values (only ``read_us`` may be null).
     """
 
     def __init__(self, env: simpy.Environment, *, answers: pa.Table, log: AnswerLog) -> None:
         if not answers.schema.remove_metadata().equals(ANSWERS_SCHEMA):
             raise ReplayError(f"answers.parquet has columns {answers.schema.names}, expected "
                               f"{ANSWERS_SCHEMA.names}")
+        if missing := [name for name in ANSWERS_SCHEMA.names
+                       if name != "read_us" and answers.column(name).null_count]:
+            raise ReplayError(f"answers.parquet has {answers.column(missing[0]).null_count} "
+                              f"empty (null) {missing[0]} values; every answer has one")
         self.env = env
         self.log = log
         self._rows: dict[int, list[dict]] = {}
@@ -144,8 +149,8 @@ class Recorded:
         """The event of the recorded answer to ``query``; one that never fires after her last.
 
         Raises:
-            ReplayError: the recording answers another pair here, or answers it before it
-                was sent.
+            ReplayError: the recording answers another pair here, names a winner not of the
+                pair, or answers it before it was sent.
         """
         rows = self._rows.get(query.user, [])
         if not rows:
@@ -155,6 +160,10 @@ class Recorded:
             raise ReplayError(f"user {query.user} was asked pair {row['pair']} as "
                               f"({query.new_id}, {query.against_id}); the recording answers "
                               f"({row['new_id']}, {row['against_id']})")
+        if row["winner_id"] not in (query.new_id, query.against_id):
+            raise ReplayError(f"user {query.user}'s answer to pair {row['pair']} names "
+                              f"{row['winner_id']} the winner, not one of the pair "
+                              f"({query.new_id}, {query.against_id})")
         if row["time_us"] < self.env.now:
             raise ReplayError(f"user {query.user}'s answer to pair {row['pair']} is recorded "
                               f"at {row['time_us']} us, before the pair was sent "

@@ -182,3 +182,28 @@ def test_learnability_keeps_populations_per_feature_sets_and_remakes_unreadable_
     assert f"note: {kept[0]} cannot be read" in err and "populations of run 1 of 1" in err
     assert exit_code([*argv, "--features", "paper", "--every", "50", "--force"]) == 2
     refused(capsys, "--every 50")
+
+
+DEEP = '{"physics": ' + '{"x": ' * 100_000 + "1" + "}" * 100_001  # JSON no reader can hold
+
+
+def test_a_run_whose_provenance_is_nested_too_deeply_is_one_line(quick_runs, tmp_path, capsys):
+    from command_line import exit_code, refused
+
+    from repro import layout, store
+
+    made = layout.run_dir(quick_runs, Run.of(load_profile(QUICK), "single", 0))
+    tables = {name: t.replace_schema_metadata(None) for name, t in store.read_run(made).items()}
+    run = tmp_path / "deep"  # written whole by the store, so its integrity check holds
+    store.write_run(run, tables, provenance={**store.read_provenance(made), "config": DEEP},
+                    timing={})
+    assert exit_code(["replay", str(run)]) == 2
+    refused(capsys, run, "nested")
+
+
+def test_a_timing_file_nested_too_deeply_is_a_store_error(tmp_path):
+    from repro import store
+
+    (tmp_path / store.TIMING).write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(store.StoreError, match=naming(store.TIMING)):
+        store.read_timing(tmp_path)
