@@ -7,7 +7,9 @@ by :mod:`~repro.cli.options` and their output places checked by :mod:`~repro.cli
 Bad input (an unknown profile or condition, a bad value, a missing or corrupt run, an output
 place that cannot be written) gets one line on stderr and exit status 2, never a traceback, and
 is found before the first run starts; nothing already written is replaced without ``--force``.
-SIGTERM is handled like Ctrl-C: the pool's workers are stopped, complete runs are kept.
+SIGTERM is handled like Ctrl-C: the pool's workers are stopped, complete runs are kept; neither
+is lost when it comes inside Python called back from C code (numba's compiler), and a SIGINT
+that OpenBLAS raises when it cannot start its threads is said to be the thread limit it is.
 SIGUSR1 drains a batch: no run starts after it, and it stops once the runs in flight are done
 (asked while it plans, before any starts: :mod:`repro.drains`); a lone run is finished first.
 """
@@ -40,6 +42,15 @@ CALLBACKS = (f"{os.sep}llvmlite{os.sep}binding{os.sep}",)  # Python called back 
 RETRY_S = 0.05  # a stop that came inside such a callback is raised again after this long
 
 
+def _in_callback(frame: types.FrameType | None) -> bool:
+    """Whether ``frame`` is inside Python called back from C code (see :func:`_on_sigterm`)."""
+    while frame is not None:
+        if any(part in frame.f_code.co_filename for part in CALLBACKS):
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _on_sigterm(signum: int, frame: types.FrameType | None) -> None:
     """Raise :class:`Terminated`, unless in a callback from C, where it would be swallowed.
 
@@ -47,12 +58,35 @@ def _on_sigterm(signum: int, frame: types.FrameType | None) -> None:
     callback function") and goes on: the stop would be lost and the batch would run to its
     end. So there the signal is sent again a moment later, once out of it.
     """
-    while frame is not None:
-        if any(part in frame.f_code.co_filename for part in CALLBACKS):
-            threading.Timer(RETRY_S, signal.raise_signal, (signum,)).start()
-            return
-        frame = frame.f_back
+    if _in_callback(frame):
+        threading.Timer(RETRY_S, signal.raise_signal, (signum,)).start()
+        return
     raise Terminated
+
+
+def _on_sigint(signum: int, frame: types.FrameType | None) -> None:
+    """Ctrl-C: raise KeyboardInterrupt as Python does, but never inside a callback from C.
+
+    There it is sent again a moment later, as :func:`_on_sigterm` does for SIGTERM.
+    """
+    if _in_callback(frame):
+        threading.Timer(RETRY_S, signal.raise_signal, (signum,)).start()
+        return
+    raise KeyboardInterrupt
+
+
+def _stop_handlers() -> dict[int, object]:
+    """Install the handlers of SIGTERM and SIGINT; the handlers they replace, to put back.
+
+    SIGINT is left alone where it is not Python's own handler (ignored, as in a job started
+    with ``nohup`` or ``&``, or set by the program that called :func:`main`).
+    """
+    before = {}
+    with contextlib.suppress(ValueError):  # only the main thread can take signals
+        before[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            before[signal.SIGINT] = signal.signal(signal.SIGINT, _on_sigint)
+    return before
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -91,6 +125,11 @@ def limit_hint(err: BaseException) -> str:
     if isinstance(err, OSError) and err.errno in (errno.EMFILE, errno.ENFILE):
         soft = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
         return f"; this process may open {soft} files (ulimit -n): raise the limit"
+    if isinstance(err, OSError) and err.errno == errno.EAGAIN:  # fork, clone: no process left
+        soft = resource.getrlimit(resource.RLIMIT_NPROC)[0]
+        if soft != resource.RLIM_INFINITY:
+            return (f"; its user may run {soft} processes and threads (ulimit -u): raise the "
+                    f"limit")
     soft = resource.getrlimit(resource.RLIMIT_AS)[0]
     if soft != resource.RLIM_INFINITY and (isinstance(err, MemoryError)
                                            or "shared object" in str(err)):
@@ -99,11 +138,29 @@ def limit_hint(err: BaseException) -> str:
     return ""
 
 
+def thread_limit() -> str:
+    """Why this process cannot start a thread now, with the limit to raise ("": it can).
+
+    OpenBLAS that cannot start its threads raises SIGINT in its own process, which would read
+    as the user's Ctrl-C; this tells the two apart by trying to start one.
+    """
+    import resource
+
+    try:
+        probe = threading.Thread(target=lambda: None)
+        probe.start()
+        probe.join()
+    except RuntimeError:
+        soft = resource.getrlimit(resource.RLIMIT_NPROC)[0]
+        limit = "" if soft == resource.RLIM_INFINITY else f" {soft}"
+        return (f"this process cannot start a thread: its user may run{limit} processes and "
+                f"threads (ulimit -u), or the system's limit is reached: raise the limit")
+    return ""
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
-    previous, installed = signal.SIG_DFL, False
-    with contextlib.suppress(ValueError):  # only the main thread can take signals
-        previous, installed = signal.signal(signal.SIGTERM, _on_sigterm), True
+    before = _stop_handlers()
     args = argparse.Namespace(kept="nothing was written")  # until the command is known
     try:
         if sys.stdout is None:  # started with its stdout closed (`>&-`): what it says is lost
@@ -117,6 +174,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"repro: terminated (SIGTERM); {args.kept}", file=sys.stderr)
         return EXIT_TERMINATED
     except KeyboardInterrupt:
+        if limit := thread_limit():  # OpenBLAS's SIGINT: not the user's
+            print(f"repro: error: {limit}; {args.kept}", file=sys.stderr)
+            return EXIT_USAGE
         print(f"repro: interrupted; {args.kept}", file=sys.stderr)
         return 130
     except Drained as err:
@@ -142,6 +202,12 @@ def main(argv: list[str] | None = None) -> int:
     except MemoryError as err:
         print(f"repro: error: out of memory{limit_hint(err)}", file=sys.stderr)
         return EXIT_USAGE
+    except RuntimeError as err:
+        if "can't start new thread" not in str(err):
+            raise
+        print(f"repro: error: {thread_limit() or 'this process cannot start a thread'}; "
+              f"{args.kept}", file=sys.stderr)
+        return EXIT_USAGE
     finally:
-        if installed:
-            signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
+        for signum, handler in before.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)

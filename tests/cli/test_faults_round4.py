@@ -207,3 +207,113 @@ def test_a_timing_file_nested_too_deeply_is_a_store_error(tmp_path):
     (tmp_path / store.TIMING).write_text("[" * 100_000 + "]" * 100_000)
     with pytest.raises(store.StoreError, match=naming(store.TIMING)):
         store.read_timing(tmp_path)
+
+
+def test_ctrl_c_inside_a_callback_from_c_is_raised_again_not_lost():
+    """numba's compiler calls back into llvmlite's Python through ctypes, which swallows an
+    exception raised there: a Ctrl-C there once let a run finish, be saved and exit 0."""
+    import threading
+
+    from repro import cli
+
+    came = threading.Event()
+    before = signal.signal(signal.SIGINT, lambda *_: came.set())
+    try:
+        fake = compile("def notify(handler):\n    return handler(2, sys._getframe())\n",
+                       "/x/llvmlite/binding/executionengine.py", "exec")
+        scope = {"sys": sys}
+        exec(fake, scope)
+        assert scope["notify"](cli._on_sigint) is None  # not raised inside the callback
+        deadline = time.monotonic() + 5
+        while not came.is_set() and time.monotonic() < deadline:
+            time.sleep(0.01)  # the main thread takes the signal between bytecodes
+        assert came.is_set()
+    finally:
+        signal.signal(signal.SIGINT, before)
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_sigint(signal.SIGINT, sys._getframe())
+
+
+RUN = ["run", "--condition", "single", "--seed", "0", "--profile", str(QUICK)]
+
+
+def _command(monkeypatch, body):
+    """``repro run`` made to do ``body()`` instead of its run."""
+    from repro.cli import runs
+
+    def run(args):
+        body()
+        return 0
+
+    monkeypatch.setattr(runs, "cmd_run", run)
+
+
+def test_a_command_runs_with_ctrl_c_guarded_and_the_handler_is_put_back(monkeypatch):
+    from command_line import exit_code
+
+    from repro import cli
+
+    seen = []
+    _command(monkeypatch, lambda: seen.append(signal.getsignal(signal.SIGINT)))
+    before = signal.getsignal(signal.SIGINT)
+    assert exit_code(RUN) == 0
+    assert seen == [cli._on_sigint] and signal.getsignal(signal.SIGINT) is before
+
+
+def test_an_ignored_ctrl_c_stays_ignored(monkeypatch):
+    from command_line import exit_code
+
+    seen = []
+    _command(monkeypatch, lambda: seen.append(signal.getsignal(signal.SIGINT)))
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)  # as under nohup, or `&`
+    try:
+        assert exit_code(RUN) == 0
+    finally:
+        signal.signal(signal.SIGINT, before)
+    assert seen == [signal.SIG_IGN]
+
+
+class _NoThread:
+    """A ``threading.Thread`` that cannot start, as under a small ``ulimit -u``."""
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def start(self):
+        raise RuntimeError("can't start new thread")
+
+
+@pytest.mark.parametrize("fault", ["openblas", "thread"])
+def test_a_thread_limit_is_said_to_be_one_not_an_interrupt(fault, monkeypatch, capsys):
+    import threading
+
+    from command_line import exit_code, refused
+
+    def body():
+        monkeypatch.setattr(threading, "Thread", _NoThread)
+        if fault == "openblas":  # OpenBLAS raise(SIGINT)s when it cannot start its threads
+            raise KeyboardInterrupt
+        raise RuntimeError("can't start new thread")
+
+    _command(monkeypatch, body)
+    assert exit_code(RUN) == 2
+    refused(capsys, "cannot start a thread", "ulimit -u")
+
+
+def test_a_genuine_ctrl_c_is_still_an_interrupt(monkeypatch, capsys):
+    from command_line import exit_code
+
+    _command(monkeypatch, lambda: (_ for _ in ()).throw(KeyboardInterrupt))
+    assert exit_code(RUN) == 130
+    assert capsys.readouterr().err.startswith("repro: interrupted; ")
+
+
+def test_a_fork_refused_for_want_of_processes_names_the_limit(monkeypatch):
+    import errno
+    import resource
+
+    from repro import cli
+
+    monkeypatch.setattr(resource, "getrlimit", lambda which: (64, 64))
+    hint = cli.limit_hint(BlockingIOError(errno.EAGAIN, "Resource temporarily unavailable"))
+    assert "64 processes" in hint and "ulimit -u" in hint
