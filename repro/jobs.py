@@ -481,6 +481,8 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
                         except store.RunBusyError:
                             busy.append(futures[future])
                             continue
+                        except pool.WorkerHung:  # no run can be made: the batch stops here
+                            raise
                         except Exception as err:  # reported below; the batch goes on
                             reason = " ".join(str(err).split())
                             failures.append(f"{layout.run_dir(root, futures[future])}: "

@@ -9,7 +9,9 @@ spawned, die with the process that started them (Linux), and then call the pool'
 ``initializer`` if it has one (a pool of runs keeps pandas out,
 :func:`repro.store.keep_pandas_out`; a pool of evaluations imports no pyarrow at all). Leaving
 the pool on an exception (Ctrl-C, SIGTERM, any error) stops its workers and what they were
-computing.
+computing. A worker that has not started within :data:`START_S` of its spawn (an interpreter
+that hangs at start: a ``sitecustomize`` or ``.pth`` file that waits, a filesystem that does
+not answer) fails every call of the pool with :class:`WorkerHung`, instead of a wait for ever.
 """
 
 from __future__ import annotations
@@ -32,11 +34,23 @@ from dataclasses import dataclass
 from multiprocessing import resource_tracker
 from typing import Any
 
+from repro.errors import ReproError
+
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+START_S = 120.0  # a worker not started by then hangs (a start takes seconds, under load tens)
 
 
 class WorkerDied(RuntimeError):
     """The worker computing a call died each time the call was made."""
+
+
+class WorkerHung(ReproError, RuntimeError):
+    """A worker process did not start (run its first call) within :data:`START_S`."""
+
+
+def _alive() -> int:
+    """A worker's first call, which says that it started: its process id."""
+    return os.getpid()
 
 
 def _start(initializer: Callable[[], None] | None) -> None:
@@ -179,6 +193,8 @@ class Pool(cf.Executor):
         self._free = list(self._workers)
         self._on_death = on_death
         self._closed = self._cancelled = False
+        self._started: set[cf.ProcessPoolExecutor] = set()  # workers whose process answered
+        self._hung: WorkerHung | None = None
 
     def _worker(self) -> cf.ProcessPoolExecutor:
         return cf.ProcessPoolExecutor(max_workers=1, mp_context=self._context,
@@ -188,6 +204,8 @@ class Pool(cf.Executor):
         """Queue ``fn(*args, **kwargs)`` for the next free worker."""
         future: cf.Future = cf.Future()
         with self._lock:
+            if self._hung is not None:
+                raise self._hung
             if self._closed:
                 raise RuntimeError("cannot submit to a pool that is shut down")
             self._waiting.append(_Call(future, fn, args, kwargs))
@@ -205,13 +223,43 @@ class Pool(cf.Executor):
             call.started = True
             worker = self._free.pop()
             with _stops_held():  # a worker's first call spawns its process
+                if worker not in self._started:
+                    self._watch(worker)
                 inner = worker.submit(call.fn, *call.args, **call.kwargs)
             inner.add_done_callback(functools.partial(self._finished, worker, call))
+
+    def _watch(self, worker: cf.ProcessPoolExecutor) -> None:
+        """Have ``worker`` say it started before its first call; if it does not, it hangs."""
+        ready = worker.submit(_alive)
+        timer = threading.Timer(START_S, self._check_started, (worker, ready))
+        timer.daemon = True
+        ready.add_done_callback(lambda _: timer.cancel())
+        ready.add_done_callback(lambda done: done.exception() is None
+                                and self._started.add(worker))
+        timer.start()
+
+    def _check_started(self, worker: cf.ProcessPoolExecutor, ready: cf.Future) -> None:
+        """``worker`` was given :data:`START_S`: unless it started, fail every call."""
+        with self._lock:
+            if ready.done() or worker not in self._workers or self._closed:
+                return
+            self._hung = WorkerHung(
+                f"a worker process did not start within {START_S:.0f} s: its interpreter "
+                f"hangs at start ({os.fsdecode(multiprocessing.spawn.get_executable())}; is a "
+                f"sitecustomize or .pth file on its path waiting?)")
+            for call in self._waiting:
+                call.future.cancel()
+            self._waiting.clear()
+            for future in list(self._pending):
+                if not future.done():
+                    future.set_exception(self._hung)
 
     def _finished(self, worker: cf.ProcessPoolExecutor, call: _Call, inner: cf.Future) -> None:
         """A worker's call ended: pass its outcome on, or replace a dead worker and retry."""
         error = inner.exception() if not inner.cancelled() else cf.CancelledError()
         with self._lock:
+            if call.future.done():  # failed already (a worker that hung): nothing to pass on
+                return
             if isinstance(error, BrokenProcessPool):
                 worker.shutdown(wait=False)
                 self._workers.remove(worker)

@@ -317,3 +317,31 @@ def test_a_fork_refused_for_want_of_processes_names_the_limit(monkeypatch):
     monkeypatch.setattr(resource, "getrlimit", lambda which: (64, 64))
     hint = cli.limit_hint(BlockingIOError(errno.EAGAIN, "Resource temporarily unavailable"))
     assert "64 processes" in hint and "ulimit -u" in hint
+
+
+HANG = "import sys, time\nif '--multiprocessing-fork' in sys.argv:\n    time.sleep(600)\n"
+
+
+@pytest.mark.parametrize("argv", [
+    ["table1", "--runs", "2", "--conditions", "single", "--workers", "2", "--set",
+     "run.duration_s=5,name=quick5"],
+    ["run", "--condition", "single", "--seed", "0", "--jobs", "2", "--duration", "5"],
+])
+def test_workers_that_hang_at_start_are_one_line_not_a_wait_for_ever(argv, tmp_path,
+                                                                       monkeypatch, capsys):
+    """A sitecustomize that waits in every worker: the batch once waited with no end."""
+    import os
+
+    from command_line import exit_code, refused
+
+    from repro import pool
+
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "sitecustomize.py").write_text(HANG)
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(tmp_path / "site"),
+                                                      os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setattr(pool, "START_S", 2.0)
+    root = tmp_path / "runs"
+    assert exit_code([*argv, "--profile", str(QUICK), "--root", str(root)]) == 2
+    refused(capsys, "did not start within 2 s", "sitecustomize", progress=True)
+    assert not [p for p in root.rglob("*") if p.is_file()]  # no run, and no claim left
