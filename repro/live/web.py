@@ -20,6 +20,11 @@ page of another site whose name a DNS rebinding points at 127.0.0.1 can neither 
 post an answer. What cannot be read is refused with 400, never a 500: a body nested too deeply
 for the JSON parser, a user number of more than :data:`USER_DIGITS` digits.
 
+A request body is bounded: an answer of more than :data:`ANSWER_BYTES` is refused with 413 and
+never held (one declared past :data:`READ_BYTES` at once, unread, its connection closed; a
+smaller one read to its end, past the limit unkept, so that the page can read the refusal), and
+a body sent to any other route is not read past :data:`READ_BYTES` (400, closed).
+
 What the server holds is bounded (:class:`_Bounded`): at most :func:`most_connections` at once
 (fewer under a low ``ulimit -n``, so that the run keeps the files it needs to save), each one
 past it answered 503 and closed; at most :data:`STREAMS_PER_USER` event streams per person
@@ -52,6 +57,8 @@ STATIC = Path(__file__).parent / "static"
 PING_S = 15.0  # a comment line on an idle event stream, so a closed page is noticed
 LINGER_S = 0.5  # after the run, time for every open page to be told it ended
 USER_DIGITS = 9  # the longest user number read; a longer one is refused, not converted
+ANSWER_BYTES = 1024  # an answer's body, at most (one is about 30 bytes)
+READ_BYTES = 65536  # a body declared longer is not read at all (its connection is closed)
 LOOPBACK = ("127.0.0.1", "localhost", "[::1]")  # the names a page of this server is at
 MOST_CONNECTIONS = 256  # connections held at once, at most (fewer under a low ulimit -n)
 RESERVED_FILES = 48  # file descriptors left to the run (its Parquet files, its workers' pipes)
@@ -205,13 +212,46 @@ class _Events(_Person):
         return bool(done)
 
 
+def _declared(length: str) -> int:
+    """The body length a ``Content-Length`` declares; 0 if malformed (tornado refuses it)."""
+    length = length.strip()
+    if not length.isdigit():
+        return 0
+    return int(length) if len(length) < 19 else READ_BYTES + 1  # 19 digits: past any body
+
+
+@tornado.web.stream_request_body
 class _Answer(_Person):
+    """An answer: its body read as it comes, never more than :data:`ANSWER_BYTES` kept."""
+
+    TOO_LARGE = f"an answer's body is at most {ANSWER_BYTES} bytes"
+
+    def admit(self) -> None:
+        super().admit()
+        if self._finished:
+            return
+        self.body, self.over = bytearray(), False
+        declared = _declared(self.request.headers.get("Content-Length", ""))
+        if declared > READ_BYTES:  # refused unread; the connection closes after the reply
+            self.request.connection.set_max_body_size(declared)  # (no second reply of 400)
+            return self.refuse(413, self.TOO_LARGE)
+        self.request.connection.set_max_body_size(READ_BYTES)  # a chunked body too
+
+    def data_received(self, chunk: bytes) -> None:  # noqa: D102 (tornado's)
+        if self.over or len(self.body) + len(chunk) > ANSWER_BYTES:
+            self.over = True  # read on to its end (at most READ_BYTES), not kept
+            self.body.clear()
+        else:
+            self.body += chunk
+
     async def post(self, user: str) -> None:
+        if self.over:
+            return self.refuse(413, self.TOO_LARGE)
         kind = self.request.headers.get("Content-Type", "").split(";")[0].strip().lower()
         if kind != "application/json":
             return self.refuse(400, "send the answer as JSON (Content-Type: application/json)")
         try:
-            body = json.loads(self.request.body)
+            body = json.loads(self.body)
         except (ValueError, RecursionError):  # RecursionError: nested too deeply to read
             return self.refuse(400, "the answer is not valid JSON, or is nested too deeply")
         if not isinstance(body, dict) or sorted(body) != ["pair", "winner"]:
@@ -354,7 +394,7 @@ class Site:
         changes = _Changes(self._loop)
         self.desk.watch(changes)
         server = _Bounded(app(self.desk, changes, port=port_of(self.sockets)),
-                          idle_connection_timeout=IDLE_S)
+                          idle_connection_timeout=IDLE_S, max_body_size=READ_BYTES)
         server.most = most_connections()
         server.add_sockets(self.sockets)
         self._ready.set()

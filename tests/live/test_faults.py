@@ -87,15 +87,17 @@ def test_only_port_80_may_go_unsaid():
     assert "localhost" not in web.hosts(8000) and "[::1]:8000" in web.hosts(8000)
 
 
-DEEP = 200_000
+DEEP = 20_000  # 40 kB: past an answer's bound, read to its end (under web.READ_BYTES)
 LONG = "1" * 5000
-UNREADABLE = [
-    ("a deeply nested array", "/user/0/answer", b"[" * DEEP + b"]" * DEEP, 400),
+UNREADABLE = [  # an answer's body past web.ANSWER_BYTES is refused unread, 413 (round four)
+    ("a deeply nested array", "/user/0/answer", b"[" * DEEP + b"]" * DEEP, 413),
     ("a deeply nested winner", "/user/0/answer",
-     b'{"pair": 1, "winner": ' + b"[" * DEEP + b"]" * DEEP + b"}", 400),
+     b'{"pair": 1, "winner": ' + b"[" * DEEP + b"]" * DEEP + b"}", 413),
+    ("a nested array within the bound", "/user/0/answer", b"[" * 500 + b"]" * 500, 400),
     ("a winner of 5000 digits", "/user/0/answer", f'{{"pair": 1, "winner": {LONG}}}'.encode(),
-     400),
-    ("a 10 MB body", "/user/0/answer", b"[" + b"0," * 5_000_000 + b"0]", 400),
+     413),
+    ("a winner of 900 digits", "/user/0/answer", f'{{"pair": 1, "winner": {LONG[:900]}}}'
+     .encode(), 400),
     ("a user of 5000 digits: page", f"/user/{LONG}", None, 400),
     ("a user of 5000 digits: view", f"/user/{LONG}/view", None, 400),
     ("a user of 5000 digits: events", f"/user/{LONG}/events", None, 400),
@@ -112,7 +114,7 @@ def test_what_cannot_be_read_is_refused_without_an_error(site, caplog, label, pa
     with caplog.at_level(logging.WARNING):
         status, reply = ask(site.port, "GET" if body is None else "POST", path, body)
     assert status == expected, label
-    if expected == 400:
+    if expected in (400, 413):
         assert reply["error"], label
     assert not [r for r in caplog.records if r.levelno >= logging.ERROR], label  # no traceback
     assert site.handed == [] and site.desk.view(0) == site.first

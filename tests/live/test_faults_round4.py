@@ -1,6 +1,7 @@
 """Bad input and faults, round four (issue 54), of live runs: recorded answers that cannot be
 replayed, request bodies no answer needs. Each is one line (exit 2) or a clear refusal."""
 
+import contextlib
 import datetime
 
 import pyarrow as pa
@@ -35,3 +36,106 @@ def test_a_recorded_answer_read_by_no_server_is_an_answer():
 def test_a_recorded_winner_outside_its_pair_is_refused():
     with pytest.raises(ReplayError, match=naming("pair 1", "winner", 7)):
         _recorded(winner_id=7).choose(Query(0, 5, 3, None, None))
+
+
+# -- request bodies: bounded, an answer's by web.ANSWER_BYTES ----------------------------------
+
+@pytest.fixture(scope="module")
+def site():
+    """A desk with one person's pair on it, served, with no run behind it."""
+    import threading
+    from types import SimpleNamespace
+
+    from repro.live import web
+    from repro.live.desk import Desk
+
+    desk = Desk([0], about={})
+    handed = []
+
+    def deliver(*args):  # the answer is handed on, and enters the run's queue at once
+        handed.append(args)
+        threading.Thread(target=args[-1]).start()
+
+    desk.show(0, robots=[(4, [[0.0, 0.0]]), (2, [[0.0, 0.0]])], deliver=deliver)
+    sockets = web.listen(0)
+    served = web.Site(desk, sockets=sockets)
+    served.start()
+    yield SimpleNamespace(desk=desk, handed=handed, port=web.port_of(sockets),
+                          first=desk.view(0))
+    served.close()
+
+
+def _send(port, head: bytes, body: bytes = b"") -> bytes:
+    """What the server replies to ``head`` (and ``body``) until it closes, or 30 s pass.
+
+    Only what is given is sent: a body declared longer than it is never comes.
+    """
+    import socket
+
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as connection:
+        connection.sendall(head + body)
+        connection.shutdown(socket.SHUT_WR) if not body and b"chunked" in head else None
+        reply = b""
+        with contextlib.suppress(TimeoutError, ConnectionResetError):
+            while chunk := connection.recv(65536):
+                reply += chunk
+                if b"\r\n\r\n" in reply and reply.startswith(b"HTTP/1.1 413"):
+                    break
+    return reply
+
+
+def _head(port, method="POST", path="/user/0/answer", **headers) -> bytes:
+    lines = [f"{method} {path} HTTP/1.1", f"Host: 127.0.0.1:{port}",
+             "Content-Type: application/json",
+             *(f"{k.replace('_', '-')}: {v}" for k, v in headers.items())]
+    return ("\r\n".join(lines) + "\r\n\r\n").encode()
+
+
+@pytest.mark.parametrize("length", [90 * 2**20, 10**30])
+def test_an_answer_declared_larger_than_its_bound_is_refused_unread(site, length):
+    """Four 90 MB posts once took the server from 256 MB to 990 MB: each was read whole."""
+    reply = _send(site.port, _head(site.port, Content_Length=length), b'{"pair": 1, ')
+    assert reply.startswith(b"HTTP/1.1 413 "), reply[:200]
+    assert b"at most 1024 bytes" in reply
+    assert site.handed == [] and site.desk.view(0) == site.first
+
+
+def test_an_answer_past_its_bound_but_small_is_read_and_refused_with_a_reason(site):
+    body = b'{"pair": 1, "winner": 4, "pad": "' + b"x" * 3000 + b'"}'
+    reply = _send(site.port, _head(site.port, Content_Length=len(body)), body)
+    assert reply.startswith(b"HTTP/1.1 413 ") and b"at most 1024 bytes" in reply, reply[:300]
+    assert site.handed == []
+
+
+@pytest.mark.parametrize(("size", "status"), [(3000, b"413"), (200_000, b"400")])
+def test_a_chunked_answer_is_bounded_as_it_comes(site, size, status):
+    chunk = b"x" * 1000
+    body = b"".join(b"%x\r\n%s\r\n" % (len(chunk), chunk) for _ in range(size // 1000))
+    reply = _send(site.port, _head(site.port, Transfer_Encoding="chunked"), body + b"0\r\n\r\n")
+    assert reply.startswith(b"HTTP/1.1 " + status), reply[:200]
+    assert (b"at most 1024 bytes" in reply) == (status == b"413")  # past READ_BYTES: unread
+    assert site.handed == []
+
+
+def test_a_body_sent_to_another_route_is_not_read_past_the_bound(site):
+    reply = _send(site.port, _head(site.port, "GET", "/user/0/view", Content_Length=90 * 2**20),
+                  b"x" * 1000)
+    assert reply.startswith(b"HTTP/1.1 400 "), reply[:200]
+
+
+@pytest.mark.parametrize("length", ["abc", "-5", "1" * 5000])
+def test_a_malformed_length_is_refused_without_an_error(site, caplog, length):
+    import logging
+
+    with caplog.at_level(logging.WARNING):
+        reply = _send(site.port, _head(site.port, Content_Length=length), b"{}")
+    assert reply.startswith((b"HTTP/1.1 400 ", b"HTTP/1.1 413 ")), reply[:200]
+    assert not [r for r in caplog.records if r.levelno >= logging.ERROR]
+
+
+def test_an_answer_within_the_bound_still_counts(site):
+    body = b'{"pair": 1,    "winner": 4}'
+    reply = _send(site.port, _head(site.port, Content_Length=len(body), Connection="close"),
+                  body)
+    assert reply.startswith(b"HTTP/1.1 200 "), reply[:300]
+    assert len(site.handed) == 1
