@@ -29,6 +29,7 @@ at least one waypoint climb past it.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -38,7 +39,9 @@ from pathlib import Path
 import numpy as np
 
 from repro.algo.fitness import unscaled_fitness
+from repro.cli.options import Parser
 from repro.config import Config, FitnessConfig, PhysicsConfig, load_profile
+from repro.errors import ReproError
 from repro.physics import evaluate, goal_light, sensors
 from repro.stats.topview import plot_topview
 
@@ -47,6 +50,7 @@ ITERATIONS = 300
 WAYPOINT = (4.5, 3.5)
 PAPER_PLATEAU = 0.88  # paper 3.2: fitness-only search "gets stuck" at about 0.88 (Figure 5)
 PLATEAU_TOLERANCE = 0.02
+ARENA_M = 100.0  # a light or goal farther from the start than this: beyond any climb's reach
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -111,14 +115,29 @@ def _group(results: list[dict], objective: str) -> list[dict]:
 
 
 def arena(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
-    """``LX,LY:GX,GY`` -> ((LX, LY), (GX, GY)): the light's and the goal's x and y."""
+    """``LX,LY:GX,GY`` -> ((LX, LY), (GX, GY)): the light's and the goal's x and y.
+
+    Each a finite number of metres within :data:`ARENA_M` of the start: farther, no climb
+    comes near it in T steps, and minutes of climbs would measure nothing.
+    """
     try:
         light, goal = (tuple(float(v) for v in part.split(",")) for part in text.split(":"))
     except ValueError:
         light = goal = ()
     if len(light) != 2 or len(goal) != 2:
         raise argparse.ArgumentTypeError(f"{text!r} is not LX,LY:GX,GY (e.g. -5,5:0,6)")
+    if not all(math.isfinite(v) and abs(v) <= ARENA_M for v in (*light, *goal)):
+        raise argparse.ArgumentTypeError(f"{text!r}: each coordinate must be a finite number "
+                                         f"of metres within {ARENA_M:g} of the start")
     return light, goal
+
+
+def arena_configs(profile: str, arenas: list) -> tuple[Config, list[Config]]:
+    """The profile and each arena's config under it (ConfigError: one cannot be made)."""
+    base = load_profile(profile)
+    height = base.physics.light_position[2]
+    return base, [base.replace(**{"physics.light_position": (*light, height),
+                                  "physics.goal_xy": goal}) for light, goal in arenas]
 
 
 def verdict(fitness: list[dict], waypoint: list[dict]) -> str:
@@ -132,11 +151,7 @@ def verdict(fitness: list[dict], waypoint: list[dict]) -> str:
     return "passes" if not misses else "; ".join(misses)
 
 
-def _arenas_report(profile: str, arenas: list) -> None:
-    base = load_profile(profile)
-    height = base.physics.light_position[2]
-    configs = [base.replace(**{"physics.light_position": (*light, height),
-                               "physics.goal_xy": goal}) for light, goal in arenas]
+def _arenas_report(profile: str, arenas: list, base: Config, configs: list[Config]) -> None:
     print(f"Arenas under the {profile} profile: light scale {base.physics.light_scale}, "
           f"T = {base.physics.steps}, fitness divisor {base.fitness.divisor:g}; barrier "
           f"{base.physics.barrier_width:g} wide at y = {base.physics.barrier_y:g}; {SEEDS} "
@@ -218,20 +233,29 @@ def _scales_report(save_data: bool) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    """The report asked; bad input (an arena, a profile) is one line and exit 2, before any
+    climb."""
+    parser = Parser(prog="python -m benchmarks.deception",
+                    description=__doc__.splitlines()[0])
     parser.add_argument("--save-data", action="store_true",
                         help="store the unit-scale wall and around controllers in tests/data/")
     parser.add_argument("--arena", type=arena, action="append", metavar="LX,LY:GX,GY",
                         help="measure this arena instead (light at LX,LY, goal pose at GX,GY; "
                              "repeatable)")
-    parser.add_argument("--profile", default="code",
+    parser.add_argument("--profile",
                         help="with --arena: the profile whose light scale, T and fitness count "
                              "(code)")
     args = parser.parse_args(argv)
+    if args.profile is not None and not args.arena:
+        parser.error("--profile is the profile of --arena's arenas: give --arena too")
     if args.arena:
         if args.save_data:
             parser.error("--save-data stores the unit-scale climbs: not with --arena")
-        _arenas_report(args.profile, args.arena)
+        try:
+            base, configs = arena_configs(args.profile or "code", args.arena)
+        except ReproError as err:
+            parser.error(" ".join(str(err).split()))
+        _arenas_report(args.profile or "code", args.arena, base, configs)
     else:
         _scales_report(args.save_data)
 

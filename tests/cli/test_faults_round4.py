@@ -345,3 +345,24 @@ def test_workers_that_hang_at_start_are_one_line_not_a_wait_for_ever(argv, tmp_p
     assert exit_code([*argv, "--profile", str(QUICK), "--root", str(root)]) == 2
     refused(capsys, "did not start within 2 s", "sitecustomize", progress=True)
     assert not [p for p in root.rglob("*") if p.is_file()]  # no run, and no claim left
+
+
+@pytest.mark.parametrize(("argv", "named"), [
+    (["--arena=nan,5:0,6"], "nan,5:0,6"), (["--arena=inf,5:0,6"], "inf"),
+    (["--arena=-5,5:0,nan"], "0,nan"), (["--arena=-5,5:1e9,6"], "1e9"),
+    (["--arena=-5e300,5:0,6"], "-5e300"), (["--arena=-5,5"], "-5,5"),
+    (["--profile", "nosuch", "--arena=-5,5:0,6"], "nosuch"),
+    (["--profile", "paper"], "--arena"),
+])
+def test_the_deception_benchmark_refuses_what_no_arena_holds_in_one_line(argv, named,
+                                                                         monkeypatch, capsys):
+    from benchmarks import deception
+
+    monkeypatch.setattr(deception, "_climbs", lambda *a: pytest.fail("a climb was made"))
+    monkeypatch.setattr(deception, "_scales_report", lambda *a: pytest.fail("it measured"))
+    with pytest.raises(SystemExit) as stop:
+        deception.main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("python -m benchmarks.deception: error: "), err
+    assert named in err[0], err
