@@ -158,6 +158,17 @@ def thread_limit() -> str:
     return ""
 
 
+def cannot_import(err: ImportError) -> str:
+    """What an import that failed says, where it failed, and what to do, in one line."""
+    import traceback
+
+    frames = traceback.extract_tb(err.__traceback__)
+    where = frames[-1].filename if frames else err.path
+    said = " ".join(str(err).split()) or type(err).__name__
+    return (f"a module could not be imported ({said}, in {where}): take what hides an "
+            f"installed module off PYTHONPATH, or reinstall (make venv)")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse, dispatch, and turn the user's mistakes into one line and exit status 2."""
     before = _stop_handlers()
@@ -201,6 +212,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except MemoryError as err:
         print(f"repro: error: out of memory{limit_hint(err)}", file=sys.stderr)
+        return EXIT_USAGE
+    except ImportError as err:  # a broken install, or a module hiding an installed one
+        print(f"repro: error: {cannot_import(err)}; {args.kept}", file=sys.stderr)
         return EXIT_USAGE
     except RuntimeError as err:
         if "can't start new thread" not in str(err):

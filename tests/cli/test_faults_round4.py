@@ -366,3 +366,26 @@ def test_the_deception_benchmark_refuses_what_no_arena_holds_in_one_line(argv, n
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("python -m benchmarks.deception: error: "), err
     assert named in err[0], err
+
+
+@pytest.mark.parametrize("argv", [
+    ["table1", "--runs", "1", "--conditions", "single", "--workers", "1", "--set",
+     "run.duration_s=5,name=quick5"],
+    ["run", "--condition", "single", "--seed", "0", "--duration", "5"],
+])
+def test_a_module_hiding_pybullet_on_the_path_is_one_line(argv, tmp_path):
+    """A pybullet.py on PYTHONPATH once gave a 38-line ImportError traceback, after planning."""
+    import os
+
+    from command_line import refusal
+
+    (tmp_path / "site").mkdir()
+    (tmp_path / "site" / "pybullet.py").write_text('raise ImportError("not the real one")\n')
+    env = {**os.environ, "PYTHONPATH": str(tmp_path / "site")}
+    done = subprocess.run([sys.executable, "-m", "repro", *argv, "--profile", str(QUICK),
+                           "--root", str(tmp_path / "runs")], capture_output=True, text=True,
+                          env=env, timeout=300)
+    assert done.returncode == 2
+    refusal(done.stderr, "not the real one", tmp_path / "site" / "pybullet.py", "PYTHONPATH",
+            progress=True)
+    assert not (tmp_path / "runs").exists() or not list((tmp_path / "runs").rglob("*.parquet"))
