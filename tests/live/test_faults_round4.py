@@ -139,3 +139,66 @@ def test_an_answer_within_the_bound_still_counts(site):
                   body)
     assert reply.startswith(b"HTTP/1.1 200 "), reply[:300]
     assert len(site.handed) == 1
+
+
+# -- the page: an event stream refused is opened again (page.js, in node) ----------------------
+
+HARNESS = r"""
+const fs = require("fs"), vm = require("vm");
+const elements = {};
+const element = (id) => elements[id] ??= {textContent: "", dataset: {}, disabled: false,
+  addEventListener() {}, getContext() { return null; }};
+const timers = [], waits = [], streams = [];
+class EventSource {
+  constructor(url) { this.url = url; this.readyState = 0; streams.push(this); }
+  close() { this.readyState = 2; }
+}
+EventSource.CLOSED = 2;
+const scope = {location: {pathname: "/user/0"}, document: {getElementById: element, body: {}},
+  EventSource, setTimeout: (f, ms) => { timers.push(f); waits.push(ms); },
+  requestAnimationFrame() {}, performance: {now: () => 0}, fetch() {}, console, Math, JSON,
+  Number};
+vm.runInNewContext(fs.readFileSync(process.argv[2], "utf8"), scope);
+const refuse = () => { const s = streams.at(-1); s.readyState = 2; s.onerror(); };
+const said = {};
+refuse();                                       // a 503: the browser gives up on it
+said.notice = element("notice").textContent;
+timers.shift()();                               // the page opens it again itself
+refuse();
+timers.shift()();
+said.streams = streams.length;
+streams.at(-1).onerror();                       // a dropped connection: the browser retries
+said.after_drop = [streams.length, timers.length];
+streams.at(-1).onmessage({data: JSON.stringify({user: 0, condition: "single", answers: 0,
+                                                status: "wait"})});
+said.told = element("notice").textContent;
+for (let k = 0; k < 7; k++) { refuse(); timers.shift()(); }
+said.waits = waits;
+process.stdout.write(JSON.stringify(said));
+"""
+
+
+def test_the_page_opens_a_refused_event_stream_again_later_each_time(tmp_path):
+    """A browser does not retry an EventSource after a 503, yet the page said "retrying"."""
+    import json
+    import shutil
+
+    from repro.live import web
+
+    node = shutil.which("node") or shutil.which("nodejs")
+    if node is None:
+        pytest.skip("needs node to run page.js outside a browser")
+    harness = tmp_path / "harness.js"
+    harness.write_text(HARNESS)
+    import subprocess
+
+    done = subprocess.run([node, str(harness), str(web.STATIC / "page.js")],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    said = json.loads(done.stdout)
+    assert said["notice"] == "The connection to the server was lost; retrying…"
+    assert said["streams"] == 3  # opened again twice
+    assert said["after_drop"] == [3, 0]  # the browser's own retry: nothing more to do
+    assert said["told"] == ""  # a message clears the notice
+    # later each time, at most 30 s apart; a message starts again from 1 s
+    assert said["waits"] == [1000, 2000, 1000, 2000, 4000, 8000, 16000, 30000, 30000]

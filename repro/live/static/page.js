@@ -149,13 +149,30 @@ function frame(now) {
 }
 
 buttons.forEach((b, side) => b.addEventListener("click", () => choose(side)));
-const events = new EventSource(`${base}/events`);
 const LOST = "The connection to the server was lost; retrying…";
-events.onmessage = (message) => {
-  if ($("notice").textContent === LOST) $("notice").textContent = "";
-  render(JSON.parse(message.data));
-};
-events.onerror = () => {
-  if (!view || view.status !== "ended") $("notice").textContent = LOST;
-};
+const RETRY_MS = [1000, 30000];  // the first reopening's wait, and the longest
+let events = null;
+let retryMs = RETRY_MS[0];
+
+// The event stream. A browser retries it by itself after a dropped connection, but gives up
+// for good after a reply other than 200 (the server's 503 when it holds too many): then the
+// page opens it again itself, later each time, so that "retrying" stays true.
+function listen() {
+  events = new EventSource(`${base}/events`);
+  events.onmessage = (message) => {
+    retryMs = RETRY_MS[0];
+    if ($("notice").textContent === LOST) $("notice").textContent = "";
+    render(JSON.parse(message.data));
+  };
+  events.onerror = () => {
+    if (view && view.status === "ended") return;
+    $("notice").textContent = LOST;
+    if (events.readyState === EventSource.CLOSED) {
+      setTimeout(listen, retryMs);
+      retryMs = Math.min(RETRY_MS[1], 2 * retryMs);
+    }
+  };
+}
+
+listen();
 requestAnimationFrame(frame);
