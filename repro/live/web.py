@@ -26,10 +26,13 @@ smaller one read to its end, past the limit unkept, so that the page can read th
 a body sent to any other route is not read past :data:`READ_BYTES` (400, closed).
 
 What the server holds is bounded (:class:`_Bounded`): at most :func:`most_connections` at once
-(fewer under a low ``ulimit -n``, so that the run keeps the files it needs to save), each one
-past it answered 503 and closed; at most :data:`STREAMS_PER_USER` event streams per person
-(503 past it); a connection idle for :data:`IDLE_S` closed. A burst of refusals, or a system
-out of file descriptors, is one line on stderr, not one per connection.
+(fewer under a low ``ulimit -n``, so that the run keeps the files it needs to save). Past it, a
+new connection takes the place of the one that has waited longest for a request, if that is
+:data:`MAKE_ROOM_S` or more (answered 503 and closed): a flood of connections that send
+nothing, or their headers slowly, cannot keep a person's page out for longer. One that finds
+no such connection is answered 503 and closed. At most :data:`STREAMS_PER_USER` event streams
+per person (503 past it); a connection idle for :data:`IDLE_S` closed. A burst of refusals,
+or a system out of file descriptors, is one line on stderr, not one per connection.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ import time
 from pathlib import Path
 
 import tornado.httpserver
+import tornado.httputil
 import tornado.iostream
 import tornado.netutil
 import tornado.web
@@ -64,6 +68,7 @@ MOST_CONNECTIONS = 256  # connections held at once, at most (fewer under a low u
 RESERVED_FILES = 48  # file descriptors left to the run (its Parquet files, its workers' pipes)
 STREAMS_PER_USER = 8  # event streams one person may hold open (a page each)
 IDLE_S = 60.0  # a connection with no request for this long is closed
+MAKE_ROOM_S = 1.0  # one with no request for this long is closed to make room for a new one
 PAUSE_S = 0.5  # out of file descriptors: accept nothing for this long
 SAID_EVERY_S = 10.0  # refusals are told at most once in this long
 OUT_OF_FILES = (errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM)
@@ -298,19 +303,52 @@ def _quiet(handler: tornado.web.RequestHandler) -> None:
     """No access log: refusals are the page's to show; errors still go to tornado's log."""
 
 
+def _turn_away(connection: socket.socket) -> None:
+    """Answer :data:`BUSY` on ``connection`` and end its sending (the caller closes it)."""
+    with contextlib.suppress(OSError):
+        connection.setblocking(False)
+        connection.recv(65536)  # what of its request is here: no reset on close
+    with contextlib.suppress(OSError):
+        connection.send(BUSY)
+        connection.shutdown(socket.SHUT_WR)
+
+
+class _Watched(tornado.httputil.HTTPMessageDelegate):
+    """A request's delegate that tells its server when the request's headers came in."""
+
+    def __init__(self, inner: tornado.httputil.HTTPMessageDelegate, came: object) -> None:
+        self.inner, self.came = inner, came
+
+    def headers_received(self, start_line, headers):  # noqa: D102 (tornado's)
+        self.came()
+        return self.inner.headers_received(start_line, headers)
+
+    def data_received(self, chunk):  # noqa: D102 (tornado's)
+        return self.inner.data_received(chunk)
+
+    def finish(self) -> None:  # noqa: D102 (tornado's)
+        self.inner.finish()
+
+    def on_connection_close(self) -> None:  # noqa: D102 (tornado's)
+        self.inner.on_connection_close()
+
+
 class _Bounded(tornado.httpserver.HTTPServer):
     """An HTTP server that holds at most ``most`` connections and survives running out of files.
 
     Its own accept loop (in place of tornado's, which raises on every try while the process
-    is out of file descriptors): a connection past ``most`` is answered :data:`BUSY` and closed;
-    out of descriptors, it stops accepting for :data:`PAUSE_S`. Each is told on stderr at
-    most once every :data:`SAID_EVERY_S`.
+    is out of file descriptors): a connection past ``most`` takes the place of the connection
+    that has waited longest for a request (closed), or, with every connection in a request, is
+    answered :data:`BUSY` and closed; out of descriptors, it stops accepting for
+    :data:`PAUSE_S`. Each is told on stderr at most once every :data:`SAID_EVERY_S`.
     """
 
     most = MOST_CONNECTIONS
 
     def add_sockets(self, sockets) -> None:  # noqa: D102 (tornado's)
         self._said = {}
+        self._waiting: dict[object, float] = {}  # no request under way since, oldest first
+        self._leaving: set[object] = set()  # closed to make room, not yet gone
         for sock in sockets:
             self._sockets[sock.fileno()] = sock
             self._handlers[sock.fileno()] = self._listen(sock)
@@ -335,18 +373,39 @@ class _Bounded(tornado.httpserver.HTTPServer):
                                    f"accepting no connection for {PAUSE_S:g} s")
                 self._pause(sock)
                 return
-            if len(self._connections) >= self.most:
+            if len(self._connections) - len(self._leaving) >= self.most and self._waiting \
+                    and time.monotonic() - next(iter(self._waiting.values())) >= MAKE_ROOM_S:
+                self._say("flood", f"repro serve: {self.most} connections held, the most it "
+                                   f"holds: closing those that wait longest without a request")
+                oldest = next(iter(self._waiting))
+                del self._waiting[oldest]
+                self._leaving.add(oldest)
+                _turn_away(oldest.stream.socket)
+                oldest.stream.close()
+            if len(self._connections) - len(self._leaving) >= self.most:
                 self._say("busy", f"repro serve: {self.most} connections held, the most it "
-                                  f"holds: answering more with 503")
-                with contextlib.suppress(OSError):
-                    connection.setblocking(False)
-                    connection.recv(65536)  # what of its request is here: no reset on close
-                with contextlib.suppress(OSError):
-                    connection.send(BUSY)
-                    connection.shutdown(socket.SHUT_WR)
+                                  f"holds, none waiting {MAKE_ROOM_S:g} s for a request: "
+                                  f"answering more with 503")
+                _turn_away(connection)
                 connection.close()
                 continue
             self._handle_connection(connection, address)
+
+    def handle_stream(self, stream, address) -> None:  # noqa: D102 (tornado's)
+        before = set(self._connections)
+        super().handle_stream(stream, address)
+        for server_conn in self._connections - before:  # it waits for its first request now
+            self._waiting[server_conn] = time.monotonic()
+
+    def start_request(self, server_conn, request_conn):  # noqa: D102 (tornado's)
+        self._waiting.setdefault(server_conn, time.monotonic())  # waiting (again) since
+        return _Watched(super().start_request(server_conn, request_conn),
+                        lambda: self._waiting.pop(server_conn, None))
+
+    def on_close(self, server_conn) -> None:  # noqa: D102 (tornado's)
+        self._waiting.pop(server_conn, None)
+        self._leaving.discard(server_conn)
+        super().on_close(server_conn)
 
     def _pause(self, sock: socket.socket) -> None:
         loop = asyncio.get_running_loop()

@@ -3,6 +3,7 @@ replayed, request bodies no answer needs. Each is one line (exit 2) or a clear r
 
 import contextlib
 import datetime
+import json
 
 import pyarrow as pa
 import pytest
@@ -202,3 +203,51 @@ def test_the_page_opens_a_refused_event_stream_again_later_each_time(tmp_path):
     assert said["told"] == ""  # a message clears the notice
     # later each time, at most 30 s apart; a message starts again from 1 s
     assert said["waits"] == [1000, 2000, 1000, 2000, 4000, 8000, 16000, 30000, 30000]
+
+
+# -- a flood of connections that send nothing ---------------------------------------------------
+
+def test_a_persons_page_gets_through_a_flood_of_connections_that_send_nothing(monkeypatch):
+    """1,100 half-open connections once kept a person's page at 503 until they timed out."""
+    import http.client
+    import socket
+    from types import SimpleNamespace
+
+    from repro.live import web
+    from repro.live.desk import Desk
+
+    monkeypatch.setattr(web, "MOST_CONNECTIONS", 8)
+    monkeypatch.setattr(web, "MAKE_ROOM_S", 0.0)  # (1 s: a connection's request has come)
+    desk = Desk([0], about={})
+    desk.show(0, robots=[(4, [[0.0, 0.0]]), (2, [[0.0, 0.0]])], deliver=lambda *a: None)
+    sockets = web.listen(0)
+    site = SimpleNamespace(port=web.port_of(sockets))
+    served = web.Site(desk, sockets=sockets)
+    served.start()
+    flood = []
+    try:
+        stream = socket.create_connection(("127.0.0.1", site.port), timeout=30)
+        stream.sendall(_head(site.port, "GET", "/user/0/events"))
+        seen = b""
+        while b"data: " not in seen:
+            seen += stream.recv(65536)
+        flood = [socket.create_connection(("127.0.0.1", site.port), timeout=30)
+                 for _ in range(40)]
+        page = http.client.HTTPConnection("127.0.0.1", site.port, timeout=30)
+        page.request("GET", "/user/0/view")
+        reply = page.getresponse()
+        assert reply.status == 200 and json.loads(reply.read())["user"] == 0
+        page.close()
+        closed = b""  # the longest waiting was told 503 and closed to make room
+        while chunk := flood[0].recv(65536):
+            closed += chunk
+        assert closed.startswith(b"HTTP/1.1 503 "), closed
+        desk.end("the test is over")  # the stream, in a request all along, is still served
+        told = b""
+        while b'"ended"' not in told:
+            told += stream.recv(65536)
+        stream.close()
+    finally:
+        for connection in flood:
+            connection.close()
+        served.close()
