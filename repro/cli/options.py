@@ -32,9 +32,20 @@ class Parser(argparse.ArgumentParser):
 
 
 def nonempty_path(text: str) -> Path:
-    """A path argument, never empty (that would be the current directory)."""
+    """A path argument, never empty (that would be the current directory), that can be used.
+
+    Refused: a NUL byte (no system call takes one) and bytes that are not UTF-8 (pyarrow, which
+    writes and reads the runs' files, cannot name such a path), before anything runs.
+    """
     if not text.strip():
         raise argparse.ArgumentTypeError("must be a path, got an empty one")
+    if "\0" in text:
+        raise argparse.ArgumentTypeError(f"{text!r} holds a NUL byte, which no path can hold")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise argparse.ArgumentTypeError(f"{text!r} holds bytes that are not UTF-8: the runs' "
+                                         f"Parquet files cannot be named there") from None
     return Path(text)
 
 
