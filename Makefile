@@ -26,7 +26,7 @@ AUDIT_ROOT ?= runs
 AUDIT ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help venv ode browser test lint bench determinism table1 sweep crowds audit manifest clean
+.PHONY: help venv ode browser test smoke lint bench determinism table1 sweep crowds audit manifest clean
 
 help: ## list the targets
 	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
@@ -50,6 +50,9 @@ browser: ## install headless Chromium and its driver for the browser test (Debia
 
 test: $(STAMP) ## run the test suite, one pytest worker per core (TEST_WORKERS=nproc)
 	$(BIN)/python -m pytest -n $(TEST_WORKERS)
+
+smoke: $(STAMP) ## a check in under a minute: import, a short run and its replay, Table 1 from results/, repro --help
+	$(BIN)/python -m benchmarks.smoke
 
 lint: $(STAMP) ## ruff check
 	$(BIN)/ruff check repro tests benchmarks
