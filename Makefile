@@ -35,6 +35,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[dev]'
+	@# compile numba's cached loops now (one short run in memory), not in the first run
+	$(BIN)/python -c "import repro; repro.run(profile='tests/data/quick.toml', condition='allied', seed=0, duration=30)"
 	touch $(STAMP)
 
 venv: $(STAMP) ## create .venv and install the package with its dev extra
