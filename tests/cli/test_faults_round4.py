@@ -255,9 +255,15 @@ def test_a_command_runs_with_ctrl_c_guarded_and_the_handler_is_put_back(monkeypa
 
     seen = []
     _command(monkeypatch, lambda: seen.append(signal.getsignal(signal.SIGINT)))
-    before = signal.getsignal(signal.SIGINT)
-    assert exit_code(RUN) == 0
-    assert seen == [cli._on_sigint] and signal.getsignal(signal.SIGINT) is before
+    # Python's own handler, whatever the test process inherited (under nohup or `&` an
+    # inherited SIGINT is ignored, and an ignored one stays ignored: the next test)
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert exit_code(RUN) == 0
+        assert seen == [cli._on_sigint]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, outer)
 
 
 def test_an_ignored_ctrl_c_stays_ignored(monkeypatch):
