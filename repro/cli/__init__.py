@@ -27,7 +27,7 @@ import threading
 import types
 
 from repro import drains
-from repro.cli import audits, batches, figures, runs, studies
+from repro.cli import audits, batches, figures, report, runs, studies
 from repro.cli.options import EXIT_USAGE, Parser, UsageError
 from repro.errors import Drained, ReproError
 
@@ -100,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
                         version=f"repro {importlib.metadata.version('repro')}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
                                 parser_class=Parser)
-    for commands in (runs, figures, batches, studies, audits):
+    for commands in (runs, figures, batches, studies, audits, report):
         commands.add_commands(sub)
     return parser
 

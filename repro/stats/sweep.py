@@ -211,6 +211,20 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
     return text
 
 
+def sweep_markdown(root: str | Path, *, profile: str, values: Sequence[float] | None = None,
+                   axis: str = "cadence", config: Config | None = None,
+                   results: str | Path | None = None, runs: int | None = None,
+                   conditions: Sequence[str] = CONDITIONS) -> str:
+    """The text of ``sweep.md``, unwritten (no figure made): the same :func:`write_sweep` writes.
+
+    Args and raises as :func:`write_sweep`.
+    """
+    line, rows, estimates, trends = _gathered(root, profile=profile, values=values, axis=axis,
+                                              config=config, results=results, runs=runs,
+                                              conditions=conditions)
+    return _markdown(profile, line, rows, estimates, trends)
+
+
 def sweep_csv(root: str | Path, *, profile: str, values: Sequence[float] | None = None,
               axis: str = "cadence", config: Config | None = None,
               results: str | Path | None = None, runs: int | None = None,

@@ -311,6 +311,19 @@ def write_table1(root: str | Path, cell: Cell, *, success_rule: str,
     return text
 
 
+def table1_markdown(root: str | Path, cell: Cell, *, success_rule: str,
+                    results: str | Path | None = None, runs: int | None = None,
+                    conditions: Sequence[str] = CONDITIONS) -> str:
+    """The text of ``table1.md`` from the runs of one cadence, unwritten (no figure made).
+
+    Args and raises as :func:`write_table1`; the same runs give the same text it writes.
+    """
+    stats, conditions, _ = _gathered(root, cell, results=results, runs=runs,
+                                     conditions=conditions)
+    return _markdown(stats, _paper_tests(), _our_tests(stats), cell,
+                     success_rule=success_rule, conditions=conditions)
+
+
 def table1_csv(root: str | Path, cell: Cell, *, results: str | Path | None = None,
                runs: int | None = None, conditions: Sequence[str] = CONDITIONS) -> str:
     """The text of ``table1.csv`` (:data:`CSV_COLUMNS`) from the runs of one cadence, unwritten.

@@ -1,0 +1,14 @@
+"""Every kind of generated block, by the name its marker gives: the function that makes it."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from repro.report import whole
+from repro.report.params import Params
+
+KINDS: dict[str, Callable[[Params], str]] = {
+    "table1": whole.table1,
+    "sweep": whole.sweep,
+    "audit": whole.audit,
+}

@@ -1,0 +1,65 @@
+"""Blocks that are a committed file's text as its builder makes it: Table 1, a sweep, the audit.
+
+``table1``: the text of the profile's ``table1.md`` (:func:`repro.stats.table1.table1_markdown`)
+without its title; ``sweep``: that of a ``sweep.md`` (:func:`repro.stats.sweep.sweep_markdown`)
+without its title, its sections at the heading level the page needs; ``audit``: the audit so
+far, as the manifests record it (:func:`repro.audit.so_far`). Each reads only the summaries
+under ``results=`` (``results`` by default) and makes no run.
+"""
+
+from __future__ import annotations
+
+from repro.experiment import CONDITIONS, Cell
+from repro.report.params import Params, configured
+
+
+def _untitled(markdown: str) -> str:
+    """A builder's Markdown without its ``# title`` line."""
+    return markdown.partition("\n")[2]
+
+
+def table1(params: Params) -> str:
+    """``table1 profile=P [runs=N] [cadence=S] [conditions=C,...] [results=DIR]``."""
+    from repro.stats.table1 import table1_markdown
+
+    config = configured(params.profile())
+    cadence = params.numbers("cadence", None)
+    if cadence is not None:
+        config = config.replace(**{"clients.cadence_s": cadence[0]})
+    results = params.results()
+    return _untitled(table1_markdown(results, Cell.of(config),
+                                     success_rule=config.run.success_rule, results=results,
+                                     runs=params.whole("runs", None),
+                                     conditions=params.names("conditions", CONDITIONS)))
+
+
+def sweep(params: Params) -> str:
+    """``sweep [axis=A] profile=P values=V,... [runs=N] [conditions=C,...] [set=K=V,...]``.
+
+    Also ``level=L``, its sections' heading level (2, as in sweep.md), and ``results=DIR``.
+    """
+    from repro.axes import AXES
+    from repro.errors import ReproError
+    from repro.stats.sweep import sweep_markdown
+
+    axis = params.text("axis", "cadence")
+    if axis not in AXES:
+        raise ReproError(f"axis={axis} is not an axis (known: {', '.join(AXES)})")
+    config = configured(params.profile(), params.text("set", None))
+    line = AXES[axis]
+    values = params.numbers("values")
+    shown = params.names("conditions", list(line.conditions))
+    results = params.results()
+    text = sweep_markdown(results, profile=config.name, values=values, axis=axis,
+                          config=config, results=results, runs=params.whole("runs", None),
+                          conditions=shown)
+    level = params.whole("level", 2)
+    return "\n".join("#" * (level - 2) + row if row.startswith("## ") else row
+                     for row in _untitled(text).split("\n"))
+
+
+def audit(params: Params) -> str:
+    """``audit [results=DIR]``: a row per profile directory of what its audit found so far."""
+    from repro import audit as audits
+
+    return audits.so_far(params.results())
