@@ -24,9 +24,11 @@ N ?= 3
 SEED ?= 0
 AUDIT_ROOT ?= runs
 AUDIT ?=
+# the docs' generated tables (repro report): REPORT=--check changes nothing, exits 1 if stale
+REPORT ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help venv ode browser test smoke lint bench determinism table1 sweep crowds audit manifest clean
+.PHONY: help venv ode browser test smoke lint bench determinism table1 sweep crowds audit manifest report clean
 
 help: ## list the targets
 	@grep -E '^[a-z0-9]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-8s %s\n", $$1, $$2}'
@@ -84,6 +86,9 @@ audit: $(STAMP) ## make a seeded sample of N saved results again and compare eac
 
 manifest: $(STAMP) ## list every result under RESULTS with the results-changing commits it predates (results/manifest.csv; needs the git history)
 	$(BIN)/repro manifest --results $(RESULTS)
+
+report: $(STAMP) ## remake the tables README.md and docs/*.md quote from results/ (seconds, no run; REPORT=--check: change nothing, exit 1 if one is stale)
+	$(BIN)/repro report $(REPORT)
 
 clean: ## remove .venv and caches (never runs/)
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis *.egg-info

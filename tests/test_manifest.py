@@ -127,10 +127,3 @@ def test_a_manifest_made_for_other_changes_or_malformed_is_refused(tmp_path):
         place.write_text(bad)
         with pytest.raises(StoreError, match=named):
             _load(tmp_path, cell)
-
-
-def test_docs_results_shows_the_audit_the_committed_manifests_record():
-    from repro import audit
-
-    section = (TOP / "docs" / "results.md").read_text().split("\n## Audit\n", 1)[1]
-    assert audit.so_far(TOP / "results") in section.split("\n## ", 1)[0]

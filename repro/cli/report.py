@@ -6,13 +6,14 @@ import argparse
 from pathlib import Path
 
 from repro.cli.options import UsageError, add_command
+from repro.report.kinds import KINDS
 
 EXIT_STALE = 1
 
 HELP = (
     "Remake every generated table of README.md and docs/*.md from the summaries committed "
     "under results/: each block between <!-- report: KIND KEY=VALUE ... --> and "
-    "<!-- /report --> (kinds: table1, sweep, audit, conditions, crowd) is rewritten as the "
+    f"<!-- /report --> (kinds: {', '.join(KINDS)}) is rewritten as the "
     "package's Table 1 and sweep builders make it, so no number in the docs is typed by hand. "
     "It reads summaries only (no run is made) and is byte-identical on a rerun. --check writes "
     "nothing and exits 1 with one line per stale block. An unknown kind or parameter, or a "

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from repro.report import whole
+from repro.report import points, whole
 from repro.report.params import Params
 
 KINDS: dict[str, Callable[[Params], str]] = {
     "table1": whole.table1,
     "sweep": whole.sweep,
     "audit": whole.audit,
+    "crowd": points.crowd,
 }
