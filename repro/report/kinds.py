@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from repro.report import points, whole
+from repro.report import beside, points, whole
 from repro.report.params import Params
 
 KINDS: dict[str, Callable[[Params], str]] = {
@@ -12,4 +12,5 @@ KINDS: dict[str, Callable[[Params], str]] = {
     "sweep": whole.sweep,
     "audit": whole.audit,
     "crowd": points.crowd,
+    "conditions": beside.conditions,
 }

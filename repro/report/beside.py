@@ -1,0 +1,123 @@
+"""``conditions``: Table 1 of several profiles side by side, a row per condition.
+
+Each column is ``SOURCE:STAT``: ``published`` (the paper's own Table 1) or a profile's name,
+optionally with its runs (``code_light_at_goal_graded_oracle@10``; else the block's
+``runs=``), and one of :data:`STATS`. Every number is read from the profile's Table 1 as its
+builder makes it (:func:`repro.api.table1`, the rows of ``table1.csv``), so a column is what
+``repro table1`` prints for the same runs; each header names its statistic (a mean, a median
+over runs of each run's median, a share pooled over all generations).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from repro.errors import ReproError
+from repro.experiment import CONDITIONS
+from repro.report.params import Params, profile_source
+
+PUBLISHED = "published"  # the paper's own Table 1, as a source
+
+
+@dataclass(frozen=True)
+class Table:
+    """One source's Table 1: (quantity, condition) -> value, and who it is in a header."""
+
+    values: dict[tuple[str, str], float | str]
+    who: str
+
+    def get(self, quantity: str, condition: str) -> float:
+        """A number of the table (NaN where it has none)."""
+        value = self.values.get((quantity, condition), math.nan)
+        return math.nan if value == "" else float(value)
+
+
+def _decimals(x: float) -> str:
+    """A rate or bound at 3 decimals, no trailing zeros: ``0.033``, ``0``, ``0.5``."""
+    return f"{x:.3f}".rstrip("0").rstrip(".")
+
+
+def _wins(t: Table, c: str) -> str:
+    return f"{t.get('wins', c):.0f}/{t.get('runs', c):.0f}"
+
+
+def _rate(t: Table, c: str) -> str:
+    return (f"{_decimals(t.get('rate', c))} [{_decimals(t.get('rate_ci_low', c))}, "
+            f"{_decimals(t.get('rate_ci_high', c))}]")
+
+
+def _generations(t: Table, c: str) -> str:
+    return f"{t.get('generations_mean', c):.3g} ± {t.get('generations_std', c):.3g}"
+
+
+def _median(quantity: str) -> Callable[[Table, str], str]:
+    return lambda t, c: "-" if math.isnan(v := t.get(quantity, c)) else f"{v:.2f}"
+
+
+def _collective(t: Table, c: str) -> str:
+    return "-" if c == "single" else f"{t.get('collective_share', c):.0%}"
+
+
+STATS: dict[str, tuple[str, Callable[[Table, str], str]]] = {  # name: its header, its cell
+    "wins": ("wins/runs", _wins),
+    "rate": ("rate [95% Wilson]", _rate),
+    "wins_rate": ("wins/runs (rate [95% Wilson])", lambda t, c: f"{_wins(t, c)} ({_rate(t, c)})"),
+    "generations": ("generations/run, mean ± std", _generations),
+    "generations_mean": ("generations/run, mean",
+                         lambda t, c: f"{t.get('generations_mean', c):.0f}"),
+    "agreement": ("u0 agreement, median over runs of each run's median",
+                  _median("agree_u0_median")),
+    "spearman": ("Spearman(sigma, x at T/2), median over runs of each run's median",
+                 _median("spearman_sigma_x_median")),
+    "collective": ("collective share of all generations", _collective),
+    "any_step": ("`any_step` wins/runs",
+                 lambda t, c: f"{t.get('wins_any_step', c):.0f}/{t.get('runs', c):.0f}"),
+}
+
+
+def _table(source: str, runs: int, params: Params, conditions: list[str]) -> Table:
+    """The Table 1 a column reads: a profile's over its first ``runs``, or the paper's."""
+    from repro.api import table1
+
+    results = params.results()
+    if source != PUBLISHED:
+        frame = table1(profile_source(source, params.top), runs=runs, results=results,
+                       root=results, conditions=conditions)
+        return Table({(q, c): v for q, c, v in zip(frame.quantity, frame.condition, frame.ours,
+                                                    strict=True)}, f"`{source}`")
+    frame = table1("paper", runs=1, results=results, root=results, conditions=conditions)
+    printed = {(q, c): p if p != "" else computed for q, c, p, computed in zip(
+        frame.quantity, frame.condition, frame.paper, frame.paper_computed, strict=True)}
+    return Table(printed, "the paper")  # as it prints them, else what its counts give
+
+
+def _column(token: str, runs: int) -> tuple[str, int, str]:
+    """``SOURCE[@RUNS]:STAT`` as (source, runs, stat)."""
+    source, colon, stat = token.rpartition(":")
+    if not colon or stat not in STATS:
+        raise ReproError(f"columns: {token!r} is not SOURCE:STAT (STAT one of "
+                         f"{', '.join(STATS)})")
+    source, at, count = source.partition("@")
+    if at and not count.isdigit():
+        raise ReproError(f"columns: {token!r}: the runs after @ are not a whole number")
+    return source, int(count) if at else runs, stat
+
+
+def conditions(params: Params) -> str:
+    """``conditions columns=SOURCE[@RUNS]:STAT,... [runs=N] [conditions=C,...]``.
+
+    Also ``results=DIR``. A row per condition, a column per token.
+    """
+    runs = params.whole("runs", 30)
+    shown = [c for c in CONDITIONS if c in params.names("conditions", list(CONDITIONS))]
+    columns = [_column(token, runs) for token in params.names("columns")]
+    tables = {(s, n): _table(s, n, params, shown) for s, n in dict.fromkeys(
+        (s, n) for s, n, _ in columns)}
+    heads = [f"{tables[s, n].who}: {STATS[stat][0]}" for s, n, stat in columns]
+    lines = ["| condition | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
+    for c in shown:
+        cells = [STATS[stat][1](tables[s, n], c) for s, n, stat in columns]
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
