@@ -43,8 +43,10 @@ def pages(top: Path) -> list[Path]:
     return [p for pattern in PAGES for p in sorted(top.glob(pattern))]
 
 
-def generated(block: markers.Block, top: Path, where: str) -> str:
+def generated(block: markers.Block, top: Path, where: str, memo: dict) -> str:
     """A block's body as the summaries give it.
+
+    ``memo`` holds what the report's blocks have read so far (:class:`Params`).
 
     Raises:
         ReproError: an unknown kind, a bad or unknown parameter, or results that cannot be
@@ -55,7 +57,7 @@ def generated(block: markers.Block, top: Path, where: str) -> str:
     if block.name not in KINDS:
         raise ReproError(f"{where}: unknown report block {block.name!r} (known: "
                          f"{', '.join(KINDS)})")
-    params = Params(block.params, top)
+    params = Params(block.params, top, memo)
     try:
         text = KINDS[block.name](params)
         params.done()
@@ -81,12 +83,13 @@ def update(top: str | Path = ".", *, check: bool = False) -> list[Stale]:
     top = Path(top)
     stale: list[Stale] = []
     rewritten: dict[Path, str] = {}
+    memo: dict = {}
     for page in pages(top):
         name = page.relative_to(top).as_posix()
         text = page.read_text()
         found = markers.blocks(text, name)
         changed = {b.line: made for b in found
-                   if (made := generated(b, top, f"{name}:{b.line}")) != b.body}
+                   if (made := generated(b, top, f"{name}:{b.line}", memo)) != b.body}
         stale += [Stale(name, b.line, b.spec) for b in found if b.line in changed]
         if changed:
             rewritten[page] = markers.replace(text, found, changed)

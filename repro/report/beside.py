@@ -34,7 +34,7 @@ class Table:
         return math.nan if value == "" else float(value)
 
 
-def _decimals(x: float) -> str:
+def decimals(x: float) -> str:
     """A rate or bound at 3 decimals, no trailing zeros: ``0.033``, ``0``, ``0.5``."""
     return f"{x:.3f}".rstrip("0").rstrip(".")
 
@@ -44,8 +44,8 @@ def _wins(t: Table, c: str) -> str:
 
 
 def _rate(t: Table, c: str) -> str:
-    return (f"{_decimals(t.get('rate', c))} [{_decimals(t.get('rate_ci_low', c))}, "
-            f"{_decimals(t.get('rate_ci_high', c))}]")
+    return (f"{decimals(t.get('rate', c))} [{decimals(t.get('rate_ci_low', c))}, "
+            f"{decimals(t.get('rate_ci_high', c))}]")
 
 
 def _generations(t: Table, c: str) -> str:
@@ -60,6 +60,15 @@ def _collective(t: Table, c: str) -> str:
     return "-" if c == "single" else f"{t.get('collective_share', c):.0%}"
 
 
+def _reading(name: str) -> Callable[[Table, str], str]:
+    return lambda t, c: f"{t.get(f'wins_{name}', c):.0f}/{t.get('runs', c):.0f}"
+
+
+def _collective_total(t: Table, c: str) -> str:
+    return (f"{t.get('generations_collective', c):.0f}/{t.get('generations_total', c):.0f} "
+            f"({t.get('collective_share', c):.0%})")
+
+
 STATS: dict[str, tuple[str, Callable[[Table, str], str]]] = {  # name: its header, its cell
     "wins": ("wins/runs", _wins),
     "rate": ("rate [95% Wilson]", _rate),
@@ -72,28 +81,33 @@ STATS: dict[str, tuple[str, Callable[[Table, str], str]]] = {  # name: its heade
     "spearman": ("Spearman(sigma, x at T/2), median over runs of each run's median",
                  _median("spearman_sigma_x_median")),
     "collective": ("collective share of all generations", _collective),
-    "any_step": ("`any_step` wins/runs",
-                 lambda t, c: f"{t.get('wins_any_step', c):.0f}/{t.get('runs', c):.0f}"),
+    "any_step": ("`any_step` wins/runs", _reading("any_step")),
+    "each_generation": ("`each_generation` wins/runs", _reading("each_generation")),
+    "collective_total": ("collective/total generations", _collective_total),
 }
 
 
-def _table(source: str, runs: int, params: Params, conditions: list[str]) -> Table:
+def source_table(source: str, runs: int, params: Params, conditions: list[str]) -> Table:
     """The Table 1 a column reads: a profile's over its first ``runs``, or the paper's."""
     from repro.api import table1
 
     results = params.results()
+    key = ("table1", source, runs, results, tuple(conditions))
+    if key not in params.memo:
+        params.memo[key] = table1(profile_source(
+            "paper" if source == PUBLISHED else source, params.top),
+            runs=1 if source == PUBLISHED else runs, results=results, root=results,
+            conditions=conditions)
+    frame = params.memo[key]
     if source != PUBLISHED:
-        frame = table1(profile_source(source, params.top), runs=runs, results=results,
-                       root=results, conditions=conditions)
         return Table({(q, c): v for q, c, v in zip(frame.quantity, frame.condition, frame.ours,
                                                     strict=True)}, f"`{source}`")
-    frame = table1("paper", runs=1, results=results, root=results, conditions=conditions)
     printed = {(q, c): p if p != "" else computed for q, c, p, computed in zip(
         frame.quantity, frame.condition, frame.paper, frame.paper_computed, strict=True)}
     return Table(printed, "the paper")  # as it prints them, else what its counts give
 
 
-def _column(token: str, runs: int) -> tuple[str, int, str]:
+def column(token: str, runs: int) -> tuple[str, int, str]:
     """``SOURCE[@RUNS]:STAT`` as (source, runs, stat)."""
     source, colon, stat = token.rpartition(":")
     if not colon or stat not in STATS:
@@ -112,8 +126,8 @@ def conditions(params: Params) -> str:
     """
     runs = params.whole("runs", 30)
     shown = [c for c in CONDITIONS if c in params.names("conditions", list(CONDITIONS))]
-    columns = [_column(token, runs) for token in params.names("columns")]
-    tables = {(s, n): _table(s, n, params, shown) for s, n in dict.fromkeys(
+    columns = [column(token, runs) for token in params.names("columns")]
+    tables = {(s, n): source_table(s, n, params, shown) for s, n in dict.fromkeys(
         (s, n) for s, n, _ in columns)}
     heads = [f"{tables[s, n].who}: {STATS[stat][0]}" for s, n, stat in columns]
     lines = ["| condition | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from repro.report import beside, points, whole
+from repro.report import beside, chain, points, whole
 from repro.report.params import Params
 
 KINDS: dict[str, Callable[[Params], str]] = {
@@ -13,4 +13,5 @@ KINDS: dict[str, Callable[[Params], str]] = {
     "audit": whole.audit,
     "crowd": points.crowd,
     "conditions": beside.conditions,
+    "chain": chain.chain,
 }

@@ -16,12 +16,14 @@ class Params:
     Args:
         given: the block's words.
         top: the repository's top: paths (``results=``, a ``.toml`` profile) are under it.
+        memo: what one report has read already, shared by its blocks (a table read once).
     """
 
-    def __init__(self, given: dict[str, str], top: Path) -> None:
+    def __init__(self, given: dict[str, str], top: Path, memo: dict | None = None) -> None:
         self._given = dict(given)
         self._read: set[str] = set()
         self.top = top
+        self.memo = {} if memo is None else memo
 
     def text(self, key: str, default: object = _REQUIRED) -> str:
         """The word ``key`` as written (``default`` without it; none: it is required)."""
