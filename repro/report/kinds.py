@@ -10,6 +10,7 @@ from repro.report.params import Params
 KINDS: dict[str, Callable[[Params], str]] = {
     "table1": whole.table1,
     "sweep": whole.sweep,
+    "paired": whole.paired,
     "audit": whole.audit,
     "crowd": points.crowd,
     "conditions": beside.conditions,

@@ -2,15 +2,16 @@
 
 ``table1``: the text of the profile's ``table1.md`` (:func:`repro.stats.table1.table1_markdown`)
 without its title; ``sweep``: that of a ``sweep.md`` (:func:`repro.stats.sweep.sweep_markdown`)
-without its title, its sections at the heading level the page needs; ``audit``: the audit so
-far, as the manifests record it (:func:`repro.audit.so_far`). Each reads only the summaries
+without its title, its sections at the heading level the page needs; ``paired``: two results
+roots seed by seed (:func:`repro.stats.paired.table`, ``repro paired``); ``audit``: the audit
+so far, as the manifests record it (:func:`repro.audit.so_far`). Each reads only the summaries
 under ``results=`` (``results`` by default) and makes no run.
 """
 
 from __future__ import annotations
 
 from repro.experiment import CONDITIONS, Cell
-from repro.report.params import Params, configured
+from repro.report.params import Params, configured, profile_source
 
 
 def _untitled(markdown: str) -> str:
@@ -56,6 +57,18 @@ def sweep(params: Params) -> str:
     level = params.whole("level", 2)
     return "\n".join("#" * (level - 2) + row if row.startswith("## ") else row
                      for row in _untitled(text).split("\n"))
+
+
+def paired(params: Params) -> str:
+    """``paired a=DIR b=DIR [profile=P]``: the profile's runs (paper) in two results roots."""
+    from repro.errors import ReproError
+    from repro.stats.paired import table
+
+    roots = [params.top / params.text(key) for key in ("a", "b")]
+    if odd := [str(r) for r in roots if not r.is_dir()]:
+        raise ReproError(f"{odd[0]} is not a directory")
+    config = configured(profile_source(params.text("profile", "paper"), params.top))
+    return table(*roots, Cell.of(config)) + "\n"
 
 
 def audit(params: Params) -> str:
