@@ -79,3 +79,60 @@ def test_help_says_what_it_does(capsys):
     text = " ".join(capsys.readouterr().out.split())
     for said in ("results/", "--check", "exits 1", "<!-- report:", "exit status 2"):
         assert said in text, said
+
+
+def _body(top) -> list[list[str]]:
+    """The cells of the one generated table of ``top``'s README, its header first."""
+    rows = [line for line in (top / "README.md").read_text().splitlines()
+            if line.startswith("|") and not line.startswith("|---")]
+    return [[cell.strip() for cell in row.strip("|").split("|")] for row in rows]
+
+
+def _saved(profile: str, runs: int):
+    """The committed runs of ``profile`` at 60 s, seeds below ``runs``, as load_results has them."""
+    import repro
+
+    frame = repro.load_results(TOP / "results" / profile)
+    return frame[(frame.cadence_s == 60) & (frame["index"] < runs)]
+
+
+def test_conditions_cells_are_the_runs_counted_from_their_summaries(tmp_path):
+    block = ("<!-- report: conditions runs=4 columns=published:wins,code:wins,code:any_step,"
+             "code:generations,code:agreement -->")
+    top = _top(tmp_path, block)
+    assert exit_code(["report", "--top", str(top)]) == 0
+    head, *rows = _body(top)
+    assert head[1:3] == ["the paper: wins/runs", "`code`: wins/runs"]
+    assert "median over runs" in head[5]
+    saved = _saved("code", 4)
+    for condition, published, wins, any_step, generations, agreement in rows:
+        mine = saved[saved.condition == condition]
+        assert published.endswith("/300")
+        assert wins == f"{mine.success.sum()}/{len(mine)}"
+        assert any_step == f"{mine.success_any_step.sum()}/{len(mine)}"
+        g = mine.generations
+        assert generations == f"{g.mean():.3g} ± {g.std(ddof=1):.3g}"
+        assert agreement == f"{mine.agree_u0_median.median():.2f}"
+
+
+def test_crowd_and_chain_wins_are_the_runs_counted_from_their_summaries(tmp_path):
+    top = _top(tmp_path, "<!-- report: crowd axis=users profile=code_pose values=2,4 runs=3 "
+                         "conditions=allied rows=wins,generations -->")
+    assert exit_code(["report", "--top", str(top)]) == 0
+    head, wins, generations = _body(top)
+    assert head[1:] == ["2", "4"] and "mean over runs" in generations[0]
+    for cell, mean, profile in zip(wins[1:], generations[1:], ["code_pose", "code_pose-users-4"],
+                                   strict=True):
+        mine = _saved(profile, 3)
+        mine = mine[mine.condition == "allied"]
+        assert cell.startswith(f"{mine.success.sum()}/3 [")
+        assert mean == f"{mine.generations.mean():.0f}"
+
+    top = _top(tmp_path / "chain", "<!-- report: chain runs=3 columns=published,code_pose -->")
+    assert exit_code(["report", "--top", str(top)]) == 0
+    head, *rows = _body(top)
+    assert head[1:] == ["the paper (300)", "`code_pose` (3)"]
+    mine = _saved("code_pose", 3)
+    for condition, row in zip(("single", "allied", "opposing"), rows, strict=False):
+        assert row[0] == f"{condition} wins (rate)"
+        assert row[2].startswith(f"{mine[mine.condition == condition].success.sum()} (")
