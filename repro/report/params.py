@@ -43,6 +43,16 @@ class Params:
             raise ReproError(f"{key}={value} is not a positive whole number")
         return int(value)
 
+    def number(self, key: str, default: object = _REQUIRED) -> float | None:
+        """``key`` as a number (``60``, ``7.5``)."""
+        value = self.text(key, default)
+        if not isinstance(value, str):
+            return value  # type: ignore[return-value]
+        try:
+            return float(value)
+        except ValueError:
+            raise ReproError(f"{key}={value} is not a number") from None
+
     def numbers(self, key: str, default: object = _REQUIRED) -> list[float] | None:
         """``key`` as comma-separated numbers (``15,30,60``)."""
         value = self.text(key, default)

@@ -24,9 +24,9 @@ def table1(params: Params) -> str:
     from repro.stats.table1 import table1_markdown
 
     config = configured(params.profile())
-    cadence = params.numbers("cadence", None)
+    cadence = params.number("cadence", None)
     if cadence is not None:
-        config = config.replace(**{"clients.cadence_s": cadence[0]})
+        config = config.replace(**{"clients.cadence_s": cadence})
     results = params.results()
     return _untitled(table1_markdown(results, Cell.of(config),
                                      success_rule=config.run.success_rule, results=results,

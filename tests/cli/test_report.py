@@ -56,6 +56,7 @@ def test_a_stale_block_is_named_by_check_and_rewritten_as_table1_writes_it(tmp_p
     ("<!-- report: nosuch profile=paper -->", ("README.md:3", "nosuch")),
     ("<!-- report: table1 profile=paper runs=3 colour=red -->", ("README.md:3", "colour")),
     ("<!-- report: table1 profile=paper runs=none -->", ("README.md:3", "runs=none")),
+    ("<!-- report: table1 profile=paper runs=3 cadence=fast -->", ("README.md:3", "cadence=fast")),
     ("<!-- report: table1 profile=nosuch_profile -->", ("README.md:3", "nosuch_profile")),
     ("<!-- report: table1 profile=paper results=docs -->", ("README.md:3", "no complete runs")),
     ("<!-- report: crowd axis=users profile=code_pose values=2 rows=wins,colour -->",
