@@ -12,6 +12,7 @@ KINDS: dict[str, Callable[[Params], str]] = {
     "sweep": whole.sweep,
     "paired": whole.paired,
     "audit": whole.audit,
+    "file": whole.file,
     "crowd": points.crowd,
     "conditions": beside.conditions,
     "chain": chain.chain,

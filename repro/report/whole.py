@@ -4,8 +4,9 @@
 without its title; ``sweep``: that of a ``sweep.md`` (:func:`repro.stats.sweep.sweep_markdown`)
 without its title, its sections at the heading level the page needs; ``paired``: two results
 roots seed by seed (:func:`repro.stats.paired.table`, ``repro paired``); ``audit``: the audit
-so far, as the manifests record it (:func:`repro.audit.so_far`). Each reads only the summaries
-under ``results=`` (``results`` by default) and makes no run.
+so far, as the manifests record it (:func:`repro.audit.so_far`); ``file``: a Markdown table a
+command committed under ``results/`` (a learning curve's ``curve.md``), as it is. Each reads
+only what ``results=`` holds (``results`` by default) and makes no run.
 """
 
 from __future__ import annotations
@@ -69,6 +70,19 @@ def paired(params: Params) -> str:
         raise ReproError(f"{odd[0]} is not a directory")
     config = configured(profile_source(params.text("profile", "paper"), params.top))
     return table(*roots, Cell.of(config)) + "\n"
+
+
+def file(params: Params) -> str:
+    """``file path=results/...md``: a committed Markdown file under ``results/``, as it is."""
+    from repro.errors import ReproError
+
+    given = params.text("path")
+    place = (params.top / given).resolve()
+    if (params.top / "results").resolve() not in place.parents or place.suffix != ".md":
+        raise ReproError(f"path={given} is not a Markdown file under results/")
+    if not place.is_file():
+        raise ReproError(f"path={given}: {place} does not exist")
+    return place.read_text()
 
 
 def audit(params: Params) -> str:

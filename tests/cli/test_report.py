@@ -59,6 +59,7 @@ def test_a_stale_block_is_named_by_check_and_rewritten_as_table1_writes_it(tmp_p
     ("<!-- report: table1 profile=paper runs=3 cadence=fast -->", ("README.md:3", "cadence=fast")),
     ("<!-- report: table1 profile=nosuch_profile -->", ("README.md:3", "nosuch_profile")),
     ("<!-- report: table1 profile=paper results=docs -->", ("README.md:3", "no complete runs")),
+    ("<!-- report: file path=README.md -->", ("README.md:3", "path=README.md")),
     ("<!-- report: crowd axis=users profile=code_pose values=2 rows=wins,colour -->",
      ("README.md:3", "colour")),
 ])
