@@ -15,7 +15,8 @@ from repro import report
 
 
 def test_every_generated_block_of_the_docs_is_what_the_committed_summaries_give(capsys):
-    assert exit_code(["report", "--check", "--top", str(TOP)]) == 0, capsys.readouterr().out
+    status = exit_code(["report", "--check", "--top", str(TOP)])
+    assert status == 0, capsys.readouterr()  # a stale block, or one that cannot be made
     pages = {page.relative_to(TOP).as_posix() for page in report.pages(TOP)
              if "<!-- report: " in page.read_text()}
     assert {"README.md", "docs/results.md", "docs/cadence.md", "docs/crowds.md",
