@@ -4,8 +4,9 @@ Each column is ``SOURCE:STAT``: ``published`` (the paper's own Table 1) or a pro
 optionally with its runs (``code_light_at_goal_graded_oracle@10``; else the block's
 ``runs=``), and one of :data:`STATS`. Every number is read from the profile's Table 1 as its
 builder makes it (:func:`repro.api.table1`, the rows of ``table1.csv``), so a column is what
-``repro table1`` prints for the same runs; each header names its statistic (a mean, a median
-over runs of each run's median, a share pooled over all generations).
+``repro table1`` prints for the same runs (the answers, which Table 1 does not count, as a
+sweep's point of those runs measures them); each header names its statistic (a mean, a
+median over runs of each run's median, a share pooled over all generations).
 """
 
 from __future__ import annotations
@@ -84,11 +85,35 @@ STATS: dict[str, tuple[str, Callable[[Table, str], str]]] = {  # name: its heade
     "any_step": ("`any_step` wins/runs", _reading("any_step")),
     "each_generation": ("`each_generation` wins/runs", _reading("each_generation")),
     "collective_total": ("collective/total generations", _collective_total),
+    "answers": ("answers per run, mean over runs",
+                lambda t, c: "-" if math.isnan(v := t.get("measure:answers", c)) else f"{v:.3g}"),
 }
+MEASURED = {"answers"}  # read from the profile's runs as a sweep's point measures them
 
 
-def source_table(source: str, runs: int, params: Params, conditions: list[str]) -> Table:
-    """The Table 1 a column reads: a profile's over its first ``runs``, or the paper's."""
+def _measured(source: str, runs: int, params: Params, conditions: list[str]) -> dict:
+    """A profile's runs at its cadence as one point of a sweep: each measure's mean over runs.
+
+    Keyed ("measure:NAME", condition), apart from Table 1's quantities: the sweep's collective
+    share is a mean over runs, Table 1's is pooled over all generations.
+    """
+    from repro.api import sweep
+    from repro.report.params import configured
+
+    results = params.results()
+    config = configured(profile_source(source, params.top))
+    frame = sweep("cadence", [config.clients.cadence_s], profile=config, runs=runs,
+                  conditions=conditions, results=results, root=results)
+    return {(f"measure:{m}", c): v for m, c, v in zip(frame.measure, frame.condition,
+                                                      frame["mean"], strict=True)}
+
+
+def source_table(source: str, runs: int, params: Params, conditions: list[str], *,
+                 measured: bool = False) -> Table:
+    """The Table 1 a column reads: a profile's over its first ``runs``, or the paper's.
+
+    ``measured``: also the sweep measures of :data:`MEASURED` (the paper has none).
+    """
     from repro.api import table1
 
     results = params.results()
@@ -100,8 +125,11 @@ def source_table(source: str, runs: int, params: Params, conditions: list[str]) 
             conditions=conditions)
     frame = params.memo[key]
     if source != PUBLISHED:
-        return Table({(q, c): v for q, c, v in zip(frame.quantity, frame.condition, frame.ours,
-                                                    strict=True)}, f"`{source}`")
+        values = {(q, c): v for q, c, v in zip(frame.quantity, frame.condition, frame.ours,
+                                                strict=True)}
+        if measured:
+            values |= _measured(source, runs, params, conditions)
+        return Table(values, f"`{source}`")
     printed = {(q, c): p if p != "" else computed for q, c, p, computed in zip(
         frame.quantity, frame.condition, frame.paper, frame.paper_computed, strict=True)}
     return Table(printed, "the paper")  # as it prints them, else what its counts give
@@ -127,8 +155,9 @@ def conditions(params: Params) -> str:
     runs = params.whole("runs", 30)
     shown = [c for c in CONDITIONS if c in params.names("conditions", list(CONDITIONS))]
     columns = [column(token, runs) for token in params.names("columns")]
-    tables = {(s, n): source_table(s, n, params, shown) for s, n in dict.fromkeys(
-        (s, n) for s, n, _ in columns)}
+    measured = {(s, n) for s, n, stat in columns if stat in MEASURED}
+    tables = {(s, n): source_table(s, n, params, shown, measured=(s, n) in measured)
+              for s, n in dict.fromkeys((s, n) for s, n, _ in columns)}
     heads = [f"{tables[s, n].who}: {STATS[stat][0]}" for s, n, stat in columns]
     lines = ["| condition | " + " | ".join(heads) + " |", "|---|" + "---|" * len(heads)]
     for c in shown:

@@ -100,15 +100,15 @@ def _saved(profile: str, runs: int):
 
 
 def test_conditions_cells_are_the_runs_counted_from_their_summaries(tmp_path):
-    block = ("<!-- report: conditions runs=4 columns=published:wins,code:wins,code:any_step,"
-             "code:generations,code:agreement -->")
+    block = ("<!-- report: conditions runs=10 columns=published:wins,code:wins,code:any_step,"
+             "code:generations,code:agreement,code:collective,code:answers -->")
     top = _top(tmp_path, block)
     assert exit_code(["report", "--top", str(top)]) == 0
     head, *rows = _body(top)
     assert head[1:3] == ["the paper: wins/runs", "`code`: wins/runs"]
     assert "median over runs" in head[5]
-    saved = _saved("code", 4)
-    for condition, published, wins, any_step, generations, agreement in rows:
+    saved = _saved("code", 10)  # at 10 runs the pooled share and the mean differ
+    for condition, published, wins, any_step, generations, agreement, share, answers in rows:
         mine = saved[saved.condition == condition]
         assert published.endswith("/300")
         assert wins == f"{mine.success.sum()}/{len(mine)}"
@@ -116,6 +116,9 @@ def test_conditions_cells_are_the_runs_counted_from_their_summaries(tmp_path):
         g = mine.generations
         assert generations == f"{g.mean():.3g} ± {g.std(ddof=1):.3g}"
         assert agreement == f"{mine.agree_u0_median.median():.2f}"
+        pooled = mine.generations_collective.sum() / g.sum()  # Table 1's, not a mean over runs
+        assert share == ("-" if condition == "single" else f"{pooled:.0%}")
+        assert answers == f"{mine.preferences.mean():.3g}"
 
 
 def test_crowd_and_chain_wins_are_the_runs_counted_from_their_summaries(tmp_path):
