@@ -267,8 +267,7 @@ def replay(path: str | Path, *, jobs: int = 1) -> Replay:
     with Evaluations(jobs) as evaluations:
         tables, replayed, _ = simulate(config, one, evaluations=evaluations)
     made = dict(tables)
-    if summary.older(stored["summary"].to_pylist()[0]):
-        made["summary"] = summary.without_later(made["summary"])
+    made["summary"] = summary.like(made["summary"], stored["summary"].to_pylist()[0])
     if path.is_file():
         made = {"summary": pa.Table.from_pylist(made["summary"].to_pylist())}
     differ = {name: line for name in sorted({*made, *stored})

@@ -142,7 +142,7 @@ def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
     """The tasks whose summaries ``results`` does not hold yet: a saved result is a run done.
 
     With ``older_too`` a result saved before the summary's later columns existed
-    (:data:`repro.summary.LATER`) is not done either: its run is made again to fill them.
+    (:func:`repro.summary.older`) is not done either: its run is made again to fill them.
 
     Raises:
         JobError: a saved result was made with another configuration than its task's (the

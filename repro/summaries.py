@@ -33,8 +33,8 @@ def _run_of(row: Mapping[str, object]) -> Run:
 def save_summary(path: str | Path, results: str | Path) -> Path:
     """Copy a complete run's summary into ``results``; a result already there is kept.
 
-    Unless that result is the same run's, saved before its
-    :data:`~repro.summary.LATER` columns existed: then the fuller summary replaces it.
+    Unless that result is the same run's, saved before the summary's newest columns existed
+    (:func:`repro.summary.older`): then the fuller summary replaces it.
 
     Returns:
         The result file.
@@ -48,7 +48,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     target = layout.result_file(results, _run_of(row))
     if target.exists():
         saved = read_result(target)[0]
-        if {**saved, **dict.fromkeys(summary.LATER)} != {**row, **dict.fromkeys(summary.LATER)}:
+        if any(saved[name] != row[name] for name in summary.VERSIONS.schema(1).names):
             raise StoreError(f"{target} holds another run than {path} (remove it to replace "
                              f"it)")
         if not summary.older(saved) or summary.older(row):
@@ -75,11 +75,10 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
 def _as_saved(row: Mapping[str, object], made: pa.Table) -> tuple[pa.Table, pa.Table]:
     """A saved summary row and its run's summary made again, as two tables to compare.
 
-    A row saved before the summary's :data:`~repro.summary.LATER` columns existed is compared
-    without them.
+    A row saved before some of the summary's columns existed is compared without them
+    (:func:`repro.summary.like`).
     """
-    if summary.older(row):
-        made = summary.without_later(made)
+    made = summary.like(made, row)
     return pa.Table.from_pylist([dict(row)]), pa.Table.from_pylist(made.to_pylist())
 
 

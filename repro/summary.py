@@ -6,9 +6,11 @@ The contract between a run, the store and the statistics:
 - :func:`make`, the row computed from a run's logs; the measures it is made of:
   :func:`success_readings` (whether the run won, under each of :data:`READINGS`),
   :func:`shared_pairs` (what users shown one pair answered) and :func:`longest_streak`.
-- Summaries made before the :data:`LATER` columns existed: :func:`current` reads them with
-  those columns null, :func:`older` tells them, :func:`without_later` makes a new one look so
-  (to compare it with an older one stored).
+- :data:`COLUMNS`, declared once, each with the version it came in (:mod:`repro.versions`),
+  and :data:`MIGRATIONS`, how a summary of the version before reads in each later one: a
+  summary stored before a column existed is read by its migration (:func:`current`), never
+  rewritten; :func:`older` tells such a row, :func:`missing` names what it lacks and
+  :func:`like` takes a new summary to its version (to compare the two).
 """
 
 from __future__ import annotations
@@ -22,38 +24,39 @@ import pyarrow as pa
 from repro.config import Config
 from repro.errors import StoreError
 from repro.experiment import CONDITIONS, Run
+from repro.versions import Column, Versions, unknown
 
 SIDES = ("left", "right", "none")  # where the first controller past the barrier line passed
 READINGS = ("any_step", "each_generation", "final_each_generation")  # of a win
 
-SCHEMA = pa.schema([
-    ("profile", pa.string()),
-    ("condition", pa.string()),
-    ("cadence_s", pa.float64()),
-    ("index", pa.int64()),
-    ("success", pa.bool_()),
-    ("success_any_step", pa.bool_()),
-    ("success_each_generation", pa.bool_()),
-    ("success_final_each_generation", pa.bool_()),
-    ("generations", pa.int64()),
-    ("generations_collective", pa.int64()),
-    ("side", pa.string()),
-    ("evaluations", pa.int64()),
-    ("preferences", pa.int64()),
-    ("shared_agree", pa.int64()),
-    ("shared_disagree", pa.int64()),
-    ("spearman_sigma_x_median", pa.float64()),
-    ("agree_u0_median", pa.float64()),
-    ("training_share", pa.float64()),
-    ("ended_share", pa.float64()),
-    ("longest_streak", pa.int64()),
-])
-NULLABLE = ("spearman_sigma_x_median", "agree_u0_median")  # null: no model in the whole run
-# The last columns, for the cadence study: the share of the run's virtual time spent training
-# models, the share of generations with a controller that ended past the line, and the most
-# consecutive such generations. Summaries made before they existed lack them (see current).
-LATER = ("training_share", "ended_share", "longest_streak")
-_OLDER = pa.schema([f for f in SCHEMA if f.name not in LATER])
+COLUMNS = (  # in stored order; a new column: one line here, with its version, and a migration
+    Column("profile", pa.string()),
+    Column("condition", pa.string()),
+    Column("cadence_s", pa.float64()),
+    Column("index", pa.int64()),
+    Column("success", pa.bool_()),
+    Column("success_any_step", pa.bool_()),
+    Column("success_each_generation", pa.bool_()),
+    Column("success_final_each_generation", pa.bool_()),
+    Column("generations", pa.int64()),
+    Column("generations_collective", pa.int64()),
+    Column("side", pa.string()),
+    Column("evaluations", pa.int64()),
+    Column("preferences", pa.int64()),
+    Column("shared_agree", pa.int64()),
+    Column("shared_disagree", pa.int64()),
+    Column("spearman_sigma_x_median", pa.float64(), nullable=True),  # null: no model in the run
+    Column("agree_u0_median", pa.float64(), nullable=True),
+    # For the cadence study: the share of the run's virtual time spent training models, the
+    # share of generations with a controller that ended past the line, and the most
+    # consecutive such generations.
+    Column("training_share", pa.float64(), since=2),
+    Column("ended_share", pa.float64(), since=2),
+    Column("longest_streak", pa.int64(), since=2),
+)
+MIGRATIONS = {2: unknown}  # each version's migration from the one before
+VERSIONS = Versions(COLUMNS, MIGRATIONS)
+SCHEMA = VERSIONS.schema()
 
 
 def check(row: Mapping[str, object]) -> None:
@@ -63,11 +66,13 @@ def check(row: Mapping[str, object]) -> None:
         row: one summary row as a mapping of column names to Python values.
 
     Raises:
-        ValueError: a column other than :data:`NULLABLE` or :data:`LATER` is null, or the
+        ValueError: a column the row's version holds and a run always fills is null, or the
             condition or side is not one of :data:`~repro.experiment.CONDITIONS` or
             :data:`SIDES`.
     """
-    nulls = [key for key in SCHEMA.names if key not in NULLABLE + LATER and row.get(key) is None]
+    version = VERSIONS.version_of(row)
+    nulls = [c.name for c in COLUMNS
+             if c.since <= version and not c.nullable and row.get(c.name) is None]
     if nulls:
         raise ValueError(f"summary has nulls in {nulls}")
     if row["condition"] not in CONDITIONS or row["side"] not in SIDES:
@@ -154,29 +159,27 @@ def _median(values: pa.ChunkedArray) -> float | None:
 
 
 def current(file: Path, table: pa.Table) -> pa.Table:
-    """A summary table read from ``file`` in :data:`SCHEMA`: an older one's :data:`LATER` null.
+    """A summary table read from ``file`` in :data:`SCHEMA`, an older one through its migrations.
 
     Raises:
-        StoreError: it is in neither schema, or has other than one row.
+        StoreError: its columns are no version's, or it has other than one row.
     """
-    schema = table.schema.remove_metadata()
-    if table.num_rows != 1 or not (schema.equals(SCHEMA) or schema.equals(_OLDER)):
+    version = VERSIONS.stored_version(table.schema)
+    if table.num_rows != 1 or version is None:
         raise StoreError(f"{file} does not hold one summary row")
-    for name in LATER:
-        if name not in schema.names:
-            field = SCHEMA.field(name)
-            table = table.append_column(field, pa.nulls(1, field.type))
-    return table
-
-
-def without_later(summary: pa.Table) -> pa.Table:
-    """A summary table as one made before its :data:`LATER` columns existed (them null)."""
-    for name in LATER:
-        k = summary.schema.get_field_index(name)
-        summary = summary.set_column(k, summary.schema.field(k), pa.nulls(1, summary.field(k).type))
-    return summary
+    return VERSIONS.migrate(table, version)
 
 
 def older(row: Mapping[str, object]) -> bool:
-    """Whether a summary row was made before its :data:`LATER` columns existed."""
-    return all(row[name] is None for name in LATER)
+    """Whether a summary row was made before the newest version's columns existed."""
+    return VERSIONS.version_of(row) < VERSIONS.version
+
+
+def missing(row: Mapping[str, object]) -> tuple[str, ...]:
+    """The columns a summary row's version lacks (read null)."""
+    return VERSIONS.added(VERSIONS.version_of(row))
+
+
+def like(summary: pa.Table, row: Mapping[str, object]) -> pa.Table:
+    """A new summary table as one of stored ``row``'s version reads: what to compare it with."""
+    return VERSIONS.like(summary, row)

@@ -24,7 +24,7 @@ def summary(*, profile, condition, cadence_s, index, success, generations, colle
             training_share=None, ended_share=None, longest_streak=None):
     """One summary row; every reading of a win is ``success`` unless ``readings`` says.
 
-    The later columns (``LATER``) are null unless given, as in a summary made before them.
+    The columns after the first version are null unless given, as in a summary made before them.
     """
     wins = {reading: success for reading in run_summary.READINGS} | (readings or {})
     return pa.Table.from_pylist([dict(
@@ -112,11 +112,11 @@ def compute_slow(config, task, jobs=1):
 
 
 def as_older(file):
-    """Rewrite a summary file as an earlier commit wrote it: without the ``LATER`` columns."""
+    """Rewrite a summary file as an earlier commit wrote it: in the first version's columns."""
     import pyarrow.parquet as pq
 
 
-    older = pq.read_table(file).drop_columns(list(run_summary.LATER))
+    older = pq.read_table(file).drop_columns(list(run_summary.VERSIONS.added(1)))
     meta = dict(older.schema.metadata)
     provenance = {k.decode(): v.decode() for k, v in meta.items()
                   if not k.startswith((b"repro.", b"ARROW:"))}

@@ -155,10 +155,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
               evaluations_of(args, most=config.evolution.population) as evaluations):
             tables, replayed, _ = simulate(config, run, on_generation=shown,
                                            evaluations=evaluations)
-    if summary.older(stored["summary"].to_pylist()[0]):
-        tables["summary"] = summary.without_later(tables["summary"])
+    row = stored["summary"].to_pylist()[0]
+    tables["summary"] = summary.like(tables["summary"], row)
+    if summary.older(row):
         print(f"note: the stored summary was made before its columns "
-              f"{', '.join(summary.LATER)}; "
+              f"{', '.join(summary.missing(row))}; "
               "compared without them", file=sys.stderr)
     differ = {name: line for name in sorted({*tables, *stored})
               if (line := difference.describe(name, stored.get(name), tables.get(name)))}
