@@ -21,6 +21,7 @@ from pathlib import Path
 
 from repro.config import Config, ConfigError, check_name
 from repro.experiment import CONDITIONS, format_cadence
+from repro.kinds import Registry
 
 
 class AxisError(ConfigError):
@@ -159,7 +160,7 @@ def _paper_value(config: Config, key: str):
 
 XLABEL_WIDTH = 48  # characters: the widest x label a panel of a sweep's figure shows whole
 INTEGER_KEYS = {"clients.users", "clients.opposing_users"}
-AXES = {axis.name: axis for axis in (
+AXES = Registry("axis", {axis.name: axis for axis in (
     Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0, of_runs=True),
     Axis("users", "clients.users", "users in a two-user condition", log=True, paper=2.0,
          conditions=("allied", "opposing")),
@@ -174,4 +175,4 @@ AXES = {axis.name: axis for axis in (
     Axis("cv", "clients.timing_cv", "coefficient of variation of the time between answers "
          "(lognormal)", log=False, paper=0.0, sets=(("clients.timing", "lognormal"),)),
     Axis("leave", "clients.leave_s", "when each user leaves (s; 0: never)", log=False),
-)}
+)}, error=AxisError)

@@ -28,6 +28,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from repro import kinds
 from repro.errors import ReproError
 
 PROFILE_DIR = resources.files("repro") / "profiles"
@@ -36,9 +37,7 @@ MAX_COUNT = 10**9  # the bound of every whole-number field without a bound of it
 # T x 22 record, a model's N x N x 12 pair inputs, its hidden weights) stay within about 1 GB.
 MAX_STEPS, MAX_POPULATION, MAX_HIDDEN = 100_000, 1_000, 1_024
 MAX_FEATURE_STEPS = 64  # the most steps a series of user-model features may take
-FEATURE_SETS = ("paper", "pose", "sensors_series", "pose_series")  # repro.algo.features
-TEACHERS = ("exact", "stochastic", "mistake", "skip", "equal")  # repro.algo.teachers
-TIMINGS = ("fixed", "exponential", "lognormal")  # repro.events.clients
+FEATURE_SETS = kinds.FEATURE_SETS.names  # every choice of a kind is its registry's names
 MAX_USERS = 8  # the most users a condition may have
 MAX_WEIGHT = 1e3  # init ranges, mutation scale, learning rate: far past use, finite weights
 MAX_EXTENDS = 32  # the longest chain of ``extends`` a profile may have
@@ -116,7 +115,7 @@ class PhysicsConfig:
     barrier_thickness: float = _spec(lo=1e-3)
     compass: str = _switch("heading", choices=("heading", "parts_1_2_x", "parts_4_3_x",
                                                "parts_4_1_y", "parts_3_2_y"))
-    engine: str = _switch("pybullet", choices=("pybullet", "ode"))
+    engine: str = _switch("pybullet", choices=kinds.ENGINES.names)
     controller_pi: float = _switch(math.pi, lo=3.0, hi=3.3)
 
 
@@ -153,7 +152,7 @@ class ModelConfig:
     error_failed: float = _spec()
     error_one_table: float = _spec()
     error_two_tables: float = _spec()
-    arithmetic: str = _switch("libm", choices=("libm", "portable"))
+    arithmetic: str = _switch("libm", choices=kinds.ARITHMETICS.names)
     validation: str = _switch("none", choices=("none", "half"))
     # When the collective model is trained: "always", after every answered insertion of a
     # two-user run, on every table of 2 or more controllers in user order (every run before the
@@ -191,11 +190,11 @@ class ClientConfig:
     # defaults are the paper's users, two in a two-user condition, each exact and punctual.
     users: int = _switch(2, lo=2, hi=MAX_USERS)  # users of the allied and opposing conditions
     opposing_users: int = _switch(1, lo=0)  # of them, leftmost ones in the opposing condition
-    teacher: str = _switch("exact", choices=TEACHERS)
+    teacher: str = _switch("exact", choices=kinds.TEACHERS.names)
     teacher_beta: float = _switch(10.0, lo=1e-6, hi=1e6)  # stochastic: rationality, per metre
     teacher_epsilon: float = _switch(0.0, lo=0.0, hi=1.0)  # mistake: chance of a flipped answer
     teacher_threshold_m: float = _switch(0.05, lo=0.0, hi=100.0)  # skip, equal: |dx| below it
-    timing: str = _switch("fixed", choices=TIMINGS)  # the time between a pair and its answer
+    timing: str = _switch("fixed", choices=kinds.TIMINGS.names)  # time between pair and answer
     timing_cv: float = _switch(1.0, lo=0.0, hi=10.0)  # lognormal: its coefficient of variation
     leave_s: float = _switch(0.0, lo=0.0)  # when each user leaves; 0: she stays to the end
 

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from repro.algo import diagnostics, features, models, preferences, score
-from repro.algo.surrogates import Surrogate
+from repro.algo.surrogates import CRITERIA
 from repro.config import Config
 from repro.errors import StoreError
 from repro.events import simulate
@@ -115,7 +115,7 @@ def agreement(pops: Populations, generation: int, n: int, feature_set: str, conf
     NaN where no such table could be shown by then (:func:`table_ids`).
     """
     row, seen, x = pops.row, pops.seen[feature_set], pops.x_middle
-    surrogate = Surrogate(strategy)
+    criterion = CRITERIA[strategy]
     table = preferences.UserTable(seen.shape[1])
     ids = table_ids(pops, generation, n)
     if ids is None:
@@ -123,14 +123,14 @@ def agreement(pops: Populations, generation: int, n: int, feature_set: str, conf
     for cid in ids:
         against = table.start_insertion(cid, seen[row[cid]])
         while against is not None:
-            new_won = surrogate.prefers_x(x[row[cid]], x[row[against]])
+            new_won = criterion.margin_x(x[row[cid]], x[row[against]]) >= 0.0
             against = table.record(new_won=new_won)
     trained = models.train_model(
         tables=[table.complete()], rng=rng,
         config=dataclasses.replace(config.models, features=feature_set))
     population = [row[c] for c in pops.ranked[generation].tolist()]
     q = score.pair_predictions(trained.params, seen[population])
-    return diagnostics.pair_agreement(q, x[population], strategy=strategy)
+    return diagnostics.pair_agreement(q, criterion.margins_x(x[population]))
 
 
 @dataclass(frozen=True)

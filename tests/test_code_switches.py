@@ -12,12 +12,13 @@ from testdata import QUICK, QUICK_CODE
 from repro import layout, store
 from repro.algo import afpo, preferences, score
 from repro.algo.models import predict, train_model
-from repro.algo.surrogates import Surrogate
+from repro.algo.surrogates import CRITERIA, Surrogate
 from repro.behavior import Behavior
 from repro.cli import main
 from repro.config import ConfigError, load_profile
 from repro.events import simulate
-from repro.events.clients import Query, Timing, client
+from repro.events.clients import Query, client
+from repro.events.timings import Timing
 from repro.experiment import SCHEMAS, Cell, Run
 from repro.physics import controller
 
@@ -85,18 +86,18 @@ def test_the_controllers_pi_scales_its_outputs():
 
 def test_the_graded_oracle_is_a_mean_of_sigmoids_and_orders_as_the_hard_one():
     x = np.array([0.3, -1.2, 2.0, 0.31, 0.0])
-    got = score.graded_oracle_scores(x, strategy="rightmost", scale=0.5)
+    got = score.graded_oracle_scores(CRITERIA["rightmost"].margins_x(x), scale=0.5)
     expected = (1.0 / (1.0 + np.exp(-(x[:, None] - x[None, :]) / 0.5))).mean(axis=1)
     assert np.allclose(got, expected, rtol=0, atol=1e-15)
-    hard = score.oracle_scores(x, strategy="rightmost")
+    hard = score.oracle_scores(CRITERIA["rightmost"].margins_x(x))
     assert (np.argsort(got) == np.argsort(hard)).all()
     assert abs(got[3] - got[0]) < 0.01 < abs(hard[3] - hard[0])  # 1 cm apart: nearly equal
-    left = score.graded_oracle_scores(x, strategy="leftmost", scale=0.5)
+    left = score.graded_oracle_scores(CRITERIA["leftmost"].margins_x(x), scale=0.5)
     assert np.allclose(left, 1.0 - got, rtol=0, atol=1e-15)
-    sharp = score.graded_oracle_scores(x, strategy="rightmost", scale=1e-6)
+    sharp = score.graded_oracle_scores(CRITERIA["rightmost"].margins_x(x), scale=1e-6)
     assert np.allclose(sharp, hard, atol=1e-9)
     with pytest.raises(ValueError, match="scale"):
-        score.graded_oracle_scores(x, strategy="rightmost", scale=0.0)
+        score.graded_oracle_scores(CRITERIA["rightmost"].margins_x(x), scale=0.0)
 
 
 def ordered_table(n, seed):

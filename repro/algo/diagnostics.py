@@ -5,10 +5,11 @@ for them, so they change nothing in the run itself.
 
 - :func:`spearman`: the rank correlation of sigma and x at T/2 over the population (a
   "rightmost" surrogate wants it near +1, a "leftmost" one near -1).
-- :func:`pair_agreement`: the fraction of the population's pairs that a model orders as a
-  surrogate would. A model orders the pair (i, j) by the sign of ``Q[j, i] - Q[i, j]`` (both
-  presentation orders, so the network's asymmetry does not decide); pairs with equal x, which
-  a surrogate answers by presentation order, are left out.
+- :func:`pair_agreement`: the fraction of the population's pairs that a model orders as its
+  user (a :class:`~repro.algo.surrogates.Criterion`) would. A model orders the pair (i, j) by
+  the sign of ``Q[j, i] - Q[i, j]`` (both presentation orders, so the network's asymmetry does
+  not decide); pairs of margin 0 (equal x for the paper's users), which a surrogate answers by
+  presentation order, are left out.
 """
 
 from __future__ import annotations
@@ -16,8 +17,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from repro.algo.surrogates import direction
 
 
 def _ranks(values: np.ndarray) -> np.ndarray:
@@ -39,23 +38,21 @@ def spearman(a: np.ndarray, b: np.ndarray) -> float:
     return float(ra @ rb) / denominator if denominator > 0 else math.nan
 
 
-def pair_agreement(q: np.ndarray, x_middle: np.ndarray, *, strategy: str) -> float:
-    """The fraction of pairs that the prediction table ``q`` orders as the surrogate would.
+def pair_agreement(q: np.ndarray, margins: np.ndarray) -> float:
+    """The fraction of pairs that the prediction table ``q`` orders as the user would.
 
     Args:
         q: (N, N), ``q[j, i]`` the predicted probability that j is preferred to i.
-        x_middle: (N,) each controller's body x at T/2.
-        strategy: ``"rightmost"`` (prefers the larger x) or ``"leftmost"``.
+        margins: (N, N), ``margins[j, i]`` the user's margin of j over i
+            (:meth:`repro.algo.surrogates.Criterion.margins`).
 
     Returns:
-        The fraction in [0, 1] of pairs i < j with different x on which the model's order
-        matches the surrogate's; a model tie counts as a disagreement. NaN without such pairs.
+        The fraction in [0, 1] of pairs i < j of nonzero margin on which the model's order
+        matches the user's; a model tie counts as a disagreement. NaN without such pairs.
 
     """
-    sign = direction(strategy)
-    x = np.asarray(x_middle, dtype=np.float64)
-    j, i = np.triu_indices(len(x), k=1)
-    wants = np.sign(x[j] - x[i]) * sign
+    j, i = np.triu_indices(len(margins), k=1)
+    wants = np.sign(margins[j, i])
     says = np.sign(q[j, i] - q[i, j])
     asked = wants != 0
     if not asked.any():

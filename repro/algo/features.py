@@ -14,18 +14,44 @@ The series are in time order, each step's features together.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
+from repro import kinds
 from repro.behavior import FEATURES, Behavior
 from repro.config import ModelConfig
 
-_PER_STEP = {"paper": len(FEATURES), "pose": 2, "sensors_series": len(FEATURES),
-             "pose_series": 2}
+
+@dataclass(frozen=True)
+class FeatureSet:
+    """What a model sees at each of its steps (the light sensors and compass, or the pose)."""
+
+    pose: bool
+    series: bool
+
+    @property
+    def per_step(self) -> int:
+        """The features of one step."""
+        return 2 if self.pose else len(FEATURES)
+
+    def at(self, behavior: Behavior, steps: np.ndarray) -> np.ndarray:
+        """The features of ``behavior`` at ``steps``, each step's together, in time order."""
+        if self.pose:
+            return behavior.xy[steps].ravel()
+        return behavior.sensors[np.ix_(steps, FEATURES)].ravel()
+
+
+FEATURE_SETS = kinds.FEATURE_SETS.registry({
+    "paper": FeatureSet(pose=False, series=False), "pose": FeatureSet(pose=True, series=False),
+    "sensors_series": FeatureSet(pose=False, series=True),
+    "pose_series": FeatureSet(pose=True, series=True)})
+"""Each ``models.features``' set."""
 
 
 def _step_count(config: ModelConfig) -> int:
     """How many steps a model sees: k for a series, else 1 (T/2)."""
-    return config.feature_steps if config.features.endswith("_series") else 1
+    return config.feature_steps if FEATURE_SETS[config.features].series else 1
 
 
 def steps(config: ModelConfig, middle_step: int) -> np.ndarray:
@@ -36,12 +62,9 @@ def steps(config: ModelConfig, middle_step: int) -> np.ndarray:
 
 def width(config: ModelConfig) -> int:
     """F, the number of features per controller (a model's input takes two: 2F)."""
-    return _PER_STEP[config.features] * _step_count(config)
+    return FEATURE_SETS[config.features].per_step * _step_count(config)
 
 
 def of(behavior: Behavior, config: ModelConfig) -> np.ndarray:
     """The (F,) features of one evaluation under ``config.features``."""
-    at = steps(config, behavior.middle_step)
-    if config.features in ("paper", "sensors_series"):
-        return behavior.sensors[np.ix_(at, FEATURES)].ravel()
-    return behavior.xy[at].ravel()
+    return FEATURE_SETS[config.features].at(behavior, steps(config, behavior.middle_step))

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from repro import kinds
 from repro.algo import portable
 from repro.algo.features import width as feature_width
 from repro.config import ModelConfig
@@ -73,9 +74,7 @@ class ModelParams:
                              f"{w1.shape} and {w2.shape}")
         if not (np.isfinite(w1).all() and np.isfinite(w2).all()):
             raise ValueError("ModelParams hold NaN or infinite values")
-        if self.arithmetic not in LOOPS:
-            raise ValueError(f"unknown arithmetic {self.arithmetic!r} "
-                             f"(known: {', '.join(LOOPS)})")
+        PREDICTIONS[self.arithmetic]  # an unknown arithmetic is refused here
         for name, value in (("w1", w1), ("w2", w2)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
@@ -136,9 +135,7 @@ def init_params(*, hidden: int, inputs: int, init_range: float,
 
 def predict(params: ModelParams, x: np.ndarray) -> np.ndarray:
     """Return the outputs for inputs ``x`` (..., 2F): P(the first of the pair is preferred)."""
-    if params.arithmetic == "portable":
-        return portable.predict(params.w1, params.w2, x)
-    return _forward(params.w1, params.w2, x)
+    return PREDICTIONS[params.arithmetic](params.w1, params.w2, x)
 
 
 def _forward(w1: np.ndarray, w2: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -149,6 +146,10 @@ def _forward(w1: np.ndarray, w2: np.ndarray, x: np.ndarray) -> np.ndarray:
 def _sigmoid(a: np.ndarray) -> np.ndarray:
     with np.errstate(over="ignore"):
         return 1.0 / (1.0 + np.exp(-a))
+
+
+PREDICTIONS = kinds.ARITHMETICS.registry({"libm": _forward, "portable": portable.predict})
+"""Each arithmetic's prediction: (w1, w2, inputs) -> outputs."""
 
 
 def sweep_cap(sizes: Sequence[int], config: ModelConfig) -> int:
@@ -387,5 +388,5 @@ def _train_libm(x, target, sign, w1, w2, lr, momentum, cap, budget):  # pragma: 
     return sweeps, success
 
 
-LOOPS = {"libm": _train_libm, "portable": portable.train}
+LOOPS = kinds.ARITHMETICS.registry({"libm": _train_libm, "portable": portable.train})
 """Each arithmetic's one training loop, compiled (its plain reference is in the tests)."""

@@ -24,13 +24,14 @@ theirs, else their elementwise maximum (:func:`coordinate`).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from repro.algo import arith
 from repro.algo.models import ModelParams, predict
-from repro.algo.surrogates import direction
+from repro.algo.surrogates import Criterion
+from repro.behavior import Behavior
 from repro.config import ScoreConfig
 
 
@@ -68,60 +69,61 @@ def model_scores(params: ModelParams, features: np.ndarray) -> np.ndarray:
     return pair_predictions(params, features).mean(axis=1)
 
 
-def oracle_scores(x_middle: np.ndarray, *, strategy: str) -> np.ndarray:
-    """A perfect model's score: the share of the population a surrogate prefers j to.
+def oracle_scores(margins: np.ndarray) -> np.ndarray:
+    """A perfect model's score: the share of the population its user prefers j to.
 
-    ``sigma(j) = mean_i S[j, i]`` with ``S[j, i]`` 1 if the surrogate prefers j to i, 0.5 for
-    equal x (i = j included, as in :func:`model_scores`), else 0.
+    ``sigma(j) = mean_i S[j, i]`` with ``S[j, i]`` 1 if the user prefers j to i, 0.5 for a
+    margin of 0 (i = j included, as in :func:`model_scores`), else 0.
+
+    Args:
+        margins: (N, N) ``M[j, i]``, the user's margin of j over i
+            (:meth:`repro.algo.surrogates.Criterion.margins`).
     """
-    x = np.asarray(x_middle, dtype=np.float64)
-    sign = direction(strategy)
-    return (0.5 + 0.5 * np.sign(sign * (x[:, None] - x[None, :]))).mean(axis=1)
+    return (0.5 + 0.5 * np.sign(margins)).mean(axis=1)
 
 
-def graded_oracle_scores(x_middle: np.ndarray, *, strategy: str, scale: float) -> np.ndarray:
-    """A perfect model that is graded: ``sigma(j) = mean_i sigmoid(s (x_j - x_i) / scale)``.
+def graded_oracle_scores(margins: np.ndarray, *, scale: float) -> np.ndarray:
+    """A perfect model that is graded: ``sigma(j) = mean_i sigmoid(M[j, i] / scale)``.
 
-    ``s`` is +1 for a rightmost user, -1 for a leftmost one; i = j included (0.5). The
-    original's sigma is a sum of the network's sigmoid outputs, which are graded, not a share of
-    hard wins: a rival a little further along gains a little, not a whole rank. Portable: the
-    exponential is :func:`repro.algo.arith.exp_array` and the mean sums the columns in order.
+    ``M[j, i]`` is the user's margin of j over i (for a rightmost user ``x_j - x_i``, for a
+    leftmost one its negative); i = j included (0.5). The original's sigma is a sum of the
+    network's sigmoid outputs, which are graded, not a share of hard wins: a rival a little
+    further along gains a little, not a whole rank. Portable: the exponential is
+    :func:`repro.algo.arith.exp_array` and the mean sums the columns in order.
     """
-    sign = direction(strategy)
     if not scale > 0:
         raise ValueError(f"the graded oracle's scale must be > 0, got {scale!r}")
-    x = np.asarray(x_middle, dtype=np.float64)
-    p = 1.0 / (1.0 + arith.exp_array(-(sign * (x[:, None] - x[None, :]) / scale)))
-    total = np.zeros(x.size)
+    p = 1.0 / (1.0 + arith.exp_array(-(margins / scale)))
+    total = np.zeros(len(p))
     for column in p.T:
         total += column
-    return total / x.size
+    return total / len(p)
 
 
 def source_scores(config: ScoreConfig, *, predictions: Mapping[str, np.ndarray],
-                  x_middle: np.ndarray,
-                  strategies: tuple[str, ...]) -> dict[str, np.ndarray | None]:
+                  behaviors: Sequence[Behavior],
+                  criteria: Sequence[Criterion]) -> dict[str, np.ndarray | None]:
     """Each existing model's scores of the population, by ``score.source``.
 
     ``"models"``: what each model predicts (``mean_i Q[j, i]``); ``"oracle"`` and
     ``"graded_oracle"``: what a perfect model of its user would (:func:`oracle_scores`,
-    :func:`graded_oracle_scores`; the collective: the mean of both users'); ``"constant"``: no
+    :func:`graded_oracle_scores`; the collective: the mean of all users'); ``"constant"``: no
     model scores, so sigma stays ``score.initial`` and fu alone selects. A model that does not
     exist yet (not in ``predictions``) scores nothing in every source.
 
     Args:
         config: the score's config.
         predictions: each existing model's prediction table ``Q`` over the population.
-        x_middle: (N,) each controller's body x at T/2.
-        strategies: each user's surrogate rule.
+        behaviors: (N,) each controller's evaluation.
+        criteria: each user's criterion.
     """
     if config.source == "models":
         return {name: q.mean(axis=1) for name, q in predictions.items()}
     if config.source == "constant":
         return {}
-    perfect = {f"u{user}": oracle_scores(x_middle, strategy=s) if config.source == "oracle"
-               else graded_oracle_scores(x_middle, strategy=s, scale=config.oracle_scale_m)
-               for user, s in enumerate(strategies)}
+    perfect = {f"u{user}": oracle_scores(c.margins(behaviors)) if config.source == "oracle"
+               else graded_oracle_scores(c.margins(behaviors), scale=config.oracle_scale_m)
+               for user, c in enumerate(criteria)}
     perfect["coll"] = np.mean(list(perfect.values()), axis=0)
     return {name: perfect[name] if name in predictions else None for name in perfect}
 

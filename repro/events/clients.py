@@ -11,13 +11,12 @@ couple the two robots through its solver, an artefact the original did not have.
 
 How a client answers is its user's: her teacher (:mod:`repro.algo.teachers`: exact, as the
 paper's users, or stochastic, mistaken, skipping, finding pairs equal) and her timing
-(:class:`Timing`: every answer a fixed cadence after its pair, as the paper's, or drawn; and
-when she leaves), each drawing from her own streams (:func:`repro.seeding.user_streams`).
+(:mod:`repro.events.timings`: every answer a fixed cadence after its pair, as the paper's, or
+drawn; and when she leaves), each drawing from her own streams (:func:`repro.seeding.user_streams`).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
@@ -25,12 +24,11 @@ import numpy as np
 import simpy
 
 from repro.algo.surrogates import Surrogate
-from repro.algo.teachers import Teacher
+from repro.algo.teachers import Exact, Teacher
 from repro.behavior import Behavior
-from repro.config import ClientConfig
-from repro.events.costs import to_us
+from repro.events.timings import Timing
 
-EXACT = Teacher()  # the paper's users' teacher
+EXACT = Exact()  # the paper's users' teacher
 
 
 @dataclass(frozen=True)
@@ -55,37 +53,6 @@ class Answer:
     time_us: int
     query: Query
     new_won: bool | None  # None: she skipped the pair (a ``skip`` teacher)
-
-
-@dataclass(frozen=True)
-class Timing:
-    """When a user answers: how long each pair takes her, and when she leaves.
-
-    ``fixed``: every answer ``cadence_us`` after the pair is taken (the paper's users);
-    ``exponential``: the times between are exponential with mean ``cadence_us``; ``lognormal``:
-    lognormal with that mean and coefficient of variation ``cv`` (at cv 0, fixed; no draw).
-    ``leave_us`` > 0: she answers nothing that would reach the server after it.
-    """
-
-    cadence_us: int
-    kind: str = "fixed"
-    cv: float = 0.0
-    leave_us: int = 0
-
-    @classmethod
-    def of(cls, clients: ClientConfig) -> Timing:
-        """The timing a config's clients answer with."""
-        return cls(to_us(clients.cadence_s), clients.timing, clients.timing_cv,
-                   to_us(clients.leave_s))
-
-    def wait_us(self, rng: np.random.Generator | None) -> int:
-        """The time this answer takes, drawn from the user's ``timing`` stream if not fixed."""
-        if self.kind == "exponential":
-            return to_us(rng.exponential(self.cadence_us / 1e6))
-        if self.kind == "lognormal" and self.cv > 0:
-            var = math.log1p(self.cv ** 2)
-            return to_us(rng.lognormal(math.log(self.cadence_us / 1e6) - var / 2, math.sqrt(var)))
-        return self.cadence_us
 
 
 def client(env: simpy.Environment, *, surrogate: Surrogate, inbox: simpy.Store,

@@ -14,10 +14,11 @@ from repro.algo.surrogates import Surrogate
 from repro.algo.teachers import Teacher
 from repro.config import Config
 from repro.evaluations import Evaluations
-from repro.events.clients import Answer, ClientMaker, Timing, client
+from repro.events.clients import Answer, ClientMaker, client
 from repro.events.costs import CostModel, network_scale, to_us
 from repro.events.records import Recorder
 from repro.events.server import Server
+from repro.events.timings import Timing
 from repro.experiment import Run, users
 from repro.provenance import make as provenance_of
 

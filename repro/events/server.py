@@ -11,6 +11,7 @@ import simpy
 
 from repro import physics
 from repro.algo import afpo, diagnostics, features, fitness, models, preferences, score
+from repro.algo.surrogates import CRITERIA
 from repro.behavior import Behavior
 from repro.config import Config
 from repro.evaluations import Evaluations
@@ -46,7 +47,7 @@ class Server:
         if len(strategies) != n_users:
             raise ValueError(f"{n_users} users need {n_users} strategies, got {strategies}")
         self.env = env
-        self.strategies = strategies
+        self.criteria = tuple(CRITERIA[s] for s in strategies)
         self.config = config
         self.inboxes = inboxes
         self.answers = answers
@@ -322,9 +323,8 @@ class Server:
         size = len(seen)
         self.predictions = {n: score.pair_predictions(self.trained[n].params, seen)
                             for n in self.trained}
-        scores = score.source_scores(
-            self.config.score, predictions=self.predictions,
-            x_middle=np.array([b.x_middle for b in behaviors]), strategies=self.strategies)
+        scores = score.source_scores(self.config.score, predictions=self.predictions,
+                                     behaviors=behaviors, criteria=self.criteria)
         errors = {n: self.trained[n].error for n in self.trained}
         self.sigma, self.rule = score.coordinate(scores=scores, errors=errors,
                                                  initial=self.config.score.initial, size=size)
@@ -342,10 +342,10 @@ class Server:
         behaviors = self._behaviors()
         behavior, fu = self.evaluated[best]
         x_middle = np.array([b.x_middle for b in behaviors])
-        judges = {"u0": self.strategies[0], "u1": self.strategies[min(1, len(self.strategies) - 1)],
-                  "coll": self.strategies[0]}  # the collective model: by user 0's surrogate
+        judges = {"u0": self.criteria[0], "u1": self.criteria[min(1, len(self.criteria) - 1)],
+                  "coll": self.criteria[0]}  # the collective model: by user 0's criterion
         agree = {f"agree_{name}": _or_null(diagnostics.pair_agreement(
-            self.predictions[name], x_middle, strategy=judge))
+            self.predictions[name], judge.margins(behaviors)))
             if name in self.predictions else None for name, judge in judges.items()}
         self.log.add(
             "generations", generation=self.generation, time_s=self.env.now / 1e6, best_id=best,

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from repro import kinds
 from repro.behavior import Behavior
 from repro.config import PhysicsConfig
 from repro.physics import bullet, controller, kinematics, sensors
@@ -40,7 +41,7 @@ def _ode(w: np.ndarray, physics: PhysicsConfig, record: np.ndarray) -> None:
     ode.simulate(w, physics, record)
 
 
-ENGINES = {"pybullet": bullet.simulate, "ode": _ode}
+ENGINES = kinds.ENGINES.registry({"pybullet": bullet.simulate, "ode": _ode})
 """The closed loop of each ``physics.engine``: (weights, physics, record) -> None."""
 
 

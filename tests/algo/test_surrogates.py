@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from repro.algo.surrogates import Surrogate
-from repro.algo.teachers import Teacher
+from repro.algo.teachers import Exact
 from repro.behavior import Behavior
 
 
@@ -15,7 +15,7 @@ def behavior(x_middle, max_y=0.0, steps=5):
 
 def prefers_first(strategy, a, b):
     """What the client does with a pair: the surrogate's margin, answered by an exact teacher."""
-    return Teacher().answer(Surrogate(strategy).margin(a, b), None)
+    return Exact().answer(Surrogate(strategy).margin(a, b), None)
 
 
 def test_rightmost_and_leftmost():

@@ -11,11 +11,12 @@ from benchmarks import determinism
 from repro import seeding, summaries
 from repro.algo import diagnostics, score
 from repro.algo.preferences import UserTable, first_pairs
-from repro.algo.teachers import Teacher
+from repro.algo.surrogates import CRITERIA
+from repro.algo.teachers import TEACHERS, Exact, Mistake
 from repro.axes import AXES, XLABEL_WIDTH
 from repro.config import ConfigError, from_dict, load_profile
 from repro.events import simulate
-from repro.events.clients import Timing
+from repro.events.timings import TIMINGS, Lognormal, Timing
 from repro.experiment import USERS, Cell, Run, users
 
 CROWD = {"clients.users": 4, "clients.opposing_users": 2}
@@ -96,17 +97,16 @@ def test_in_a_crowd_the_collective_must_beat_every_user():
 
 def test_each_teacher_answers_as_it_says():
     rng = np.random.default_rng(1)
-    assert Teacher().answer(0.0, None) is True and Teacher().answer(-1e-9, None) is False
-    assert all(Teacher("mistake", epsilon=1.0).answer(0.2, rng) is False for _ in range(50))
-    assert all(Teacher("mistake", epsilon=0.0).answer(-0.2, rng) is False for _ in range(50))
-    flips = np.mean([Teacher("mistake", epsilon=0.2).answer(0.3, rng) is False
-                     for _ in range(20_000)])
+    assert Exact().answer(0.0, None) is True and Exact().answer(-1e-9, None) is False
+    assert all(Mistake(epsilon=1.0).answer(0.2, rng) is False for _ in range(50))
+    assert all(Mistake(epsilon=0.0).answer(-0.2, rng) is False for _ in range(50))
+    flips = np.mean([Mistake(epsilon=0.2).answer(0.3, rng) is False for _ in range(20_000)])
     assert abs(flips - 0.2) < 0.015
-    wins = np.mean([Teacher("stochastic", beta=10.0).answer(0.1, rng) for _ in range(20_000)])
+    wins = np.mean([TEACHERS["stochastic"](beta=10.0).answer(0.1, rng) for _ in range(20_000)])
     assert abs(wins - 1 / (1 + np.exp(-1.0))) < 0.015
-    skip = Teacher("skip", threshold_m=0.05)
+    skip = TEACHERS["skip"](threshold_m=0.05)
     assert skip.answer(0.04, rng) is None and skip.answer(-0.06, rng) is False
-    equal = Teacher("equal", threshold_m=0.05)
+    equal = TEACHERS["equal"](threshold_m=0.05)
     assert equal.answer(0.05, rng) is True
     coin = np.mean([equal.answer(0.01, rng) for _ in range(20_000)])
     assert abs(coin - 0.5) < 0.015
@@ -115,9 +115,10 @@ def test_each_teacher_answers_as_it_says():
 def test_each_timing_has_its_mean_and_spread():
     rng = np.random.default_rng(2)
     assert Timing(60_000_000).wait_us(None) == 60_000_000
-    assert Timing(60_000_000, "lognormal", cv=0.0).wait_us(None) == 60_000_000
-    for kind, cv in (("exponential", 1.0), ("lognormal", 0.5), ("lognormal", 1.0)):
-        waits = np.array([Timing(60_000_000, kind, cv=cv).wait_us(rng) for _ in range(40_000)])
+    assert Lognormal(60_000_000, cv=0.0).wait_us(None) == 60_000_000
+    for timing, cv in ((TIMINGS["exponential"](60_000_000), 1.0),
+                       (Lognormal(60_000_000, cv=0.5), 0.5), (Lognormal(60_000_000, cv=1.0), 1.0)):
+        waits = np.array([timing.wait_us(rng) for _ in range(40_000)])
         assert abs(waits.mean() / 60e6 - 1) < 0.03
         assert abs(waits.std() / waits.mean() - cv) < 0.05
 
@@ -162,8 +163,8 @@ def test_a_crowd_run_trains_a_model_per_user_and_a_collective_one(quick_config):
     def agreement_of_user_1(server):  # as logged: user 1 judged by her own (rightmost) side
         if "u1" in server.predictions:
             x = np.array([b.x_middle for b in server._behaviors()])
-            last["u1"] = diagnostics.pair_agreement(server.predictions["u1"], x,
-                                                    strategy="rightmost")
+            last["u1"] = diagnostics.pair_agreement(server.predictions["u1"],
+                                                    CRITERIA["rightmost"].margins_x(x))
 
     tables, _, _ = simulate(config, Run.of(config, "opposing", 1), observe=agreement_of_user_1)
     assert tables["generations"].column("agree_u1").to_pylist()[-1] == pytest.approx(last["u1"])

@@ -8,6 +8,7 @@ from testdata import QUICK
 
 from repro.algo import afpo, diagnostics, score
 from repro.algo.fitness import scaled_fitness
+from repro.algo.surrogates import CRITERIA
 from repro.config import load_profile
 from repro.events import server as server_module
 from repro.events import simulate
@@ -85,10 +86,10 @@ def test_spearman_matches_a_direct_rank_computation():
 def test_pair_agreement_of_a_perfect_and_an_inverted_model():
     x = np.array([0.3, -1.0, 2.0, 0.5])
     q = 1.0 / (1.0 + np.exp(-(x[:, None] - x[None, :])))  # q[j, i] high when x_j > x_i
-    assert diagnostics.pair_agreement(q, x, strategy="rightmost") == 1.0
-    assert diagnostics.pair_agreement(q, x, strategy="leftmost") == 0.0
-    assert diagnostics.pair_agreement(q.T, x, strategy="rightmost") == 0.0
-    assert np.isnan(diagnostics.pair_agreement(q, np.zeros(4), strategy="rightmost"))
+    assert diagnostics.pair_agreement(q, CRITERIA["rightmost"].margins_x(x)) == 1.0
+    assert diagnostics.pair_agreement(q, CRITERIA["leftmost"].margins_x(x)) == 0.0
+    assert diagnostics.pair_agreement(q.T, CRITERIA["rightmost"].margins_x(x)) == 0.0
+    assert np.isnan(diagnostics.pair_agreement(q, CRITERIA["rightmost"].margins_x(np.zeros(4))))
 
 
 def test_the_generations_log_holds_what_the_models_know():
@@ -105,9 +106,9 @@ def test_the_generations_log_holds_what_the_models_know():
 
 def test_oracle_scores_are_the_surrogates_own_shares():
     x = np.array([0.0, 2.0, -1.0, 2.0])
-    np.testing.assert_array_equal(score.oracle_scores(x, strategy="rightmost"),
+    np.testing.assert_array_equal(score.oracle_scores(CRITERIA["rightmost"].margins_x(x)),
                                   [0.375, 0.75, 0.125, 0.75])
-    np.testing.assert_array_equal(score.oracle_scores(x, strategy="leftmost"),
+    np.testing.assert_array_equal(score.oracle_scores(CRITERIA["leftmost"].margins_x(x)),
                                   [0.625, 0.25, 0.875, 0.25])
 
 
