@@ -34,14 +34,17 @@ from dataclasses import dataclass
 from multiprocessing import resource_tracker
 from typing import Any
 
-from repro.errors import ReproError
+from repro.errors import ReproError, ReproException
 
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 START_S = 120.0  # a worker not started by then hangs (a start takes seconds, under load tens)
 
 
-class WorkerDied(RuntimeError):
-    """The worker computing a call died each time the call was made."""
+class WorkerDied(ReproException, RuntimeError):
+    """The worker computing a call died each time the call was made.
+
+    Not a :class:`~repro.errors.ReproError`: the machine's failure, not the user's input.
+    """
 
 
 class WorkerHung(ReproError, RuntimeError):

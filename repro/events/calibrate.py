@@ -24,6 +24,7 @@ import numpy as np
 
 from repro import pool, store
 from repro.config import Config
+from repro.errors import InputError
 from repro.evaluations import Evaluations
 from repro.events.costs import network_scale
 from repro.events.run import simulate
@@ -93,7 +94,7 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
     for c, target in TARGETS.items():
         m = means[c]
         if m["generations"] == 0:
-            raise ValueError(f"the {c} calibration runs made no generation in "
+            raise InputError(f"the {c} calibration runs made no generation in "
                              f"{config.run.duration_s:g} s: there is nothing to fit")
         per_gen = m["evaluations"] / m["generations"]
         scoring_per_gen = m["scoring"] / m["generations"]
@@ -102,7 +103,7 @@ def solve(means: dict[str, dict[str, float]], *, config: Config) -> tuple[float,
         b.append(config.run.duration_s - target * cost.generation_s)
     e, u = np.linalg.solve(np.array(a), np.array(b))
     if e <= 0 or u <= 0:
-        raise ValueError(f"no positive cost model fits the targets (e={e:.4g}, u={u:.4g})")
+        raise InputError(f"no positive cost model fits the targets (e={e:.4g}, u={u:.4g})")
     return float(e), float(u), float(ratio * u)
 
 

@@ -23,7 +23,7 @@ import simpy
 
 from repro import experiment
 from repro.config import ClientConfig, Config
-from repro.errors import ReproError
+from repro.errors import InputError, ReproError
 from repro.evaluations import Evaluations
 from repro.events import simulate
 from repro.events.clients import Answer, Query
@@ -55,17 +55,17 @@ def check_users(condition: str, users: Sequence[str] | None,
     ``None``: a person for every user.
 
     Raises:
-        ValueError: the count is not the condition's, or a surrogate is not the condition's
+        InputError: the count is not the condition's, or a surrogate is not the condition's
             for its user (a surrogate keeps its condition's side; only people are added).
     """
     strategies = experiment.users(condition, clients)
     users = [HUMAN] * len(strategies) if users is None else users
     if len(users) != len(strategies):
-        raise ValueError(f"the {condition} condition has {len(strategies)} user(s), "
+        raise InputError(f"the {condition} condition has {len(strategies)} user(s), "
                          f"{len(users)} given ({' '.join(users)})")
     for user, (who, strategy) in enumerate(zip(users, strategies, strict=True)):
         if who not in (HUMAN, strategy):
-            raise ValueError(f"user {user} of the {condition} condition is {HUMAN} or "
+            raise InputError(f"user {user} of the {condition} condition is {HUMAN} or "
                              f"{strategy}, not {who}")
     return tuple(users)
 
@@ -188,7 +188,7 @@ def replay(config: Config, *, run: Run, users: Sequence[str], answers: pa.Table,
         makes) and its provenance.
 
     Raises:
-        ValueError: ``users`` do not fit the condition.
+        InputError: ``users`` do not fit the condition.
         ReplayError: the answers do not fit the pairs the run asks.
     """
     users = check_users(run.condition, users, config.clients)

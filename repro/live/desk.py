@@ -16,13 +16,18 @@ from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 
+from repro.errors import ReproException
+
 Deliver = Callable[[int, bool, int, Callable[[], None]], None]
 """Passes an accepted choice on to the run: (pair number, whether the new controller won, wall
 clock time in microseconds since the epoch, what to call once it entered the server's queue)."""
 
 
-class Refused(Exception):
-    """An answer the desk will not take; the message says why, in a sentence for the page."""
+class Refused(ReproException):
+    """An answer the desk will not take; the message says why, in a sentence for the page.
+
+    Not a :class:`~repro.errors.ReproError`: the page is told, the command goes on.
+    """
 
 
 class Stale(Refused):

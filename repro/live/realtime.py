@@ -34,7 +34,10 @@ from repro.events.costs import US_PER_S
 
 
 class Stopped(Exception):
-    """The run was stopped from outside (:meth:`LiveEnvironment.stop`) before its end."""
+    """The run was stopped from outside (:meth:`LiveEnvironment.stop`) before its end.
+
+    Control flow, so not a :class:`~repro.errors.ReproException`: nothing was wrong.
+    """
 
 
 _STOP = object()  # the call that stops the run

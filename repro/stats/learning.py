@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
+from repro.errors import InputError
 from repro.experiment import Cell
 
 
@@ -25,7 +26,7 @@ def table(root: str | Path, cell: Cell, *, config_sha256: str | None = None) -> 
     """A Markdown table, one row per condition with runs under ``root``.
 
     Raises:
-        ValueError: no runs of that profile and cadence there.
+        InputError: no runs of that profile and cadence there.
         StoreError: a run is corrupt.
     """
     rows = ["| condition | runs | trainings | trained to no error | error, median (u0 / "
@@ -33,7 +34,7 @@ def table(root: str | Path, cell: Cell, *, config_sha256: str | None = None) -> 
             "|---|---|---|---|---|---|"]
     by_condition = store.runs_by_condition(root, cell, config_sha256=config_sha256)
     if not any(by_condition.values()):
-        raise ValueError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
+        raise InputError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
                          f"under {root}"
                          + ("" if Path(root).is_dir() else " (it is not a directory)"))
     for condition, paths in by_condition.items():

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import summaries
+from repro.errors import InputError
 from repro.experiment import CONDITIONS, Cell
 
 
@@ -25,11 +26,11 @@ def pairs(a: str | Path, b: str | Path, cell: Cell) -> dict[str, tuple[list[dict
     """The summaries of the seeds both roots hold, by condition: (rows of a, rows of b).
 
     Raises:
-        ValueError: the roots are one, or have no seed of any condition in common.
+        InputError: the roots are one, or have no seed of any condition in common.
         StoreError: a result is corrupt, foreign, or one root mixes configurations.
     """
     if Path(a).resolve() == Path(b).resolve():
-        raise ValueError(f"{a} and {b} are the same root: pair two")
+        raise InputError(f"{a} and {b} are the same root: pair two")
     # a results root holds no run directories, so as the runs root too it adds nothing; the
     # load checks every file and that the root holds one configuration
     rows = [{(r["condition"], r["index"]): r for r in summaries.load_summaries(
@@ -37,7 +38,7 @@ def pairs(a: str | Path, b: str | Path, cell: Cell) -> dict[str, tuple[list[dict
     common = sorted(rows[0].keys() & rows[1].keys(),
                     key=lambda k: (CONDITIONS.index(k[0]), k[1]))
     if not common:
-        raise ValueError(f"{a} and {b} hold no run of profile {cell.profile!r} at cadence "
+        raise InputError(f"{a} and {b} hold no run of profile {cell.profile!r} at cadence "
                          f"{cell.cadence_s:g} with the same condition and seed")
     paired: dict[str, tuple[list[dict], list[dict]]] = {}
     for key in common:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from repro import store
+from repro.errors import InputError
 from repro.experiment import Cell
 from repro.summary import longest_streak
 
@@ -162,7 +163,7 @@ def table(root: str | Path, cell: Cell, *, window: int,
     """A Markdown table, one row per condition with runs under ``root``.
 
     Raises:
-        ValueError: no runs of that profile and cadence there.
+        InputError: no runs of that profile and cadence there.
         StoreError: a run is corrupt.
     """
     rows = ["| condition | runs | generations with a controller past the line (mean) "
@@ -172,7 +173,7 @@ def table(root: str | Path, cell: Cell, *, window: int,
                     for c, paths in store.runs_by_condition(
                         root, cell, config_sha256=config_sha256).items()}
     if not any(by_condition.values()):
-        raise ValueError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
+        raise InputError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
                          f"under {root}"
                          + ("" if Path(root).is_dir() else " (it is not a directory)"))
     for condition, found in by_condition.items():
