@@ -8,7 +8,10 @@
 - :mod:`~repro.algo.portable`: their training and prediction in portable arithmetic, on
   :mod:`~repro.algo.arith`'s exp (the same bits on every machine).
 - :mod:`~repro.algo.score`: each model's score over the population and the coordinated score.
-- :mod:`~repro.algo.surrogates`: the rightmost and leftmost surrogate users.
+- :mod:`~repro.algo.surrogates`: a user as a criterion (``margin(a, b)``), the rightmost and
+  leftmost surrogate users two of them.
+- :mod:`~repro.algo.teachers`: how a surrogate answers, one class a kind of teacher.
+- :mod:`~repro.algo.features`: what a user model sees of a controller, one set a kind.
 
 Every random draw comes from a ``numpy.random.Generator`` passed in; nothing here keeps global
 random state, imports SimPy or imports PyBullet.

@@ -2,8 +2,9 @@
 
 The paper's users never err ("We do not consider users who make errors"); the preference
 benchmarks after it (B-Pref, Lee et al. 2021) simulate teachers that do. Each teacher here
-starts from its surrogate's margin ``d = direction * (x_a - x_b)`` in metres, the body's x at
-T/2 of the pair's first and second controller (:func:`repro.algo.surrogates.direction`):
+starts from its user's margin d of the pair's first controller over its second
+(:meth:`repro.algo.surrogates.Criterion.margin`; the paper's users': ``+-(x_a - x_b)`` in
+metres, the body's x at T/2):
 
 - ``exact``: the first wins when ``d >= 0`` (the paper's users; no draw);
 - ``stochastic``: the first wins with probability ``1 / (1 + exp(-beta d))`` (Bradley-Terry,
@@ -14,8 +15,8 @@ T/2 of the pair's first and second controller (:func:`repro.algo.surrogates.dire
   order, so her "equal" is a fair coin's answer (as a two-button interface forces), else exact.
 
 Each is a small class in :data:`TEACHERS`. An answer is True (the first wins), False, or None
-(skipped). Every draw comes from the user's
-own ``teacher`` stream (:func:`repro.seeding.user_streams`), and an exact teacher draws nothing.
+(skipped). Every draw comes from the user's own ``teacher`` stream
+(:func:`repro.seeding.user_streams`), and an exact teacher draws nothing.
 """
 
 from __future__ import annotations
