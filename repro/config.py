@@ -173,7 +173,7 @@ class ScoreConfig:
     """The coordinated score sigma (paper 3.3.4)."""
 
     initial: float = _spec(lo=0.0, hi=1.0)
-    source: str = _switch("models", choices=("models", "oracle", "graded_oracle", "constant"))
+    source: str = _switch("models", choices=kinds.SCORE_SOURCES.names)
     oracle_scale_m: float = _switch(0.5, lo=1e-6, hi=100.0)
 
 

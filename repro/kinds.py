@@ -55,4 +55,5 @@ TIMINGS = Kind("timing", ("fixed", "exponential", "lognormal"))  # repro.events.
 FEATURE_SETS = Kind("feature set", ("paper", "pose", "sensors_series", "pose_series"))  # features
 ENGINES = Kind("engine", ("pybullet", "ode"))  # repro.physics.simulation
 ARITHMETICS = Kind("arithmetic", ("libm", "portable"))  # repro.algo.models
+SCORE_SOURCES = Kind("score source", ("models", "oracle", "graded_oracle", "constant"))  # score
 CRITERIA = Kind("surrogate strategy", ("rightmost", "leftmost"))  # repro.algo.surrogates

@@ -6,7 +6,7 @@ import dataclasses
 import pytest
 
 from repro import config, experiment, kinds
-from repro.algo import features, models, surrogates, teachers
+from repro.algo import features, models, score, surrogates, teachers
 from repro.axes import AXES, AxisError
 from repro.errors import ReproError
 from repro.events import timings
@@ -18,6 +18,7 @@ REGISTRIES = {  # (config section, field): the registries that implement its cho
     (config.ModelConfig, "features"): [features.FEATURE_SETS],
     (config.ModelConfig, "arithmetic"): [models.LOOPS, models.PREDICTIONS],
     (config.PhysicsConfig, "engine"): [simulation.ENGINES],
+    (config.ScoreConfig, "source"): [score.SOURCES],
 }
 
 
@@ -36,7 +37,8 @@ def test_every_conditions_users_are_criteria():
 
 
 @pytest.mark.parametrize("registry", [teachers.TEACHERS, timings.TIMINGS, features.FEATURE_SETS,
-                                      models.LOOPS, simulation.ENGINES, surrogates.CRITERIA])
+                                      models.LOOPS, simulation.ENGINES, surrogates.CRITERIA,
+                                      score.SOURCES])
 def test_each_registry_refuses_an_unknown_name_with_its_kind_and_names(registry):
     with pytest.raises(kinds.UnknownName, match=rf"unknown {registry.kind} 'nope' \(known: "):
         registry["nope"]

@@ -28,6 +28,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from repro import kinds
 from repro.algo import arith
 from repro.algo.models import ModelParams, predict
 from repro.algo.surrogates import Criterion
@@ -103,7 +104,7 @@ def graded_oracle_scores(margins: np.ndarray, *, scale: float) -> np.ndarray:
 def source_scores(config: ScoreConfig, *, predictions: Mapping[str, np.ndarray],
                   behaviors: Sequence[Behavior],
                   criteria: Sequence[Criterion]) -> dict[str, np.ndarray | None]:
-    """Each existing model's scores of the population, by ``score.source``.
+    """Each existing model's scores of the population, by ``score.source`` (:data:`SOURCES`).
 
     ``"models"``: what each model predicts (``mean_i Q[j, i]``); ``"oracle"`` and
     ``"graded_oracle"``: what a perfect model of its user would (:func:`oracle_scores`,
@@ -117,15 +118,43 @@ def source_scores(config: ScoreConfig, *, predictions: Mapping[str, np.ndarray],
         behaviors: (N,) each controller's evaluation.
         criteria: each user's criterion.
     """
-    if config.source == "models":
-        return {name: q.mean(axis=1) for name, q in predictions.items()}
-    if config.source == "constant":
-        return {}
-    perfect = {f"u{user}": oracle_scores(c.margins(behaviors)) if config.source == "oracle"
-               else graded_oracle_scores(c.margins(behaviors), scale=config.oracle_scale_m)
-               for user, c in enumerate(criteria)}
+    return SOURCES[config.source](config, predictions, behaviors, criteria)
+
+
+def _models(config: ScoreConfig, predictions: Mapping[str, np.ndarray], *_: object) -> dict:
+    """What each model predicts."""
+    return {name: q.mean(axis=1) for name, q in predictions.items()}
+
+
+def _constant(*_: object) -> dict:
+    """No model scores."""
+    return {}
+
+
+def _oracle(config: ScoreConfig, predictions: Mapping[str, np.ndarray],
+            behaviors: Sequence[Behavior], criteria: Sequence[Criterion]) -> dict:
+    """What a perfect model of each user would score: its hard share."""
+    return _perfect(predictions, [oracle_scores(c.margins(behaviors)) for c in criteria])
+
+
+def _graded_oracle(config: ScoreConfig, predictions: Mapping[str, np.ndarray],
+                   behaviors: Sequence[Behavior], criteria: Sequence[Criterion]) -> dict:
+    """What a graded perfect model of each user would score."""
+    return _perfect(predictions, [graded_oracle_scores(c.margins(behaviors),
+                                                       scale=config.oracle_scale_m)
+                                  for c in criteria])
+
+
+def _perfect(predictions: Mapping[str, np.ndarray], scores: list[np.ndarray]) -> dict:
+    """Each user's perfect scores and the collective's (their mean), of the models there are."""
+    perfect = {f"u{user}": value for user, value in enumerate(scores)}
     perfect["coll"] = np.mean(list(perfect.values()), axis=0)
     return {name: perfect[name] if name in predictions else None for name in perfect}
+
+
+SOURCES = kinds.SCORE_SOURCES.registry({"models": _models, "oracle": _oracle,
+                                        "graded_oracle": _graded_oracle, "constant": _constant})
+"""Each ``score.source``'s scores: (config, predictions, behaviors, criteria) -> scores."""
 
 
 def is_model(name: str) -> bool:
