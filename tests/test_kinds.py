@@ -1,7 +1,9 @@
 """The registries of every kind (repro.kinds): the config's choices are their names, and each
 refuses a name it does not hold where it is looked up."""
 
+import ast
 import dataclasses
+import inspect
 
 import pytest
 
@@ -62,3 +64,9 @@ def test_a_configs_teacher_and_timing_are_their_registries_classes(quick_config,
     for timing in kinds.TIMINGS.names:
         made = timings.Timing.of(dataclasses.replace(clients, timing=timing))
         assert type(made) is timings.TIMINGS[timing]
+
+
+def test_the_kinds_names_sit_below_the_config_that_chooses_them():
+    tree = ast.parse(inspect.getsource(kinds))
+    imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
+    assert {m for m in imported if m.startswith("repro")} == {"repro.errors"}
