@@ -8,7 +8,7 @@ and one that runs to its sweep cap. The report gives the medians per sample upda
 included) and the ratios, checks that ``libm`` gives bitwise the reference's weights, sweeps and
 outcome, and that ``portable`` gives its sweeps and outcome with weights within 1e-12. Then the
 compiled portable loop (the one runs use) against its plain numpy per-sample reference, the one
-the tests hold it to bit for bit (``tests/reference_training.py``), the same way.
+the tests hold it to bit for bit (``benchmarks/reference_training.py``), the same way.
 """
 
 from __future__ import annotations
@@ -27,11 +27,11 @@ from unittest import mock
 import numba
 import numpy as np
 
+from benchmarks.reference_training import trained_plainly
 from repro.algo import models
 from repro.algo.models import init_params, predict, train_model
 from repro.algo.score import model_scores
 from repro.config import load_profile
-from tests.reference_training import trained_plainly
 
 REPEATS = 7
 KERNEL_REPEATS = 11

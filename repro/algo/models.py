@@ -31,7 +31,7 @@ chosen once from :data:`LOOPS`: the first call in a fresh environment compiles i
 is the one every run stored before the switch used; ``"portable"`` is :mod:`repro.algo.portable`,
 the same on every machine and faster, equal to it only to rounding. The tests hold each loop
 bit for bit to a plain per-sample numpy reference with the same arithmetic in the same order
-(``tests/reference_training.py``).
+(``benchmarks/reference_training.py``).
 """
 
 from __future__ import annotations

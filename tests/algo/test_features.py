@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from command_line import exit_code
 from preference_tables import ordered_table
-from reference_training import trained_plainly
 from testdata import QUICK
 
+from benchmarks.reference_training import trained_plainly
 from repro import layout
 from repro.algo import features
 from repro.algo.models import predict, train_model

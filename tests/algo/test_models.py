@@ -3,8 +3,8 @@ import dataclasses
 import numpy as np
 import pytest
 from preference_tables import ordered_table, random_table
-from reference_training import PLAIN, trained_plainly
 
+from benchmarks.reference_training import PLAIN, trained_plainly
 from repro.algo import models
 from repro.algo.models import LOOPS, ModelParams, predict, sweep_cap, train_model
 from repro.config import load_profile
