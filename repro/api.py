@@ -386,14 +386,11 @@ def sweep(axis: str, values: Sequence[float], *, profile: str | Path | Config = 
                          f"condition(s), not {', '.join(odd)}")
     points = {float(v): line.point(config, float(v)) for v in values}
     place = _results_place(results, new_results=new_results)
-    if make and line.of_runs:
-        _make(config, jobs.plan_sweep(root=root, config=config, conditions=shown, runs=runs,
-                                      cadence_values=list(points)),
-              root=Path(root), results=place, workers=workers, older_too=True)
-    elif make:
-        for point in points.values():
-            _make(point, jobs.plan(root=root, config=point, conditions=shown, runs=runs),
-                  root=Path(root), results=place, workers=workers, older_too=True)
+    if make:
+        for point, planned in jobs.plan_axis(root=root, axis=line, config=config, points=points,
+                                             conditions=shown, runs=runs):
+            _make(point, planned, root=Path(root), results=place, workers=workers,
+                  older_too=True)
     estimates, trends = sweep_csv(root, profile=config.name, values=list(points), axis=axis,
                                   config=config, results=place, runs=runs, conditions=shown)
     frame = _csv_frame(estimates, text_columns=("condition", "measure"))

@@ -10,12 +10,17 @@ The point that is the base experiment itself is the base profile, runs and all: 
 the base's own value (``users = 2`` of a two-user profile), or an axis of a teacher or a timing
 at the paper's value where the base's teacher or timing is the paper's (a mistaken teacher of
 epsilon 0 is an exact one, a lognormal timing of cv 0 a fixed one).
+
+A crowd of one is the single condition: the users axis at 1 is the base profile's single runs,
+standing for each condition the axis changes (:meth:`Axis.condition_at`); no config with one
+user in a two-user condition is made, so no run's identity changes.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import textwrap
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +52,8 @@ class Axis:
             size is not the single condition's: it has one user).
         of_runs: the key is part of a run's own key (the cadence): every point is a run of the
             base profile, in seconds. Everything an axis says differently for it is said here.
+        single_at: the value at which each condition it changes has one user, and so is the
+            single condition: that point is the base profile's single runs (None: no such value).
     """
 
     name: str
@@ -58,6 +65,7 @@ class Axis:
     needs: tuple[str, tuple[str, ...]] | None = None
     conditions: tuple[str, ...] = CONDITIONS
     of_runs: bool = False
+    single_at: float | None = None
 
     @property
     def column(self) -> str:
@@ -102,10 +110,13 @@ class Axis:
 
         The cadence is a run's own key, so its points keep the base profile's name; so does
         the point that is the base experiment itself (the module's docstring): it is the base.
+        So is the point at :attr:`single_at`, whose runs are the base's single ones.
 
         Raises:
             AxisError: the value is not one the key takes, or the name would be too long.
         """
+        if self.is_single(value):
+            return config
         key_value = int(value) if self.key in INTEGER_KEYS and float(value).is_integer() \
             else float(value)
         if self.needs is not None:
@@ -127,6 +138,18 @@ class Axis:
             return config.replace(**changes)
         except ConfigError as err:
             raise AxisError(f"{self.name} = {value:g}: {err}") from None
+
+    def is_single(self, value: float) -> bool:
+        """Whether the point at ``value`` is the single condition (a crowd of one)."""
+        return value == self.single_at
+
+    def condition_at(self, value: float, condition: str) -> str:
+        """The condition whose runs stand for ``condition`` at ``value`` (one user: single)."""
+        return "single" if self.is_single(value) else condition
+
+    def conditions_at(self, value: float, conditions: Sequence[str]) -> list[str]:
+        """The conditions whose runs make the point at ``value`` of ``conditions``, each once."""
+        return list(dict.fromkeys(self.condition_at(value, c) for c in conditions))
 
     def _is_base(self, config: Config, value: float, changes: dict) -> bool:
         """Whether the point at ``value``, made by ``changes``, is the base experiment."""
@@ -163,7 +186,7 @@ INTEGER_KEYS = {"clients.users", "clients.opposing_users"}
 AXES = Registry("axis", {axis.name: axis for axis in (
     Axis("cadence", "clients.cadence_s", "cadence (s)", log=True, paper=60.0, of_runs=True),
     Axis("users", "clients.users", "users in a two-user condition", log=True, paper=2.0,
-         conditions=("allied", "opposing")),
+         conditions=("allied", "opposing"), single_at=1.0),
     Axis("opposing_users", "clients.opposing_users", "leftmost users of the opposing condition",
          log=False, paper=1.0, conditions=("opposing",)),
     Axis("epsilon", "clients.teacher_epsilon", "a mistaken teacher's chance of a flipped answer",

@@ -31,9 +31,10 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pyarrow as pa
 
@@ -42,6 +43,9 @@ from repro.config import Config
 from repro.errors import Drained, ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run, RunError
 from repro.progress import bar, interval, say
+
+if TYPE_CHECKING:
+    from repro.axes import Axis
 
 RunOutput = tuple[dict[str, pa.Table], dict[str, str], dict[str, float]]
 
@@ -185,6 +189,24 @@ def plan_sweep(*, root: str | Path, config: Config, conditions: Sequence[str], r
     return [task for cadence_s in values
             for task in plan(root=root, config=Cell(config.name, cadence_s).config(config),
                              conditions=conditions, runs=runs)]
+
+
+def plan_axis(*, root: str | Path, axis: Axis, config: Config, points: Mapping[float, Config],
+              conditions: Sequence[str], runs: int) -> list[tuple[Config, list[Run]]]:
+    """A sweep's batches, each its config and tasks: one over every cadence, else one a point.
+
+    A point's tasks are its runs of each condition (:meth:`repro.axes.Axis.conditions_at`: a
+    crowd of one's are the base profile's single runs), in the order of ``points``.
+
+    Raises:
+        JobError: as :func:`plan_sweep` and :func:`plan`.
+    """
+    if axis.of_runs:
+        return [(config, plan_sweep(root=root, config=config, conditions=conditions, runs=runs,
+                                    cadence_values=points))]
+    return [(point, plan(root=root, config=point, conditions=axis.conditions_at(value, conditions),
+                         runs=runs))
+            for value, point in points.items()]
 
 
 def execute(task: Run, *, root: str | Path, config: Config, force: bool,

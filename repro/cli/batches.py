@@ -300,17 +300,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for place in {args.out, *(axis.sweep_dir(r, config.name) for r in (args.results, args.root)
                               if r is not None)} - {None}:
         replaceable(place, SWEEP_FILES, "the sweep")
+    batches = jobs.plan_axis(root=args.root, axis=axis, config=config, points=points,
+                             conditions=args.conditions, runs=args.runs)
     if axis.of_runs:  # one profile: one batch over every cadence
-        left = _plan_batch(args, config, jobs.plan_sweep(
-            root=args.root, config=config, conditions=args.conditions, runs=args.runs,
-            cadence_values=args.values), older_too=True)
+        left = _plan_batch(args, *batches[0], older_too=True)
     else:  # a profile per point: a batch each, in the order given
         left = None
-        for value, point in points.items():
-            print(f"{axis.name} = {axis.text(value)}: profile {point.name}", file=sys.stderr)
-            still = _plan_batch(args, point, jobs.plan(root=args.root, config=point,
-                                                       conditions=args.conditions,
-                                                       runs=args.runs), older_too=True)
+        for value, (point, planned) in zip(points, batches, strict=True):
+            print(f"{axis.at(value)}: profile {point.name}{_single_note(axis, value)}",
+                  file=sys.stderr)
+            still = _plan_batch(args, point, planned, older_too=True)
             left = still if left is None else (left[0] + still[0], left[1] + still[1])
     _make_planned(args)
     if args.saved_only:
@@ -338,16 +337,22 @@ def _points(axis: Axis, config: Config, values: list[float]) -> dict[float, Conf
         raise UsageError(f"--values: {err}") from None
 
 
+def _single_note(axis: Axis, value: float) -> str:
+    """What a point's line adds where its runs are the single condition's ("" elsewhere)."""
+    return ", its single runs (a crowd of one)" if axis.is_single(value) else ""
+
+
 def _values_with_runs(args: argparse.Namespace, axis: Axis,
                       points: dict[float, Config]) -> list[float]:
     """The points of ``--values`` with a run saved or under ``--root``; a line per other."""
 
-    def has_runs(point: Config) -> bool:
-        cell = Cell.of(point)
-        return bool(layout.run_dirs(args.root, cell) or (
-            args.results is not None and layout.result_files(args.results, cell)))
+    def has_runs(value: float) -> bool:
+        cell, read = Cell.of(points[value]), axis.conditions_at(value, args.conditions)
+        found = [*layout.run_dirs(args.root, cell), *(
+            () if args.results is None else layout.result_files(args.results, cell))]
+        return any(place.parent.name in read for place in found)
 
-    kept = [v for v in args.values if has_runs(points[v])]
+    kept = [v for v in args.values if has_runs(v)]
     if not kept:  # the error alone, not a note per point before it
         given = ",".join(axis.text(v) for v in args.values)
         raise UsageError(f"--saved-only: no {axis.noun} of --values {given} has a run yet")

@@ -108,20 +108,24 @@ def _plot(rows: Rows, estimates: dict, *, axis: Axis, title: str) -> bytes:
         return png_bytes(fig)
 
 
-def _read(root: str | Path, *, points: Points, results: str | Path | None, runs: int | None,
-          shown: list[str]) -> Rows:
+def _read(root: str | Path, *, line: Axis, points: Points, results: str | Path | None,
+          runs: int | None, shown: list[str]) -> Rows:
+    """Each point's summary rows by condition shown: the runs of :meth:`Axis.condition_at`."""
     rows: Rows = {}
     for value, (point, clients) in points.items():
+        read = line.conditions_at(value, shown)
         summaries = [{**row, "users": len(USERS[row["condition"]] if clients is None else
                                           users(row["condition"], clients))}
                      for row in load_summaries(root, point, results=results, runs=runs)
-                     if row["condition"] in shown]
+                     if row["condition"] in read]
         if not summaries:
-            raise StoreError(f"no complete runs of profile {point.profile!r} at cadence "
+            which = "" if read == shown else f"{' and '.join(read)} "
+            raise StoreError(f"no complete {which}runs of profile {point.profile!r} at cadence "
                              f"{format_cadence(point.cadence_s)} s under {root}"
                              + (f" or {results}" if results is not None else ""))
-        rows[value] = {c: [r for r in summaries if r["condition"] == c] for c in shown}
-        rows[value] = {c: found for c, found in rows[value].items() if found}
+        found = {c: [r for r in summaries if r["condition"] == line.condition_at(value, c)]
+                 for c in shown}
+        rows[value] = {c: per for c, per in found.items() if per}
     return rows
 
 
@@ -129,6 +133,9 @@ def _markdown(profile: str, axis: Axis, rows: Rows, estimates: dict, trends: dic
     lines = [f"# {axis.title(profile)}", "",
              "Each cell: the mean over the runs, its 95% interval (Wilson's for a win rate, "
              "Student's t otherwise), and n where fewer runs than all have the measure.", ""]
+    if any(axis.is_single(x) for x in rows):
+        lines += [f"At {axis.at(axis.single_at)} a crowd of one is the single condition: each "
+                  f"condition's column there holds the single runs of profile `{profile}`.", ""]
     conditions = [c for c in CONDITIONS if any(c in per for per in rows.values())]
     for condition in conditions:
         lines += [f"## {condition}", "", "| measure | "
@@ -260,7 +267,7 @@ def _gathered(root: str | Path, *, profile: str, values: Sequence[float] | None,
         made = {v: line.point(config, v) for v in values}  # each point's config, made once
         points = {v: (Cell.of(c), c.clients) for v, c in made.items()}
     shown = [c for c in CONDITIONS if c in conditions]
-    rows = _read(root, points=points, results=results, runs=runs, shown=shown)
+    rows = _read(root, line=line, points=points, results=results, runs=runs, shown=shown)
     estimates = {(x, c, m.name): estimate(m, found) for x, per in rows.items()
                  for c, found in per.items() for m in MEASURES}
     trends = {(m.name, c): trend(m, {x: per.get(c, []) for x, per in rows.items()},

@@ -210,8 +210,8 @@ def test_a_crowd_run_is_the_same_bytes_with_any_jobs_and_replays(tmp_path):
                              duration=None) == []
 
 
-def _sweep(*argv, workers=("--workers", "1")):
-    return ["sweep", *argv, "--profile", str(QUICK), "--runs", "1", *workers]
+def _sweep(*argv, workers=("--workers", "1"), runs=1):
+    return ["sweep", *argv, "--profile", str(QUICK), "--runs", str(runs), *workers]
 
 
 @pytest.mark.slow
@@ -240,6 +240,59 @@ def test_a_sweep_of_users_makes_a_profile_a_point_and_rebuilds_from_results(tmp_
                             str(tmp_path / "fresh"), "--results", str(results), "--saved-only",
                             workers=())) == 0
     assert {f.name: f.read_bytes() for f in place.iterdir()} == made
+
+
+@pytest.mark.slow
+def test_a_crowd_of_one_is_the_base_profiles_single_condition_end_to_end(tmp_path, capsys):
+    """users = 1 makes (and then reads) the base profile's single runs, shown as each
+    condition's point 1 like any other, and no profile of one user in a crowd."""
+    import repro
+
+    results, root = tmp_path / "results", tmp_path / "runs"
+    short = ["--set", "run.duration_s=15,name=quick_short"]
+    argv = _sweep("users", "--values", "1,2", "--root", str(root), "--results", str(results),
+                  "--new-results", *short, runs=2)
+    assert exit_code(argv) == 0
+    out, err = capsys.readouterr()
+    assert "users = 1: profile quick_short, its single runs (a crowd of one)" in err
+    assert out.count("| measure | 1 | 2 |") == 2  # allied and opposing
+    assert "At users = 1 a crowd of one is the single condition" in out
+    saved = results / "quick_short" / "cadence=10"
+    assert sorted(p.name for p in results.iterdir()) == ["quick_short"]
+    assert sorted(p.name for p in saved.iterdir()) == ["allied", "opposing", "single"]
+    single = summaries.read_result(saved / "single" / "seed=0000.parquet")[0]
+    place = results / "quick_short" / "sweep-users"
+    made = {f.name: f.read_bytes() for f in place.iterdir()}
+    rows = [line.split(",") for line in made["sweep.csv"].decode().splitlines()]
+    at_one = {(r[1], r[2]): r for r in rows if r[0] == "1"}
+    for condition in ("allied", "opposing"):
+        assert float(at_one[condition, "answers"][5]) == single["preferences"]
+        assert float(at_one[condition, "answers_per_user"][5]) == single["preferences"]
+        assert at_one[condition, "collective_share"][3] == "0"  # n: one user has no collective
+    trends = [line for line in made["trend.csv"].decode().splitlines()
+              if line.startswith("answers_per_user,")]
+    assert [t.split(",")[2] for t in trends] == ["4", "4"]  # n: point 1's runs are fitted too
+    frame = repro.sweep("users", [1, 2], profile=QUICK, set={"run.duration_s": 15,
+                                                                "name": "quick_short"},
+                        runs=2, results=results, root=tmp_path / "fresh")
+    from_python = {(r.condition, r.measure): r.mean for r in frame[frame.users == 1].itertuples()}
+    assert from_python.keys() == at_one.keys()
+    assert from_python["allied", "answers"] == float(at_one["allied", "answers"][5])
+    for f in place.iterdir():
+        f.unlink()
+    assert exit_code(_sweep("users", "--values", "1,2", "--root", str(tmp_path / "fresh"),
+                            "--results", str(results), "--saved-only", *short,
+                            workers=(), runs=2)) == 0
+    assert {f.name: f.read_bytes() for f in place.iterdir()} == made
+
+
+def test_the_crowd_of_one_changes_no_config():
+    code = load_profile("code")
+    users_axis = AXES["users"]
+    assert users_axis.point(code, 1).sha256() == code.sha256()
+    assert users_axis.conditions_at(1, ["allied", "opposing"]) == ["single"]
+    assert users_axis.conditions_at(2, ["allied", "opposing"]) == ["allied", "opposing"]
+    assert not any(axis.is_single(1) for name, axis in AXES.items() if name != "users")
 
 
 def test_the_point_that_is_the_base_experiment_is_the_base_profile():
