@@ -22,7 +22,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -201,23 +201,13 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
     return _result(config, one, tables, provenance, path)
 
 
-@contextlib.contextmanager
-def _bar(config: Config, shown: bool) -> Iterator[Callable[[int, int], None] | None]:
-    """A run's progress by virtual time, if ``shown``: the server's per-generation callback."""
+def _bar(config: Config, shown: bool) -> contextlib.AbstractContextManager:
+    """A run's progress by virtual time, if ``shown``: the server's callback (or None)."""
     if not shown:
-        yield None
-        return
-    from tqdm.auto import tqdm
+        return contextlib.nullcontext()
+    from repro.progress import run_bar
 
-    total = config.run.duration_s
-    with tqdm(total=total, unit="virtual s", leave=False,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
-                         "{postfix}]") as bar:
-        def told(generation: int, now_us: int) -> None:
-            bar.set_postfix_str(f"generation {generation}", refresh=False)
-            bar.update(min(now_us / 1e6, total) - bar.n)
-
-        yield told
+    return run_bar(config.run.duration_s, widget=True)
 
 
 def read_run(path: str | Path) -> RunResult:

@@ -3,11 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import sys
-import time
-from collections.abc import Iterator
 from pathlib import Path
 
 from repro import drains, layout
@@ -28,6 +25,7 @@ from repro.cli.places import no_empty_leftovers, writable
 from repro.config import Config
 from repro.errors import Drained
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
+from repro.progress import run_progress
 
 
 def _print_summary(summary: dict, cpu_s: float | None) -> None:
@@ -52,7 +50,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
         print(f"running {run.condition} seed {run.index} ({config.run.duration_s:g} virtual "
               f"s) -> {path}", file=sys.stderr)
-        with (_progress(config) as shown,
+        with (run_progress(config.run.duration_s) as shown,
               evaluations_of(args, most=config.evolution.population) as evaluations):
             tables, provenance, timing = simulate(config, run, on_generation=shown,
                                                   evaluations=evaluations)
@@ -96,41 +94,6 @@ def _one_configuration_there(path: Path, config: Config, root: Path) -> None:
                          f"(name = ... in its file, or --set name=...), or another --root")
 
 
-@contextlib.contextmanager
-def _progress(config: Config) -> Iterator:
-    """A run's progress on stderr, by virtual time; yields the server's per-generation callback.
-
-    On a terminal a bar with the generation; in a log a line at each tenth of the run, with
-    the virtual time, the real time so far and an estimate of what is left.
-    """
-    from tqdm import tqdm
-
-    from repro.progress import interval, say
-
-    total = config.run.duration_s
-    if not sys.stderr.isatty():
-        start, tenths = time.monotonic(), [0]
-
-        def logged(generation: int, now_us: int) -> None:
-            done = min(now_us / 1e6, total) / total
-            if int(done * 10) > tenths[0]:
-                tenths[0] = int(done * 10)
-                elapsed = time.monotonic() - start
-                say(f"generation {generation}, {now_us / 1e6:.0f}/{total:g} virtual s, "
-                    f"{interval(elapsed)} so far, ~{interval(elapsed / done * (1 - done))} left")
-
-        yield logged
-        return
-    with tqdm(total=total, unit="virtual s", file=sys.stderr, leave=False,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
-                         "{postfix}]") as bar:
-        def shown(generation: int, now_us: int) -> None:
-            bar.set_postfix_str(f"generation {generation}", refresh=False)
-            bar.update(min(now_us / 1e6, total) - bar.n)
-
-        yield shown
-
-
 def cmd_replay(args: argparse.Namespace) -> int:
     """Re-run a run directory from its recorded config and seed; compare every table."""
     from repro import difference, store, summary
@@ -151,7 +114,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             print(f"differs: answers ({' '.join(str(err).split())})")
             return 1
     else:
-        with (_progress(config) as shown,
+        with (run_progress(config.run.duration_s) as shown,
               evaluations_of(args, most=config.evolution.population) as evaluations):
             tables, replayed, _ = simulate(config, run, on_generation=shown,
                                            evaluations=evaluations)
@@ -188,7 +151,7 @@ def _replay_result(args: argparse.Namespace) -> int:
                          f"are kept only in its run directory's answers.parquet")
     print(f"{args.run_dir} holds a run's summary alone: making {run.condition} seed "
           f"{run.index} again to compare it", file=sys.stderr)
-    with (_progress(config) as shown,
+    with (run_progress(config.run.duration_s) as shown,
           evaluations_of(args, most=config.evolution.population) as evaluations):
         tables, _, _ = simulate(config, run, on_generation=shown, evaluations=evaluations)
     line = summaries.compared(row, tables["summary"])
