@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from repro.catalog import load_results
-from repro.config import Config, load_profile, registered
+from repro.config import Config, OwnName, load_profile
 from repro.errors import ReproError, StoreError
 
 if TYPE_CHECKING:
@@ -106,7 +106,7 @@ def configure(profile: str | Path | Config = "paper", *, set: Mapping[str, Any] 
     changes = dict(set or {})
     config = base.replace(**changes) if changes else base
     if writes:
-        _own_name(profile, base, config)
+        OwnName().check(profile, base, config)
     named = {}
     for key, value in (("clients.cadence_s", cadence), ("run.duration_s", duration)):
         if value is not None:
@@ -114,23 +114,6 @@ def configure(profile: str | Path | Config = "paper", *, set: Mapping[str, Any] 
                 raise ReproError(f"{key} is set twice (by set and by its keyword): give one")
             named[key] = value
     return config.replace(**named) if named else config
-
-
-def _own_name(profile: str | Path | Config, base: Config, config: Config) -> None:
-    """Refuse to save runs of a changed profile under a name that is not its own."""
-    if config.sha256() != base.sha256():
-        if config.name == base.name:
-            raise ReproError(f"set changes profile {base.name}: runs of a changed profile need "
-                             f"a name of their own (set name=...), or they would mix with its "
-                             f"runs")
-        if config.name in registered():
-            raise ReproError(f"set name={config.name} is the name of another profile: runs of "
-                             f"a changed profile need a name of their own")
-    if config.name in registered() and config != load_profile(config.name) \
-            and str(profile) not in registered():
-        raise ReproError(f"profile {profile} calls itself {config.name!r}, a built-in "
-                         f"profile's name, with another configuration: its runs would pass for "
-                         f"that profile's; give it a name of its own")
 
 
 def _frames(tables: Mapping[str, pa.Table]) -> dict[str, pd.DataFrame]:

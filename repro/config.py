@@ -426,3 +426,51 @@ def load_profile(source: str | Path = "paper") -> Config:
     """Load a profile by name (``"paper"``) or by the path of a ``.toml`` file."""
     return from_dict(_read_profile(source))
 
+
+
+@dataclass(frozen=True)
+class OwnName:
+    """The check that runs saved under a profile's name are that profile's runs.
+
+    A profile changed by overrides needs a name of its own (:meth:`check_changed`), and so does
+    a profile file that calls itself a built-in profile with another configuration
+    (:meth:`check_file`): else its runs would mix with, or pass for, that profile's. Its
+    refusals speak the caller's words: how its user sets a key (``overrides``), how she renames
+    a changed profile (``rename``), what a profile source is (``source``) and how a file names
+    itself (``in_file``). The defaults are the Python API's (:func:`repro.configure`).
+    """
+
+    overrides: str = "set"
+    rename: str = "set name=..."
+    source: str = "profile"
+    in_file: str = ""
+
+    def check(self, source: str | Path | Config, base: Config, config: Config) -> None:
+        """Both checks: ``config`` is ``base`` (loaded from ``source``) with the overrides."""
+        self.check_changed(base, config)
+        self.check_file(source, config)
+
+    def check_changed(self, base: Config, config: Config) -> None:
+        """Refuse ``config``, ``base`` changed, under ``base``'s name or another built-in one."""
+        if config.sha256() == base.sha256():
+            return
+        if config.name == base.name:
+            raise ConfigError(f"{self.overrides} changes profile {base.name}: runs of a changed "
+                              f"profile need a name of their own ({self.rename}), or they would "
+                              f"mix with its runs")
+        if config.name in registered():
+            raise ConfigError(f"{self.overrides} name={config.name} is the name of another "
+                              f"profile: runs of a changed profile need a name of their own")
+
+    def check_file(self, source: str | Path | Config, config: Config) -> None:
+        """Refuse ``config`` from ``source``, not a built-in profile, under a built-in's name.
+
+        Reading what such a file's runs left stays allowed (``docs/paper-libm.toml``, the
+        config of the runs in ``results/libm``): only saving runs is refused.
+        """
+        if str(source) in registered() or config.name not in registered() \
+                or config == load_profile(config.name):
+            return
+        raise ConfigError(f"{self.source} {source} calls itself {config.name!r}, a built-in "
+                          f"profile's name, with another configuration: its runs would pass for "
+                          f"that profile's; give it a name of its own{self.in_file}")

@@ -136,3 +136,41 @@ def test_a_profile_path_that_is_not_a_file_says_so(tmp_path):
         load_profile(tmp_path / "dir.toml")
     with pytest.raises(ConfigError, match=naming(f"'{tmp_path / 'none.toml'}'")):
         load_profile(tmp_path / "none.toml")
+
+
+def _own_name_refusals(source, changes):
+    """What the Python API's and the command line's check of a name each say (None: allowed)."""
+    from repro.cli.options import OWN_NAME
+    from repro.config import OwnName
+
+    base = load_profile(source)
+    config = base.replace(**changes) if changes else base
+    said = []
+    for check in (OwnName(), OWN_NAME):
+        try:
+            check.check(source, base, config)
+            said.append(None)
+        except ConfigError as err:
+            said.append(str(err))
+    return said
+
+
+@pytest.mark.parametrize(("changes", "refused"), [
+    ({}, False), ({"evolution.population": 12}, True),
+    ({"evolution.population": 12, "name": "code"}, True),
+    ({"evolution.population": 12, "name": "mine"}, False)])
+def test_a_changed_profile_needs_a_name_of_its_own_in_python_and_on_the_command_line(
+        changes, refused):
+    python, command_line = _own_name_refusals("paper", changes)
+    assert (python is not None, command_line is not None) == (refused, refused)
+    if refused:
+        assert python.startswith("set ") and command_line.startswith("--set ")
+
+
+def test_a_file_under_a_built_in_name_is_refused_in_python_and_on_the_command_line(tmp_path):
+    borrowed = tmp_path / "borrowed.toml"
+    borrowed.write_text('extends = "code"\nname = "code"\n[run]\nsuccess_window = 10\n')
+    python, command_line = _own_name_refusals(str(borrowed), {})
+    assert f"profile {borrowed} calls itself 'code'" in python
+    assert f"profile file {borrowed} calls itself 'code'" in command_line
+    assert _own_name_refusals("code", {}) == [None, None]  # the built-in itself

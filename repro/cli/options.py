@@ -12,7 +12,7 @@ import math
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from repro.config import Config, load_profile, registered
+from repro.config import Config, OwnName, load_profile
 from repro.errors import ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS
 
@@ -207,22 +207,16 @@ def every_set(args: argparse.Namespace) -> dict[str, object]:
     return found
 
 
+OWN_NAME = OwnName(overrides="--set", rename="add name=...", source="profile file",
+                   in_file=' (name = "...")')  # repro.config.OwnName, in the command line's words
+
+
 def refuse_borrowed_name(args: argparse.Namespace) -> None:
     """Refuse to make runs of a profile file under a built-in name with another configuration.
 
-    Its runs would pass for that profile's runs.
-
-    Reading what such a file's runs left (``docs/paper-libm.toml``, whose config is that of
-    the runs kept in ``results/libm``) stays allowed: only making runs is refused.
+    Its runs would pass for that profile's runs (:meth:`repro.config.OwnName.check_file`).
     """
-    source = str(args.profile)
-    if source in registered():
-        return
-    loaded = load_profile(source)
-    if loaded.name in registered() and loaded != load_profile(loaded.name):
-        raise UsageError(f"profile file {source} calls itself {loaded.name!r}, a built-in "
-                         f"profile's name, with another configuration: its runs would pass "
-                         f"for that profile's; give it a name of its own (name = \"...\")")
+    OWN_NAME.check_file(args.profile, load_profile(args.profile))
 
 
 def config_of(args: argparse.Namespace) -> Config:
@@ -234,14 +228,8 @@ def config_of(args: argparse.Namespace) -> Config:
     profile = load_profile(args.profile)
     changes = every_set(args)
     config = profile.replace(**changes) if changes else profile
-    if args.writes and config.sha256() != profile.sha256():
-        if config.name == profile.name:
-            raise UsageError(f"--set changes profile {profile.name}: runs of a changed profile "
-                             f"need a name of their own (add name=...), or they would mix with "
-                             f"its runs")
-        if config.name in registered():
-            raise UsageError(f"--set name={config.name} is the name of another profile: runs "
-                             f"of a changed profile need a name of their own")
+    if args.writes:
+        OWN_NAME.check_changed(profile, config)
     named = {}
     for key, option in (("clients.cadence_s", "cadence"), ("run.duration_s", "duration")):
         if getattr(args, option, None) is not None:
