@@ -220,33 +220,19 @@ def replay(path: str | Path, *, jobs: int = 1) -> Replay:
         StoreError: it is not a run or a result, or is corrupt; a live run (``repro serve``)
             is replayed by ``repro replay``, which feeds its people's answers back.
     """
-    import pyarrow as pa
-
-    from repro import difference, store, summaries, summary
+    from repro import replays
     from repro.evaluations import Evaluations
     from repro.events import simulate
-    from repro.provenance import checked, recorded
 
-    path = Path(path)
-    if path.is_file():
-        row, provenance = summaries.read_result(path)
-        config, one = checked(provenance, row, path)
-        stored = {"summary": pa.Table.from_pylist([row])}
-    else:
-        stored = {**store.read_run(path), **store.read_extras(path)}
-        provenance, config, one = recorded(path)
-    if "users" in provenance:
-        raise StoreError(f"{path} is a live run: replay it with `repro replay {path}`")
+    saved = replays.read(path)
+    if "users" in saved.provenance:
+        raise StoreError(f"{saved.path} is a live run: replay it with `repro replay "
+                         f"{saved.path}`")
     with Evaluations(jobs) as evaluations:
-        tables, replayed, _ = simulate(config, one, evaluations=evaluations)
-    made = dict(tables)
-    made["summary"] = summary.like(made["summary"], stored["summary"].to_pylist()[0])
-    if path.is_file():
-        made = {"summary": pa.Table.from_pylist(made["summary"].to_pylist())}
-    differ = {name: line for name in sorted({*made, *stored})
-              if (line := difference.describe(name, stored.get(name), made.get(name)))}
+        tables, replayed, _ = simulate(saved.config, saved.run, evaluations=evaluations)
+    differ = saved.differences(tables)
     return Replay(identical=not differ, differences=differ,
-                  run=_result(config, one, tables, replayed, None))
+                  run=_result(saved.config, saved.run, tables, replayed, None))
 
 
 def _results_place(results: str | Path | None, *, new_results: bool) -> Path | None:

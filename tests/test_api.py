@@ -83,6 +83,30 @@ def test_replay_says_which_table_differs(made, monkeypatch):
     assert "generations" in replayed.differences["generations"]
 
 
+def test_replay_says_what_repro_replay_says(made, monkeypatch, capsys, tmp_path):
+    """Both read and compare through repro.replays: the same line for the same difference,
+    of a run directory and of a saved result."""
+    import repro.events
+
+    one, _, _ = made
+    simulate = repro.events.simulate
+
+    def one_answer_fewer(*args, **kwargs):
+        tables, provenance, timing = simulate(*args, **kwargs)
+        tables["summary"] = tables["summary"].set_column(
+            tables["summary"].schema.get_field_index("preferences"), "preferences",
+            [[one.summary["preferences"] - 1]])
+        return tables, provenance, timing
+
+    monkeypatch.setattr(repro.events, "simulate", one_answer_fewer)
+    result = summaries.save_summary(one.path, tmp_path / "results")
+    for saved in (one.path, result):
+        line = repro.replay(saved).differences["summary"]
+        capsys.readouterr()
+        assert exit_code(["replay", str(saved), "--jobs", "1"]) == 1
+        assert capsys.readouterr().out == f"differs: summary\n  {line}\n"
+
+
 def test_set_and_the_named_overrides_are_what_the_command_line_makes(tmp_path):
     config = repro.configure(QUICK, set={"clients.cadence_s": 20.0, "name": "quick20"},
                              duration=30)

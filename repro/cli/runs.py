@@ -6,6 +6,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from repro import drains, layout
 from repro.cli.options import (
@@ -26,6 +27,9 @@ from repro.config import Config
 from repro.errors import Drained
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
 from repro.progress import run_progress
+
+if TYPE_CHECKING:
+    from repro.replays import Saved
 
 
 def _print_summary(summary: dict, cpu_s: float | None) -> None:
@@ -95,40 +99,30 @@ def _one_configuration_there(path: Path, config: Config, root: Path) -> None:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    """Re-run a run directory from its recorded config and seed; compare every table."""
-    from repro import difference, store, summary
+    """Re-run a run directory (or a saved result) from its recorded config and seed; compare."""
+    from repro import replays, store
     from repro.events import simulate
-    from repro.provenance import recorded
 
     store.keep_pandas_out()
-    if args.run_dir.is_file():
-        return _replay_result(args)
-    stored = {**store.read_run(args.run_dir), **store.read_extras(args.run_dir)}
-    provenance, config, run = recorded(args.run_dir)
-    if "users" in provenance:  # a live run (repro serve): its people's answers are fed back
+    saved = replays.read(args.run_dir)
+    if saved.is_result:
+        _say_result_replay(saved)
+    if "users" in saved.provenance and not saved.is_result:  # a live run (repro serve)
         from repro.live.answers import ReplayError
 
         try:
-            tables, replayed = _replay_live(args, provenance, config, run, stored)
+            tables, replayed = _replay_live(args, saved)
         except ReplayError as err:
             print(f"differs: answers ({' '.join(str(err).split())})")
             return 1
     else:
-        with (run_progress(config.run.duration_s) as shown,
-              evaluations_of(args, most=config.evolution.population) as evaluations):
-            tables, replayed, _ = simulate(config, run, on_generation=shown,
+        with (run_progress(saved.config.run.duration_s) as shown,
+              evaluations_of(args, most=saved.config.evolution.population) as evaluations):
+            tables, replayed, _ = simulate(saved.config, saved.run, on_generation=shown,
                                            evaluations=evaluations)
-    row = stored["summary"].to_pylist()[0]
-    tables["summary"] = summary.like(tables["summary"], row)
-    if summary.older(row):
-        print(f"note: the stored summary was made before its columns "
-              f"{', '.join(summary.missing(row))}; "
-              "compared without them", file=sys.stderr)
-    differ = {name: line for name in sorted({*tables, *stored})
-              if (line := difference.describe(name, stored.get(name), tables.get(name)))}
-    if replayed["versions"] != provenance.get("versions"):
-        print(f"note: package versions differ: recorded {provenance.get('versions')}, "
-              f"now {replayed['versions']}", file=sys.stderr)
+    differ = saved.differences(tables)
+    if not saved.is_result:
+        _say_notes(saved, replayed)
     if differ:
         print(f"differs: {', '.join(differ)}")
         for line in differ.values():
@@ -138,47 +132,42 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-def _replay_result(args: argparse.Namespace) -> int:
-    """Make a saved result's run again and compare the summaries (a result holds no more)."""
-    from repro import summaries
-    from repro.events import simulate
-    from repro.provenance import checked
-
-    row, provenance = summaries.read_result(args.run_dir)
-    config, run = checked(provenance, row, args.run_dir)
-    if "users" in provenance:
-        raise UsageError(f"{args.run_dir} is the summary of a live run: its people's answers "
+def _say_result_replay(saved: Saved) -> None:
+    """Refuse a live run's result (its answers are not in it); say what a result's replay does."""
+    if "users" in saved.provenance:
+        raise UsageError(f"{saved.path} is the summary of a live run: its people's answers "
                          f"are kept only in its run directory's answers.parquet")
-    print(f"{args.run_dir} holds a run's summary alone: making {run.condition} seed "
-          f"{run.index} again to compare it", file=sys.stderr)
-    with (run_progress(config.run.duration_s) as shown,
-          evaluations_of(args, most=config.evolution.population) as evaluations):
-        tables, _, _ = simulate(config, run, on_generation=shown, evaluations=evaluations)
-    line = summaries.compared(row, tables["summary"])
-    if line:
-        print(f"differs: summary\n  {line}")
-        return 1
-    print("identical")
-    return 0
+    print(f"{saved.path} holds a run's summary alone: making {saved.run.condition} seed "
+          f"{saved.run.index} again to compare it", file=sys.stderr)
 
 
-def _replay_live(args: argparse.Namespace, provenance: dict[str, str], config: Config,
-                 run: Run, stored: dict) -> tuple[dict, dict[str, str]]:
-    """Replay a live run from its ``answers.parquet`` (among the ``stored`` tables)."""
+def _say_notes(saved: Saved, replayed: dict[str, str]) -> None:
+    """What a run directory's replay notes on stderr: an older summary, other versions."""
+    from repro import summary
+
+    if summary.older(saved.row):
+        print(f"note: the stored summary was made before its columns "
+              f"{', '.join(summary.missing(saved.row))}; compared without them", file=sys.stderr)
+    if replayed["versions"] != saved.provenance.get("versions"):
+        print(f"note: package versions differ: recorded {saved.provenance.get('versions')}, "
+              f"now {replayed['versions']}", file=sys.stderr)
+
+
+def _replay_live(args: argparse.Namespace, saved: Saved) -> tuple[dict, dict[str, str]]:
+    """Replay a saved live run from its ``answers.parquet``."""
     from repro.live import answers
 
-    run_dir = args.run_dir
-
-    if "answers" not in stored:
-        raise UsageError(f"{run_dir} is a live run (users {provenance['users']}) without its "
+    provenance, config, run = saved.provenance, saved.config, saved.run
+    if "answers" not in saved.tables:
+        raise UsageError(f"{saved.path} is a live run (users {provenance['users']}) without its "
                          f"answers.parquet")
     try:
         users = answers.check_users(run.condition, provenance["users"].split(","),
                                     config.clients)
     except ValueError as err:
-        raise UsageError(f"{run_dir}: the recorded users do not fit the run ({err})") from None
+        raise UsageError(f"{saved.path}: the recorded users do not fit the run ({err})") from None
     with evaluations_of(args, most=config.evolution.population) as evaluations:
-        return answers.replay(config, run=run, users=users, answers=stored["answers"],
+        return answers.replay(config, run=run, users=users, answers=saved.tables["answers"],
                               evaluations=evaluations)
 
 
