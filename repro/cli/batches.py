@@ -431,7 +431,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="what is swept: " + "; ".join(f"{a.name} ({a.key})"
                                                       for a in AXES.values()))
     p.add_argument("--values", type=value_list, required=True,
-                   help="e.g. 15,30,60,120,240 (cadence) or 2,4,8 (users)")
+                   help="e.g. 15,30,60,120,240 (cadence) or 1,2,4,8 (users; 1: the single "
+                        "condition, a crowd of one)")
     common_options(p, cadence=False)
     _batch_options(p, runs=10, files="sweep.md, sweep.csv, trend.csv, sweep.png",  # the study's
                    saved="the sweep is written under DIR/<profile>; a result saved before the "
