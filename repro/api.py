@@ -22,12 +22,12 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import io
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from repro.catalog import load_results
-from repro.config import Config, load_profile, registered
+from repro.config import Config, OwnName, load_profile
 from repro.errors import ReproError, StoreError
 
 if TYPE_CHECKING:
@@ -106,7 +106,7 @@ def configure(profile: str | Path | Config = "paper", *, set: Mapping[str, Any] 
     changes = dict(set or {})
     config = base.replace(**changes) if changes else base
     if writes:
-        _own_name(profile, base, config)
+        OwnName().check(profile, base, config)
     named = {}
     for key, value in (("clients.cadence_s", cadence), ("run.duration_s", duration)):
         if value is not None:
@@ -114,23 +114,6 @@ def configure(profile: str | Path | Config = "paper", *, set: Mapping[str, Any] 
                 raise ReproError(f"{key} is set twice (by set and by its keyword): give one")
             named[key] = value
     return config.replace(**named) if named else config
-
-
-def _own_name(profile: str | Path | Config, base: Config, config: Config) -> None:
-    """Refuse to save runs of a changed profile under a name that is not its own."""
-    if config.sha256() != base.sha256():
-        if config.name == base.name:
-            raise ReproError(f"set changes profile {base.name}: runs of a changed profile need "
-                             f"a name of their own (set name=...), or they would mix with its "
-                             f"runs")
-        if config.name in registered():
-            raise ReproError(f"set name={config.name} is the name of another profile: runs of "
-                             f"a changed profile need a name of their own")
-    if config.name in registered() and config != load_profile(config.name) \
-            and str(profile) not in registered():
-        raise ReproError(f"profile {profile} calls itself {config.name!r}, a built-in "
-                         f"profile's name, with another configuration: its runs would pass for "
-                         f"that profile's; give it a name of its own")
 
 
 def _frames(tables: Mapping[str, pa.Table]) -> dict[str, pd.DataFrame]:
@@ -201,23 +184,13 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
     return _result(config, one, tables, provenance, path)
 
 
-@contextlib.contextmanager
-def _bar(config: Config, shown: bool) -> Iterator[Callable[[int, int], None] | None]:
-    """A run's progress by virtual time, if ``shown``: the server's per-generation callback."""
+def _bar(config: Config, shown: bool) -> contextlib.AbstractContextManager:
+    """A run's progress by virtual time, if ``shown``: the server's callback (or None)."""
     if not shown:
-        yield None
-        return
-    from tqdm.auto import tqdm
+        return contextlib.nullcontext()
+    from repro.progress import run_bar
 
-    total = config.run.duration_s
-    with tqdm(total=total, unit="virtual s", leave=False,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} virtual s [{elapsed}<{remaining}"
-                         "{postfix}]") as bar:
-        def told(generation: int, now_us: int) -> None:
-            bar.set_postfix_str(f"generation {generation}", refresh=False)
-            bar.update(min(now_us / 1e6, total) - bar.n)
-
-        yield told
+    return run_bar(config.run.duration_s, widget=True)
 
 
 def read_run(path: str | Path) -> RunResult:
@@ -247,33 +220,19 @@ def replay(path: str | Path, *, jobs: int = 1) -> Replay:
         StoreError: it is not a run or a result, or is corrupt; a live run (``repro serve``)
             is replayed by ``repro replay``, which feeds its people's answers back.
     """
-    import pyarrow as pa
-
-    from repro import difference, store, summaries, summary
+    from repro import replays
     from repro.evaluations import Evaluations
     from repro.events import simulate
-    from repro.provenance import checked, recorded
 
-    path = Path(path)
-    if path.is_file():
-        row, provenance = summaries.read_result(path)
-        config, one = checked(provenance, row, path)
-        stored = {"summary": pa.Table.from_pylist([row])}
-    else:
-        stored = {**store.read_run(path), **store.read_extras(path)}
-        provenance, config, one = recorded(path)
-    if "users" in provenance:
-        raise StoreError(f"{path} is a live run: replay it with `repro replay {path}`")
+    saved = replays.read(path)
+    if "users" in saved.provenance:
+        raise StoreError(f"{saved.path} is a live run: replay it with `repro replay "
+                         f"{saved.path}`")
     with Evaluations(jobs) as evaluations:
-        tables, replayed, _ = simulate(config, one, evaluations=evaluations)
-    made = dict(tables)
-    made["summary"] = summary.like(made["summary"], stored["summary"].to_pylist()[0])
-    if path.is_file():
-        made = {"summary": pa.Table.from_pylist(made["summary"].to_pylist())}
-    differ = {name: line for name in sorted({*made, *stored})
-              if (line := difference.describe(name, stored.get(name), made.get(name)))}
+        tables, replayed, _ = simulate(saved.config, saved.run, evaluations=evaluations)
+    differ = saved.differences(tables)
     return Replay(identical=not differ, differences=differ,
-                  run=_result(config, one, tables, replayed, None))
+                  run=_result(saved.config, saved.run, tables, replayed, None))
 
 
 def _results_place(results: str | Path | None, *, new_results: bool) -> Path | None:
@@ -386,14 +345,11 @@ def sweep(axis: str, values: Sequence[float], *, profile: str | Path | Config = 
                          f"condition(s), not {', '.join(odd)}")
     points = {float(v): line.point(config, float(v)) for v in values}
     place = _results_place(results, new_results=new_results)
-    if make and line.of_runs:
-        _make(config, jobs.plan_sweep(root=root, config=config, conditions=shown, runs=runs,
-                                      cadence_values=list(points)),
-              root=Path(root), results=place, workers=workers, older_too=True)
-    elif make:
-        for point in points.values():
-            _make(point, jobs.plan(root=root, config=point, conditions=shown, runs=runs),
-                  root=Path(root), results=place, workers=workers, older_too=True)
+    if make:
+        for point, planned in jobs.plan_axis(root=root, axis=line, config=config, points=points,
+                                             conditions=shown, runs=runs):
+            _make(point, planned, root=Path(root), results=place, workers=workers,
+                  older_too=True)
     estimates, trends = sweep_csv(root, profile=config.name, values=list(points), axis=axis,
                                   config=config, results=place, runs=runs, conditions=shown)
     frame = _csv_frame(estimates, text_columns=("condition", "measure"))
