@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from repro.report import beside, chain, points, whole
+from repro.report import beside, chain, points, shares, whole
 from repro.report.params import Params
 
 KINDS: dict[str, Callable[[Params], str]] = {
@@ -16,4 +16,5 @@ KINDS: dict[str, Callable[[Params], str]] = {
     "crowd": points.crowd,
     "conditions": beside.conditions,
     "chain": chain.chain,
+    "collective_grid": shares.collective_grid,
 }
