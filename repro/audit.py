@@ -5,7 +5,7 @@ declared results-changing commit, :mod:`repro.changes`); :func:`sample` draws N 
 seeded; :func:`remake` makes each one's run again under a runs root through the batch runner
 (:func:`repro.jobs.run_tasks`: a run complete there is read, not made again, so a stopped audit
 resumes and a second one costs no run) and compares its summary with the saved one as
-``repro replay`` does (:func:`repro.summaries.compared`); :func:`write_report` writes what each
+``repro replay`` does (:func:`repro.results_tree.compared`); :func:`write_report` writes what each
 gave, ``audit.md`` and ``audit.csv``; :func:`record` writes it into the results' manifests
 (:mod:`repro.manifest`).
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from repro import changes, layout, manifest, provenance, store, summaries
+from repro import changes, layout, manifest, provenance, results_tree, store
 from repro.config import Config
 from repro.errors import StoreError
 from repro.experiment import CONDITIONS, Run
@@ -41,7 +41,7 @@ class Verdict:
         run: the run it is the summary of.
         git_commit: the commit that made it (its provenance).
         predates: the declared changes that commit does not hold (short hashes; None: unknown).
-        difference: how the summary made again differs (:func:`repro.summaries.compared`),
+        difference: how the summary made again differs (:func:`repro.results_tree.compared`),
             None if identical.
         columns: each summary column that differs, with its value saved and made again.
         remade_at: the commit that made the run again (its provenance under the runs root).
@@ -107,7 +107,7 @@ def candidates(top: Path, *, profiles: Sequence[str] | None = None,
     if profiles is not None:
         files = [f for f in files if profile_dir(top, f) in profiles]
     if predating:
-        files = [f for f in files if predates(f, summaries.read_result(f)[1]) != ()]
+        files = [f for f in files if predates(f, results_tree.read_result(f)[1]) != ()]
     return files
 
 
@@ -179,7 +179,7 @@ def remake(files: Sequence[Path], *, top: Path, root: Path, workers: int,
     """
     saved, batches = {}, {}
     for file in files:
-        row, made = summaries.read_result(file)
+        row, made = results_tree.read_result(file)
         config, run = provenance.checked(made, row, file)
         if "users" in made:
             raise StoreError(f"{file} is a live run's summary: its people's answers are kept "
@@ -211,12 +211,12 @@ def remake(files: Sequence[Path], *, top: Path, root: Path, workers: int,
 def _verdict(file: Path, row: dict, made: dict[str, str], place: Path) -> Verdict:
     """What a result's run made again at ``place`` gave, against its saved ``row``."""
     again = store.read_run(place)["summary"]
-    line = summaries.compared(row, again)
+    line = results_tree.compared(row, again)
     now = again.to_pylist()[0]
     return Verdict(file, layout.run_named(place), made.get("git_commit", ""),
                    predates(file, made), line,
                    tuple((name, row[name], now[name])
-                         for name in summaries.columns_differing(row, again)),
+                         for name in results_tree.columns_differing(row, again)),
                    store.read_provenance(place).get("git_commit", ""))
 
 

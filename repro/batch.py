@@ -13,7 +13,7 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from repro import jobs, layout, store, summaries
+from repro import jobs, layout, results_tree, store
 from repro.config import Config
 from repro.experiment import Run
 
@@ -90,4 +90,4 @@ class Batch:
                 raise failed[0]
 
     def _save(self, task: Run) -> None:
-        summaries.save_summary(layout.run_dir(self.root, task), self.results)
+        results_tree.save_summary(layout.run_dir(self.root, task), self.results)

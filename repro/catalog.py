@@ -2,7 +2,7 @@
 
 :func:`load_results` reads each result file (``<results>/<profile>/cadence=<s>/<condition>/
 seed=<NNNN>.parquet``) and each complete run directory found anywhere under a root, checked as
-:mod:`repro.summaries` and :mod:`repro.store` check them, and gives one row per run: its
+:mod:`repro.results_tree` and :mod:`repro.store` check them, and gives one row per run: its
 summary (:data:`repro.summary.SCHEMA`), the study switches of the config that made it
 (:data:`SWITCHES`, each filled with its default where the recorded config leaves it out, as a
 config's JSON does), a few more of its settings (:data:`SETTINGS`) and where it lies.
@@ -21,7 +21,7 @@ import typing
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from repro import layout, store, summaries, summary
+from repro import layout, results_tree, store, summary
 from repro.config import Config, from_dict
 from repro.errors import StoreError
 from repro.experiment import CONDITIONS, users
@@ -102,7 +102,7 @@ def _places(root: Path) -> list[tuple[Path, Path, bool]]:
 def _read(place: Path, is_run: bool) -> tuple[dict, dict[str, str]]:
     """A place's summary row and provenance, checked against the place."""
     if not is_run:
-        return summaries.read_result(place)
+        return results_tree.read_result(place)
     row = store.read_run(place)["summary"].to_pylist()[0]
     run = layout.run_named(place)
     if (row["profile"], row["cadence_s"], row["condition"], row["index"]) != (

@@ -38,7 +38,7 @@ from typing import TYPE_CHECKING
 
 import pyarrow as pa
 
-from repro import drains, layout, pool, provenance, store, summaries, summary
+from repro import drains, layout, pool, provenance, results_tree, store, summary
 from repro.config import Config
 from repro.errors import Drained, ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run, RunError
@@ -160,7 +160,7 @@ def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
             todo.append(task)
             continue
         file = layout.result_file(results, task)
-        row, made = summaries.read_result(file)
+        row, made = results_tree.read_result(file)
         if not provenance.made_by(made, config, task):
             stale.append(file)
         elif older_too and summary.older(row):

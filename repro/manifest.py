@@ -8,7 +8,7 @@ making it again gave (``repro audit --record``): nothing until it is remade, the
 declared changes it was made for.
 
 ``repro manifest`` makes it from the git history (:func:`build`) and it is committed, so that
-:func:`check`, which loading a table's results calls on each (:mod:`repro.summaries`), needs no
+:func:`check`, which loading a table's results calls on each (:mod:`repro.results_tree`), needs no
 git: a result that predates a declared change is read only if its manifest lists it at that
 commit (it is marked, for the audit to clear); a result it does not list (a later one, or one
 replaced) is judged by the history or its release (:func:`repro.changes.lacked`).
@@ -125,7 +125,7 @@ def build(top: str | Path) -> dict[Path, list[Entry]]:
         StoreError: a result is unreadable or foreign, or the history here cannot tell
             which declared changes its commit holds (no git, or a shallow clone).
     """
-    from repro.summaries import read_result  # it checks each result with this module
+    from repro.results_tree import read_result  # it checks each result with this module
 
     made: dict[Path, list[Entry]] = {}
     for file in layout.every_result_file(top):

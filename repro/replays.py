@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pyarrow as pa
 
-from repro import difference, store, summaries, summary
+from repro import difference, results_tree, store, summary
 from repro.config import Config
 from repro.experiment import Run
 from repro.provenance import checked, recorded
@@ -52,7 +52,7 @@ class Saved:
     def differences(self, made: Mapping[str, pa.Table]) -> dict[str, str]:
         """By table, a line on how ``made`` (the tables made again) differs: {} if identical."""
         if self.is_result:
-            line = summaries.compared(self.row, made["summary"])
+            line = results_tree.compared(self.row, made["summary"])
             return {"summary": line} if line else {}
         made = {**made, "summary": summary.like(made["summary"], self.row)}
         return {name: line for name in sorted({*made, *self.tables})
@@ -67,7 +67,7 @@ def read(path: str | Path) -> Saved:
     """
     path = Path(path)
     if path.is_file():
-        row, provenance = summaries.read_result(path)
+        row, provenance = results_tree.read_result(path)
         config, run = checked(provenance, row, path)
         return Saved(path, {"summary": pa.Table.from_pylist([row])}, provenance, config, run)
     tables = {**store.read_run(path), **store.read_extras(path)}

@@ -14,7 +14,7 @@ answered and when; a run with ``run.log_endings`` ``endings.parquet``, how its c
 past the barrier line left the population.
 
 A run's summary alone, copied out of its directory, is what ``results/`` commits
-(:mod:`repro.summaries`).
+(:mod:`repro.results_tree`).
 
 Determinism: every Parquet file is written with the same fixed options, one chunk per column and
 the provenance (config JSON and its sha256, seed words, package versions, git commit) as sorted

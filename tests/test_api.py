@@ -9,7 +9,7 @@ from command_line import exit_code
 from testdata import QUICK, TOP
 
 import repro
-from repro import layout, summaries
+from repro import layout, results_tree
 from repro.catalog import KEY, columns, switches
 from repro.errors import ReproError, StoreError
 
@@ -62,7 +62,7 @@ def test_replay_of_a_run_and_of_its_saved_result_is_identical(made, tmp_path):
     one, _, _ = made
     replayed = repro.replay(one.path)
     assert replayed.identical and replayed.differences == {}
-    saved = summaries.save_summary(one.path, tmp_path / "results")
+    saved = results_tree.save_summary(one.path, tmp_path / "results")
     assert repro.replay(saved).identical
 
 
@@ -99,7 +99,7 @@ def test_replay_says_what_repro_replay_says(made, monkeypatch, capsys, tmp_path)
         return tables, provenance, timing
 
     monkeypatch.setattr(repro.events, "simulate", one_answer_fewer)
-    result = summaries.save_summary(one.path, tmp_path / "results")
+    result = results_tree.save_summary(one.path, tmp_path / "results")
     for saved in (one.path, result):
         line = repro.replay(saved).differences["summary"]
         capsys.readouterr()

@@ -6,7 +6,7 @@ import pytest
 import synthetic
 from testdata import TOP
 
-from repro import changes, layout, manifest, summaries
+from repro import changes, layout, manifest, results_tree
 from repro.config import load_profile
 from repro.errors import StoreError
 from repro.experiment import Cell
@@ -55,7 +55,7 @@ def test_the_committed_manifests_list_every_committed_result_made_before_a_chang
     files = layout.every_result_file(TOP / "results")
     assert len(files) > 1000
     for file in files:
-        _, made = summaries.read_result(file)
+        _, made = results_tree.read_result(file)
         lacking = changes.lacked_by_history(made["git_commit"])
         root, place = manifest.place_in(file)
         listed = manifest.read(root).get(place)
@@ -69,14 +69,14 @@ def _result(tmp_path, *, git_commit, versions):
     """A synthetic result under tmp_path/results whose provenance names this commit."""
     config = load_profile("paper")
     run_dir = synthetic.write(tmp_path / "runs", config, condition="single", index=0)
-    file = summaries.save_summary(run_dir, tmp_path / "results")
+    file = results_tree.save_summary(run_dir, tmp_path / "results")
     made = {**synthetic.provenance(config), "git_commit": git_commit, "versions": versions}
     synthetic.with_provenance(file, made)
     return file, Cell.of(config)
 
 
 def _load(tmp_path, cell):
-    return summaries.load_summaries(tmp_path / "empty", cell, results=tmp_path / "results")
+    return results_tree.load_summaries(tmp_path / "empty", cell, results=tmp_path / "results")
 
 
 @needs_history
@@ -102,7 +102,7 @@ def test_a_result_made_before_the_fix_is_refused_in_one_line_unless_its_manifest
 def test_a_result_of_a_release_with_every_change_or_of_no_known_origin_is_read(tmp_path):
     file, cell = _result(tmp_path, git_commit="unknown", versions="repro=0.2.0")
     assert len(_load(tmp_path, cell)) == 1
-    synthetic.with_provenance(file, {**summaries.read_result(file)[1], "versions": "test",
+    synthetic.with_provenance(file, {**results_tree.read_result(file)[1], "versions": "test",
                                      "git_commit": "test"})
     assert len(_load(tmp_path, cell)) == 1  # a test's own: nothing says when it was made
 

@@ -10,7 +10,7 @@ import synthetic
 from command_line import naming
 from testdata import QUICK
 
-from repro import files, layout, store, summaries
+from repro import files, layout, results_tree, store
 from repro.config import load_profile
 from repro.experiment import Cell, Run, RunError
 
@@ -207,7 +207,7 @@ def test_leftovers_of_a_killed_writer_are_ignored_then_cleaned(tmp_path):
 def test_load_summaries_orders_checks_location_and_config(tmp_path):
     for condition, index in [("opposing", 1), ("single", 2), ("allied", 0), ("single", 0)]:
         synthetic.write(tmp_path, CONFIG, condition=condition, index=index)
-    rows = summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
+    rows = results_tree.load_summaries(tmp_path, Cell("synthetic", 60.0))
     assert [(r["condition"], r["index"]) for r in rows] == [
         ("single", 0), ("single", 2), ("allied", 0), ("opposing", 1)]
     assert layout.cadences(tmp_path, profile="synthetic") == [60.0]
@@ -215,22 +215,22 @@ def test_load_summaries_orders_checks_location_and_config(tmp_path):
     other = CONFIG.replace(**{"run.success_window": 7})
     mixed = synthetic.write(tmp_path, other, condition="allied", index=1)
     with pytest.raises(store.StoreError, match=naming("2 configurations", mixed)):
-        summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
+        results_tree.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
 def test_a_run_saved_in_results_is_not_read_from_the_users_own_runs(tmp_path):
     results = tmp_path / "results"
     for index in range(2):
-        summaries.save_summary(synthetic.write(tmp_path / "made", CONFIG, condition="single",
+        results_tree.save_summary(synthetic.write(tmp_path / "made", CONFIG, condition="single",
                                                index=index), results)
     other = CONFIG.replace(**{"run.success_window": 7})  # a run of the user's, same name
     synthetic.write(tmp_path / "runs", other, condition="single", index=1)
-    rows = summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
+    rows = results_tree.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                     results=results)
     assert [r["index"] for r in rows] == [0, 1]
     mixed = synthetic.write(tmp_path / "runs", other, condition="single", index=2)  # not saved
     with pytest.raises(store.StoreError, match=naming("2 configurations", mixed)):
-        summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
+        results_tree.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                  results=results)
 
 
@@ -240,7 +240,7 @@ def test_a_run_copied_to_another_place_is_foreign(tmp_path):
     path = synthetic.write(tmp_path, CONFIG, condition="single", index=0)
     shutil.copytree(path, path.parent / "seed=0005")
     with pytest.raises(store.StoreError, match=naming(path.parent / "seed=0005")):
-        summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
+        results_tree.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
 def test_timing_is_plain_json(tmp_path):
@@ -304,10 +304,10 @@ def test_a_flipped_provenance_is_a_store_error_naming_the_file(tmp_path, new, na
 @pytest.mark.parametrize("where", ["plain", "arrow"])
 def test_a_flipped_result_file_is_a_store_error(tmp_path, where):
     path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
-    saved = summaries.save_summary(path, tmp_path / "results")
+    saved = results_tree.save_summary(path, tmp_path / "results")
     _rewrite_provenance(saved, b'"cadence_s":60.0', b'"cadence_s":6\xff.0', where)
     with pytest.raises(store.StoreError, match=naming(saved)):
-        summaries.read_result(saved)
+        results_tree.read_result(saved)
 
 
 def test_a_renamed_column_fails_the_integrity_check(tmp_path):
@@ -374,24 +374,24 @@ def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
     stray = _path(tmp_path, index=7, condition="single")
     stray.mkdir()
     (stray / "summary.parquet").write_bytes(b"half a run")
-    rows = summaries.load_summaries(tmp_path, Cell("synthetic", 60.0), runs=2)
+    rows = results_tree.load_summaries(tmp_path, Cell("synthetic", 60.0), runs=2)
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match=naming(stray)):
-        summaries.load_summaries(tmp_path, Cell("synthetic", 60.0))
+        results_tree.load_summaries(tmp_path, Cell("synthetic", 60.0))
 
 
 def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
     results = tmp_path / "results"
     for index in range(3):
-        summaries.save_summary(synthetic.write(tmp_path / "runs", CONFIG, condition="single",
+        results_tree.save_summary(synthetic.write(tmp_path / "runs", CONFIG, condition="single",
                                                index=index), results)
     stray = layout.result_file(results, Run(Cell("synthetic", 60.0), "single", 7))
     stray.write_bytes(b"half a summary")
-    rows = summaries.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
+    rows = results_tree.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
                                     results=results, runs=2)
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match=naming(stray)):
-        summaries.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
+        results_tree.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
                                  results=results)
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from repro import summaries
+from repro import results_tree
 from repro.errors import InputError
 from repro.experiment import CONDITIONS, Cell
 
@@ -33,7 +33,7 @@ def pairs(a: str | Path, b: str | Path, cell: Cell) -> dict[str, tuple[list[dict
         raise InputError(f"{a} and {b} are the same root: pair two")
     # a results root holds no run directories, so as the runs root too it adds nothing; the
     # load checks every file and that the root holds one configuration
-    rows = [{(r["condition"], r["index"]): r for r in summaries.load_summaries(
+    rows = [{(r["condition"], r["index"]): r for r in results_tree.load_summaries(
         root, cell, results=root)} for root in (a, b)]
     common = sorted(rows[0].keys() & rows[1].keys(),
                     key=lambda k: (CONDITIONS.index(k[0]), k[1]))

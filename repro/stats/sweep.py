@@ -27,11 +27,11 @@ from repro.config import ClientConfig, Config
 from repro.experiment import CONDITIONS, USERS, Cell, format_cadence, users
 from repro.files import write_atomic_all
 from repro.layout import cadences
+from repro.results_tree import load_summaries
 from repro.stats.measures import MEASURES, Estimate, Measure, Trend, estimate, trend
 from repro.stats.plots import figure, png_bytes
 from repro.stats.table1 import fmt
 from repro.store import StoreError
-from repro.summaries import load_summaries
 
 COLUMNS = ("condition", "measure", "n", "runs", "mean", "low", "high")  # after the axis'
 TREND_COLUMNS = ("measure", "condition", "n", "slope_per_doubling", "low", "high", "p")

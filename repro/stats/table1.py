@@ -1,7 +1,7 @@
 """The paper's Table 1 and its tests, ours beside the paper's: Markdown, CSV and a PNG.
 
 Inputs are the summaries of the complete runs in ``<root>/<profile>/cadence=<s>/`` (read and
-checked whole by :func:`repro.summaries.load_summaries`); outputs are ``table1.md``,
+checked whole by :func:`repro.results_tree.load_summaries`); outputs are ``table1.md``,
 ``table1.csv`` and ``table1.png``. Every number is computed from the runs sorted by condition
 and index, so the files do not depend on the order or the number of workers that made the runs.
 
@@ -24,11 +24,11 @@ from pathlib import Path
 from repro.experiment import CONDITIONS, Cell, format_cadence
 from repro.files import write_atomic_all
 from repro.layout import cadence_dir
+from repro.results_tree import load_summaries
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, png_bytes
 from repro.stats.significance import ttest, ttest_from_stats, wilson, ztest_larger
 from repro.store import StoreError
-from repro.summaries import load_summaries
 from repro.summary import READINGS
 
 

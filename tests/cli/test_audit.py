@@ -8,7 +8,7 @@ import synthetic
 from command_line import exit_code, refused
 from testdata import TOP
 
-from repro import audit, manifest, store, summaries
+from repro import audit, manifest, results_tree, store
 from repro.cli import main
 
 
@@ -24,7 +24,7 @@ def audited(quick_runs, tmp_path_factory):
     top = tmp_path_factory.mktemp("audited")
     results = top / "results"
     for run_dir in sorted(p for p in quick_runs.rglob("seed=*") if p.is_dir()):
-        summaries.save_summary(run_dir, results)
+        results_tree.save_summary(run_dir, results)
     argv = ["audit", "--results", str(results), "--sample", "1", "--seed", "0",
             "--root", str(top / "runs"), "--workers", "1"]
     code = main(argv)
@@ -53,7 +53,7 @@ def test_a_result_that_is_not_what_the_code_makes_is_named_with_its_columns(audi
     copy = top / "tampered"
     shutil.copytree(results, copy)
     file = next(copy.rglob("seed=0000.parquet"))
-    row, _ = summaries.read_result(file)
+    row, _ = results_tree.read_result(file)
     synthetic.with_values(file, generations=row["generations"] + 1)
     out_dir = top / "report"
     capsys.readouterr()
@@ -111,7 +111,7 @@ def test_repro_manifest_lists_each_result_and_refuses_one_no_history_can_date(au
     assert sorted(listed) == [f"quick/cadence=10/single/seed=000{i}.parquet" for i in (0, 1)]
     before = (copy / "manifest.csv").read_bytes()
     file = next(copy.rglob("seed=0001.parquet"))
-    synthetic.with_provenance(file, {**summaries.read_result(file)[1], "git_commit": "test"})
+    synthetic.with_provenance(file, {**results_tree.read_result(file)[1], "git_commit": "test"})
     assert exit_code(["manifest", "--results", str(copy)]) == 2
     refused(capsys, "seed=0001.parquet", "'test'")
     assert (copy / "manifest.csv").read_bytes() == before  # nothing written

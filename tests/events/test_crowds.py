@@ -8,7 +8,7 @@ from command_line import exit_code, naming, refused
 from testdata import QUICK, TOP
 
 from benchmarks import determinism
-from repro import seeding, summaries
+from repro import results_tree, seeding
 from repro.algo import diagnostics, score
 from repro.algo.preferences import UserTable, first_pairs
 from repro.algo.surrogates import CRITERIA
@@ -260,7 +260,7 @@ def test_a_crowd_of_one_is_the_base_profiles_single_condition_end_to_end(tmp_pat
     saved = results / "quick_short" / "cadence=10"
     assert sorted(p.name for p in results.iterdir()) == ["quick_short"]
     assert sorted(p.name for p in saved.iterdir()) == ["allied", "opposing", "single"]
-    single = summaries.read_result(saved / "single" / "seed=0000.parquet")[0]
+    single = results_tree.read_result(saved / "single" / "seed=0000.parquet")[0]
     place = results / "quick_short" / "sweep-users"
     made = {f.name: f.read_bytes() for f in place.iterdir()}
     rows = [line.split(",") for line in made["sweep.csv"].decode().splitlines()]
@@ -358,7 +358,7 @@ def test_every_committed_results_config_keeps_its_identity():
     assert len(files) > 500
     configs = {}
     for file in files:
-        _, made = summaries.read_result(file)
+        _, made = results_tree.read_result(file)
         configs[made["config"]] = made["config_sha256"]
     papers_crowd = 0
     for text, sha in configs.items():

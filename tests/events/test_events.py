@@ -12,7 +12,7 @@ import synthetic
 from command_line import exit_code, refused
 from testdata import QUICK
 
-from repro import layout, store, summaries, summary
+from repro import layout, results_tree, store, summary
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
@@ -90,7 +90,7 @@ def test_replay_says_which_rows_and_columns_differ_and_by_how_much(allied, tmp_p
 
 @pytest.mark.slow
 def test_a_saved_result_replays_by_its_summary(allied, tmp_path, capsys):
-    saved = summaries.save_summary(allied, tmp_path / "results")
+    saved = results_tree.save_summary(allied, tmp_path / "results")
     assert main(["replay", str(saved)]) == 0
     out, err = capsys.readouterr()
     assert out.strip() == "identical" and "holds a run's summary alone" in err

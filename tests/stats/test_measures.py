@@ -10,7 +10,7 @@ import pytest
 import synthetic
 from command_line import naming
 
-from repro import jobs, store, summaries, summary
+from repro import jobs, results_tree, store, summary
 from repro.config import load_profile
 from repro.experiment import Cell, Run
 from repro.stats import write_sweep
@@ -100,9 +100,9 @@ def test_a_cadence_with_one_run_is_left_out_of_the_trend():
 def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
     results = tmp_path / "results"
     path = synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0)
-    old = summaries.save_summary(path, results)
+    old = results_tree.save_summary(path, results)
     before = old.read_bytes()
-    assert summary.older(summaries.read_result(old)[0])
+    assert summary.older(results_tree.read_result(old)[0])
     tables = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
                                   index=0, training_share=0.25, ended_share=0.1,
                                   longest_streak=4)
@@ -111,27 +111,27 @@ def test_a_fuller_summary_replaces_the_older_one_of_the_same_run_only(tmp_path):
     task = Run.of(CONFIG, "single", 0)
     assert jobs.unsaved([task], results=results, config=CONFIG) == []
     assert jobs.unsaved([task], results=results, config=CONFIG, older_too=True) == [task]
-    assert summaries.save_summary(fuller, results) == old and old.read_bytes() != before
-    assert summaries.read_result(old)[0]["longest_streak"] == 4
+    assert results_tree.save_summary(fuller, results) == old and old.read_bytes() != before
+    assert results_tree.read_result(old)[0]["longest_streak"] == 4
     assert jobs.unsaved([task], results=results, config=CONFIG, older_too=True) == []
-    assert summaries.save_summary(path, results) == old  # the older one does not come back
-    assert summaries.read_result(old)[0]["longest_streak"] == 4
+    assert results_tree.save_summary(path, results) == old  # the older one does not come back
+    assert results_tree.read_result(old)[0]["longest_streak"] == 4
     other = synthetic.tables_for(profile="synthetic", condition="single", cadence_s=60.0,
                                  index=0, generations=7, training_share=0.5, ended_share=0.0,
                                  longest_streak=0)
     shutil.rmtree(fuller)
     store.write_run(fuller, other, provenance=synthetic.provenance(CONFIG), timing={})
     with pytest.raises(store.StoreError, match=naming(fuller)):
-        summaries.save_summary(fuller, results)
+        results_tree.save_summary(fuller, results)
 
 
 def test_load_summaries_prefers_the_fuller_of_a_run_saved_twice(tmp_path):
     results = tmp_path / "results"
-    summaries.save_summary(synthetic.write(tmp_path / "old", CONFIG, condition="single", index=0),
-                       results)
+    results_tree.save_summary(
+        synthetic.write(tmp_path / "old", CONFIG, condition="single", index=0), results)
     synthetic.write(tmp_path / "runs", CONFIG, condition="single", index=0,
                     training_share=0.5, ended_share=0.2, longest_streak=9)
-    rows = summaries.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
+    rows = results_tree.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
                                 results=results)
     assert [r["longest_streak"] for r in rows] == [9]
 

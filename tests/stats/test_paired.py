@@ -4,7 +4,7 @@ import numpy as np
 import synthetic
 from command_line import exit_code, refused
 
-from repro import summaries
+from repro import results_tree
 from repro.config import load_profile
 from repro.experiment import Cell
 from repro.stats import paired
@@ -16,7 +16,7 @@ OTHER = CONFIG.replace(**{"models.arithmetic": "libm"})
 def save(root, config, condition, index, generations, any_step):
     path = synthetic.write(root / "runs", config, condition=condition, index=index,
                            generations=generations, readings={"any_step": any_step})
-    summaries.save_summary(path, root / "results")
+    results_tree.save_summary(path, root / "results")
 
 
 def _profile(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 import synthetic
 from command_line import naming
 
-from repro import layout, store, summaries
+from repro import layout, results_tree, store
 from repro.config import load_profile
 from repro.experiment import Cell, Run
 from repro.stats import (
@@ -173,7 +173,7 @@ def test_sweep_over_cadences(tmp_path):
     assert len(rows) == 9 * len(MEASURES) and all(r["runs"] == "3" for r in rows)
     generations = {(r["cadence_s"], r["condition"]): r for r in rows
                    if r["measure"] == "generations"}
-    expected = aggregate(summaries.load_summaries(tmp_path, Cell("synthetic", 30.0)))
+    expected = aggregate(results_tree.load_summaries(tmp_path, Cell("synthetic", 30.0)))
     assert generations["30", "single"]["mean"] == format(expected["single"].generations_mean,
                                                          ".6g")
     assert text.count("## ") == 4  # three conditions and the trends
@@ -198,7 +198,7 @@ def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
     _write_hand(tmp_path / "runs", range(len(HAND)))
     results = tmp_path / "results"
     for path in layout.run_dirs(tmp_path / "runs", Cell("synthetic", 60.0)):
-        summaries.save_summary(path, results)
+        results_tree.save_summary(path, results)
     text = write_table1(tmp_path / "empty", Cell("synthetic", 60.0),
                         success_rule=RULE, results=results)
     out = layout.cadence_dir(results, Cell("synthetic", 60.0))
@@ -214,20 +214,20 @@ def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
 def test_a_saved_result_is_kept_and_checked(tmp_path):
     _write_hand(tmp_path / "runs", range(2))
     first = layout.run_dirs(tmp_path / "runs", Cell("synthetic", 60.0))[0]
-    saved = summaries.save_summary(first, tmp_path / "results")
+    saved = results_tree.save_summary(first, tmp_path / "results")
     assert saved.name == "seed=0000.parquet" and saved.parent.name == "single"
     before = saved.read_bytes()
-    assert summaries.save_summary(first, tmp_path / "results") == saved
+    assert results_tree.save_summary(first, tmp_path / "results") == saved
     other = tmp_path / "other"
     synthetic.write(other, CONFIG, condition="single", index=0, generations=999)
     with pytest.raises(store.StoreError, match=naming(saved)):
-        summaries.save_summary(layout.run_dirs(other, Cell("synthetic", 60.0))[0],
+        results_tree.save_summary(layout.run_dirs(other, Cell("synthetic", 60.0))[0],
                            tmp_path / "results")
     assert saved.read_bytes() == before
     moved = saved.with_name("seed=0005.parquet")
     saved.rename(moved)
     with pytest.raises(store.StoreError, match=naming(moved)):
-        summaries.read_result(moved)
+        results_tree.read_result(moved)
 
 
 def test_readings_and_the_alliedness_filter_in_table1(tmp_path):

@@ -1,4 +1,6 @@
-"""The run summaries that ``results/`` commits: each run's summary alone, small enough to commit.
+"""A results tree: the run summaries ``results/`` commits, each run's summary alone.
+
+A run's own summary (its columns, its check, its measures) is :mod:`repro.summary`.
 
 A complete run's ``summary.parquet`` is copied to its result file (:func:`repro.layout.result_file`)
 by :func:`save_summary`, each checked on every read against the place it is in
