@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from repro import layout, store
+from repro import store
 from repro.config import load_profile
 from repro.experiment import Run
 
@@ -37,7 +37,7 @@ def _run(jobs: int, root: str) -> tuple[float, dict, float]:
     if os.waitstatus_to_exitcode(status) != 0:
         raise RuntimeError(f"repro run --jobs {jobs} failed")
     config = load_profile("paper").replace(**{"run.duration_s": DURATION_S})
-    timing = store.read_timing(layout.run_dir(root, Run.of(config, "allied", 0)))
+    timing = store.read_timing(Run.of(config, "allied", 0).place(root))
     return wall, timing, usage.ru_maxrss / 1024
 
 

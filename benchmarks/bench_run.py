@@ -17,7 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from repro import layout, store
+from repro import store
 from repro.config import load_profile
 from repro.experiment import Run
 
@@ -35,7 +35,7 @@ def _run(profile: str, condition: str, root: str) -> tuple[dict, dict, float]:
     if child.returncode != 0:
         raise RuntimeError(f"repro run --profile {profile} --condition {condition} failed "
                            f"({child.returncode})")
-    path = layout.run_dir(root, Run.of(load_profile(profile), condition, 0))
+    path = Run.of(load_profile(profile), condition, 0).place(root)
     return store.read_summary(path), store.read_timing(path), usage.ru_maxrss / 1024
 
 

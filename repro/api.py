@@ -156,7 +156,7 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
             range), a run already saved there without ``force``, or runs of its profile
             there made by another configuration.
     """
-    from repro import layout, store
+    from repro import store
     from repro.evaluations import Evaluations
     from repro.events import simulate
     from repro.experiment import Cell, Run
@@ -169,7 +169,7 @@ def run(*, profile: str | Path | Config = "paper", condition: str, seed: int,
             tables, provenance, _ = simulate(config, one, evaluations=evaluations,
                                              on_generation=shown)
         return _result(config, one, tables, provenance, None)
-    path = layout.run_dir(root, one)
+    path = one.place(root)
     if store.is_complete(path) and not force:
         raise StoreError(f"{path} exists already (force=True replaces it)")
     found = store.a_configuration(root, Cell.of(config), besides=path)

@@ -24,7 +24,7 @@ import numpy as np
 from repro import changes, layout, manifest, provenance, results_tree, store
 from repro.config import Config
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, Run
+from repro.experiment import Run
 from repro.files import write_atomic
 from repro.jobs import RunOutput, run_tasks, simulate_task
 
@@ -185,7 +185,7 @@ def remake(files: Sequence[Path], *, top: Path, root: Path, workers: int,
             raise StoreError(f"{file} is a live run's summary: its people's answers are kept "
                              f"only in its run directory")
         where = runs_root(root, top, file)
-        _not_older(layout.run_dir(where, run))
+        _not_older(run.place(where))
         saved[file] = (row, made, run, where)
         batches.setdefault((config.sha256(), where), (config, []))[1].append(file)
     compute = (simulate_task if jobs is None
@@ -194,7 +194,7 @@ def remake(files: Sequence[Path], *, top: Path, root: Path, workers: int,
 
     def judged(file: Path) -> None:
         row, made, run, where = saved[file]
-        verdicts[file] = _verdict(file, row, made, layout.run_dir(where, run))
+        verdicts[file] = _verdict(file, row, made, run.place(where))
         if on_verdict is not None:
             on_verdict(verdicts[file])
 
@@ -213,7 +213,7 @@ def _verdict(file: Path, row: dict, made: dict[str, str], place: Path) -> Verdic
     again = store.read_run(place)["summary"]
     line = results_tree.compared(row, again)
     now = again.to_pylist()[0]
-    return Verdict(file, layout.run_named(place), made.get("git_commit", ""),
+    return Verdict(file, Run.at(place), made.get("git_commit", ""),
                    predates(file, made), line,
                    tuple((name, row[name], now[name])
                          for name in results_tree.columns_differing(row, again)),
@@ -245,7 +245,7 @@ def report(verdicts: Sequence[Verdict], *, top: Path, heading: str) -> tuple[str
     writer.writerow(["result", "profile", "cadence_s", "condition", "index", "git_commit",
                      "predates", "remade_at", "outcome", "columns", "difference"])
     for v in sorted(verdicts, key=lambda v: (profile_dir(top, v.result), v.run.cadence_s,
-                                             CONDITIONS.index(v.run.condition), v.run.index)):
+                                             *v.run.order)):
         old = "?" if v.predates is None else " ".join(v.predates)
         md.append(f"| `{v.result}` | {v.git_commit[:10]} | {old or '-'} | "
                   f"{v.remade_at[:10]} | {v.outcome} | {v.difference or '-'} |")

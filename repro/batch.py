@@ -13,7 +13,7 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from repro import jobs, layout, results_tree, store
+from repro import jobs, results_tree, store
 from repro.config import Config
 from repro.experiment import Run
 
@@ -55,11 +55,11 @@ class Batch:
                 configuration: it is not this profile's.
         """
         there = [t for t in jobs.existing(self.todo, self.root)
-                 if store.is_complete(layout.run_dir(self.root, t))]
+                 if store.is_complete(t.place(self.root))]
         if odd := [t for t in there if not jobs.made_there(t, root=self.root,
                                                             config=self.config)]:
             raise jobs.JobError(f"{len(odd)} complete runs were made as another run or with "
-                                f"another configuration, e.g. {layout.run_dir(self.root, odd[0])}"
+                                f"another configuration, e.g. {odd[0].place(self.root)}"
                                 f": they are not this profile's; rename the changed profile, or "
                                 f"move them away")
         return len(self.todo) - len(there)
@@ -81,7 +81,7 @@ class Batch:
         finally:
             failed = []
             for task in self.todo if self.results is not None else ():
-                if store.is_complete(layout.run_dir(self.root, task)):
+                if store.is_complete(task.place(self.root)):
                     try:
                         self._save(task)
                     except store.StoreError as err:  # the others are still saved
@@ -90,4 +90,4 @@ class Batch:
                 raise failed[0]
 
     def _save(self, task: Run) -> None:
-        results_tree.save_summary(layout.run_dir(self.root, task), self.results)
+        results_tree.save_summary(task.place(self.root), self.results)

@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING
 from repro import layout, results_tree, store, summary
 from repro.config import Config, from_dict
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, users
+from repro.experiment import Run, order, users
+from repro.names import RESULT_SUFFIX, SEED_PREFIX, table_file
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -91,9 +92,9 @@ def _places(root: Path) -> list[tuple[Path, Path, bool]]:
         names[:] = sorted(n for n in names if not n.startswith("."))  # leftovers of writers
         here = Path(directory)
         for name in sorted(files):
-            if name.startswith("seed=") and name.endswith(layout.RESULT_SUFFIX):
+            if name.startswith(SEED_PREFIX) and name.endswith(RESULT_SUFFIX):
                 found.append((here / name, layout.results_root(here / name), False))
-            elif name == "summary.parquet" and here.name.startswith("seed="):
+            elif name == table_file(here, "summary").name and here.name.startswith(SEED_PREFIX):
                 if store.is_complete(here):
                     found.append((here, here.parents[3], True))
     return found
@@ -104,10 +105,8 @@ def _read(place: Path, is_run: bool) -> tuple[dict, dict[str, str]]:
     if not is_run:
         return results_tree.read_result(place)
     row = store.read_run(place)["summary"].to_pylist()[0]
-    run = layout.run_named(place)
-    if (row["profile"], row["cadence_s"], row["condition"], row["index"]) != (
-            run.profile, run.cadence_s, run.condition, run.index):
-        raise StoreError(f"{place / 'summary.parquet'} belongs to another run's place "
+    if not Run.at(place).summarised_in(row):
+        raise StoreError(f"{table_file(place, 'summary')} belongs to another run's place "
                          f"(foreign file)")
     return row, store.read_provenance(place)
 
@@ -164,6 +163,6 @@ def load_results(root: str | Path = "results") -> pd.DataFrame:
         keys[key] = place
         rows.append(row)
     rows.sort(key=lambda r: (r["root"], r["profile"], r["cadence_s"],
-                             CONDITIONS.index(r["condition"]), r["index"]))
+                             *order(r["condition"], r["index"])))
     table = pa.Table.from_pylist(rows, schema=_schema())
     return pd.DataFrame(table.to_pandas())

@@ -33,8 +33,8 @@ class InputError(ReproError, ValueError):
 class StoreError(ReproError, RuntimeError):
     """A run directory or file is missing, corrupt, foreign or in the way; names the path.
 
-    Here, not in :mod:`repro.store`, because :mod:`repro.layout` (below the store) raises it
-    for a place that names no run.
+    Here, not in :mod:`repro.store`, because :class:`repro.experiment.Run` (below the store)
+    raises it for a place that names no run.
     """
 
 

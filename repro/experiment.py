@@ -5,8 +5,12 @@
   (``clients.users``); every other module reads the conditions from here.
 - :class:`Cell`: a profile at a cadence, what a table or a sweep point is made of, and the
   config its runs run with (:meth:`Cell.config`); :class:`Run`: a cell, a condition and a run
-  index, checked once when made; its seed (:meth:`Run.seed_sequence`) comes from it, its place
-  from :mod:`repro.layout`.
+  index, checked once when made, the one record of a run: its seed
+  (:meth:`Run.seed_sequence`), its place (:meth:`Run.place`, :meth:`Run.result_file`) and the
+  run a place names (:meth:`Run.at`, :meth:`Run.saved_at`), its sort order (:attr:`Run.order`),
+  and whether a provenance or a summary row is its (:meth:`Run.named_in`,
+  :meth:`Run.summarised_in`; :meth:`Run.of_row`). File names: :mod:`repro.names`; a tree's
+  listings: :mod:`repro.layout`.
 - :data:`SCHEMAS`, a run's logs (its one-row summary: :mod:`repro.summary`), the contract
   between a run, the store and the statistics. ``endings`` is kept only with
   ``run.log_endings``: a row per controller that had ended its evaluation past the barrier
@@ -25,16 +29,20 @@ without changing the runs already there.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from repro.config import MAX_SECONDS, ConfigError, check_name
+from repro.errors import StoreError
+from repro.names import CADENCE_PREFIX, PLACE_NAME, RESULT_SUFFIX, SEED_PREFIX
 
 if TYPE_CHECKING:
     from repro.config import ClientConfig, Config
@@ -103,6 +111,10 @@ class Cell:
         """The cell of ``config``: its name and cadence."""
         return cls(config.name, config.clients.cadence_s)
 
+    def place(self, root: str | Path) -> Path:
+        """The directory holding every run (or result) of this cell under ``root``."""
+        return Path(root) / self.profile / f"{CADENCE_PREFIX}{format_cadence(self.cadence_s)}"
+
     def config(self, config: Config) -> Config:
         """Return ``config`` at this cell's cadence; its profile must be this cell's."""
         if config.name != self.profile:
@@ -136,6 +148,42 @@ class Run:
         """Return run ``index`` of ``condition`` in the cell of ``config``."""
         return cls(Cell.of(config), condition, index)
 
+    @classmethod
+    def of_row(cls, row: Mapping[str, object]) -> Run:
+        """The run a summary row says it is (:class:`RunError` if it names none)."""
+        return cls(Cell(row["profile"], row["cadence_s"]), row["condition"], row["index"])
+
+    @classmethod
+    def at(cls, place: str | Path) -> Run:
+        """The run a run directory's place names, from its last four parts.
+
+        Raises:
+            StoreError: the place is not the canonical place of a run (e.g. ``seed=00017``).
+        """
+        place = Path(place)
+        *_, profile, cadence, condition, name = ("",) * 4 + place.parts
+        match = PLACE_NAME.fullmatch(name)
+        try:
+            if not (match and cadence.startswith(CADENCE_PREFIX)):
+                raise ValueError
+            run = cls(Cell(profile, float(cadence.removeprefix(CADENCE_PREFIX))), condition,
+                      int(match[1]))
+        except (ValueError, RunError):
+            raise StoreError(f"{place} is not a run's place") from None
+        if run.place(place.parents[3]) != place:
+            raise StoreError(f"{place} is not a run's place (that is {run.name}): a copy "
+                             f"under another name would count twice; move it away")
+        return run
+
+    @classmethod
+    def saved_at(cls, file: str | Path) -> Run:
+        """The run a result file's place names (as :meth:`at`)."""
+        file = Path(file)
+        with contextlib.suppress(StoreError):
+            if file.suffix == RESULT_SUFFIX:
+                return cls.at(file.with_suffix(""))
+        raise StoreError(f"{file} is not a result's place")
+
     @property
     def profile(self) -> str:
         """The cell's profile."""
@@ -145,6 +193,24 @@ class Run:
     def cadence_s(self) -> float:
         """The cell's cadence."""
         return self.cell.cadence_s
+
+    @property
+    def name(self) -> str:
+        """The last part of this run's place: ``seed=<NNNN>``."""
+        return f"{SEED_PREFIX}{self.index:04d}"
+
+    @property
+    def order(self) -> tuple[int, int]:
+        """Where this run sorts among its cell's, as every table lists them: condition, index."""
+        return order(self.condition, self.index)
+
+    def place(self, root: str | Path) -> Path:
+        """This run's directory under a runs root."""
+        return self.cell.place(root) / self.condition / self.name
+
+    def result_file(self, results: str | Path) -> Path:
+        """The file holding this run's summary under a results root."""
+        return self.cell.place(results) / self.condition / f"{self.name}{RESULT_SUFFIX}"
 
     def config(self, config: Config) -> Config:
         """Return the config this run runs with (:meth:`Cell.config`)."""
@@ -164,6 +230,16 @@ class Run:
         """Whether a provenance records this run's condition and index (not another run's)."""
         return (provenance.get("condition"), provenance.get("index")) == (self.condition,
                                                                           str(self.index))
+
+    def summarised_in(self, row: Mapping[str, object]) -> bool:
+        """Whether a summary row names this run (its profile, cadence, condition and index)."""
+        return (row["profile"], row["cadence_s"], row["condition"], row["index"]) == (
+            self.profile, self.cadence_s, self.condition, self.index)
+
+
+def order(condition: str, index: int) -> tuple[int, int]:
+    """The sort key of a run (or its summary row) in a cell: condition in paper order, index."""
+    return CONDITIONS.index(condition), index
 
 
 @functools.cache

@@ -38,10 +38,11 @@ from typing import TYPE_CHECKING
 
 import pyarrow as pa
 
-from repro import drains, layout, pool, provenance, results_tree, store, summary
+from repro import drains, pool, provenance, results_tree, store, summary
 from repro.config import Config
 from repro.errors import Drained, ReproError
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run, RunError
+from repro.names import RESULT_SUFFIX
 from repro.progress import bar, interval, say
 
 if TYPE_CHECKING:
@@ -133,10 +134,10 @@ def existing(tasks: Sequence[Run], root: str | Path, *, suffix: str = "") -> lis
         key = (task.cell, task.condition)
         if key not in listed:
             try:
-                listed[key] = set(os.listdir(layout.run_dir(root, task).parent))
+                listed[key] = set(os.listdir(task.place(root).parent))
             except OSError:  # not there (yet), or not a directory
                 listed[key] = set()
-        if layout.place_name(task) + suffix in listed[key]:
+        if task.name + suffix in listed[key]:
             found.append(task)
     return found
 
@@ -154,12 +155,12 @@ def unsaved(tasks: Sequence[Run], *, results: str | Path, config: Config,
 
     """
     todo, stale = [], []
-    there = set(existing(tasks, results, suffix=".parquet"))
+    there = set(existing(tasks, results, suffix=RESULT_SUFFIX))
     for task in tasks:
         if task not in there:
             todo.append(task)
             continue
-        file = layout.result_file(results, task)
+        file = task.result_file(results)
         row, made = results_tree.read_result(file)
         if not provenance.made_by(made, config, task):
             stale.append(file)
@@ -230,7 +231,7 @@ def execute(task: Run, *, root: str | Path, config: Config, force: bool,
         another batch's run).
 
     """
-    path = layout.run_dir(root, task)
+    path = task.place(root)
     if not force and store.is_complete(path):
         return False
     with store.claim(path, wait=wait):
@@ -252,7 +253,7 @@ def _triage(tasks: Sequence[Run], *, root: str | Path, config: Config,
     """Split tasks into (done, todo) and count the corrupt runs among todo."""
     done, todo, corrupt, stale, foreign = [], [], 0, [], []
     for task in tasks:
-        path = layout.run_dir(root, task)
+        path = task.place(root)
         if force or not path.exists():
             todo.append(task)
             continue
@@ -276,7 +277,7 @@ def _triage(tasks: Sequence[Run], *, root: str | Path, config: Config,
                        f"{foreign[0]}: move them away, or use --force to replace them")
     if stale:
         raise JobError(f"{len(stale)} complete runs were made as another run or with another "
-                       f"configuration, e.g. {layout.run_dir(root, stale[0])}; use --force to "
+                       f"configuration, e.g. {stale[0].place(root)}; use --force to "
                        f"replace them")
     return done, todo, corrupt
 
@@ -284,7 +285,7 @@ def _triage(tasks: Sequence[Run], *, root: str | Path, config: Config,
 def made_there(task: Run, *, root: str | Path, config: Config) -> bool:
     """Whether ``root`` holds a run of ``task`` made under ``config`` (by its provenance)."""
     with contextlib.suppress(store.StoreError):
-        return provenance.made_by(store.read_provenance(layout.run_dir(root, task)), config, task)
+        return provenance.made_by(store.read_provenance(task.place(root)), config, task)
     return False
 
 
@@ -326,7 +327,7 @@ def _cpu_seconds(done: Sequence[Run], todo: Sequence[Run], *, root: str | Path,
     seconds: dict[str, list[float]] = {}
     for task in done:  # timing.json is outside the integrity check: a value edited is no bar
         with contextlib.suppress(store.StoreError, KeyError, TypeError, ValueError):
-            cpu = float(store.read_timing(layout.run_dir(root, task))["cpu_s"])
+            cpu = float(store.read_timing(task.place(root))["cpu_s"])
             if math.isfinite(cpu) and cpu >= 0:
                 seconds.setdefault(task.condition, []).append(cpu)
     every = [s for values in seconds.values() for s in values]
@@ -458,7 +459,7 @@ def run_tasks(tasks: Sequence[Run], *, root: str | Path, config: Config, workers
             drained = drains.asked()  # read here: leaving a block that took it clears it
     except BaseException:  # stopped: the workers killed on their runs left their claims
         for task in todo:
-            store.clear_claim(layout.run_dir(root, task))
+            store.clear_claim(task.place(root))
         raise
     for failure in failures:
         say(f"failed: {failure}")
@@ -501,7 +502,7 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
     ran = 0
 
     def redo(args: tuple) -> None:
-        say(f"a worker died computing {layout.run_dir(root, args[0])}; computing it again in a "
+        say(f"a worker died computing {args[0].place(root)}; computing it again in a "
             f"new one")
 
     with _executor(workers=workers, dask_address=dask_address, on_death=redo) as (executor,
@@ -539,7 +540,7 @@ def _run_todo(todo: list[Run], *, done: list[Run], measured: Sequence[Run],
                             raise
                         except Exception as err:  # reported below; the batch goes on
                             reason = " ".join(str(err).split())
-                            failures.append(f"{layout.run_dir(root, futures[future])}: "
+                            failures.append(f"{futures[future].place(root)}: "
                                             f"{type(err).__name__}: {reason}")
                             shown_bar.update(failed=True)
                             continue

@@ -1,53 +1,29 @@
-"""Where runs and their summaries live: the one module that formats and parses a place.
+"""A tree of runs or results: its listings (its file names: :mod:`repro.names`).
 
-- A run directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/`` (:func:`run_dir`).
-- Its summary in a results root: ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet``
-  (:func:`result_file`).
-- Listings, in the order tables use (condition, then index): :func:`run_dirs` and
-  :func:`result_files` of one cell (a profile at a cadence), and :func:`cadences` of a profile;
-  :func:`every_result_file`, every result under a tree (results roots inside it too).
+A run's own place is its :class:`~repro.experiment.Run`'s (:meth:`~repro.experiment.Run.place`,
+:meth:`~repro.experiment.Run.result_file`; read back by :meth:`~repro.experiment.Run.at`):
+
+- A run directory: ``<root>/<profile>/cadence=<s>/<condition>/seed=<NNNN>/``.
+- Its summary in a results root:
+  ``<results>/<profile>/cadence=<s>/<condition>/seed=<NNNN>.parquet``.
+- Listings, in the order tables use (:attr:`~repro.experiment.Run.order`): :func:`run_dirs`
+  and :func:`result_files` of one cell (a profile at a cadence), and :func:`cadences` of a
+  profile; :func:`every_result_file`, every result under a tree (results roots inside it too).
 - A results root's manifest, each result's commit and the results-changing commits it
   predates (:mod:`repro.manifest`): ``<results>/manifest.csv`` (:func:`manifest_file`).
 
-A place names a run (:func:`run_named`, :func:`result_named`, :func:`index_of`); whether what
-lies there is that run is for the store (its files) and the provenance (what made it) to say.
+Whether what lies at a place is that run is for the store (its files) and the provenance (what
+made it) to say.
 """
 
 from __future__ import annotations
 
 import contextlib
-import re
 from pathlib import Path
 
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, Cell, Run, RunError, format_cadence
-
-_SEED = re.compile(r"seed=(\d{4,})")
-_CADENCE = "cadence="
-RESULT_SUFFIX = ".parquet"
-MANIFEST = "manifest.csv"
-
-
-def cadence_dir(root: str | Path, cell: Cell) -> Path:
-    """The directory holding every run (or result) of one cell (a profile at a cadence)."""
-    return Path(root) / cell.profile / f"{_CADENCE}{format_cadence(cell.cadence_s)}"
-
-
-def place_name(run: Run) -> str:
-    """The last part of a run's place: ``seed=<NNNN>``."""
-    return f"seed={run.index:04d}"
-
-
-def run_dir(root: str | Path, run: Run) -> Path:
-    """A run's directory under a runs root."""
-    base = cadence_dir(root, run.cell)
-    return base / run.condition / place_name(run)
-
-
-def result_file(results: str | Path, run: Run) -> Path:
-    """The file holding a run's summary under a results root."""
-    path = run_dir(results, run)
-    return path.with_name(path.name + RESULT_SUFFIX)
+from repro.experiment import CONDITIONS, Cell, Run, format_cadence, order
+from repro.names import CADENCE_PREFIX, MANIFEST, PLACE_NAME, RESULT_SUFFIX, SEED_PREFIX
 
 
 def manifest_file(results: str | Path) -> Path:
@@ -57,38 +33,7 @@ def manifest_file(results: str | Path) -> Path:
 
 def index_of(place: str | Path) -> int:
     """The run index a place names: a directory ``seed=NNNN`` or a ``seed=NNNN.parquet``."""
-    return int(_SEED.fullmatch(Path(place).stem)[1])
-
-
-def run_named(place: str | Path) -> Run:
-    """The run a run directory's place names, from its last four parts.
-
-    Raises:
-        StoreError: the place is not the canonical place of a run (e.g. ``seed=00017``).
-    """
-    place = Path(place)
-    *_, profile, cadence, condition, name = ("",) * 4 + place.parts
-    match = _SEED.fullmatch(name)
-    try:
-        if not (match and cadence.startswith(_CADENCE)):
-            raise ValueError
-        run = Run(Cell(profile, float(cadence.removeprefix(_CADENCE))), condition,
-                  int(match[1]))
-    except (ValueError, RunError):
-        raise StoreError(f"{place} is not a run's place") from None
-    if run_dir(place.parents[3], run) != place:
-        raise StoreError(f"{place} is not a run's place (that is {place_name(run)}): a copy "
-                         f"under another name would count twice; move it away")
-    return run
-
-
-def result_named(file: str | Path) -> Run:
-    """The run a result file's place names (as :func:`run_named`)."""
-    file = Path(file)
-    with contextlib.suppress(StoreError):
-        if file.suffix == RESULT_SUFFIX:
-            return run_named(file.with_suffix(""))
-    raise StoreError(f"{file} is not a result's place")
+    return int(PLACE_NAME.fullmatch(Path(place).stem)[1])
 
 
 def results_root(file: str | Path) -> Path:
@@ -102,9 +47,9 @@ def every_result_file(top: str | Path) -> list[Path]:
     A results root inside ``top`` (``results/libm`` in ``results``) is listed with it.
     """
     found = []
-    for file in Path(top).rglob(f"seed=*{RESULT_SUFFIX}"):
+    for file in Path(top).rglob(f"{SEED_PREFIX}*{RESULT_SUFFIX}"):
         with contextlib.suppress(StoreError):
-            result_named(file)
+            Run.saved_at(file)
             found.append(file)
     return sorted(found)
 
@@ -131,14 +76,14 @@ def result_files(results: str | Path, cell: Cell) -> list[Path]:
 
 def _listed(root: str | Path, cell: Cell, suffix: str) -> list[Path]:
     """The entries ``seed=<NNNN><suffix>`` of each condition, by condition then index."""
-    base = cadence_dir(root, cell)
+    base = cell.place(root)
     found = []
-    for rank, condition in enumerate(CONDITIONS):
-        for entry in (base / condition).glob(f"seed=*{suffix}"):
+    for condition in CONDITIONS:
+        for entry in (base / condition).glob(f"{SEED_PREFIX}*{suffix}"):
             name = entry.name.removesuffix(suffix) if suffix else entry.name
-            if (match := _SEED.fullmatch(name)) and entry.name == name + suffix:
-                found.append((rank, int(match[1]), entry))
-    return [entry for *_, entry in sorted(found)]
+            if (match := PLACE_NAME.fullmatch(name)) and entry.name == name + suffix:
+                found.append((order(condition, int(match[1])), entry))
+    return [entry for _, entry in sorted(found)]
 
 
 def cadences(root: str | Path, *, profile: str) -> list[float]:
@@ -148,8 +93,8 @@ def cadences(root: str | Path, *, profile: str) -> list[float]:
         StoreError: an entry ``cadence=...`` does not name a cadence canonically.
     """
     values = []
-    for entry in (Path(root) / profile).glob(f"{_CADENCE}*"):
-        text = entry.name.removeprefix(_CADENCE)
+    for entry in (Path(root) / profile).glob(f"{CADENCE_PREFIX}*"):
+        text = entry.name.removeprefix(CADENCE_PREFIX)
         try:
             value = float(text)
         except ValueError:

@@ -162,7 +162,7 @@ def cache_path(place: Path, config: Config, run: Run, sets: Sequence[str]) -> Pa
     The name holds the config's hash and the sets (in a fixed order), so that a study of
     other sets or another config never reads populations that lack what it needs.
     """
-    return place / (f"seed={run.index:04d}-{config.sha256()[:12]}-"
+    return place / (f"{run.name}-{config.sha256()[:12]}-"
                     f"{'+'.join(sorted(sets))}.npz")
 
 

@@ -94,8 +94,7 @@ def checked(provenance: dict[str, str], row: dict, where: str | Path) -> tuple[C
     if provenance.get("seed") != run.entropy():
         raise ProvenanceError(f"{where}: the recorded seed {provenance.get('seed')} is not "
                               f"the seed of {run} ({run.entropy()})")
-    if (row["profile"], row["cadence_s"], row["condition"], row["index"]) != (
-            run.profile, run.cadence_s, run.condition, run.index):
+    if not run.summarised_in(row):
         raise ProvenanceError(f"{where}: the summary names another run than the provenance "
                               f"({row['profile']}, {row['cadence_s']}, {row['condition']}, "
                               f"{row['index']})")

@@ -2,10 +2,11 @@
 
 A run's own summary (its columns, its check, its measures) is :mod:`repro.summary`.
 
-A complete run's ``summary.parquet`` is copied to its result file (:func:`repro.layout.result_file`)
-by :func:`save_summary`, each checked on every read against the place it is in
-(:func:`read_result`). Tables are built from those files and any run directories
-(:func:`load_summaries`), so a later batch only adds the runs that are missing; a result made
+A complete run's ``summary.parquet`` is copied to its result file
+(:meth:`repro.experiment.Run.result_file`) by :func:`save_summary`, each checked on every read
+against the place it is in (:func:`read_result`). Tables are built from those files and any run
+directories (:func:`load_summaries`; their paths by condition: :func:`runs_by_condition`), each
+run checked the same way, so a later batch only adds the runs that are missing; a result made
 before a results-changing commit is read only if its root's manifest marks it
 (:func:`repro.manifest.check`). :func:`compared` says what differs between a saved summary and
 its run made again (``repro replay`` of a result, ``repro audit``).
@@ -19,15 +20,16 @@ from pathlib import Path
 import pyarrow as pa
 
 from repro import difference, layout, manifest, store, summary
-from repro.experiment import CONDITIONS, Cell, Run, RunError
+from repro.experiment import CONDITIONS, Cell, Run, RunError, order
 from repro.files import write_atomic
+from repro.names import table_file
 from repro.store import StoreError
 
 
 def _run_of(row: Mapping[str, object]) -> Run:
     """The run a summary row says it is, or StoreError."""
     try:
-        return Run(Cell(row["profile"], row["cadence_s"]), row["condition"], row["index"])
+        return Run.of_row(row)
     except RunError as err:
         raise StoreError(str(err)) from None
 
@@ -47,7 +49,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
     """
     path = Path(path)
     row = store.read_run(path)["summary"].to_pylist()[0]
-    target = layout.result_file(results, _run_of(row))
+    target = _run_of(row).result_file(results)
     if target.exists():
         saved = read_result(target)[0]
         if any(saved[name] != row[name] for name in summary.VERSIONS.schema(1).names):
@@ -57,7 +59,7 @@ def save_summary(path: str | Path, results: str | Path) -> Path:
             return target
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(target, (path / "summary.parquet").read_bytes())
+        write_atomic(target, table_file(path, "summary").read_bytes())
     except OSError as err:
         raise StoreError(f"{target}: saving the summary failed: "
                          f"{store.one_line(err)}") from None
@@ -68,7 +70,7 @@ def read_result(file: str | Path) -> tuple[dict, dict[str, str]]:
     """Return a result file's summary row and provenance, checked against its name."""
     file = Path(file)
     row, provenance = store.summary_file(file)
-    expected = layout.result_file(layout.results_root(file), _run_of(row))
+    expected = _run_of(row).result_file(layout.results_root(file))
     if expected != file:
         raise StoreError(f"{file} belongs to {expected} (foreign file)")
     return row, provenance
@@ -135,12 +137,7 @@ def load_summaries(root: str | Path, cell: Cell, *,
         key = (path.parent.name, layout.index_of(path))
         if not asked_for(path) or (key in saved and not summary.older(saved[key][0])):
             continue
-        row = store.read_run(path)["summary"].to_pylist()[0]
-        expected = layout.run_dir(root, _run_of(row))
-        if expected != path:
-            raise StoreError(f"{path / 'summary.parquet'} belongs to {expected} (foreign "
-                             f"file)")
-        provenance = store.read_provenance(path)
+        row, provenance = _checked_run(root, path)
         if key in saved and provenance.get("config_sha256") != saved[key][1]:
             continue  # not the saved run made again: the user's own, of another configuration
         sources.append((path, row, provenance))
@@ -150,4 +147,56 @@ def load_summaries(root: str | Path, cell: Cell, *,
             found[key] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
     store.one_configuration(shas, cell)
-    return [found[key] for key in sorted(found, key=lambda k: (CONDITIONS.index(k[0]), k[1]))]
+    return [found[key] for key in sorted(found, key=lambda k: order(*k))]
+
+
+def _checked_run(root: str | Path, path: Path) -> tuple[dict, dict[str, str]]:
+    """A run directory's summary row and provenance, read whole, each naming its place's run.
+
+    Raises:
+        StoreError: a file is corrupt or foreign, or the summary or the provenance is another
+            run's than the place's (copied or moved there).
+    """
+    row = store.read_run(path)["summary"].to_pylist()[0]
+    run = _run_of(row)
+    if run.place(root) != path:
+        raise StoreError(f"{table_file(path, 'summary')} belongs to {run.place(root)} (foreign "
+                         f"file)")
+    provenance = store.read_provenance(path)
+    if not run.named_in(provenance):
+        raise StoreError(f"{path} holds {provenance.get('condition')} run "
+                         f"{provenance.get('index')}, not the run of its place (copied "
+                         f"or moved there?)")
+    return row, provenance
+
+
+def runs_by_condition(root: str | Path, cell: Cell, *,
+                      config_sha256: str | None = None) -> dict[str, list[Path]]:
+    """:func:`repro.layout.run_dirs` grouped by condition, every condition a key (in paper order).
+
+    Each run is read whole and checked as :func:`load_summaries` checks it.
+
+    With ``config_sha256`` (the config of the cell), every run must have been
+    made with it: a profile file that takes another's name makes runs that are not its.
+
+    Raises:
+        StoreError: a run is corrupt or foreign, holds another run than its directory names,
+            or the runs were made with different configurations (or not with
+            ``config_sha256``).
+
+    """
+    grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
+    shas: dict[str, Path] = {}
+    for path in layout.run_dirs(root, cell):
+        _, provenance = _checked_run(root, path)
+        shas.setdefault(provenance.get("config_sha256", "none"), path)
+        grouped[path.parent.name].append(path)
+    store.one_configuration(shas, cell)
+    for sha, path in shas.items():
+        if config_sha256 is not None and sha != config_sha256:
+            raise StoreError(f"{path} was made with another configuration of profile "
+                             f"{cell.profile!r} than the one given (config sha256 {sha[:12]}, not "
+                             f"{config_sha256[:12]}; another --duration?): its runs are not "
+                             f"this profile's")
+    return grouped
+

@@ -1,6 +1,6 @@
 """Parquet in and out of ``runs/``: one directory per run, written whole or not at all.
 
-A run's directory (its place: :mod:`repro.layout`) holds
+A run's directory (its place: :meth:`repro.experiment.Run.place`) holds
 ``generations.parquet``, ``preferences.parquet``, ``models.parquet``, ``summary.parquet`` (one
 row, :data:`repro.summary.SCHEMA`) and ``timing.json``. A run is written into a
 hidden temp directory beside its final place, fsynced, then renamed into place, so a directory
@@ -47,12 +47,12 @@ import pyarrow.parquet as pq
 
 from repro import layout, summary
 from repro.errors import StoreError
-from repro.experiment import CONDITIONS, SCHEMAS, Cell, format_cadence
+from repro.experiment import SCHEMAS, Cell, format_cadence
 from repro.files import fsync
+from repro.names import RESULT_SUFFIX, TIMING, table_file
 
 TABLES = ("generations", "preferences", "models", "summary")
 EXTRA_TABLES = ("answers", "endings")  # written only by the runs that make them (see above)
-TIMING = "timing.json"
 PROVENANCE_KEYS = ("config", "config_sha256", "condition", "index", "seed", "versions",
                    "git_commit")
 _TABLE_KEY = b"repro.table"
@@ -282,7 +282,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
     """Write a run directory whole, atomically.
 
     Args:
-        path: the run directory (:func:`repro.layout.run_dir`).
+        path: the run directory (:meth:`repro.experiment.Run.place`).
         tables: the four tables of :data:`TABLES` (and those of :data:`EXTRA_TABLES` the
             run makes, written the same way); ``summary`` must fit
             :data:`repro.summary.SCHEMA` with one row (columns are reordered
@@ -329,8 +329,8 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
             table = table.combine_chunks().replace_schema_metadata(
                 {**meta, _TABLE_KEY: name.encode(),
                  _INTEGRITY_KEY: _integrity(name, table.column_names, provenance)})
-            pq.write_table(table, tmp / f"{name}.parquet", **_WRITE_OPTIONS)
-            fsync(tmp / f"{name}.parquet")
+            pq.write_table(table, table_file(tmp, name), **_WRITE_OPTIONS)
+            fsync(table_file(tmp, name))
         (tmp / TIMING).write_text(json.dumps(dict(timing), sort_keys=True, indent=1) + "\n")
         fsync(tmp / TIMING)
         fsync(tmp)
@@ -356,7 +356,7 @@ def write_run(path: str | Path, tables: Mapping[str, pa.Table], *,
 
 def foreign_files(path: str | Path) -> list[str]:
     """The names in a run directory that no run writes (a directory not there: none)."""
-    ours = {*(f"{name}.parquet" for name in (*TABLES, *EXTRA_TABLES)), TIMING}
+    ours = {*(f"{name}{RESULT_SUFFIX}" for name in (*TABLES, *EXTRA_TABLES)), TIMING}
     try:
         return sorted(entry.name for entry in Path(path).iterdir() if entry.name not in ours)
     except (FileNotFoundError, NotADirectoryError):
@@ -402,7 +402,7 @@ def read_table(path: str | Path, name: str) -> pa.Table:
     path = Path(path)
     if not path.is_dir():
         raise StoreError(f"{path} is not a run directory")
-    return _read(path / f"{name}.parquet", name)
+    return _read(table_file(path, name), name)
 
 
 def read_run(path: str | Path) -> dict[str, pa.Table]:
@@ -426,7 +426,7 @@ def _one_run(path: str | Path, schemas: Mapping[str, pa.Schema]) -> None:
         seen[name] = tuple(meta.get(k.encode()) for k in keys)
     if len(set(seen.values())) > 1:
         odd = sorted(seen, key=lambda n: list(seen.values()).count(seen[n]))[0]
-        raise StoreError(f"{Path(path) / (odd + '.parquet')} belongs to another run than the "
+        raise StoreError(f"{table_file(path, odd)} belongs to another run than the "
                          f"rest of {path} (foreign file)")
 
 
@@ -439,7 +439,7 @@ def read_extras(path: str | Path) -> dict[str, pa.Table]:
     """
     path = Path(path)
     extras = {name: read_table(path, name) for name in EXTRA_TABLES
-              if (path / f"{name}.parquet").exists()}
+              if table_file(path, name).exists()}
     if extras:
         _one_run(path, {name: table.schema
                         for name, table in {"summary": read_table(path, "summary"),
@@ -463,12 +463,12 @@ def summary_file(file: str | Path) -> tuple[dict, dict[str, str]]:
 
 def read_summary(path: str | Path) -> dict:
     """Return the one summary row of a run as a dict of Python values."""
-    return _row(Path(path) / "summary.parquet", read_table(path, "summary"))
+    return _row(table_file(path, "summary"), read_table(path, "summary"))
 
 
 def read_provenance(path: str | Path) -> dict[str, str]:
     """Return the provenance recorded in a run's files (read from ``summary.parquet``)."""
-    file = Path(path) / "summary.parquet"
+    file = table_file(path, "summary")
     return _provenance_of(file, _open(file, "summary").schema_arrow.metadata)
 
 
@@ -491,41 +491,6 @@ def is_complete(path: str | Path) -> bool:
     except StoreError:
         return False
     return True
-
-
-def runs_by_condition(root: str | Path, cell: Cell, *,
-                      config_sha256: str | None = None) -> dict[str, list[Path]]:
-    """:func:`repro.layout.run_dirs` grouped by condition, every condition a key (in paper order).
-
-    With ``config_sha256`` (the config of the cell), every run must have been
-    made with it: a profile file that takes another's name makes runs that are not its.
-
-    Raises:
-        StoreError: a run is corrupt or foreign (each is read whole), holds another run than
-            its directory names, or the runs were made with different configurations (or
-            not with ``config_sha256``).
-
-    """
-    grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
-    shas: dict[str, Path] = {}
-    for path in layout.run_dirs(root, cell):
-        run = layout.run_named(path)
-        made = read_run(path)["summary"].schema.metadata or {}
-        provenance = _provenance_of(path / "summary.parquet", made)
-        if not run.named_in(provenance):
-            raise StoreError(f"{path} holds {provenance.get('condition')} run "
-                             f"{provenance.get('index')}, not the run of its place (copied "
-                             f"or moved there?)")
-        shas.setdefault(provenance.get("config_sha256", "none"), path)
-        grouped[path.parent.name].append(path)
-    one_configuration(shas, cell)
-    for sha, path in shas.items():
-        if config_sha256 is not None and sha != config_sha256:
-            raise StoreError(f"{path} was made with another configuration of profile "
-                             f"{cell.profile!r} than the one given (config sha256 {sha[:12]}, not "
-                             f"{config_sha256[:12]}; another --duration?): its runs are not "
-                             f"this profile's")
-    return grouped
 
 
 def a_configuration(root: str | Path, cell: Cell, *,

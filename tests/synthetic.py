@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from repro import layout, seeding, store
+from repro import seeding, store
 from repro import summary as run_summary
 from repro.experiment import Cell, Run
 
@@ -67,7 +67,7 @@ def tables_for(*, profile, condition, cadence_s, index, **row):
 
 def write(root, config, *, condition, index, **row):
     """Write one synthetic run of ``config`` under ``root``; return its directory."""
-    path = layout.run_dir(root, Run.of(config, condition, index))
+    path = Run.of(config, condition, index).place(root)
     tables = tables_for(profile=config.name, condition=condition,
                         cadence_s=config.clients.cadence_s, index=index, **row)
     store.write_run(path, tables, provenance=provenance(config, condition, index),

@@ -9,9 +9,10 @@ from command_line import exit_code
 from testdata import QUICK, TOP
 
 import repro
-from repro import layout, results_tree
+from repro import results_tree
 from repro.catalog import KEY, columns, switches
 from repro.errors import ReproError, StoreError
+from repro.experiment import Run
 
 RESULTS = TOP / "results"
 
@@ -28,7 +29,7 @@ def made(tmp_path_factory):
 
 def test_a_run_from_python_writes_the_bytes_repro_run_writes(made):
     one, api_root, cli_root = made
-    assert one.path == layout.run_dir(api_root, layout.run_named(one.path))
+    assert one.path == Run.at(one.path).place(api_root)
     there = sorted(p.relative_to(api_root) for p in api_root.rglob("*.parquet"))
     assert there and there == sorted(p.relative_to(cli_root) for p in cli_root.rglob("*.parquet"))
     for name in there:

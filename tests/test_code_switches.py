@@ -9,7 +9,7 @@ import pytest
 import simpy
 from testdata import QUICK, QUICK_CODE
 
-from repro import layout, store
+from repro import store
 from repro.algo import afpo, preferences, score
 from repro.algo.models import predict, train_model
 from repro.algo.surrogates import CRITERIA, Surrogate
@@ -192,7 +192,7 @@ def code_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK_CODE), "--root", str(root), "--condition",
                  "allied", "--seed", "1"]) == 0
-    return layout.run_dir(root, Run(Cell("quick_code", 10.0), "allied", 1))
+    return Run(Cell("quick_code", 10.0), "allied", 1).place(root)
 
 
 @pytest.mark.slow

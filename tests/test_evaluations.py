@@ -9,7 +9,7 @@ import pytest
 from command_line import exit_code
 from testdata import QUICK, TESTS
 
-from repro import layout, physics, pool, store
+from repro import physics, pool, store
 from repro.config import load_profile
 from repro.evaluations import Evaluations
 from repro.experiment import Run
@@ -70,7 +70,7 @@ def test_a_run_is_the_same_bytes_with_1_2_or_3_jobs_and_replays_with_any(tmp_pat
     config = load_profile(profile)
     if duration:
         config = config.replace(**{"run.duration_s": float(duration)})
-    path = layout.run_dir(tmp_path / "1", Run.of(config, "allied", 2))
+    path = Run.of(config, "allied", 2).place(tmp_path / "1")
     capsys.readouterr()
     assert exit_code(["replay", str(path), "--jobs", "2"]) == 0
     assert capsys.readouterr().out.strip().endswith("identical")
@@ -85,7 +85,7 @@ def test_a_batch_with_fewer_runs_than_workers_spreads_them_the_same_bytes(tmp_pa
     alone = _files(tmp_path / "alone")
     batch = {k: v for k, v in _files(tmp_path / "batch").items() if k in alone}
     assert alone and batch == alone
-    path = layout.run_dir(tmp_path / "batch", Run.of(load_profile(QUICK), "single", 0))
+    path = Run.of(load_profile(QUICK), "single", 0).place(tmp_path / "batch")
     assert store.read_timing(path)["jobs"] == 2  # the idle worker slot evaluated too
 
 

@@ -51,7 +51,7 @@ def test_plan_lists_conditions_then_indices(tmp_path):
     assert [(t.condition, t.index) for t in tasks] == [
         ("allied", 0), ("allied", 1), ("single", 0), ("single", 1)]
     assert tasks[0] == Run(Cell("synthetic", 60.0), "allied", 0)
-    assert layout.run_dir(tmp_path, tasks[0]) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
+    assert tasks[0].place(tmp_path) == tmp_path / "synthetic/cadence=60/allied/seed=0000"
     sweep = jobs.plan_sweep(root=tmp_path, config=CONFIG, conditions=["single"], runs=2,
                             cadence_values=[30, 7.5, 30])
     assert [(t.cadence_s, t.index) for t in sweep] == [(30.0, 0), (30.0, 1), (7.5, 0), (7.5, 1)]
@@ -108,14 +108,14 @@ def test_each_complete_run_is_handed_on_as_it_finishes(tmp_path):
     seen = []
 
     def on_done(task):  # the run is already complete on disk when we hear of it
-        assert store.is_complete(layout.run_dir(tmp_path, task))
+        assert store.is_complete(task.place(tmp_path))
         seen.append(task)
 
     with pytest.raises(jobs.JobError):
         _run(tmp_path, compute=synthetic.compute_failing_on_3, on_done=on_done)
     assert len(seen) == len(set(seen)) == 15
     assert set(seen) == {t for t in _plan(tmp_path)
-                         if store.is_complete(layout.run_dir(tmp_path, t))}
+                         if store.is_complete(t.place(tmp_path))}
 
 
 def test_a_stopped_batch_leaves_no_lock_files(tmp_path):
@@ -125,7 +125,7 @@ def test_a_stopped_batch_leaves_no_lock_files(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         _run(tmp_path, compute=synthetic.compute_slow, on_done=stop)
     assert not list(tmp_path.rglob(".lock-*"))
-    assert sum(store.is_complete(layout.run_dir(tmp_path, t)) for t in _plan(tmp_path)) >= 1
+    assert sum(store.is_complete(t.place(tmp_path)) for t in _plan(tmp_path)) >= 1
 
 
 def test_a_drained_batch_finishes_its_runs_in_flight_and_starts_no_other(tmp_path,
@@ -139,7 +139,7 @@ def test_a_drained_batch_finishes_its_runs_in_flight_and_starts_no_other(tmp_pat
     with pytest.raises(jobs.Drained, match=r"drained \(SIGUSR1\).* of the 18 to do were made"):
         _run(tmp_path, compute=synthetic.compute_slow, on_done=drain)
     assert signal.getsignal(signal.SIGUSR1) is signal.SIG_DFL  # given back
-    places = [layout.run_dir(tmp_path, t) for t in _plan(tmp_path)]
+    places = [t.place(tmp_path) for t in _plan(tmp_path)]
     made = [p for p in places if p.exists()]
     assert 2 <= len(made) <= 4  # the first, the one in flight and at most one handed out meanwhile
     assert all(store.is_complete(p) for p in made) and not list(tmp_path.rglob(".lock-*"))
@@ -208,7 +208,7 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
     done = len(layout.run_dirs(tmp_path, Cell("synthetic", 60.0)))
     assert 4 <= done < 18
     # a writer killed mid-write leaves a hidden temp dir; it is ignored
-    place = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "opposing", 5))
+    place = Run(Cell("synthetic", 60.0), "opposing", 5).place(tmp_path)
     leftover = place.parent / ".tmp-seed=0005-killed"
     leftover.mkdir(parents=True, exist_ok=True)
     (leftover / "summary.parquet").write_bytes(b"PAR1 half")
@@ -219,7 +219,7 @@ def test_kill_9_of_the_whole_batch_then_resume(tmp_path, reference):
 
 def test_a_corrupt_run_is_redone(tmp_path, reference, capsys):
     _run(tmp_path)
-    path = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "single", 2))
+    path = Run(Cell("synthetic", 60.0), "single", 2).place(tmp_path)
     (path / "preferences.parquet").write_bytes(b"garbage")
     capsys.readouterr()
     assert _run(tmp_path) == jobs.JobReport(total=18, skipped=17, ran=1, redone=1)
@@ -233,7 +233,7 @@ def test_runs_of_another_config_are_kept_unless_forced(tmp_path, reference):
     jobs.run_tasks(tasks, root=tmp_path, config=other, workers=1, progress=False,
                    compute=synthetic.compute)
     with pytest.raises(jobs.JobError,
-                       match=naming("2 complete runs", layout.run_dir(tmp_path, tasks[0]),
+                       match=naming("2 complete runs", tasks[0].place(tmp_path),
                                     "--force")):
         _run(tmp_path)
     assert _run(tmp_path, force=True).ran == 18
@@ -260,10 +260,10 @@ def test_a_second_writer_finding_the_run_complete_leaves_it(tmp_path):
     task = _plan(tmp_path)[0]
     kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=synthetic.compute)
     assert jobs.execute(task, **kwargs) is True
-    before = (layout.run_dir(tmp_path, task) / "summary.parquet").stat().st_mtime_ns
+    before = (task.place(tmp_path) / "summary.parquet").stat().st_mtime_ns
     assert jobs.execute(task, **kwargs) is False
-    assert (layout.run_dir(tmp_path, task) / "summary.parquet").stat().st_mtime_ns == before
-    assert store.read_timing(layout.run_dir(tmp_path, task))["cpu_s"] == 1.5
+    assert (task.place(tmp_path) / "summary.parquet").stat().st_mtime_ns == before
+    assert store.read_timing(task.place(tmp_path))["cpu_s"] == 1.5
 
 
 def test_bad_executor_settings(tmp_path):
@@ -280,10 +280,10 @@ def _must_not_compute(config, task):
 def test_a_run_claimed_by_another_writer_is_passed_over(tmp_path):
     task = _plan(tmp_path)[0]
     kwargs = dict(root=tmp_path, config=CONFIG, force=False, compute=_must_not_compute)
-    with store.claim(layout.run_dir(tmp_path, task)):
-        with pytest.raises(store.RunBusyError, match=naming(layout.run_dir(tmp_path, task))):
+    with store.claim(task.place(tmp_path)):
+        with pytest.raises(store.RunBusyError, match=naming(task.place(tmp_path))):
             jobs.execute(task, wait=False, **kwargs)
-    assert not layout.run_dir(tmp_path, task).exists()
+    assert not task.place(tmp_path).exists()
 
 
 def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, reference):
@@ -292,7 +292,7 @@ def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, referen
 
     held = _plan(tmp_path)[4]
     reports = []
-    with store.claim(layout.run_dir(tmp_path, held)):
+    with store.claim(held.place(tmp_path)):
         batch = threading.Thread(target=lambda: reports.append(_run(tmp_path)))
         batch.start()
         deadline = time.monotonic() + 60
@@ -300,11 +300,11 @@ def test_a_second_batch_leaves_the_runs_the_first_is_computing(tmp_path, referen
             assert batch.is_alive() and time.monotonic() < deadline
             time.sleep(0.02)
         tables, provenance, _ = synthetic.compute(CONFIG, held)
-        store.write_run(layout.run_dir(tmp_path, held), tables, provenance=provenance,
+        store.write_run(held.place(tmp_path), tables, provenance=provenance,
                         timing={"cpu_s": 99.0})
     batch.join(timeout=60)
     assert reports == [jobs.JobReport(total=18, skipped=1, ran=17, redone=0)]
-    assert store.read_timing(layout.run_dir(tmp_path, held)) == {"cpu_s": 99.0}
+    assert store.read_timing(held.place(tmp_path)) == {"cpu_s": 99.0}
     assert _outputs(tmp_path) == reference
 
 
@@ -314,7 +314,7 @@ def test_a_run_with_a_flipped_provenance_is_redone(tmp_path, reference, capsys):
     import pyarrow.parquet as pq
 
     _run(tmp_path)
-    file = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "allied", 1)) / "summary.parquet"
+    file = Run(Cell("synthetic", 60.0), "allied", 1).place(tmp_path) / "summary.parquet"
     data = file.read_bytes()
     blob = pq.ParquetFile(file).metadata.metadata[b"ARROW:schema"]
     raw = base64.b64decode(blob).replace(b'"cadence_s":60.0', b'"cadence_s":61.0')

@@ -8,7 +8,7 @@ import pytest
 import synthetic
 from command_line import exit_code
 
-from repro import layout, probe, store
+from repro import probe, store
 from repro.cli.options import overrides
 from repro.config import load_profile
 from repro.experiment import Cell, Run
@@ -92,7 +92,7 @@ def _run_with_bests(tmp_path, bests):
                                   index=0, generations=len(bests))
     tables["generations"] = tables["generations"].append_column(
         "best_weights", pa.array([list(b) for b in bests], pa.list_(pa.float64())))
-    path = layout.run_dir(tmp_path, Run(Cell("paper", 60.0), "single", 0))
+    path = Run(Cell("paper", 60.0), "single", 0).place(tmp_path)
     store.write_run(path, tables, provenance=synthetic.provenance(config),
                     timing={"cpu_s": 1.0})
     return path

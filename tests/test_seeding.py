@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 
-from repro import layout
 from repro.experiment import Cell, Run
 from repro.seeding import streams
 
@@ -49,9 +48,9 @@ def test_a_run_is_one_value_with_its_seed_and_path(tmp_path):
     seed = run_seed(profile="paper", condition="allied", cadence_s=60.0, index=17)
     assert run.seed_sequence().entropy == seed.entropy
     assert run.entropy() == ",".join(str(w) for w in seed.entropy)
-    assert layout.run_dir(tmp_path, run) == (tmp_path / "paper" / "cadence=60" / "allied"
+    assert run.place(tmp_path) == (tmp_path / "paper" / "cadence=60" / "allied"
                                              / "seed=0017")
-    assert layout.run_dir("r", Run(Cell("p", 7.5), "single", 12345)).parts == (
+    assert Run(Cell("p", 7.5), "single", 12345).place("r").parts == (
         "r", "p", "cadence=7.5", "single", "seed=12345")
 
 

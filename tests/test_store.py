@@ -23,7 +23,7 @@ def _tables(index=0, condition="allied"):
 
 
 def _path(root, index=0, condition="allied"):
-    return layout.run_dir(root, Run(Cell("synthetic", 60.0), condition, index))
+    return Run(Cell("synthetic", 60.0), condition, index).place(root)
 
 
 def _bytes(path):
@@ -31,15 +31,15 @@ def _bytes(path):
 
 
 def test_run_dir_layout_is_canonical(tmp_path):
-    assert layout.run_dir(tmp_path, Run(Cell("paper", 60.0), "single", 3)) == \
+    assert Run(Cell("paper", 60.0), "single", 3).place(tmp_path) == \
         tmp_path / "paper" / "cadence=60" / "single" / "seed=0003"
     assert store.format_cadence(7.5) == "7.5"
     assert store.format_cadence(0.001) == "0.001"
     assert store.format_cadence(240) == "240"
-    assert layout.run_dir(tmp_path, Run(Cell("p", 7.5), "allied", 12345)).parts[-3:] == \
+    assert Run(Cell("p", 7.5), "allied", 12345).place(tmp_path).parts[-3:] == \
         ("cadence=7.5", "allied", "seed=12345")
     with pytest.raises(RunError, match=naming("'both'")):
-        layout.run_dir(tmp_path, Run(Cell("p", 1), "both", 0))
+        Run(Cell("p", 1), "both", 0).place(tmp_path)
 
 
 def test_round_trip_keeps_tables_provenance_and_timing(tmp_path):
@@ -226,12 +226,12 @@ def test_a_run_saved_in_results_is_not_read_from_the_users_own_runs(tmp_path):
     other = CONFIG.replace(**{"run.success_window": 7})  # a run of the user's, same name
     synthetic.write(tmp_path / "runs", other, condition="single", index=1)
     rows = results_tree.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
-                                    results=results)
+                                       results=results)
     assert [r["index"] for r in rows] == [0, 1]
     mixed = synthetic.write(tmp_path / "runs", other, condition="single", index=2)  # not saved
     with pytest.raises(store.StoreError, match=naming("2 configurations", mixed)):
         results_tree.load_summaries(tmp_path / "runs", Cell("synthetic", 60.0),
-                                 results=results)
+                                    results=results)
 
 
 def test_a_run_copied_to_another_place_is_foreign(tmp_path):
@@ -363,9 +363,9 @@ def test_a_run_dir_under_a_plain_file_is_one_store_error(tmp_path):
 
 def test_unsafe_profile_names_are_refused_by_the_layout(tmp_path):
     with pytest.raises(RunError, match=naming("'../../x'")):
-        layout.run_dir(tmp_path, Run(Cell("../../x", 60.0), "single", 0))
+        Run(Cell("../../x", 60.0), "single", 0).place(tmp_path)
     with pytest.raises(RunError, match=naming("cadence", "inf")):
-        layout.run_dir(tmp_path, Run(Cell("p", float("inf")), "single", 0))
+        Run(Cell("p", float("inf")), "single", 0).place(tmp_path)
 
 
 def test_runs_beyond_the_count_asked_for_are_not_read(tmp_path):
@@ -385,14 +385,14 @@ def test_results_beyond_the_count_asked_for_are_not_read(tmp_path):
     for index in range(3):
         results_tree.save_summary(synthetic.write(tmp_path / "runs", CONFIG, condition="single",
                                                index=index), results)
-    stray = layout.result_file(results, Run(Cell("synthetic", 60.0), "single", 7))
+    stray = Run(Cell("synthetic", 60.0), "single", 7).result_file(results)
     stray.write_bytes(b"half a summary")
     rows = results_tree.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
-                                    results=results, runs=2)
+                                       results=results, runs=2)
     assert [r["index"] for r in rows] == [0, 1]
     with pytest.raises(store.StoreError, match=naming(stray)):
         results_tree.load_summaries(tmp_path / "none", Cell("synthetic", 60.0),
-                                 results=results)
+                                    results=results)
 
 
 @pytest.mark.slow

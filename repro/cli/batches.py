@@ -37,10 +37,9 @@ from repro.cli.options import (
 from repro.cli.places import no_empty_leftovers, replaceable, writable, writing
 from repro.config import Config
 from repro.experiment import CONDITIONS, MAX_RUNS, Cell, Run
+from repro.names import SWEEP_CSV, SWEEP_FILES, TABLE1_FILES
 
 RESUMABLE = "complete runs are kept, rerun to resume"  # what a stopped batch leaves
-TABLE_FILES = ("table1.md", "table1.csv", "table1.png")
-SWEEP_FILES = ("sweep.md", "sweep.csv", "trend.csv", "sweep.png")
 MAX_CALIBRATION = 1_000  # runs per condition: seeds 9000..9999 (calibrate.FIRST_INDEX on)
 CONFIRM_CPU_S = 3600.0  # a batch of more CPU time starts only when confirmed (--yes, or asked)
 
@@ -52,23 +51,23 @@ def cmd_table1(args: argparse.Namespace) -> int:
 
     config = config_of(args)
     _batch_places(args)
-    for place in {args.out, *(layout.cadence_dir(r, Cell.of(config))
+    for place in {args.out, *(Cell.of(config).place(r)
                               for r in (args.results, args.root) if r is not None)} - {None}:
-        replaceable(place, TABLE_FILES, "Table 1")
+        replaceable(place, TABLE1_FILES, "Table 1")
     left = _plan_batch(args, config, jobs.plan(root=args.root, config=config,
                                                conditions=args.conditions, runs=args.runs))
     _make_planned(args)
     out_dir, note = _table_dir(args, config)
-    place = out_dir or layout.cadence_dir(args.results or args.root, Cell.of(config))
+    place = out_dir or Cell.of(config).place(args.results or args.root)
     if args.dry_run:
-        return _say_plan(args, place, TABLE_FILES)
+        return _say_plan(args, place, TABLE1_FILES)
     with writing(out_dir or "Table 1's files"):
         text = write_table1(args.root, Cell.of(config),
                             success_rule=config.run.success_rule, results=args.results,
                             runs=args.runs, conditions=args.conditions, out_dir=out_dir)
     _say(note)
     print(text)
-    _say_wrote(place, TABLE_FILES)
+    _say_wrote(place, TABLE1_FILES)
     _say_left(left)
     return 0
 
@@ -111,7 +110,7 @@ def _plan_batch(args: argparse.Namespace, config: Config, planned: list[Run], *,
     if args.results is not None:  # each condition's place, e.g. not under a file
         one_each = {(t.cell, t.condition): t for t in planned}
         for task in one_each.values():
-            writable(layout.result_file(args.results, task).parent, "--results")
+            writable(task.result_file(args.results).parent, "--results")
     batch = Batch(config, tuple(planned), args.root, args.results, force=args.force,
                   older_too=older_too)
     if args.saved_only:
@@ -200,7 +199,7 @@ def _say_plan(args: argparse.Namespace, place: Path, files: tuple[str, ...]) -> 
              f"{args.runs} a condition{_points_text(args)}){saved}"]
     if made:
         slots = workers_of(args) if args.dask is None else None
-        places = sorted({str(layout.cadence_dir(args.root, t.cell)) for p in args.planned
+        places = sorted({str(t.cell.place(args.root)) for p in args.planned
                          for t in p.todo})
         lines += [f"would make {made} runs under {', '.join(places)}"
                   + (f", saving their summaries in {args.results}" if args.results else ""),
@@ -237,11 +236,11 @@ def _table_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
     if args.out is not None or args.results is None:
         return args.out, None
     saved = layout.result_files(args.results, Cell.of(config))
-    named = [layout.result_named(f) for f in saved]  # the table reads each whole
+    named = [Run.saved_at(f) for f in saved]  # the table reads each whole
     if all(run.index < args.runs and run.condition in args.conditions for run in named):
         return None, None
-    out = layout.cadence_dir(args.root, Cell.of(config))
-    return out, _elsewhere(layout.cadence_dir(args.results, Cell.of(config)), "table", out)
+    out = Cell.of(config).place(args.root)
+    return out, _elsewhere(Cell.of(config).place(args.results), "table", out)
 
 
 def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, str | None]:
@@ -259,7 +258,7 @@ def _sweep_dir(args: argparse.Namespace, config: Config) -> tuple[Path | None, s
     axis = AXES[args.parameter]
     place = axis.sweep_dir(args.results, config.name)
     try:
-        with open(place / "sweep.csv", newline="") as file:
+        with open(place / SWEEP_CSV, newline="") as file:
             rows = list(csv.DictReader(file))
         shown = {(float(row[axis.column]), row["condition"]) for row in rows}
         most = max((int(row["runs"]) for row in rows), default=0)
@@ -434,7 +433,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="e.g. 15,30,60,120,240 (cadence) or 1,2,4,8 (users; 1: the single "
                         "condition, a crowd of one)")
     common_options(p, cadence=False)
-    _batch_options(p, runs=10, files="sweep.md, sweep.csv, trend.csv, sweep.png",  # the study's
+    _batch_options(p, runs=10, files=", ".join(SWEEP_FILES),  # the study's
                    saved="the sweep is written under DIR/<profile>; a result saved before the "
                          "summary's later columns is made again to fill them",
                    out="under --results, else beside the runs",

@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from repro.cli.options import UsageError
+from repro.names import table_file
 
 
 def writable(path: Path, what: str) -> None:
@@ -39,7 +40,7 @@ def writable(path: Path, what: str) -> None:
 def _run_around(place: Path) -> Path | None:
     """The run directory ``place`` is or is in (one holding a run's summary), if any."""
     return next((d for d in (place, *place.absolute().parents)
-                 if (d / "summary.parquet").is_file()), None)
+                 if table_file(d, "summary").is_file()), None)
 
 
 @contextlib.contextmanager

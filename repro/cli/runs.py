@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from repro import drains, layout
+from repro import drains
 from repro.cli.options import (
     UsageError,
     add_command,
@@ -48,7 +48,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     config = config_of(args)
     refuse_borrowed_name(args)
     run = Run.of(config, args.condition, args.seed)
-    path = layout.run_dir(args.root, run)
+    path = run.place(args.root)
     _check_place(path, args)
     _one_configuration_there(path, config, args.root)
     with no_empty_leftovers(args.root / config.name), store.claim(path, wait=False):
@@ -190,7 +190,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         raise UsageError(f"--user: {err}") from None
     index = free_index(config, args.condition, args.root) if args.seed is None else args.seed
     run = Run.of(config, args.condition, index)
-    path = layout.run_dir(args.root, run)
+    path = run.place(args.root)
     _check_place(path, args)
     try:
         sockets = web.listen(args.port)
@@ -220,7 +220,7 @@ def free_index(config: Config, condition: str, root: Path) -> int:
     from repro import store
 
     return next(i for i in range(MAX_RUNS)
-                if not os.path.lexists(path := layout.run_dir(root, Run.of(config, condition, i)))
+                if not os.path.lexists(path := Run.of(config, condition, i).place(root))
                 and not store.claimed(path))
 
 

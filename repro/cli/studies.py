@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from repro import layout, probe
+from repro import probe
 from repro.cli.options import (
     UsageError,
     add_command,
@@ -166,7 +166,7 @@ def cmd_learnability(args: argparse.Namespace) -> int:
 
     config = config_of(args)
     runs = [Run.of(config, args.condition, k) for k in range(args.runs)]
-    place = layout.cadence_dir(args.root / "learnability", Cell.of(config)) / args.condition
+    place = Cell.of(config).place(args.root / "learnability") / args.condition
     out = args.out or place
     names = {kind: out / f"curve.{kind}" for kind in ("md", "csv", "png")}
     for path in names.values():

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from repro.experiment import CONDITIONS
+from repro.experiment import CONDITIONS, order
 from repro.stats.significance import wilson
 from repro.store import StoreError
 from repro.summary import READINGS, SIDES, check
@@ -96,7 +96,7 @@ def aggregate(summaries: Iterable[dict]) -> dict[str, ConditionStats]:
             check(row)
         except ValueError as err:
             raise StoreError(f"run {row.get('index')} of {row.get('profile')!r}: {err}") from None
-    rows = sorted(summaries, key=lambda r: (CONDITIONS.index(r["condition"]), r["index"]))
+    rows = sorted(summaries, key=lambda r: order(r["condition"], r["index"]))
     result = {}
     for condition in CONDITIONS:
         mine = [r for r in rows if r["condition"] == condition]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from repro import store
+from repro import results_tree, store
 from repro.errors import InputError
 from repro.experiment import Cell
 
@@ -32,7 +32,7 @@ def table(root: str | Path, cell: Cell, *, config_sha256: str | None = None) -> 
     rows = ["| condition | runs | trainings | trained to no error | error, median (u0 / "
             "collective) | u0 orders the population's pairs as its surrogate (median) |",
             "|---|---|---|---|---|---|"]
-    by_condition = store.runs_by_condition(root, cell, config_sha256=config_sha256)
+    by_condition = results_tree.runs_by_condition(root, cell, config_sha256=config_sha256)
     if not any(by_condition.values()):
         raise InputError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "
                          f"under {root}"

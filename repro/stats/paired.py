@@ -19,7 +19,7 @@ import numpy as np
 
 from repro import results_tree
 from repro.errors import InputError
-from repro.experiment import CONDITIONS, Cell
+from repro.experiment import Cell, order
 
 
 def pairs(a: str | Path, b: str | Path, cell: Cell) -> dict[str, tuple[list[dict], list[dict]]]:
@@ -36,7 +36,7 @@ def pairs(a: str | Path, b: str | Path, cell: Cell) -> dict[str, tuple[list[dict
     rows = [{(r["condition"], r["index"]): r for r in results_tree.load_summaries(
         root, cell, results=root)} for root in (a, b)]
     common = sorted(rows[0].keys() & rows[1].keys(),
-                    key=lambda k: (CONDITIONS.index(k[0]), k[1]))
+                    key=lambda k: order(*k))
     if not common:
         raise InputError(f"{a} and {b} hold no run of profile {cell.profile!r} at cadence "
                          f"{cell.cadence_s:g} with the same condition and seed")

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from repro import store
+from repro import results_tree, store
 from repro.errors import InputError
 from repro.experiment import Cell
 from repro.summary import longest_streak
@@ -138,7 +138,7 @@ def endings_table(root: str | Path, cell: Cell, *,
                   config_sha256: str | None = None) -> str | None:
     """A Markdown table of how streaks ended, per condition; None if no run logged endings."""
     runs = {c: [run_streak_ends(path) for path in paths] for c, paths in
-            store.runs_by_condition(root, cell, config_sha256=config_sha256).items()}
+            results_tree.runs_by_condition(root, cell, config_sha256=config_sha256).items()}
     if all(ends is None for found in runs.values() for ends in found):
         return None  # no run logged its endings
     by_condition = {c: [e for ends in found if ends is not None for e in ends]
@@ -170,7 +170,7 @@ def table(root: str | Path, cell: Cell, *, window: int,
             f"| ... that ended past it | of the last {window}: ended past (median, range) "
             "| longest streak of generations (median, max) |", "|---|---|---|---|---|---|"]
     by_condition = {c: [run_persistence(path, window=window) for path in paths]
-                    for c, paths in store.runs_by_condition(
+                    for c, paths in results_tree.runs_by_condition(
                         root, cell, config_sha256=config_sha256).items()}
     if not any(by_condition.values()):
         raise InputError(f"no runs of profile {cell.profile!r} at cadence {cell.cadence_s:g} "

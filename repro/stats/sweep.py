@@ -27,6 +27,7 @@ from repro.config import ClientConfig, Config
 from repro.experiment import CONDITIONS, USERS, Cell, format_cadence, users
 from repro.files import write_atomic_all
 from repro.layout import cadences
+from repro.names import SWEEP_FILES
 from repro.results_tree import load_summaries
 from repro.stats.measures import MEASURES, Estimate, Measure, Trend, estimate, trend
 from repro.stats.plots import figure, png_bytes
@@ -206,12 +207,9 @@ def write_sweep(root: str | Path, *, profile: str, values: Sequence[float] | Non
                                               conditions=conditions)
     text = _markdown(profile, line, rows, estimates, trends)
     title = line.figure_title(profile)
-    files = {  # all made before any is written
-        "sweep.md": text,
-        "sweep.csv": _sweep_csv(line, estimates),
-        "trend.csv": _trend_csv(line, trends),
-        "sweep.png": _plot(rows, estimates, axis=line, title=title),
-    }
+    files = dict(zip(SWEEP_FILES, (  # all made before any is written
+        text, _sweep_csv(line, estimates), _trend_csv(line, trends),
+        _plot(rows, estimates, axis=line, title=title)), strict=True))
     out = Path(out_dir) if out_dir is not None else line.sweep_dir(root, profile)
     out.mkdir(parents=True, exist_ok=True)
     write_atomic_all({out / name: data for name, data in files.items()})

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from repro.experiment import CONDITIONS, Cell, format_cadence
 from repro.files import write_atomic_all
-from repro.layout import cadence_dir
+from repro.names import TABLE1_FILES
 from repro.results_tree import load_summaries
 from repro.stats.conditions import ConditionStats, aggregate
 from repro.stats.plots import figure, png_bytes
@@ -305,9 +305,9 @@ def write_table1(root: str | Path, cell: Cell, *, success_rule: str,
                 conditions=conditions)
     out = Path(out_dir) if out_dir is not None else source
     out.mkdir(parents=True, exist_ok=True)
-    write_atomic_all({out / "table1.md": text,
-                      out / "table1.csv": _csv_text(stats, paper_tests, ours, conditions),
-                      out / "table1.png": png})  # all or none replaced
+    made = (text, _csv_text(stats, paper_tests, ours, conditions), png)
+    write_atomic_all({out / name: content  # all or none replaced
+                      for name, content in zip(TABLE1_FILES, made, strict=True)})
     return text
 
 
@@ -343,7 +343,7 @@ def _gathered(root: str | Path, cell: Cell, *, results: str | Path | None, runs:
         StoreError: there are no runs, or a run is corrupt, foreign or of another config.
     """
     summaries = load_summaries(root, cell, results=results, runs=runs)
-    source = cadence_dir(root if results is None else results, cell)
+    source = cell.place(root if results is None else results)
     if not summaries:
         raise StoreError(f"no complete runs under {source}")
     return aggregate(summaries), [c for c in CONDITIONS if c in conditions], source

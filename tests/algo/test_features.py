@@ -9,7 +9,6 @@ from preference_tables import ordered_table
 from testdata import QUICK
 
 from benchmarks.reference_training import trained_plainly
-from repro import layout
 from repro.algo import features
 from repro.algo.models import predict, train_model
 from repro.behavior import FEATURES, Behavior
@@ -99,5 +98,5 @@ def test_a_run_with_wider_or_narrower_models_is_the_same_bytes_with_1_or_2_jobs(
         made[jobs] = _files(tmp_path / jobs)
     assert made["1"] and made["1"] == made["2"]
     config = load_profile(QUICK).replace(**{"name": f"quick_{name}", "models.features": name})
-    path = layout.run_dir(tmp_path / "1", Run.of(config, "allied", 1))
+    path = Run.of(config, "allied", 1).place(tmp_path / "1")
     assert exit_code(["replay", str(path), "--jobs", "1"]) == 0

@@ -7,7 +7,7 @@ import time
 from command_line import exit_code, refused
 from testdata import QUICK, TOP
 
-from repro import layout, store
+from repro import store
 from repro.cli import build_parser
 from repro.experiment import Cell, Run
 from repro.provenance import recorded
@@ -47,7 +47,7 @@ def test_set_changes_the_profile_and_a_new_name_keeps_the_runs_apart(tmp_path, c
     argv = ["run", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
             "--root", str(tmp_path), "--set", "name=quick_short,run.duration_s=30"]
     assert exit_code(argv) == 0
-    path = layout.run_dir(tmp_path, Run(Cell("quick_short", 10.0), "single", 0))
+    path = Run(Cell("quick_short", 10.0), "single", 0).place(tmp_path)
     _, config, run = recorded(path)
     assert (config.name, config.run.duration_s, run.index) == ("quick_short", 30.0, 0)
     assert store.read_summary(path)["profile"] == "quick_short"
@@ -77,14 +77,14 @@ def test_a_stopped_run_says_it_was_not_written(tmp_path):
     assert err.strip().splitlines()[-1] == (
         "repro: terminated (SIGTERM); the run was not written (a run is saved whole, at its "
         "end)")
-    assert not store.is_complete(layout.run_dir(tmp_path, Run(Cell("quick", 10.0), "allied", 0)))
+    assert not store.is_complete(Run(Cell("quick", 10.0), "allied", 0).place(tmp_path))
 
 
 def test_sigusr1_lets_a_lone_run_finish_and_saves_it_then_says_it_was_drained(tmp_path):
     proc = _started_run(tmp_path, "single", "60")
     proc.send_signal(signal.SIGUSR1)
     out, err = proc.communicate(timeout=120)
-    path = layout.run_dir(tmp_path, Run(Cell("quick", 10.0), "single", 0))
+    path = Run(Cell("quick", 10.0), "single", 0).place(tmp_path)
     assert proc.returncode == 128 + signal.SIGUSR1, err
     assert store.is_complete(path) and out  # whole, and its summary printed
     assert err.strip().splitlines()[-1] == (

@@ -11,7 +11,7 @@ from command_line import exit_code, refused
 from testdata import QUICK as QUICK_PATH
 from testdata import TOP
 
-from repro import jobs, layout, store
+from repro import jobs, store
 from repro.cli import main
 from repro.experiment import Cell, Run
 
@@ -226,7 +226,7 @@ def test_a_failed_sweep_leaves_no_empty_directories(tmp_path, monkeypatch, capsy
 
 def test_a_run_computed_elsewhere_is_one_line(tmp_path, capsys):
     root = tmp_path / "runs"
-    path = layout.run_dir(root, Run(Cell("quick", 10.0), "single", 0))
+    path = Run(Cell("quick", 10.0), "single", 0).place(root)
     with store.claim(path):
         assert main(["run", "--profile", QUICK, "--root", str(root), "--condition", "single",
                      "--seed", "0"]) == 2

@@ -7,7 +7,6 @@ import pytest
 from command_line import exit_code, refused
 from testdata import QUICK, TOP
 
-from repro import layout
 from repro.config import load_profile
 from repro.experiment import Run
 
@@ -22,7 +21,7 @@ def _copy(runs, tmp_path):
 
 def _run_dir(root, seed=0):
     config = load_profile(QUICK).replace(**{"run.duration_s": 25.0})
-    return layout.run_dir(root, Run.of(config, "single", seed))
+    return Run.of(config, "single", seed).place(root)
 
 
 @pytest.mark.parametrize("argv", [
@@ -93,7 +92,7 @@ def test_set_that_changes_a_profile_under_its_own_name_is_refused(tmp_path, caps
 
 
 def test_a_directory_with_someone_elses_files_is_not_replaced(tmp_path, capsys):
-    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
+    path = Run.of(load_profile(QUICK), "single", 0).place(tmp_path)
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code([*RUN, "--root", str(tmp_path)]) == 2
@@ -169,7 +168,7 @@ def test_an_unknown_option_points_to_its_commands_help(capsys):
 # -- a run's place, round four: each is refused before any work ---------------------------------
 
 def test_serve_refuses_a_directory_with_someone_elses_files_before_it_serves(tmp_path, capsys):
-    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
+    path = Run.of(load_profile(QUICK), "single", 0).place(tmp_path)
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code(["serve", "--profile", str(QUICK), "--condition", "single", "--seed", "0",
@@ -180,19 +179,19 @@ def test_serve_refuses_a_directory_with_someone_elses_files_before_it_serves(tmp
 
 def test_a_batch_refuses_a_run_directory_with_someone_elses_files_before_its_first_run(
         tmp_path, capsys):
-    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 1))
+    path = Run.of(load_profile(QUICK), "single", 1).place(tmp_path)
     path.mkdir(parents=True)
     (path / "notes.txt").write_text("mine")
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "2", "--conditions",
                       "single", "--workers", "1", "--root", str(tmp_path)]) == 2
     refused(capsys, str(path), "notes.txt")
-    none = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
+    none = Run.of(load_profile(QUICK), "single", 0).place(tmp_path)
     assert not none.exists()  # none made
     assert [p.name for p in path.iterdir()] == ["notes.txt"]
 
 
 def test_a_batch_leaves_a_file_where_a_run_goes(tmp_path, capsys):
-    path = layout.run_dir(tmp_path, Run.of(load_profile(QUICK), "single", 0))
+    path = Run.of(load_profile(QUICK), "single", 0).place(tmp_path)
     path.parent.mkdir(parents=True)
     path.write_text("mine")
     assert exit_code(["table1", "--profile", str(QUICK), "--runs", "1", "--conditions",
@@ -261,7 +260,7 @@ def test_saved_only_with_what_makes_runs_is_refused(extra, tmp_path, capsys):
 @pytest.mark.parametrize("saved_only", [True, False])
 def test_a_directory_in_a_results_place_is_not_a_missing_result(saved_only, tmp_path, capsys):
 
-    place = layout.result_file(tmp_path / "results", Run.of(load_profile(QUICK), "single", 0))
+    place = Run.of(load_profile(QUICK), "single", 0).result_file(tmp_path / "results")
     (place / "inside").mkdir(parents=True)
     argv = ["table1", "--profile", str(QUICK), "--runs", "1",
             "--conditions", "single", "--results", str(tmp_path / "results"),

@@ -9,7 +9,6 @@ import pytest
 from command_line import exit_code, refusal, refused
 from testdata import QUICK, TOP
 
-from repro import layout
 from repro.config import load_profile
 from repro.experiment import Run
 
@@ -21,7 +20,7 @@ def test_a_timing_file_edited_by_hand_does_not_stop_a_batch(timing, tmp_path, ca
     root = tmp_path / "runs"
     argv = ["--profile", str(QUICK), "--root", str(root)]
     assert exit_code(["run", "--condition", "single", "--seed", "0", *argv]) == 0
-    run = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
+    run = Run.of(load_profile(QUICK), "single", 0).place(root)
     (run / "timing.json").write_text(timing)
     capsys.readouterr()
     assert exit_code(["table1", "--conditions", "single", "--runs", "2", "--workers", "1",
@@ -103,8 +102,8 @@ def test_a_run_beside_runs_of_another_configuration_of_its_name_is_refused(chang
         change = ["--profile", str(QUICK), *change]
     capsys.readouterr()
     assert exit_code([*argv, "--seed", "1", *change]) == 2
-    refused(capsys, layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0)))
-    assert not layout.run_dir(root, Run.of(load_profile(QUICK), "single", 1)).exists()
+    refused(capsys, Run.of(load_profile(QUICK), "single", 0).place(root))
+    assert not Run.of(load_profile(QUICK), "single", 1).place(root).exists()
 
 
 @pytest.mark.parametrize("command", ["table1", "sweep"])
@@ -131,8 +130,8 @@ def test_a_plan_is_checked_against_each_directory_listed_once(tmp_path, monkeypa
     config = load_profile(QUICK)
     tasks = jobs.plan(root=tmp_path, config=config, conditions=["single", "allied"], runs=5000)
     for task in (tasks[0], tasks[2], tasks[5001]):
-        layout.run_dir(tmp_path, task).mkdir(parents=True)
-    (layout.run_dir(tmp_path, tasks[3]).parent / "seed=0003.parquet").write_bytes(b"")
+        task.place(tmp_path).mkdir(parents=True)
+    (tasks[3].place(tmp_path).parent / "seed=0003.parquet").write_bytes(b"")
     listed = []
     real = os.listdir
     monkeypatch.setattr(os, "listdir", lambda p: listed.append(p) or real(p))
@@ -154,7 +153,7 @@ def test_force_over_a_symlinked_or_read_only_run_leaves_nothing_behind(how, tmp_
     argv = ["run", "--condition", "single", "--seed", "0", "--profile", str(QUICK),
             "--root", str(root), "--duration", "25"]
     assert exit_code(argv) == 0
-    path = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
+    path = Run.of(load_profile(QUICK), "single", 0).place(root)
     if how == "symlink":
         elsewhere = tmp_path / "elsewhere"
         shutil.move(path, elsewhere)
@@ -178,7 +177,7 @@ def test_studies_refuse_a_copy_of_a_run_under_another_name(quick_runs, tmp_path,
 
     root = tmp_path / "copy"
     shutil.copytree(quick_runs, root)
-    run = layout.run_dir(root, Run.of(load_profile(QUICK), "single", 0))
+    run = Run.of(load_profile(QUICK), "single", 0).place(root)
     shutil.copytree(run, run.with_name("seed=00000"))
     for argv in _studies(root):
         capsys.readouterr()
@@ -228,7 +227,7 @@ def test_a_second_serve_without_seed_takes_the_next_free_index(tmp_path):
     from repro.cli.runs import free_index
 
     config = load_profile(QUICK)
-    first = layout.run_dir(tmp_path, Run.of(config, "single", 0))
+    first = Run.of(config, "single", 0).place(tmp_path)
     assert free_index(config, "single", tmp_path) == 0
     with store.claim(first, wait=False):  # the first session serves seed 0, not written yet
         assert store.claimed(first) and free_index(config, "single", tmp_path) == 1
@@ -318,7 +317,7 @@ def test_a_study_reads_only_the_runs_its_config_made(tmp_path, capsys):
     capsys.readouterr()
     for study in ("persistence", "learning"):
         assert exit_code([study, str(root), "--profile", str(QUICK), "--duration", "5"]) == 2
-        refused(capsys, layout.run_dir(root, Run.of(load_profile(other), "single", 0)), "'quick'")
+        refused(capsys, Run.of(load_profile(other), "single", 0).place(root), "'quick'")
         assert exit_code([study, str(root), "--profile", str(other)]) == 2  # made at 5 s
         capsys.readouterr()
         assert exit_code([study, str(root), "--profile", str(other), "--duration", "5"]) == 0

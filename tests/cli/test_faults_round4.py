@@ -190,9 +190,9 @@ DEEP = '{"physics": ' + '{"x": ' * 100_000 + "1" + "}" * 100_001  # JSON no read
 def test_a_run_whose_provenance_is_nested_too_deeply_is_one_line(quick_runs, tmp_path, capsys):
     from command_line import exit_code, refused
 
-    from repro import layout, store
+    from repro import store
 
-    made = layout.run_dir(quick_runs, Run.of(load_profile(QUICK), "single", 0))
+    made = Run.of(load_profile(QUICK), "single", 0).place(quick_runs)
     tables = {name: t.replace_schema_metadata(None) for name, t in store.read_run(made).items()}
     run = tmp_path / "deep"  # written whole by the store, so its integrity check holds
     store.write_run(run, tables, provenance={**store.read_provenance(made), "config": DEEP},

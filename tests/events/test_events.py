@@ -12,7 +12,7 @@ import synthetic
 from command_line import exit_code, refused
 from testdata import QUICK
 
-from repro import layout, results_tree, store, summary
+from repro import results_tree, store, summary
 from repro.cli import main
 from repro.config import load_profile
 from repro.events import simulate
@@ -32,7 +32,7 @@ def allied(config, tmp_path_factory):
     root = tmp_path_factory.mktemp("runs")
     assert main(["run", "--profile", str(QUICK), "--root", str(root), "--condition", "allied",
                  "--seed", "3"]) == 0
-    return layout.run_dir(root, Run(Cell("quick", config.clients.cadence_s), "allied", 3))
+    return Run(Cell("quick", config.clients.cadence_s), "allied", 3).place(root)
 
 
 def _bytes(path):

@@ -14,7 +14,7 @@ import pytest
 from command_line import exit_code, naming, refused
 from testdata import QUICK
 
-from repro import layout, store
+from repro import store
 from repro.cli import main
 from repro.config import load_profile
 from repro.experiment import Run
@@ -106,7 +106,7 @@ def answer_as_rightmost(base, middle):
 def live(tmp_path_factory):
     config = load_profile(QUICK).replace(**{"run.duration_s": 60.0})
     run = Run.of(config, "opposing", 2)
-    path = layout.run_dir(tmp_path_factory.mktemp("live"), run)
+    path = run.place(tmp_path_factory.mktemp("live"))
     sockets = web.listen(0)
     base = f"http://127.0.0.1:{web.port_of(sockets)}"
     addresses = {s.getsockname()[0] for s in sockets}

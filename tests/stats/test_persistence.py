@@ -2,7 +2,7 @@ import numpy as np
 from command_line import exit_code, refused
 from testdata import QUICK as QUICK_PATH
 
-from repro import layout, store
+from repro import store
 from repro.config import load_profile
 from repro.events import simulate
 from repro.experiment import Cell, Run
@@ -29,7 +29,7 @@ def test_a_run_of_no_generation_has_no_share_and_no_warning(recwarn):
 
 def test_the_table_reads_stored_runs_and_refuses_an_empty_root(tmp_path, capsys):
     config = load_profile(QUICK)
-    run = layout.run_dir(tmp_path, Run.of(config, "single", 0))
+    run = Run.of(config, "single", 0).place(tmp_path)
     tables, provenance, timing = simulate(config, Run.of(config, "single", 0))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     gens = tables["generations"]
@@ -69,7 +69,7 @@ def test_streak_ends_are_the_last_holders_removals_and_say_what_beat_them():
 
 def test_runs_without_endings_give_no_endings_table(tmp_path):
     config = load_profile(QUICK)
-    run = layout.run_dir(tmp_path, Run.of(config, "single", 1))
+    run = Run.of(config, "single", 1).place(tmp_path)
     tables, provenance, timing = simulate(config, Run.of(config, "single", 1))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     assert persistence.run_streak_ends(run) is None
@@ -80,7 +80,7 @@ def test_learning_says_how_the_models_fit_and_refuses_an_empty_root(tmp_path, ca
     from repro.stats import learning
 
     config = load_profile(QUICK)
-    run = layout.run_dir(tmp_path, Run.of(config, "allied", 2))
+    run = Run.of(config, "allied", 2).place(tmp_path)
     tables, provenance, timing = simulate(config, Run.of(config, "allied", 2))
     store.write_run(run, tables, provenance=provenance, timing=timing)
     models = tables["models"].to_pylist()

@@ -84,7 +84,7 @@ def _write_hand(root, order):
 
 
 def _csv(root):
-    text = (layout.cadence_dir(root, Cell("synthetic", 60.0)) / "table1.csv")
+    text = (Cell("synthetic", 60.0).place(root) / "table1.csv")
     return {(r["quantity"], r["condition"]): r for r in csv.DictReader(io.StringIO(
         text.read_text()))}
 
@@ -115,7 +115,7 @@ def test_table1_by_hand(tmp_path):
         "1", "1", "0"]
     assert "| single | ours | 1/4 | 0.25 [0.0456, 0.699] | 315 ± 12.9 | 0/1260 (0%) |" in text
     assert "1 right, 1 left, 0 none (of 2)" in text
-    out = layout.cadence_dir(tmp_path, Cell("synthetic", 60.0))
+    out = Cell("synthetic", 60.0).place(tmp_path)
     assert (out / "table1.md").read_text() == text
     assert (out / "table1.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -136,7 +136,7 @@ def test_table1_bytes_do_not_depend_on_the_order_runs_were_made(tmp_path):
 
 def test_table1_reports_a_corrupt_run_instead_of_counting_it(tmp_path):
     _write_hand(tmp_path, range(len(HAND)))
-    path = layout.run_dir(tmp_path, Run(Cell("synthetic", 60.0), "allied", 2))
+    path = Run(Cell("synthetic", 60.0), "allied", 2).place(tmp_path)
     (path / "models.parquet").write_bytes(b"garbage")
     with pytest.raises(store.StoreError, match=naming(path / "models.parquet")):
         write_table1(tmp_path, Cell("synthetic", 60.0), success_rule=RULE)
@@ -201,7 +201,7 @@ def test_table1_counts_only_the_first_runs_and_builds_from_results(tmp_path):
         results_tree.save_summary(path, results)
     text = write_table1(tmp_path / "empty", Cell("synthetic", 60.0),
                         success_rule=RULE, results=results)
-    out = layout.cadence_dir(results, Cell("synthetic", 60.0))
+    out = Cell("synthetic", 60.0).place(results)
     assert (out / "table1.md").read_text() == text
     assert "| single | ours | 1/4 |" in text
     # an extra run beyond --runs does not count; the first two of each condition do
@@ -242,7 +242,7 @@ def test_readings_and_the_alliedness_filter_in_table1(tmp_path):
     rows = _csv(tmp_path)
     assert rows["wins_any_step", "allied"]["ours"] == "3"
     assert float(rows["rate_ci_low", "allied"]["ours"]) == 0.0
-    png = layout.cadence_dir(tmp_path, Cell("synthetic", 60.0)) / "table1.png"
+    png = Cell("synthetic", 60.0).place(tmp_path) / "table1.png"
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
