@@ -98,9 +98,12 @@ def columns_differing(row: Mapping[str, object], made: pa.Table) -> list[str]:
             if difference.describe(name, saved.select([name]), again.select([name]))]
 
 
-def load_summaries(root: str | Path, cell: Cell, *,
-                   results: str | Path | None = None, runs: int | None = None) -> list[dict]:
+def load_summaries(root: str | Path, cell: Cell, *, results: str | Path | None = None,
+                   runs: int | None = None, config_sha256: str | None = None) -> list[dict]:
     """Return the summaries of one cell, each run or result file checked whole.
+
+    The one loader of a tree: a run directory's summary and provenance must each name the run
+    of its place, a result's summary its place's.
 
     Args:
         root: the runs root.
@@ -110,14 +113,17 @@ def load_summaries(root: str | Path, cell: Cell, *,
             the run there is the same run (its config); the user's own runs of another
             configuration under the runs root are not this table's.
         runs: only run indices ``0 .. runs - 1`` (all by default).
+        config_sha256: the config of the cell, which every run must have been made with: a
+            profile file that takes another's name makes runs that are not its.
 
     Returns:
         Summary rows by condition order then index.
 
     Raises:
-        StoreError: a run or result is corrupt or foreign, a summary does not match its place,
-            the runs were made with different configurations (config sha256), or a result
-            predates a results-changing commit and its manifest does not mark it.
+        StoreError: a run or result is corrupt or foreign, a summary or a provenance does
+            not match its place, the runs were made with different configurations (config
+            sha256) or not with ``config_sha256``, or a result predates a results-changing
+            commit and its manifest does not mark it.
 
     """
     found: dict[tuple[str, int], dict] = {}
@@ -147,6 +153,12 @@ def load_summaries(root: str | Path, cell: Cell, *,
             found[key] = row
         shas.setdefault(provenance.get("config_sha256", "none"), path)
     store.one_configuration(shas, cell)
+    for sha, path in shas.items():
+        if config_sha256 is not None and sha != config_sha256:
+            raise StoreError(f"{path} was made with another configuration of profile "
+                             f"{cell.profile!r} than the one given (config sha256 {sha[:12]}, not "
+                             f"{config_sha256[:12]}; another --duration?): its runs are not "
+                             f"this profile's")
     return [found[key] for key in sorted(found, key=lambda k: order(*k))]
 
 
@@ -172,31 +184,14 @@ def _checked_run(root: str | Path, path: Path) -> tuple[dict, dict[str, str]]:
 
 def runs_by_condition(root: str | Path, cell: Cell, *,
                       config_sha256: str | None = None) -> dict[str, list[Path]]:
-    """:func:`repro.layout.run_dirs` grouped by condition, every condition a key (in paper order).
+    """The run directories of one cell by condition, as :func:`load_summaries` reads them.
 
-    Each run is read whole and checked as :func:`load_summaries` checks it.
-
-    With ``config_sha256`` (the config of the cell), every run must have been
-    made with it: a profile file that takes another's name makes runs that are not its.
+    Every condition is a key, in paper order.
 
     Raises:
-        StoreError: a run is corrupt or foreign, holds another run than its directory names,
-            or the runs were made with different configurations (or not with
-            ``config_sha256``).
-
+        StoreError: as :func:`load_summaries`.
     """
     grouped: dict[str, list[Path]] = {c: [] for c in CONDITIONS}
-    shas: dict[str, Path] = {}
-    for path in layout.run_dirs(root, cell):
-        _, provenance = _checked_run(root, path)
-        shas.setdefault(provenance.get("config_sha256", "none"), path)
-        grouped[path.parent.name].append(path)
-    store.one_configuration(shas, cell)
-    for sha, path in shas.items():
-        if config_sha256 is not None and sha != config_sha256:
-            raise StoreError(f"{path} was made with another configuration of profile "
-                             f"{cell.profile!r} than the one given (config sha256 {sha[:12]}, not "
-                             f"{config_sha256[:12]}; another --duration?): its runs are not "
-                             f"this profile's")
+    for row in load_summaries(root, cell, config_sha256=config_sha256):
+        grouped[row["condition"]].append(_run_of(row).place(root))
     return grouped
-
