@@ -36,6 +36,7 @@ from repro import difference
 from repro.cli.options import Parser
 from repro.errors import ReproError
 from repro.experiment import CONDITIONS
+from repro.names import RESULT_SUFFIX, TIMING
 
 QUICK = Path(__file__).parents[1] / "tests" / "data" / "quick.toml"
 MAX_SEEDS = 10_000  # more is a typo: a run takes seconds to minutes
@@ -105,7 +106,7 @@ def busy(on: bool) -> Iterator[None]:
 
 def files(run_dir: Path) -> dict[str, bytes]:
     """Every file of a run but its real timing, by name."""
-    return {f.name: f.read_bytes() for f in sorted(run_dir.iterdir()) if f.name != "timing.json"}
+    return {f.name: f.read_bytes() for f in sorted(run_dir.iterdir()) if f.name != TIMING}
 
 
 def differences(a: Path, b: Path) -> list[str]:
@@ -115,8 +116,8 @@ def differences(a: Path, b: Path) -> list[str]:
     for name in sorted({*left, *right}):
         if left.get(name) == right.get(name):
             continue
-        if name.endswith(".parquet") and name in left and name in right:
-            said = difference.describe(name.removesuffix(".parquet"), pq.read_table(a / name),
+        if name.endswith(RESULT_SUFFIX) and name in left and name in right:
+            said = difference.describe(name.removesuffix(RESULT_SUFFIX), pq.read_table(a / name),
                                        pq.read_table(b / name))
             lines.append(said or f"{name}: the same data, other bytes (metadata)")
         else:

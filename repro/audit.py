@@ -27,6 +27,7 @@ from repro.errors import StoreError
 from repro.experiment import Run
 from repro.files import write_atomic
 from repro.jobs import RunOutput, run_tasks, simulate_task
+from repro.names import MANIFEST
 
 REPORT_FILES = ("audit.md", "audit.csv")
 IDENTICAL, DIFFERS = "identical", "differs"
@@ -290,7 +291,7 @@ def so_far(top: Path) -> str:
     those that did not (with how many differ in each).
     """
     rows: dict[str, list] = {}
-    for file in sorted(Path(top).rglob(layout.MANIFEST)):
+    for file in sorted(Path(top).rglob(MANIFEST)):
         for entry in manifest.read(file.parent).values():
             where = profile_dir(top, file.parent / entry.result)
             row = rows.setdefault(where, [0, 0, 0, 0, {}])
