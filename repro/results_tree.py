@@ -166,19 +166,19 @@ def _checked_run(root: str | Path, path: Path) -> tuple[dict, dict[str, str]]:
     """A run directory's summary row and provenance, read whole, each naming its place's run.
 
     Raises:
-        StoreError: a file is corrupt or foreign, or the summary or the provenance is another
-            run's than the place's (copied or moved there).
+        StoreError: the place is not a run's, a file is corrupt or foreign, or the provenance
+            or the summary is another run's than the place's (copied or moved there).
     """
+    run = Run.at(path)
     row = store.read_run(path)["summary"].to_pylist()[0]
-    run = _run_of(row)
-    if run.place(root) != path:
-        raise StoreError(f"{table_file(path, 'summary')} belongs to {run.place(root)} (foreign "
-                         f"file)")
     provenance = store.read_provenance(path)
     if not run.named_in(provenance):
         raise StoreError(f"{path} holds {provenance.get('condition')} run "
                          f"{provenance.get('index')}, not the run of its place (copied "
                          f"or moved there?)")
+    if not run.summarised_in(row):
+        raise StoreError(f"{table_file(path, 'summary')} belongs to {_run_of(row).place(root)} "
+                         f"(foreign file)")
     return row, provenance
 
 
