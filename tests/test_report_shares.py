@@ -33,6 +33,9 @@ def test_each_candidates_pooled_share_is_its_table1s_and_the_test_follows_the_ru
         assert float(row[5]) == pytest.approx(deviation, abs=5e-4)
         assert row[6] == ("yes" if share["allied"] > share["opposing"] else "no")  # window 1
         assert len(row[2].split("/")) == 3  # one share per run
+        generations = [table[(table.quantity == "generations_mean") & (table.condition == c)]
+                       .ours.item() for c in ("allied", "opposing")]
+        assert row[7] == " / ".join(f"{g:.0f}" for g in generations)
 
 
 def test_a_missing_candidate_or_too_few_runs_is_one_error_naming_it():

@@ -47,6 +47,7 @@ def _candidate(name: str, runs: int, params: Params) -> dict:
             raise ReproError(f"candidates: {name} has {len(rows)} {condition} runs, not {runs}")
         shares[condition] = (rows["generations_collective"].sum() / rows["generations"].sum(),
                              list(rows["generations_collective"] / rows["generations"]))
+        shares[f"{condition}_generations"] = rows["generations"].mean()
     config = _config(frame["file"].iloc[0])
     return {"hidden": config.models.hidden, "cap": _cap(config), **shares}
 
@@ -65,13 +66,15 @@ def collective_grid(params: Params) -> str:
     window = params.number("window", 0.1)
     found = [_candidate(n, runs, params) for n in params.names("candidates")]
     lines = ["| hidden units | cap | allied share, pooled (each run) | opposing share, pooled "
-             "(each run) | allied - opposing | larger deviation from 0.69 / 0.53 | passes? |",
-             "|---|---|---|---|---|---|---|"]
+             "(each run) | allied - opposing | larger deviation from 0.69 / 0.53 | passes? | "
+             "generations/run, mean, allied / opposing (paper: 259 / 248) |",
+             "|---|---|---|---|---|---|---|---|"]
     for c in sorted(found, key=lambda c: (c["cap"], c["hidden"])):
         allied, opposing = c["allied"][0], c["opposing"][0]
         deviation = max(abs(allied - PAPER["allied"]), abs(opposing - PAPER["opposing"]))
         passes = deviation <= window and allied > opposing
         lines.append(f"| {c['hidden']} | {c['cap']} | {_cell(c['allied'])} | "
                      f"{_cell(c['opposing'])} | {allied - opposing:+.3f} | {deviation:.3f} | "
-                     f"{'yes' if passes else 'no'} |")
+                     f"{'yes' if passes else 'no'} | {c['allied_generations']:.0f} / "
+                     f"{c['opposing_generations']:.0f} |")
     return "\n".join(lines) + "\n"
