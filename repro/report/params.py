@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from repro.config import Config
@@ -34,44 +35,35 @@ class Params:
             raise ReproError(f"it needs {key}=...")
         return default  # type: ignore[return-value]
 
-    def whole(self, key: str, default: object = _REQUIRED) -> int:
-        """``key`` as a positive whole number."""
+    def _parsed(self, key: str, default: object, parse: Callable[[str], object],
+                fault: str) -> object:
+        """``key`` read by ``parse`` (a default not given as text is kept as it is); a
+        ``ValueError`` of ``parse`` is one error, ``KEY=VALUE`` then ``fault``.
+        """
         value = self.text(key, default)
         if not isinstance(value, str):
-            return value  # type: ignore[return-value]
-        if not value.isdigit() or int(value) < 1:
-            raise ReproError(f"{key}={value} is not a positive whole number")
-        return int(value)
+            return value
+        try:
+            return parse(value)
+        except ValueError:
+            raise ReproError(f"{key}={value} {fault}") from None
+
+    def whole(self, key: str, default: object = _REQUIRED) -> int:
+        """``key`` as a positive whole number."""
+        return self._parsed(key, default, _positive_whole, "is not a positive whole number")
 
     def number(self, key: str, default: object = _REQUIRED) -> float | None:
         """``key`` as a number (``60``, ``7.5``)."""
-        value = self.text(key, default)
-        if not isinstance(value, str):
-            return value  # type: ignore[return-value]
-        try:
-            return float(value)
-        except ValueError:
-            raise ReproError(f"{key}={value} is not a number") from None
+        return self._parsed(key, default, float, "is not a number")
 
     def numbers(self, key: str, default: object = _REQUIRED) -> list[float] | None:
         """``key`` as comma-separated numbers (``15,30,60``)."""
-        value = self.text(key, default)
-        if not isinstance(value, str):
-            return value  # type: ignore[return-value]
-        try:
-            return [float(v) for v in value.split(",")]
-        except ValueError:
-            raise ReproError(f"{key}={value} is not comma-separated numbers") from None
+        return self._parsed(key, default, lambda v: [float(x) for x in v.split(",")],
+                            "is not comma-separated numbers")
 
     def names(self, key: str, default: object = _REQUIRED) -> list[str] | None:
         """``key`` as comma-separated words (``single,allied``)."""
-        value = self.text(key, default)
-        if not isinstance(value, str):
-            return value  # type: ignore[return-value]
-        names = value.split(",")
-        if not all(names):
-            raise ReproError(f"{key}={value} has an empty item")
-        return names
+        return self._parsed(key, default, _words, "has an empty item")
 
     def results(self) -> Path:
         """``results=``, the results root the block reads (``results`` by default)."""
@@ -103,3 +95,18 @@ def configured(source: str, settings: str | None = None) -> Config:
 
     changes = overrides(settings) if settings else None
     return configure(source, set=changes)
+
+
+def _positive_whole(text: str) -> int:
+    """``text`` as a whole number of at least 1 (``ValueError`` otherwise)."""
+    if not text.isdigit() or int(text) < 1:
+        raise ValueError(text)
+    return int(text)
+
+
+def _words(text: str) -> list[str]:
+    """``text`` split at commas, no item empty (``ValueError`` otherwise)."""
+    words = text.split(",")
+    if not all(words):
+        raise ValueError(text)
+    return words
