@@ -37,8 +37,9 @@ class Params:
 
     def _parsed(self, key: str, default: object, parse: Callable[[str], object],
                 fault: str) -> object:
-        """``key`` read by ``parse`` (a default not given as text is kept as it is); a
-        ``ValueError`` of ``parse`` is one error, ``KEY=VALUE`` then ``fault``.
+        """``key`` read by ``parse``; a default not given as text is kept as it is.
+
+        A ``ValueError`` of ``parse`` is one error: ``KEY=VALUE`` then ``fault``.
         """
         value = self.text(key, default)
         if not isinstance(value, str):
